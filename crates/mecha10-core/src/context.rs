@@ -1,0 +1,473 @@
+//! [`Context`]: a node's only door to the world.
+
+use std::collections::HashMap;
+use std::marker::PhantomData;
+use std::sync::Arc;
+use std::time::Duration;
+
+use mecha10_messaging::{Bus, Envelope, Payload, Publisher, QueueOptions, Subscription, TopicPath};
+use parking_lot::{Mutex, RwLock};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use tokio::sync::watch;
+
+use crate::clock::Clock;
+use crate::error::Error;
+
+type Result<T, E = Error> = std::result::Result<T, E>;
+use crate::topics::TopicsConfig;
+
+/// What a running node uses to talk to the rest of the robot: publish, receive, read the clock,
+/// and learn that it should stop. Cheap to clone; clones are the same context.
+#[derive(Clone)]
+pub struct Context {
+    inner: Arc<ContextInner>,
+}
+
+struct ContextInner {
+    node: String,
+    bus: Bus,
+    clock: Clock,
+    topics: TopicsConfig,
+    inputs: HashMap<String, Subscription>,
+    publishers: RwLock<HashMap<TopicPath, Arc<Publisher>>>,
+    watches: RwLock<HashMap<TopicPath, Watch>>,
+    shutdown: watch::Receiver<bool>,
+    _shutdown_owner: Option<watch::Sender<bool>>,
+}
+
+impl std::fmt::Debug for Context {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Context")
+            .field("node", &self.inner.node)
+            .field("topics", &self.inner.topics)
+            .finish()
+    }
+}
+
+/// Builds a [`Context`]; the runtime does this for every node it starts, tests do it by hand.
+///
+/// ```
+/// use mecha10_core::{Clock, Context};
+/// # #[tokio::main(flavor = "current_thread")]
+/// # async fn main() -> anyhow::Result<()> {
+/// let clock = Clock::simulated();
+/// let ctx = Context::builder("test-node").clock(clock.clone()).build().await?;
+/// clock.advance(std::time::Duration::from_secs(1));
+/// assert_eq!(ctx.now().as_secs(), 1);
+/// # Ok(())
+/// # }
+/// ```
+pub struct ContextBuilder {
+    node: String,
+    bus: Option<Bus>,
+    clock: Clock,
+    topics: TopicsConfig,
+    queue: QueueOptions,
+    shutdown: Option<watch::Receiver<bool>>,
+}
+
+impl ContextBuilder {
+    /// The bus to use; a fresh in-process bus if not given.
+    pub fn bus(mut self, bus: Bus) -> Self {
+        self.bus = Some(bus);
+        self
+    }
+
+    /// The clock to read; the wall clock if not given.
+    pub fn clock(mut self, clock: Clock) -> Self {
+        self.clock = clock;
+        self
+    }
+
+    /// The node's topic table.
+    pub fn topics(mut self, topics: TopicsConfig) -> Self {
+        self.topics = topics;
+        self
+    }
+
+    /// Queue of each subscribed input.
+    pub fn queue(mut self, queue: QueueOptions) -> Self {
+        self.queue = queue;
+        self
+    }
+
+    /// A signal that turns `true` when the node should stop.
+    pub fn shutdown(mut self, shutdown: watch::Receiver<bool>) -> Self {
+        self.shutdown = Some(shutdown);
+        self
+    }
+
+    /// Subscribes to every topic under `topics.subscribes` and returns the context.
+    pub async fn build(self) -> Result<Context> {
+        let bus = self.bus.unwrap_or_else(Bus::in_process);
+        let mut inputs = HashMap::new();
+        for (name, path) in &self.topics.subscribes {
+            inputs.insert(name.clone(), bus.subscribe(path.clone(), self.queue).await?);
+        }
+        let (owner, shutdown) = match self.shutdown {
+            Some(rx) => (None, rx),
+            None => {
+                let (tx, rx) = watch::channel(false);
+                (Some(tx), rx)
+            }
+        };
+        Ok(Context {
+            inner: Arc::new(ContextInner {
+                node: self.node,
+                bus,
+                clock: self.clock,
+                topics: self.topics,
+                inputs,
+                publishers: RwLock::new(HashMap::new()),
+                watches: RwLock::new(HashMap::new()),
+                shutdown,
+                _shutdown_owner: owner,
+            }),
+        })
+    }
+}
+
+impl Context {
+    /// Starts building a context for the node called `node`.
+    pub fn builder(node: impl Into<String>) -> ContextBuilder {
+        ContextBuilder {
+            node: node.into(),
+            bus: None,
+            clock: Clock::wall(),
+            topics: TopicsConfig::default(),
+            queue: QueueOptions::default(),
+            shutdown: None,
+        }
+    }
+
+    /// The node's name, e.g. `speaker`.
+    pub fn node_name(&self) -> &str {
+        &self.inner.node
+    }
+
+    /// The bus the node is on.
+    pub fn bus(&self) -> &Bus {
+        &self.inner.bus
+    }
+
+    /// The node's topic table.
+    pub fn topics(&self) -> &TopicsConfig {
+        &self.inner.topics
+    }
+
+    /// The clock the node lives by.
+    pub fn clock(&self) -> &Clock {
+        &self.inner.clock
+    }
+
+    /// Time since the clock started (simulated time in a simulation).
+    pub fn now(&self) -> Duration {
+        self.inner.clock.now()
+    }
+
+    /// Waits `duration` of the node's clock.
+    pub async fn sleep(&self, duration: Duration) {
+        self.inner.clock.sleep(duration).await;
+    }
+
+    /// Publishes `value` as JSON under the semantic name `semantic`, which
+    /// `topics.publishes` maps to a topic path.
+    pub async fn publish<T: Serialize + Send>(&self, semantic: &str, value: T) -> Result<()> {
+        let path = self.inner.topics.publish_path(semantic).ok_or_else(|| {
+            Error::UnknownTopicName {
+                node: self.inner.node.clone(),
+                name: semantic.to_string(),
+                direction: "publishes",
+                configured: TopicsConfig::names(&self.inner.topics.publishes),
+            }
+        })?;
+        let publisher = self.publisher(path).await?;
+        publisher.publish_json(&value).await?;
+        Ok(())
+    }
+
+    /// Publishes `msg` as JSON on the topic `path`.
+    pub async fn publish_to<T: Serialize + ?Sized>(&self, path: &str, msg: &T) -> Result<()> {
+        let publisher = self.publisher_for(path).await?;
+        publisher.publish_json(msg).await?;
+        Ok(())
+    }
+
+    /// Publishes raw bytes (images, point clouds) on the topic `path`.
+    pub async fn publish_bytes(&self, path: &str, bytes: impl Into<Payload>) -> Result<()> {
+        let publisher = self.publisher_for(path).await?;
+        publisher.publish_raw(bytes).await?;
+        Ok(())
+    }
+
+    /// The reusable publisher for `path`, declared on first use.
+    pub async fn publisher_for(&self, path: &str) -> Result<Arc<Publisher>> {
+        let topic = TopicPath::new(path)?;
+        self.publisher(&topic).await
+    }
+
+    async fn publisher(&self, topic: &TopicPath) -> Result<Arc<Publisher>> {
+        if let Some(p) = self.inner.publishers.read().get(topic) {
+            return Ok(p.clone());
+        }
+        let created = Arc::new(self.inner.bus.publisher(topic, &self.inner.node).await?);
+        Ok(self
+            .inner
+            .publishers
+            .write()
+            .entry(topic.clone())
+            .or_insert(created)
+            .clone())
+    }
+
+    /// The next waiting message on the subscribed semantic name `semantic`, if any, decoded as
+    /// `T`. Never waits.
+    pub fn try_recv<T: DeserializeOwned>(&self, semantic: &str) -> Result<Option<T>> {
+        let sub = self.input(semantic)?;
+        match sub.try_recv() {
+            Some(envelope) => Ok(Some(envelope.decode()?)),
+            None => Ok(None),
+        }
+    }
+
+    /// Waits for the next message on the subscribed semantic name `semantic`; `None` when the
+    /// node is shutting down.
+    pub async fn recv<T: DeserializeOwned>(&self, semantic: &str) -> Result<Option<T>> {
+        let sub = self.input(semantic)?;
+        let mut shutdown = self.inner.shutdown.clone();
+        tokio::select! {
+            envelope = sub.recv() => match envelope {
+                Some(e) => Ok(Some(e.decode()?)),
+                None => Ok(None),
+            },
+            _ = shutdown.wait_for(|stop| *stop) => Ok(None),
+        }
+    }
+
+    fn input(&self, semantic: &str) -> Result<&Subscription> {
+        self.inner
+            .inputs
+            .get(semantic)
+            .ok_or_else(|| Error::UnknownTopicName {
+                node: self.inner.node.clone(),
+                name: semantic.to_string(),
+                direction: "subscribes",
+                configured: TopicsConfig::names(&self.inner.topics.subscribes),
+            })
+    }
+
+    /// Subscribes to the topic `path` with a typed receiver of its own.
+    pub async fn subscribe<T: DeserializeOwned>(&self, path: &str) -> Result<Receiver<T>> {
+        self.subscribe_with(path, QueueOptions::default()).await
+    }
+
+    /// [`subscribe`](Context::subscribe) with a chosen queue.
+    pub async fn subscribe_with<T: DeserializeOwned>(
+        &self,
+        path: &str,
+        queue: QueueOptions,
+    ) -> Result<Receiver<T>> {
+        let topic = TopicPath::new(path)?;
+        let subscription = self.inner.bus.subscribe(topic, queue).await?;
+        Ok(Receiver {
+            subscription,
+            shutdown: self.inner.shutdown.clone(),
+            _type: PhantomData,
+        })
+    }
+
+    /// A handle on the latest message of `path`; the first call for a path subscribes to it,
+    /// later calls return the same handle at the cost of one map look-up.
+    pub async fn watch(&self, path: &str) -> Result<Watch> {
+        let topic = TopicPath::new(path)?;
+        if let Some(w) = self.inner.watches.read().get(&topic) {
+            return Ok(w.clone());
+        }
+        let subscription = self
+            .inner
+            .bus
+            .subscribe(topic.clone(), QueueOptions::latest())
+            .await?;
+        let created = Watch {
+            inner: Arc::new(WatchInner {
+                subscription,
+                last: Mutex::new(None),
+            }),
+        };
+        Ok(self
+            .inner
+            .watches
+            .write()
+            .entry(topic)
+            .or_insert(created)
+            .clone())
+    }
+
+    /// The latest message seen on `path`, decoded as `T`; `None` until one has arrived.
+    pub async fn latest<T: DeserializeOwned>(&self, path: &str) -> Result<Option<T>> {
+        let watch = self.watch(path).await?;
+        match watch.latest() {
+            Some(e) => Ok(Some(e.decode()?)),
+            None => Ok(None),
+        }
+    }
+
+    /// Whether the node has been asked to stop.
+    pub fn is_shutdown(&self) -> bool {
+        *self.inner.shutdown.borrow()
+    }
+
+    /// Resolves when the node is asked to stop.
+    pub async fn shutdown_requested(&self) {
+        let mut rx = self.inner.shutdown.clone();
+        // An error means the sender is gone, which also means: stop.
+        let _ = rx.wait_for(|stop| *stop).await;
+    }
+}
+
+/// A typed stream of messages from one topic.
+pub struct Receiver<T> {
+    subscription: Subscription,
+    shutdown: watch::Receiver<bool>,
+    _type: PhantomData<fn() -> T>,
+}
+
+impl<T: DeserializeOwned> Receiver<T> {
+    /// Waits for the next message; `None` when the node is shutting down. A message that does
+    /// not decode as `T` is an error, and the next call goes on with the one after it.
+    pub async fn recv(&mut self) -> Option<Result<T>> {
+        tokio::select! {
+            envelope = self.subscription.recv() => {
+                envelope.map(|e| e.decode::<T>().map_err(Error::from))
+            }
+            _ = self.shutdown.wait_for(|stop| *stop) => None,
+        }
+    }
+
+    /// The next waiting message, if any.
+    pub fn try_recv(&mut self) -> Option<Result<T>> {
+        self.subscription
+            .try_recv()
+            .map(|e| e.decode::<T>().map_err(Error::from))
+    }
+
+    /// Waits for the next envelope, undecoded.
+    pub async fn recv_envelope(&mut self) -> Option<Envelope> {
+        tokio::select! {
+            envelope = self.subscription.recv() => envelope,
+            _ = self.shutdown.wait_for(|stop| *stop) => None,
+        }
+    }
+
+    /// Messages dropped because this receiver fell behind.
+    pub fn dropped(&self) -> u64 {
+        self.subscription.dropped()
+    }
+}
+
+/// The latest message on one topic, kept as it arrives. Cloning shares the handle.
+#[derive(Clone)]
+pub struct Watch {
+    inner: Arc<WatchInner>,
+}
+
+struct WatchInner {
+    subscription: Subscription,
+    last: Mutex<Option<Envelope>>,
+}
+
+impl std::fmt::Debug for Watch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Watch")
+            .field("topic", self.inner.subscription.pattern())
+            .finish()
+    }
+}
+
+impl Watch {
+    /// The newest envelope that has arrived, if any. Its `seq` and `publisher` tell whether it
+    /// is the one seen last time, so callers can cache what they decoded.
+    pub fn latest(&self) -> Option<Envelope> {
+        let mut last = self.inner.last.lock();
+        if let Some(newer) = self.inner.subscription.latest() {
+            *last = Some(newer);
+        }
+        last.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::Twist;
+
+    async fn ctx_with(bus: &Bus, topics: serde_json::Value) -> Context {
+        Context::builder("n")
+            .bus(bus.clone())
+            .topics(serde_json::from_value(topics).unwrap())
+            .build()
+            .await
+            .unwrap()
+    }
+
+    #[tokio::test]
+    async fn semantic_names_resolve_through_the_topic_table() {
+        let bus = Bus::in_process();
+        let rx = ctx_with(&bus, serde_json::json!({"subscribes": [{"input": "/wire"}]})).await;
+        let tx = ctx_with(&bus, serde_json::json!({"publishes": [{"output": "/wire"}]})).await;
+        tx.publish("output", serde_json::json!({"value": 42})).await.unwrap();
+        let got: serde_json::Value = rx.try_recv("input").unwrap().unwrap();
+        assert_eq!(got["value"], 42);
+        assert!(rx.try_recv::<serde_json::Value>("input").unwrap().is_none());
+    }
+
+    #[tokio::test]
+    async fn unknown_semantic_name_is_a_clear_error() {
+        let bus = Bus::in_process();
+        let ctx = ctx_with(&bus, serde_json::json!({"publishes": [{"output": "/o"}]})).await;
+        let err = ctx.publish("outptu", 1).await.unwrap_err().to_string();
+        assert!(err.contains("`outptu`") && err.contains("`output` (/o)"), "{err}");
+        let err = ctx.try_recv::<i32>("input").unwrap_err().to_string();
+        assert!(err.contains("subscribes") && err.contains("none"), "{err}");
+    }
+
+    #[tokio::test]
+    async fn typed_subscribe_and_latest() {
+        let bus = Bus::in_process();
+        let ctx = ctx_with(&bus, serde_json::json!({})).await;
+        let mut rx = ctx.subscribe::<Twist>("/motor/cmd_vel").await.unwrap();
+        assert!(ctx.latest::<Twist>("/motor/cmd_vel").await.unwrap().is_none());
+        for linear in [0.1, 0.2] {
+            ctx.publish_to("/motor/cmd_vel", &Twist { linear, angular: 0.0 })
+                .await
+                .unwrap();
+        }
+        assert_eq!(rx.recv().await.unwrap().unwrap().linear, 0.1);
+        let latest = ctx.latest::<Twist>("/motor/cmd_vel").await.unwrap().unwrap();
+        assert_eq!(latest.linear, 0.2);
+        // Still the latest when nothing newer came.
+        assert_eq!(
+            ctx.latest::<Twist>("/motor/cmd_vel").await.unwrap().unwrap().linear,
+            0.2
+        );
+    }
+
+    #[tokio::test]
+    async fn recv_ends_on_shutdown() {
+        let (tx, rx) = watch::channel(false);
+        let ctx = Context::builder("n")
+            .topics(serde_json::from_value(serde_json::json!({"subscribes": [{"in": "/i"}]})).unwrap())
+            .shutdown(rx)
+            .build()
+            .await
+            .unwrap();
+        let waiter = {
+            let ctx = ctx.clone();
+            tokio::spawn(async move { ctx.recv::<i32>("in").await })
+        };
+        tx.send(true).unwrap();
+        assert!(waiter.await.unwrap().unwrap().is_none());
+        assert!(ctx.is_shutdown());
+    }
+}

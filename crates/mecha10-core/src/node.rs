@@ -1,0 +1,147 @@
+//! [`NodeImpl`], the trait every node implements, and how a node is started.
+
+use std::future::Future;
+use std::pin::Pin;
+
+use async_trait::async_trait;
+use serde::de::DeserializeOwned;
+use tokio::sync::watch;
+
+use crate::clock::Clock;
+use crate::context::Context;
+use crate::error::Result;
+use crate::topics::TopicsConfig;
+use mecha10_messaging::Bus;
+
+/// A node: built from its config by [`init`](NodeImpl::init), then alive in
+/// [`run`](NodeImpl::run) until it returns or is stopped.
+///
+/// ```
+/// use mecha10_core::prelude::*;
+///
+/// #[derive(Debug, Clone, Serialize, Deserialize)]
+/// pub struct CounterConfig {
+///     pub rate_hz: f32,
+///     pub topics: TopicsConfig,
+/// }
+///
+/// #[derive(Debug, Node)]
+/// #[node(name = "counter")]
+/// pub struct Counter {
+///     config: CounterConfig,
+/// }
+///
+/// #[async_trait]
+/// impl NodeImpl for Counter {
+///     type Config = CounterConfig;
+///
+///     async fn init(config: Self::Config) -> Result<Self> {
+///         Ok(Self { config })
+///     }
+///
+///     async fn run(self, ctx: Context) -> Result<()> {
+///         for n in 0..3 {
+///             ctx.publish("output", json!({ "n": n })).await?;
+///         }
+///         Ok(())
+///     }
+/// }
+/// assert_eq!(<Counter as Node>::NAME, "counter");
+/// ```
+#[async_trait]
+pub trait NodeImpl: Sized + Send + 'static {
+    /// The node's configuration: the active environment's section of its config file.
+    type Config: DeserializeOwned + Send + 'static;
+
+    /// Builds the node from its configuration.
+    async fn init(config: Self::Config) -> Result<Self>;
+
+    /// The node's life. Returning ends the node; an error ends it as a failure (and the
+    /// supervisor restarts it).
+    async fn run(self, ctx: Context) -> Result<()>;
+}
+
+/// A node's identity, implemented by `#[derive(Node)]` from `#[node(name = "...")]`.
+pub trait Node {
+    /// The node's name: what `mecha10.json` and the log files call it.
+    const NAME: &'static str;
+}
+
+/// What starting one node needs, handed to it by whoever runs it (the node process, the
+/// standalone robot binary, a test).
+#[derive(Debug, Clone)]
+pub struct NodeLaunch {
+    /// The node's config as JSON (the active environment's section), `Null` for none.
+    pub config: serde_json::Value,
+    /// Where the config came from, for errors that point into the file.
+    pub config_source: Option<crate::config::ResolvedConfig>,
+    /// The bus to talk on.
+    pub bus: Bus,
+    /// The clock to live by.
+    pub clock: Clock,
+    /// Turns `true` when the node should stop.
+    pub shutdown: watch::Receiver<bool>,
+}
+
+/// A boxed future of a node's whole life.
+pub type NodeFuture = Pin<Box<dyn Future<Output = Result<()>> + Send>>;
+
+/// An entry point for a node type: its name and how to run it from a [`NodeLaunch`].
+///
+/// `#[derive(Node)]` exports one per node under a symbol derived from the node's name, which
+/// is how `mecha10 dev` and the standalone robot binary find custom nodes without knowing the
+/// Rust path of their types.
+#[derive(Clone, Copy)]
+pub struct NodeEntry {
+    /// The node's name.
+    pub name: &'static str,
+    /// Runs the node to its end.
+    pub run: fn(NodeLaunch) -> NodeFuture,
+}
+
+impl std::fmt::Debug for NodeEntry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NodeEntry").field("name", &self.name).finish()
+    }
+}
+
+impl NodeEntry {
+    /// The entry of node type `N`.
+    pub fn of<N: NodeImpl + Node>() -> NodeEntry {
+        NodeEntry {
+            name: N::NAME,
+            run: |launch| Box::pin(run_node::<N>(launch)),
+        }
+    }
+}
+
+/// Decodes the config, builds the context, then `init` and `run` the node.
+pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
+    let config: N::Config = crate::config::decode_config(N::NAME, &launch)?;
+    let topics = topics_of(&launch)?;
+    let ctx = Context::builder(N::NAME)
+        .bus(launch.bus.clone())
+        .clock(launch.clock.clone())
+        .topics(topics)
+        .shutdown(launch.shutdown.clone())
+        .build()
+        .await?;
+    let node = N::init(config).await?;
+    let mut shutdown = launch.shutdown.clone();
+    tokio::select! {
+        result = node.run(ctx) => result,
+        // Most nodes loop forever without looking at the shutdown signal; dropping their
+        // future at an await point is how they stop.
+        _ = shutdown.wait_for(|stop| *stop) => Ok(()),
+    }
+}
+
+fn topics_of(launch: &NodeLaunch) -> Result<TopicsConfig> {
+    match launch.config.get("topics") {
+        None | Some(serde_json::Value::Null) => Ok(TopicsConfig::default()),
+        Some(_) => {
+            let topics = crate::config::decode_field::<TopicsConfig>(launch, "topics")?;
+            Ok(topics)
+        }
+    }
+}

@@ -1,0 +1,391 @@
+//! The bus: one per process, shared by every node in it.
+//!
+//! Messages between nodes of one process take the in-process path (an `Arc` handed to each
+//! subscriber's queue, no encoding of the envelope). When the bus is connected to zenoh, the
+//! same publication also goes out to other processes, and samples from other processes come in;
+//! the zenoh side is restricted to remote peers, so nothing is delivered twice.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Weak};
+
+use parking_lot::RwLock;
+use serde::Serialize;
+
+use crate::envelope::{wall_clock_ns, Encoding, Envelope, Payload};
+use crate::error::{Error, Result};
+use crate::queue::{BoundedQueue, QueueOptions};
+use crate::topic::{TopicPath, TopicPattern};
+
+/// A handle on the process's bus. Cloning it is cheap; all clones are the same bus.
+#[derive(Clone)]
+pub struct Bus {
+    inner: Arc<BusInner>,
+}
+
+pub(crate) struct BusInner {
+    router: LocalRouter,
+    #[cfg(feature = "zenoh")]
+    pub(crate) remote: Option<crate::zenoh_link::ZenohLink>,
+}
+
+impl std::fmt::Debug for Bus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bus")
+            .field("networked", &self.is_networked())
+            .finish()
+    }
+}
+
+impl Bus {
+    /// A bus that only reaches nodes of this process: for tests, `mecha10 sim run` and
+    /// single-process robots.
+    pub fn in_process() -> Bus {
+        Bus {
+            inner: Arc::new(BusInner {
+                router: LocalRouter::default(),
+                #[cfg(feature = "zenoh")]
+                remote: None,
+            }),
+        }
+    }
+
+    /// A bus that also reaches other processes and machines through zenoh.
+    #[cfg(feature = "zenoh")]
+    pub async fn connect(network: &crate::NetworkConfig) -> Result<Bus> {
+        let remote = crate::zenoh_link::ZenohLink::open(network).await?;
+        Ok(Bus {
+            inner: Arc::new(BusInner {
+                router: LocalRouter::default(),
+                remote: Some(remote),
+            }),
+        })
+    }
+
+    /// Whether this bus reaches other processes.
+    pub fn is_networked(&self) -> bool {
+        #[cfg(feature = "zenoh")]
+        {
+            self.inner.remote.is_some()
+        }
+        #[cfg(not(feature = "zenoh"))]
+        {
+            false
+        }
+    }
+
+    /// A publisher on `topic` in the name of `publisher` (the node's name).
+    pub async fn publisher(&self, topic: &TopicPath, publisher: &str) -> Result<Publisher> {
+        #[cfg(feature = "zenoh")]
+        let remote = match &self.inner.remote {
+            Some(link) => Some(link.declare_publisher(topic).await?),
+            None => None,
+        };
+        Ok(Publisher {
+            bus: self.clone(),
+            topic: topic.clone(),
+            name: Arc::from(publisher),
+            seq: AtomicU64::new(0),
+            #[cfg(feature = "zenoh")]
+            remote,
+        })
+    }
+
+    /// Subscribes to every topic `pattern` names, with a queue of `options`.
+    pub async fn subscribe(
+        &self,
+        pattern: impl Into<TopicPattern>,
+        options: QueueOptions,
+    ) -> Result<Subscription> {
+        let pattern = pattern.into();
+        let queue = BoundedQueue::new(options);
+        let id = self.inner.router.add(&pattern, queue.clone());
+        #[cfg(feature = "zenoh")]
+        let remote = match &self.inner.remote {
+            Some(link) => Some(link.declare_subscriber(&pattern, queue.clone()).await?),
+            None => None,
+        };
+        Ok(Subscription {
+            pattern,
+            queue,
+            id,
+            bus: Arc::downgrade(&self.inner),
+            #[cfg(feature = "zenoh")]
+            _remote: remote,
+        })
+    }
+
+    /// Ends the network session, if any; the bus keeps working in-process.
+    pub async fn close(&self) {
+        #[cfg(feature = "zenoh")]
+        if let Some(link) = &self.inner.remote {
+            link.close().await;
+        }
+    }
+
+    #[cfg(feature = "zenoh")]
+    pub(crate) fn link(&self) -> Option<&crate::zenoh_link::ZenohLink> {
+        self.inner.remote.as_ref()
+    }
+}
+
+/// Publishes on one topic. Keep it and reuse it: it holds the topic's sequence counter and,
+/// on zenoh, a declared publisher.
+pub struct Publisher {
+    bus: Bus,
+    topic: TopicPath,
+    name: Arc<str>,
+    seq: AtomicU64,
+    #[cfg(feature = "zenoh")]
+    remote: Option<zenoh::pubsub::Publisher<'static>>,
+}
+
+impl std::fmt::Debug for Publisher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Publisher")
+            .field("topic", &self.topic)
+            .field("name", &self.name)
+            .finish()
+    }
+}
+
+impl Publisher {
+    /// The topic this publisher writes.
+    pub fn topic(&self) -> &TopicPath {
+        &self.topic
+    }
+
+    /// Publishes `value` encoded as JSON.
+    pub async fn publish_json<T: Serialize + ?Sized>(&self, value: &T) -> Result<()> {
+        let bytes = serde_json::to_vec(value).map_err(|source| Error::Codec {
+            topic: self.topic.to_string(),
+            action: "encoded",
+            source,
+        })?;
+        self.publish(Encoding::Json, Payload::from(bytes)).await
+    }
+
+    /// Publishes opaque bytes.
+    pub async fn publish_raw(&self, bytes: impl Into<Payload>) -> Result<()> {
+        self.publish(Encoding::Raw, bytes.into()).await
+    }
+
+    /// Publishes a payload already encoded as `encoding`.
+    pub async fn publish(&self, encoding: Encoding, payload: Payload) -> Result<()> {
+        let envelope = Envelope {
+            topic: self.topic.clone(),
+            publisher: self.name.clone(),
+            timestamp_ns: wall_clock_ns(),
+            seq: self.seq.fetch_add(1, Ordering::Relaxed),
+            encoding,
+            payload,
+        };
+        #[cfg(feature = "zenoh")]
+        if let Some(remote) = &self.remote {
+            crate::zenoh_link::put(remote, &envelope).await?;
+        }
+        self.bus.inner.router.deliver(&envelope);
+        Ok(())
+    }
+
+    /// How many messages this publisher has sent.
+    pub fn sent(&self) -> u64 {
+        self.seq.load(Ordering::Relaxed)
+    }
+}
+
+/// A subscriber's end of the bus: a bounded queue of envelopes that drops its oldest message
+/// when full and counts the drops.
+pub struct Subscription {
+    pattern: TopicPattern,
+    queue: Arc<BoundedQueue<Envelope>>,
+    id: u64,
+    bus: Weak<BusInner>,
+    #[cfg(feature = "zenoh")]
+    _remote: Option<zenoh::pubsub::Subscriber<()>>,
+}
+
+impl std::fmt::Debug for Subscription {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Subscription")
+            .field("pattern", &self.pattern)
+            .field("queued", &self.queue.len())
+            .field("dropped", &self.queue.dropped())
+            .finish()
+    }
+}
+
+impl Subscription {
+    /// The topics this subscription receives.
+    pub fn pattern(&self) -> &TopicPattern {
+        &self.pattern
+    }
+
+    /// Waits for the next message.
+    pub async fn recv(&self) -> Option<Envelope> {
+        self.queue.pop().await
+    }
+
+    /// The next message if one is waiting.
+    pub fn try_recv(&self) -> Option<Envelope> {
+        self.queue.try_pop()
+    }
+
+    /// The newest waiting message, discarding older ones.
+    pub fn latest(&self) -> Option<Envelope> {
+        self.queue.pop_latest()
+    }
+
+    /// How many messages were dropped because this subscriber fell behind.
+    pub fn dropped(&self) -> u64 {
+        self.queue.dropped()
+    }
+}
+
+impl Drop for Subscription {
+    fn drop(&mut self) {
+        self.queue.close();
+        if let Some(bus) = self.bus.upgrade() {
+            bus.router.remove(self.id);
+        }
+    }
+}
+
+#[derive(Default)]
+struct LocalRouter {
+    routes: RwLock<Routes>,
+    next_id: AtomicU64,
+}
+
+#[derive(Default)]
+struct Routes {
+    exact: HashMap<TopicPath, Vec<Route>>,
+    wildcard: Vec<(TopicPattern, Route)>,
+}
+
+struct Route {
+    id: u64,
+    queue: Arc<BoundedQueue<Envelope>>,
+}
+
+impl LocalRouter {
+    fn add(&self, pattern: &TopicPattern, queue: Arc<BoundedQueue<Envelope>>) -> u64 {
+        let id = self.next_id.fetch_add(1, Ordering::Relaxed);
+        let mut routes = self.routes.write();
+        let route = Route { id, queue };
+        match pattern.exact() {
+            Some(topic) => routes.exact.entry(topic).or_default().push(route),
+            None => routes.wildcard.push((pattern.clone(), route)),
+        }
+        id
+    }
+
+    fn remove(&self, id: u64) {
+        let mut routes = self.routes.write();
+        routes.exact.retain(|_, list| {
+            list.retain(|r| r.id != id);
+            !list.is_empty()
+        });
+        routes.wildcard.retain(|(_, r)| r.id != id);
+    }
+
+    fn deliver(&self, envelope: &Envelope) {
+        let routes = self.routes.read();
+        if let Some(list) = routes.exact.get(&envelope.topic) {
+            for route in list {
+                route.queue.push(envelope.clone());
+            }
+        }
+        for (pattern, route) in &routes.wildcard {
+            if pattern.matches(&envelope.topic) {
+                route.queue.push(envelope.clone());
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn topic(s: &str) -> TopicPath {
+        TopicPath::new(s).unwrap()
+    }
+
+    #[tokio::test]
+    async fn in_process_delivery_keeps_order_and_sequence() {
+        let bus = Bus::in_process();
+        let sub = bus
+            .subscribe(topic("/chatter"), QueueOptions::default())
+            .await
+            .unwrap();
+        let publisher = bus.publisher(&topic("/chatter"), "speaker").await.unwrap();
+        for i in 0..10 {
+            publisher.publish_json(&i).await.unwrap();
+        }
+        for i in 0..10u64 {
+            let e = sub.recv().await.unwrap();
+            assert_eq!(e.seq, i);
+            assert_eq!(&*e.publisher, "speaker");
+            assert_eq!(e.decode::<u64>().unwrap(), i);
+        }
+        assert!(sub.try_recv().is_none());
+    }
+
+    #[tokio::test]
+    async fn slow_subscriber_does_not_block_the_publisher_and_drops_are_counted() {
+        let bus = Bus::in_process();
+        let sub = bus
+            .subscribe(topic("/fast"), QueueOptions { capacity: 4 })
+            .await
+            .unwrap();
+        let publisher = bus.publisher(&topic("/fast"), "p").await.unwrap();
+        for i in 0..100 {
+            publisher.publish_json(&i).await.unwrap();
+        }
+        assert_eq!(sub.dropped(), 96);
+        assert_eq!(sub.recv().await.unwrap().decode::<i32>().unwrap(), 96);
+    }
+
+    #[tokio::test]
+    async fn wildcard_subscription_sees_every_matching_topic() {
+        let bus = Bus::in_process();
+        let all = bus
+            .subscribe(TopicPattern::new("/**").unwrap(), QueueOptions::default())
+            .await
+            .unwrap();
+        let sensors = bus
+            .subscribe(
+                TopicPattern::new("/sensors/*").unwrap(),
+                QueueOptions::default(),
+            )
+            .await
+            .unwrap();
+        for t in ["/odom", "/sensors/obstacle"] {
+            bus.publisher(&topic(t), "p")
+                .await
+                .unwrap()
+                .publish_json(&1)
+                .await
+                .unwrap();
+        }
+        assert_eq!(all.try_recv().unwrap().topic.as_str(), "/odom");
+        assert_eq!(all.try_recv().unwrap().topic.as_str(), "/sensors/obstacle");
+        assert_eq!(
+            sensors.try_recv().unwrap().topic.as_str(),
+            "/sensors/obstacle"
+        );
+        assert!(sensors.try_recv().is_none());
+    }
+
+    #[tokio::test]
+    async fn dropped_subscription_is_removed_from_the_router() {
+        let bus = Bus::in_process();
+        let sub = bus
+            .subscribe(topic("/x"), QueueOptions::default())
+            .await
+            .unwrap();
+        drop(sub);
+        assert!(bus.inner.router.routes.read().exact.is_empty());
+    }
+}

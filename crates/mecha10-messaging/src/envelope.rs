@@ -1,0 +1,288 @@
+//! The envelope every message travels in, and its wire format.
+//!
+//! On zenoh the payload is the sample's payload (so a large image can sit in shared memory
+//! untouched) and the rest of the envelope is the sample's attachment, in this layout:
+//!
+//! | bytes | field |
+//! |---|---|
+//! | 0 | format version, `1` |
+//! | 1 | encoding: `1` JSON, `2` raw bytes |
+//! | 2..10 | `seq`, u64 little-endian |
+//! | 10..18 | `timestamp_ns`, u64 little-endian, nanoseconds since the UNIX epoch |
+//! | 18.. | publisher name, UTF-8 |
+
+use std::borrow::Cow;
+use std::fmt;
+use std::sync::Arc;
+
+use serde::de::DeserializeOwned;
+
+use crate::error::{Error, Result};
+use crate::topic::TopicPath;
+
+/// How a payload's bytes are to be read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Encoding {
+    /// UTF-8 JSON text: what `mecha10 topics echo` shows, the default for typed messages.
+    Json,
+    /// Opaque bytes: images and other large binary data, never JSON number arrays.
+    Raw,
+}
+
+// The wire codes are only read and written by the zenoh transport.
+#[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+impl Encoding {
+    fn code(self) -> u8 {
+        match self {
+            Encoding::Json => 1,
+            Encoding::Raw => 2,
+        }
+    }
+
+    fn from_code(code: u8) -> Result<Self> {
+        match code {
+            1 => Ok(Encoding::Json),
+            2 => Ok(Encoding::Raw),
+            other => Err(Error::Envelope(format!("unknown encoding code {other}"))),
+        }
+    }
+}
+
+/// The bytes of a message.
+///
+/// Cloning is cheap: the bytes are shared, whether they live on the heap or in a zenoh buffer
+/// (which may be shared memory).
+#[derive(Clone)]
+pub struct Payload(PayloadBytes);
+
+#[derive(Clone)]
+enum PayloadBytes {
+    Heap(Arc<[u8]>),
+    #[cfg(feature = "zenoh")]
+    Zenoh(zenoh::bytes::ZBytes),
+}
+
+impl Payload {
+    /// The payload's bytes; borrowed where they are contiguous, which is almost always.
+    pub fn bytes(&self) -> Cow<'_, [u8]> {
+        match &self.0 {
+            PayloadBytes::Heap(b) => Cow::Borrowed(b),
+            #[cfg(feature = "zenoh")]
+            PayloadBytes::Zenoh(z) => z.to_bytes(),
+        }
+    }
+
+    /// Number of bytes.
+    pub fn len(&self) -> usize {
+        match &self.0 {
+            PayloadBytes::Heap(b) => b.len(),
+            #[cfg(feature = "zenoh")]
+            PayloadBytes::Zenoh(z) => z.len(),
+        }
+    }
+
+    /// Whether there are no bytes.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    #[cfg(feature = "zenoh")]
+    pub(crate) fn to_zbytes(&self) -> zenoh::bytes::ZBytes {
+        match &self.0 {
+            PayloadBytes::Heap(b) => zenoh::bytes::ZBytes::from(b.to_vec()),
+            PayloadBytes::Zenoh(z) => z.clone(),
+        }
+    }
+
+    #[cfg(feature = "zenoh")]
+    pub(crate) fn from_zbytes(z: zenoh::bytes::ZBytes) -> Self {
+        Self(PayloadBytes::Zenoh(z))
+    }
+}
+
+impl From<Vec<u8>> for Payload {
+    fn from(v: Vec<u8>) -> Self {
+        Self(PayloadBytes::Heap(Arc::from(v)))
+    }
+}
+
+impl From<&[u8]> for Payload {
+    fn from(v: &[u8]) -> Self {
+        Self(PayloadBytes::Heap(Arc::from(v)))
+    }
+}
+
+impl From<Arc<[u8]>> for Payload {
+    fn from(v: Arc<[u8]>) -> Self {
+        Self(PayloadBytes::Heap(v))
+    }
+}
+
+#[cfg(feature = "zenoh")]
+impl From<zenoh::bytes::ZBytes> for Payload {
+    fn from(z: zenoh::bytes::ZBytes) -> Self {
+        Self::from_zbytes(z)
+    }
+}
+
+impl fmt::Debug for Payload {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Payload({} bytes)", self.len())
+    }
+}
+
+/// One message on the bus with what is known of where it came from.
+#[derive(Debug, Clone)]
+pub struct Envelope {
+    /// The topic it was published on.
+    pub topic: TopicPath,
+    /// The name of the publishing node.
+    pub publisher: Arc<str>,
+    /// When it was published: nanoseconds since the UNIX epoch on the publisher's wall clock.
+    pub timestamp_ns: u64,
+    /// The publisher's sequence number on this topic, from 0, without gaps at the source: a
+    /// gap seen by a subscriber is a dropped message.
+    pub seq: u64,
+    /// How to read `payload`.
+    pub encoding: Encoding,
+    /// The message itself.
+    pub payload: Payload,
+}
+
+impl Envelope {
+    /// Decodes a JSON payload into `T`.
+    pub fn decode<T: DeserializeOwned>(&self) -> Result<T> {
+        if self.encoding != Encoding::Json {
+            return Err(Error::Envelope(format!(
+                "message on `{}` is {:?}, not JSON",
+                self.topic, self.encoding
+            )));
+        }
+        serde_json::from_slice(&self.payload.bytes()).map_err(|source| Error::Codec {
+            topic: self.topic.to_string(),
+            action: "decoded",
+            source,
+        })
+    }
+
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn encode_header(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(HEADER_FIXED + self.publisher.len());
+        out.push(WIRE_VERSION);
+        out.push(self.encoding.code());
+        out.extend_from_slice(&self.seq.to_le_bytes());
+        out.extend_from_slice(&self.timestamp_ns.to_le_bytes());
+        out.extend_from_slice(self.publisher.as_bytes());
+        out
+    }
+
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn decode_header(
+        topic: TopicPath,
+        header: &[u8],
+        payload: Payload,
+    ) -> Result<Envelope> {
+        if header.len() < HEADER_FIXED {
+            return Err(Error::Envelope(format!(
+                "header of {} bytes, expected at least {HEADER_FIXED}",
+                header.len()
+            )));
+        }
+        if header[0] != WIRE_VERSION {
+            return Err(Error::Envelope(format!(
+                "wire format version {}, this build reads version {WIRE_VERSION}",
+                header[0]
+            )));
+        }
+        let encoding = Encoding::from_code(header[1])?;
+        let word = |at: usize| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&header[at..at + 8]);
+            u64::from_le_bytes(b)
+        };
+        let publisher = std::str::from_utf8(&header[HEADER_FIXED..])
+            .map_err(|_| Error::Envelope("publisher name is not UTF-8".into()))?;
+        Ok(Envelope {
+            topic,
+            publisher: Arc::from(publisher),
+            timestamp_ns: word(10),
+            seq: word(2),
+            encoding,
+            payload,
+        })
+    }
+}
+
+#[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+const WIRE_VERSION: u8 = 1;
+#[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+const HEADER_FIXED: usize = 18;
+
+/// Nanoseconds since the UNIX epoch, now.
+pub fn wall_clock_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Envelope {
+        Envelope {
+            topic: TopicPath::new("/odom").unwrap(),
+            publisher: Arc::from("sim"),
+            timestamp_ns: 0x0102_0304_0506_0708,
+            seq: 42,
+            encoding: Encoding::Json,
+            payload: Payload::from(&b"{\"x\":1}"[..]),
+        }
+    }
+
+    #[test]
+    fn header_wire_format_is_pinned() {
+        let header = sample().encode_header();
+        assert_eq!(
+            header,
+            [
+                1, 1, 42, 0, 0, 0, 0, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, b's', b'i', b'm'
+            ]
+        );
+    }
+
+    #[test]
+    fn header_round_trips() {
+        let e = sample();
+        let back =
+            Envelope::decode_header(e.topic.clone(), &e.encode_header(), e.payload.clone())
+                .unwrap();
+        assert_eq!(back.seq, 42);
+        assert_eq!(back.timestamp_ns, e.timestamp_ns);
+        assert_eq!(&*back.publisher, "sim");
+        assert_eq!(back.encoding, Encoding::Json);
+        assert_eq!(back.decode::<serde_json::Value>().unwrap()["x"], 1);
+    }
+
+    #[test]
+    fn malformed_headers_are_errors_not_panics() {
+        let t = TopicPath::new("/x").unwrap();
+        let p = Payload::from(Vec::new());
+        assert!(Envelope::decode_header(t.clone(), &[1, 1, 0], p.clone()).is_err());
+        let mut h = sample().encode_header();
+        h[0] = 9;
+        assert!(Envelope::decode_header(t.clone(), &h, p.clone()).is_err());
+        h[0] = 1;
+        h[1] = 77;
+        assert!(Envelope::decode_header(t, &h, p).is_err());
+    }
+
+    #[test]
+    fn raw_payload_is_not_decoded_as_json() {
+        let mut e = sample();
+        e.encoding = Encoding::Raw;
+        assert!(e.decode::<serde_json::Value>().is_err());
+    }
+}

@@ -1,0 +1,35 @@
+//! Errors of the bus.
+
+/// What can go wrong on the bus.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A topic path or pattern is malformed.
+    #[error("invalid topic `{topic}`: {reason}")]
+    InvalidTopic {
+        /// The text given as a topic.
+        topic: String,
+        /// Why it is not a topic.
+        reason: String,
+    },
+    /// A message could not be encoded or decoded.
+    #[error("message on `{topic}` could not be {action}: {source}")]
+    Codec {
+        /// The topic of the message.
+        topic: String,
+        /// `encoded` or `decoded`.
+        action: &'static str,
+        /// What the codec said.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A message arrived in a form this build cannot read.
+    #[error("malformed envelope: {0}")]
+    Envelope(String),
+    /// The network transport failed.
+    #[error("transport: {0}")]
+    Transport(String),
+}
+
+/// `Result` with the bus's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,53 @@
+//! The Mecha10 bus: named topics carrying enveloped messages between nodes.
+//!
+//! A [`Bus`] is one per process. [`Bus::in_process`] reaches the nodes of this process only;
+//! [`Bus::connect`] (feature `zenoh`, on by default) also reaches other processes and machines
+//! over [zenoh](https://zenoh.io), embedded, with no broker to start. Every message travels in
+//! an [`Envelope`] (`publisher`, `timestamp_ns`, `seq`, payload); payloads are JSON for typed
+//! messages and raw bytes for images and other large data.
+//!
+//! Subscribers read from bounded queues: a slow subscriber never blocks a publisher; when its
+//! queue is full the oldest message is dropped and counted ([`Subscription::dropped`]).
+//!
+//! ```
+//! use mecha10_messaging::{Bus, QueueOptions, TopicPath};
+//!
+//! # #[tokio::main(flavor = "current_thread")]
+//! # async fn main() -> Result<(), mecha10_messaging::Error> {
+//! let bus = Bus::in_process();
+//! let topic = TopicPath::new("/chatter")?;
+//! let sub = bus.subscribe(topic.clone(), QueueOptions::default()).await?;
+//! let publisher = bus.publisher(&topic, "speaker").await?;
+//! publisher.publish_json(&"hello").await?;
+//! let message = sub.recv().await.expect("delivered");
+//! assert_eq!(message.decode::<String>()?, "hello");
+//! assert_eq!(message.seq, 0);
+//! # Ok(())
+//! # }
+//! ```
+#![warn(missing_docs, unreachable_pub)]
+
+mod bus;
+mod envelope;
+mod error;
+mod network;
+mod queue;
+mod topic;
+#[cfg(feature = "zenoh")]
+mod zenoh_link;
+
+pub use bus::{Bus, Publisher, Subscription};
+pub use envelope::{wall_clock_ns, Encoding, Envelope, Payload};
+pub use error::{Error, Result};
+pub use network::{env, NetworkConfig, NetworkMode};
+pub use queue::QueueOptions;
+pub use topic::{TopicPath, TopicPattern};
+
+#[cfg(feature = "zenoh")]
+impl Bus {
+    /// The zenoh session under this bus, for tools that need zenoh itself (routers,
+    /// benchmarks); `None` for an in-process bus.
+    pub fn zenoh_session(&self) -> Option<&zenoh::Session> {
+        self.link().map(|l| l.session())
+    }
+}

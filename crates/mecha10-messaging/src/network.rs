@@ -1,0 +1,102 @@
+//! How a process joins the network of other processes and machines.
+
+use serde::{Deserialize, Serialize};
+
+/// The `network` section of `mecha10.json`, and what the supervisor hands each node process.
+///
+/// On one machine nothing needs configuring: `mecha10 dev` runs a zenoh router on a loopback
+/// port and tells every node process to connect to it; peers then find each other through the
+/// router and talk directly. To join a robot and a laptop, list the other side in `connect`
+/// (e.g. `"tcp/192.168.1.20:7447"`) or open a port with `listen`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkConfig {
+    /// zenoh mode of this process: `peer` (default), `client` or `router`.
+    pub mode: NetworkMode,
+    /// Endpoints to connect to, e.g. `tcp/127.0.0.1:7447`.
+    pub connect: Vec<String>,
+    /// Endpoints to listen on, e.g. `tcp/0.0.0.0:7447`.
+    pub listen: Vec<String>,
+    /// Whether to find peers by UDP multicast on the local network. Off by default: it is
+    /// often blocked, and it makes robots on one LAN join each other's networks unasked.
+    pub multicast_scouting: bool,
+    /// Whether large messages between processes of one machine go through shared memory.
+    pub shared_memory: bool,
+    /// Size in bytes of the shared-memory pool used for large messages.
+    pub shared_memory_pool_bytes: usize,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        Self {
+            mode: NetworkMode::Peer,
+            connect: Vec::new(),
+            listen: Vec::new(),
+            multicast_scouting: false,
+            shared_memory: true,
+            shared_memory_pool_bytes: 64 * 1024 * 1024,
+        }
+    }
+}
+
+/// The role of a process in the zenoh network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum NetworkMode {
+    /// Talks to other peers directly; the default.
+    #[default]
+    Peer,
+    /// Talks only through the router it connects to.
+    Client,
+    /// Routes for others.
+    Router,
+}
+
+impl NetworkMode {
+    /// The name zenoh's configuration uses.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            NetworkMode::Peer => "peer",
+            NetworkMode::Client => "client",
+            NetworkMode::Router => "router",
+        }
+    }
+}
+
+/// Environment variables through which a supervisor tells a node process how to join.
+pub mod env {
+    /// Comma-separated endpoints to connect to.
+    pub const CONNECT: &str = "MECHA10_ZENOH_CONNECT";
+    /// Comma-separated endpoints to listen on.
+    pub const LISTEN: &str = "MECHA10_ZENOH_LISTEN";
+    /// `peer`, `client` or `router`.
+    pub const MODE: &str = "MECHA10_ZENOH_MODE";
+}
+
+impl NetworkConfig {
+    /// A node process's configuration: from the environment a supervisor set, else defaults.
+    pub fn from_env() -> Self {
+        let mut config = Self::default();
+        let list = |v: String| -> Vec<String> {
+            v.split(',')
+                .map(str::trim)
+                .filter(|s| !s.is_empty())
+                .map(String::from)
+                .collect()
+        };
+        if let Ok(v) = std::env::var(env::CONNECT) {
+            config.connect = list(v);
+        }
+        if let Ok(v) = std::env::var(env::LISTEN) {
+            config.listen = list(v);
+        }
+        if let Ok(v) = std::env::var(env::MODE) {
+            config.mode = match v.as_str() {
+                "client" => NetworkMode::Client,
+                "router" => NetworkMode::Router,
+                _ => NetworkMode::Peer,
+            };
+        }
+        config
+    }
+}

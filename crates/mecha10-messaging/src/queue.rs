@@ -1,0 +1,151 @@
+//! The bounded queue between the bus and one subscriber.
+//!
+//! A robot would rather act on fresh data than on a backlog, and a slow subscriber must never
+//! hold a publisher back, so a full queue drops its *oldest* message and counts the drop.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+
+use parking_lot::Mutex;
+use tokio::sync::Notify;
+
+/// What a subscriber's queue does when a message arrives and the queue is full.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QueueOptions {
+    /// How many messages wait at most; at least 1.
+    pub capacity: usize,
+}
+
+impl Default for QueueOptions {
+    fn default() -> Self {
+        Self { capacity: 64 }
+    }
+}
+
+impl QueueOptions {
+    /// Keep only the newest message: the right queue for state such as odometry.
+    pub fn latest() -> Self {
+        Self { capacity: 1 }
+    }
+}
+
+pub(crate) struct BoundedQueue<T> {
+    items: Mutex<VecDeque<T>>,
+    capacity: usize,
+    dropped: AtomicU64,
+    closed: AtomicBool,
+    ready: Notify,
+}
+
+impl<T> BoundedQueue<T> {
+    pub(crate) fn new(options: QueueOptions) -> Arc<Self> {
+        let capacity = options.capacity.max(1);
+        Arc::new(Self {
+            items: Mutex::new(VecDeque::with_capacity(capacity.min(1024))),
+            capacity,
+            dropped: AtomicU64::new(0),
+            closed: AtomicBool::new(false),
+            ready: Notify::new(),
+        })
+    }
+
+    /// Adds `item`, dropping the oldest one if full. Returns whether one was dropped.
+    pub(crate) fn push(&self, item: T) -> bool {
+        let dropped = {
+            let mut items = self.items.lock();
+            let dropped = if items.len() >= self.capacity {
+                items.pop_front();
+                true
+            } else {
+                false
+            };
+            items.push_back(item);
+            dropped
+        };
+        if dropped {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+        self.ready.notify_one();
+        dropped
+    }
+
+    pub(crate) fn try_pop(&self) -> Option<T> {
+        self.items.lock().pop_front()
+    }
+
+    /// The newest item, discarding everything older.
+    pub(crate) fn pop_latest(&self) -> Option<T> {
+        let mut items = self.items.lock();
+        let latest = items.pop_back();
+        items.clear();
+        latest
+    }
+
+    /// Waits for an item; `None` once the queue is closed and empty.
+    pub(crate) async fn pop(&self) -> Option<T> {
+        loop {
+            let notified = self.ready.notified();
+            if let Some(item) = self.try_pop() {
+                return Some(item);
+            }
+            if self.closed.load(Ordering::Acquire) {
+                return None;
+            }
+            notified.await;
+        }
+    }
+
+    pub(crate) fn close(&self) {
+        self.closed.store(true, Ordering::Release);
+        self.ready.notify_waiters();
+        self.ready.notify_one();
+    }
+
+    pub(crate) fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.items.lock().len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn full_queue_drops_the_oldest_and_counts_it() {
+        let q = BoundedQueue::new(QueueOptions { capacity: 2 });
+        assert!(!q.push(1));
+        assert!(!q.push(2));
+        assert!(q.push(3));
+        assert_eq!(q.dropped(), 1);
+        assert_eq!(q.try_pop(), Some(2));
+        assert_eq!(q.try_pop(), Some(3));
+        assert_eq!(q.try_pop(), None);
+    }
+
+    #[test]
+    fn pop_latest_discards_older_items() {
+        let q = BoundedQueue::new(QueueOptions { capacity: 8 });
+        for i in 0..5 {
+            q.push(i);
+        }
+        assert_eq!(q.pop_latest(), Some(4));
+        assert_eq!(q.len(), 0);
+    }
+
+    #[tokio::test]
+    async fn pop_waits_for_a_push_and_ends_on_close() {
+        let q = BoundedQueue::new(QueueOptions::default());
+        let q2 = q.clone();
+        let task = tokio::spawn(async move { (q2.pop().await, q2.pop().await) });
+        tokio::task::yield_now().await;
+        q.push(7);
+        tokio::task::yield_now().await;
+        q.close();
+        assert_eq!(task.await.unwrap(), (Some(7), None));
+    }
+}

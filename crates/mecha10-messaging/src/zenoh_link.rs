@@ -1,0 +1,123 @@
+//! The zenoh side of the bus.
+
+use std::sync::Arc;
+
+use zenoh::qos::CongestionControl;
+use zenoh::sample::Locality;
+use zenoh::Wait;
+
+use crate::envelope::{Envelope, Payload};
+use crate::error::{Error, Result};
+use crate::network::NetworkConfig;
+use crate::queue::BoundedQueue;
+use crate::topic::{TopicPath, TopicPattern};
+
+pub(crate) struct ZenohLink {
+    session: zenoh::Session,
+}
+
+fn transport(e: impl std::fmt::Display) -> Error {
+    Error::Transport(e.to_string())
+}
+
+impl ZenohLink {
+    pub(crate) async fn open(network: &NetworkConfig) -> Result<Self> {
+        let config = zenoh_config(network)?;
+        let session = zenoh::open(config).await.map_err(transport)?;
+        Ok(Self { session })
+    }
+
+    pub(crate) async fn declare_publisher(
+        &self,
+        topic: &TopicPath,
+    ) -> Result<zenoh::pubsub::Publisher<'static>> {
+        self.session
+            .declare_publisher(topic.key_expr())
+            .allowed_destination(Locality::Remote)
+            // A slow peer must never stall a publisher: zenoh drops instead, and the
+            // subscriber sees the gap in `seq`.
+            .congestion_control(CongestionControl::Drop)
+            .express(true)
+            .await
+            .map_err(transport)
+    }
+
+    pub(crate) async fn declare_subscriber(
+        &self,
+        pattern: &TopicPattern,
+        queue: Arc<BoundedQueue<Envelope>>,
+    ) -> Result<zenoh::pubsub::Subscriber<()>> {
+        let exact = pattern.exact();
+        self.session
+            .declare_subscriber(pattern.key_expr())
+            .allowed_origin(Locality::Remote)
+            .callback(move |sample| {
+                let topic = match &exact {
+                    Some(t) => t.clone(),
+                    None => match TopicPath::from_key_expr(sample.key_expr().as_str()) {
+                        Some(t) => t,
+                        None => return,
+                    },
+                };
+                let Some(header) = sample.attachment() else {
+                    tracing::debug!(%topic, "sample without a Mecha10 envelope ignored");
+                    return;
+                };
+                let header = header.to_bytes();
+                let payload = Payload::from_zbytes(sample.payload().clone());
+                match Envelope::decode_header(topic, &header, payload) {
+                    Ok(envelope) => {
+                        queue.push(envelope);
+                    }
+                    Err(e) => tracing::warn!("dropped a message: {e}"),
+                }
+            })
+            .await
+            .map_err(transport)
+    }
+
+    pub(crate) async fn close(&self) {
+        if let Err(e) = self.session.close().await {
+            tracing::debug!("closing the zenoh session: {e}");
+        }
+    }
+
+    pub(crate) fn session(&self) -> &zenoh::Session {
+        &self.session
+    }
+}
+
+pub(crate) async fn put(publisher: &zenoh::pubsub::Publisher<'static>, e: &Envelope) -> Result<()> {
+    // `wait` rather than `.await`: with congestion control `Drop` a put never blocks, and the
+    // synchronous path saves a future per message.
+    publisher
+        .put(e.payload.to_zbytes())
+        .attachment(e.encode_header())
+        .wait()
+        .map_err(transport)
+}
+
+fn zenoh_config(network: &NetworkConfig) -> Result<zenoh::Config> {
+    let mut config = zenoh::Config::default();
+    let mut set = |key: &str, value: serde_json::Value| {
+        config
+            .insert_json5(key, &value.to_string())
+            .map_err(|e| Error::Transport(format!("zenoh configuration `{key}`: {e}")))
+    };
+    set("mode", network.mode.as_str().into())?;
+    set("connect/endpoints", serde_json::json!(network.connect))?;
+    set("listen/endpoints", serde_json::json!(network.listen))?;
+    set(
+        "scouting/multicast/enabled",
+        network.multicast_scouting.into(),
+    )?;
+    set(
+        "transport/shared_memory/enabled",
+        network.shared_memory.into(),
+    )?;
+    set(
+        "transport/shared_memory/transport_optimization/pool_size",
+        network.shared_memory_pool_bytes.into(),
+    )?;
+    Ok(config)
+}

@@ -1,0 +1,18 @@
+//! The framework's own nodes, each a module, and the table that names them.
+//!
+//! | node | does |
+//! |---|---|
+//! | `@mecha10/speaker` | publishes `"<message_prefix> #<n>"` every `interval_secs` |
+//! | `@mecha10/listener` | logs every message it hears |
+//!
+//! ```
+//! let speaker = mecha10_nodes::framework_node("speaker").expect("shipped");
+//! assert_eq!(speaker.qualified_name(), "@mecha10/speaker");
+//! ```
+#![warn(missing_docs, unreachable_pub)]
+
+pub mod listener;
+mod registry;
+pub mod speaker;
+
+pub use registry::{framework_node, framework_nodes, FrameworkNode};

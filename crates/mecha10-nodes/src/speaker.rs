@@ -1,0 +1,108 @@
+//! `@mecha10/speaker`: says `"<message_prefix> #<n>"` every `interval_secs`.
+
+use mecha10_core::messages::{topics, Chatter};
+use mecha10_core::prelude::*;
+
+/// Config of the speaker.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpeakerConfig {
+    /// Seconds between messages; default 2.
+    pub interval_secs: f64,
+    /// Text before the count; default `Hello from speaker`.
+    pub message_prefix: String,
+    /// `publishes: [{ "output": ... }]`; default `/chatter`.
+    pub topics: TopicsConfig,
+}
+
+impl Default for SpeakerConfig {
+    fn default() -> Self {
+        Self {
+            interval_secs: 2.0,
+            message_prefix: "Hello from speaker".to_string(),
+            topics: TopicsConfig::new(&[("output", topics::CHATTER)], &[]),
+        }
+    }
+}
+
+/// Publishes a numbered greeting on `output` at a fixed interval.
+#[derive(Debug, Node)]
+#[node(name = "speaker")]
+pub struct Speaker {
+    config: SpeakerConfig,
+}
+
+#[async_trait]
+impl NodeImpl for Speaker {
+    type Config = SpeakerConfig;
+
+    async fn init(config: Self::Config) -> Result<Self> {
+        if !(config.interval_secs.is_finite() && config.interval_secs > 0.0) {
+            anyhow::bail!(
+                "speaker: `interval_secs` must be a positive number of seconds, got {}",
+                config.interval_secs
+            );
+        }
+        Ok(Self { config })
+    }
+
+    async fn run(self, ctx: Context) -> Result<()> {
+        let interval = Duration::from_secs_f64(self.config.interval_secs);
+        let mut next = ctx.now();
+        for count in 1u64.. {
+            let message = format!("{} #{count}", self.config.message_prefix);
+            tracing::info!("saying: {message}");
+            ctx.publish("output", Chatter { message, count }).await?;
+            next += interval;
+            ctx.clock().sleep_until(next).await;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mecha10_core::messaging::Bus;
+
+    #[tokio::test]
+    async fn speaks_at_its_interval_on_the_simulated_clock() {
+        let bus = Bus::in_process();
+        let clock = Clock::simulated();
+        let observer = Context::builder("observer").bus(bus.clone()).build().await.unwrap();
+        let mut heard = observer.subscribe::<Chatter>(topics::CHATTER).await.unwrap();
+        let ctx = Context::builder("speaker")
+            .bus(bus)
+            .clock(clock.clone())
+            .topics(SpeakerConfig::default().topics)
+            .build()
+            .await
+            .unwrap();
+        let speaker = Speaker::init(SpeakerConfig {
+            interval_secs: 2.0,
+            message_prefix: "Hi".into(),
+            ..Default::default()
+        })
+        .await
+        .unwrap();
+        let task = tokio::spawn(speaker.run(ctx));
+        let first = heard.recv().await.unwrap().unwrap();
+        assert_eq!(first.message, "Hi #1");
+        assert!(heard.try_recv().is_none(), "no second message before time moves");
+        clock.advance(Duration::from_secs(2));
+        let second = heard.recv().await.unwrap().unwrap();
+        assert_eq!((second.message.as_str(), second.count), ("Hi #2", 2));
+        task.abort();
+    }
+
+    #[tokio::test]
+    async fn rejects_a_non_positive_interval() {
+        let err = Speaker::init(SpeakerConfig {
+            interval_secs: 0.0,
+            ..Default::default()
+        })
+        .await
+        .unwrap_err();
+        assert!(err.to_string().contains("interval_secs"));
+    }
+}
