@@ -1,0 +1,180 @@
+//! Batch results: distance, collisions, arena coverage and the path, gathered step by step
+//! by a [`Recorder`] and summed up in a [`Report`].
+
+use serde::{Deserialize, Serialize};
+
+use crate::world::{Pose2, World};
+
+/// The summary of a batch run, as `mecha10 sim run --headless` writes it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Simulated seconds run.
+    pub sim_seconds: f64,
+    /// Wall-clock seconds the run took (measured by the caller).
+    pub wall_seconds: f64,
+    /// `sim_seconds / wall_seconds` (0 when `wall_seconds` is 0).
+    pub real_time_factor: f64,
+    /// Physics steps taken.
+    pub ticks: u64,
+    /// Physics steps per simulated second.
+    pub physics_hz: f64,
+    /// Collisions: starts of contact with a wall or object.
+    pub collisions: u64,
+    /// Path length driven, m.
+    pub distance_m: f64,
+    /// Where the robot started.
+    pub start_pose: Pose2,
+    /// Where it ended.
+    pub final_pose: Pose2,
+    /// Fraction of the arena's grid cells the footprint has covered, 0–1.
+    pub coverage: f64,
+    /// Side of a coverage cell, m.
+    pub coverage_cell_m: f64,
+    /// The world's noise seed.
+    pub seed: u64,
+}
+
+/// Default side of a coverage cell, m.
+pub const DEFAULT_COVERAGE_CELL: f64 = 0.25;
+
+/// Gathers distance, coverage and the path of a run; call [`Recorder::record`] after every
+/// [`World::step`].
+#[derive(Debug, Clone)]
+pub struct Recorder {
+    cell: f64,
+    origin: (f64, f64),
+    columns: usize,
+    rows: usize,
+    visited: Vec<bool>,
+    visited_count: usize,
+    distance: f64,
+    start: Pose2,
+    last: Pose2,
+    last_marked: Option<Pose2>,
+    path: Vec<(f64, f64)>,
+}
+
+/// A new path point is kept once the robot has moved this far from the last one, m.
+const PATH_SPACING: f64 = 0.02;
+
+impl Recorder {
+    /// A recorder with the default 0.25 m coverage grid, starting at the world's current pose.
+    pub fn new(world: &World) -> Recorder {
+        Recorder::with_cell_size(world, DEFAULT_COVERAGE_CELL)
+    }
+
+    /// A recorder with coverage cells `cell` metres on a side.
+    pub fn with_cell_size(world: &World, cell: f64) -> Recorder {
+        let cell = if cell.is_finite() && cell > 0.0 {
+            cell
+        } else {
+            DEFAULT_COVERAGE_CELL
+        };
+        let (hx, hy) = world.environment().half_extents();
+        let columns = ((2.0 * hx / cell).round() as usize).max(1);
+        let rows = ((2.0 * hy / cell).round() as usize).max(1);
+        let start = world.pose();
+        let mut recorder = Recorder {
+            cell,
+            origin: (-hx, -hy),
+            columns,
+            rows,
+            visited: vec![false; columns * rows],
+            visited_count: 0,
+            distance: 0.0,
+            start,
+            last: start,
+            last_marked: None,
+            path: vec![(start.x, start.y)],
+        };
+        recorder.mark(world);
+        recorder
+    }
+
+    /// Takes in the world after a step.
+    pub fn record(&mut self, world: &World) {
+        let pose = world.pose();
+        self.distance += pose.distance_to(&self.last);
+        self.last = pose;
+        if let Some(&(x, y)) = self.path.last() {
+            if (pose.x - x).hypot(pose.y - y) >= PATH_SPACING {
+                self.path.push((pose.x, pose.y));
+            }
+        }
+        let moved = self.last_marked.is_none_or(|m| {
+            m.distance_to(&pose) > self.cell / 4.0 || (m.theta - pose.theta).abs() > 0.2
+        });
+        if moved {
+            self.mark(world);
+        }
+    }
+
+    /// Marks the cells under the footprint, sampled at half a cell or finer.
+    fn mark(&mut self, world: &World) {
+        let pose = world.pose();
+        self.last_marked = Some(pose);
+        let (length, width) = world.model().footprint();
+        let steps = |extent: f64| ((extent / (self.cell / 2.0)).ceil() as usize).max(1);
+        let (nl, nw) = (steps(length), steps(width));
+        for i in 0..=nl {
+            for j in 0..=nw {
+                let forward = -length / 2.0 + length * i as f64 / nl as f64;
+                let left = -width / 2.0 + width * j as f64 / nw as f64;
+                let (x, y) = pose.transform(forward, left);
+                let cx = ((x - self.origin.0) / self.cell).floor();
+                let cy = ((y - self.origin.1) / self.cell).floor();
+                if cx < 0.0 || cy < 0.0 || cx >= self.columns as f64 || cy >= self.rows as f64 {
+                    continue;
+                }
+                let index = cy as usize * self.columns + cx as usize;
+                if !self.visited[index] {
+                    self.visited[index] = true;
+                    self.visited_count += 1;
+                }
+            }
+        }
+    }
+
+    /// Path length so far, m.
+    pub fn distance_m(&self) -> f64 {
+        self.distance
+    }
+
+    /// Fraction of the arena's cells covered so far.
+    pub fn coverage(&self) -> f64 {
+        self.visited_count as f64 / self.visited.len() as f64
+    }
+
+    /// The path: world points at least 2 cm apart, from the start pose on.
+    pub fn path(&self) -> &[(f64, f64)] {
+        &self.path
+    }
+
+    /// Where the run started.
+    pub fn start_pose(&self) -> Pose2 {
+        self.start
+    }
+
+    /// The summary, given the wall-clock seconds the caller measured.
+    pub fn report(&self, world: &World, wall_seconds: f64) -> Report {
+        let sim_seconds = world.time();
+        Report {
+            sim_seconds,
+            wall_seconds,
+            real_time_factor: if wall_seconds > 0.0 {
+                sim_seconds / wall_seconds
+            } else {
+                0.0
+            },
+            ticks: world.tick(),
+            physics_hz: world.config().physics_hz,
+            collisions: world.collisions(),
+            distance_m: self.distance,
+            start_pose: self.start,
+            final_pose: world.pose(),
+            coverage: self.coverage(),
+            coverage_cell_m: self.cell,
+            seed: world.config().seed,
+        }
+    }
+}

@@ -1,0 +1,224 @@
+//! The arena as planar solids with heights: what the physics world, the camera and the
+//! trajectory picture all draw from.
+
+use crate::color::Color;
+use crate::environment::{file_to_world, file_yaw_to_heading, Environment, ObjectKind};
+
+/// A solid's outline on the floor plane (world coordinates).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Outline {
+    /// A rectangle centred on `center`, `half` extents along its own axes, turned by `yaw`.
+    Rect {
+        center: (f64, f64),
+        half: (f64, f64),
+        yaw: f64,
+    },
+    /// A circle.
+    Circle { center: (f64, f64), radius: f64 },
+}
+
+/// An upright prism: an outline extruded from `bottom` to `top` metres above the floor.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Solid {
+    pub(crate) outline: Outline,
+    pub(crate) bottom: f64,
+    pub(crate) top: f64,
+    pub(crate) color: Color,
+}
+
+/// Where a ray enters and leaves a solid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RayHit {
+    /// Ray parameter at entry (distance when the direction is a unit vector).
+    pub(crate) enter: f64,
+    /// Ray parameter at exit.
+    pub(crate) exit: f64,
+    /// Outward unit normal of the face entered.
+    pub(crate) normal: (f64, f64),
+}
+
+impl Solid {
+    /// Where the ray `origin + t·dir` (t ≥ 0) crosses this solid's outline, if it enters it
+    /// ahead of the origin. A ray starting inside reports no hit.
+    pub(crate) fn intersect(&self, origin: (f64, f64), dir: (f64, f64)) -> Option<RayHit> {
+        match self.outline {
+            Outline::Rect { center, half, yaw } => {
+                let (s, c) = yaw.sin_cos();
+                let (ox, oy) = (origin.0 - center.0, origin.1 - center.1);
+                // Into the rectangle's own axes.
+                let lo = (c * ox + s * oy, -s * ox + c * oy);
+                let ld = (c * dir.0 + s * dir.1, -s * dir.0 + c * dir.1);
+                let mut enter = f64::NEG_INFINITY;
+                let mut exit = f64::INFINITY;
+                let mut normal_local = (0.0, 0.0);
+                for axis in 0..2 {
+                    let (o, d, h) = if axis == 0 {
+                        (lo.0, ld.0, half.0)
+                    } else {
+                        (lo.1, ld.1, half.1)
+                    };
+                    if d.abs() < 1e-12 {
+                        if o.abs() > h {
+                            return None;
+                        }
+                        continue;
+                    }
+                    let (t0, t1) = ((-h - o) / d, (h - o) / d);
+                    let (near, far, sign) = if t0 < t1 {
+                        (t0, t1, -1.0)
+                    } else {
+                        (t1, t0, 1.0)
+                    };
+                    if near > enter {
+                        enter = near;
+                        normal_local = if axis == 0 { (sign, 0.0) } else { (0.0, sign) };
+                    }
+                    exit = exit.min(far);
+                }
+                if enter > exit || enter < 0.0 {
+                    return None;
+                }
+                let normal = (
+                    c * normal_local.0 - s * normal_local.1,
+                    s * normal_local.0 + c * normal_local.1,
+                );
+                Some(RayHit {
+                    enter,
+                    exit,
+                    normal,
+                })
+            }
+            Outline::Circle { center, radius } => {
+                let (ox, oy) = (origin.0 - center.0, origin.1 - center.1);
+                let a = dir.0 * dir.0 + dir.1 * dir.1;
+                let b = ox * dir.0 + oy * dir.1;
+                let c = ox * ox + oy * oy - radius * radius;
+                let disc = b * b - a * c;
+                if disc < 0.0 || a == 0.0 {
+                    return None;
+                }
+                let root = disc.sqrt();
+                let enter = (-b - root) / a;
+                let exit = (-b + root) / a;
+                if enter < 0.0 {
+                    return None;
+                }
+                let hx = ox + enter * dir.0;
+                let hy = oy + enter * dir.1;
+                let len = (hx * hx + hy * hy).sqrt().max(1e-12);
+                Some(RayHit {
+                    enter,
+                    exit,
+                    normal: (hx / len, hy / len),
+                })
+            }
+        }
+    }
+
+    /// Whether the world point is inside the outline.
+    pub(crate) fn contains(&self, p: (f64, f64)) -> bool {
+        match self.outline {
+            Outline::Rect { center, half, yaw } => {
+                let (s, c) = yaw.sin_cos();
+                let (dx, dy) = (p.0 - center.0, p.1 - center.1);
+                (c * dx + s * dy).abs() <= half.0 && (-s * dx + c * dy).abs() <= half.1
+            }
+            Outline::Circle { center, radius } => {
+                let (dx, dy) = (p.0 - center.0, p.1 - center.1);
+                dx * dx + dy * dy <= radius * radius
+            }
+        }
+    }
+}
+
+/// The solids of an environment: four walls first, then the objects in file order.
+pub(crate) fn solids(env: &Environment) -> Vec<Solid> {
+    let (hx, hy) = env.half_extents();
+    let t = env.dimensions.wall_thickness;
+    let h = env.dimensions.arena_height;
+    let wall = |center: (f64, f64), half: (f64, f64)| Solid {
+        outline: Outline::Rect {
+            center,
+            half,
+            yaw: 0.0,
+        },
+        bottom: 0.0,
+        top: h,
+        color: env.appearance.wall_color,
+    };
+    let mut out = vec![
+        wall((hx + t / 2.0, 0.0), (t / 2.0, hy + t)),
+        wall((-hx - t / 2.0, 0.0), (t / 2.0, hy + t)),
+        wall((0.0, hy + t / 2.0), (hx + t, t / 2.0)),
+        wall((0.0, -hy - t / 2.0), (hx + t, t / 2.0)),
+    ];
+    for object in &env.objects {
+        let center = file_to_world(object.position);
+        let [sx, sy, sz] = object.scale;
+        let bottom = (object.position[1] - sy / 2.0).max(0.0);
+        let top = object.position[1] + sy / 2.0;
+        let outline = match object.kind {
+            ObjectKind::Box => Outline::Rect {
+                center,
+                half: (sx / 2.0, sz / 2.0),
+                yaw: file_yaw_to_heading(object.rotation),
+            },
+            ObjectKind::Cylinder => Outline::Circle {
+                center,
+                radius: sx.max(sz) / 2.0,
+            },
+        };
+        out.push(Solid {
+            outline,
+            bottom,
+            top,
+            color: object.properties.color,
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn solid(outline: Outline) -> Solid {
+        Solid {
+            outline,
+            bottom: 0.0,
+            top: 1.0,
+            color: Color::rgb(0, 0, 0),
+        }
+    }
+
+    #[test]
+    fn ray_enters_a_turned_box_through_the_facing_side() {
+        let b = solid(Outline::Rect {
+            center: (3.0, 0.0),
+            half: (0.5, 1.0),
+            yaw: std::f64::consts::FRAC_PI_2,
+        });
+        // Turned a quarter, its long side lies along x: the near face is at x = 2.
+        let hit = b.intersect((0.0, 0.0), (1.0, 0.0)).unwrap();
+        assert!((hit.enter - 2.0).abs() < 1e-9, "{hit:?}");
+        assert!((hit.exit - 4.0).abs() < 1e-9);
+        assert!((hit.normal.0 + 1.0).abs() < 1e-9 && hit.normal.1.abs() < 1e-9);
+        assert!(b.intersect((0.0, 0.0), (-1.0, 0.0)).is_none());
+        assert!(b.contains((3.9, 0.4)) && !b.contains((3.0, 0.6)));
+    }
+
+    #[test]
+    fn ray_meets_a_circle_at_its_near_edge() {
+        let c = solid(Outline::Circle {
+            center: (0.0, 5.0),
+            radius: 1.0,
+        });
+        let hit = c.intersect((0.0, 0.0), (0.0, 2.0)).unwrap();
+        assert!(
+            (hit.enter - 2.0).abs() < 1e-9,
+            "parameter scales with |dir|"
+        );
+        assert!((hit.normal.1 + 1.0).abs() < 1e-9);
+        assert!(c.intersect((2.0, 0.0), (0.0, 1.0)).is_none());
+    }
+}

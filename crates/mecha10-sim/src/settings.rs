@@ -1,0 +1,109 @@
+//! [`SimulationSettings`]: one environment's section of `configs/simulation/config.json`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::world::WorldConfig;
+
+/// One section (`dev` or `production`) of `configs/simulation/config.json`.
+///
+/// ```
+/// let settings: mecha10_sim::SimulationSettings = serde_json::from_str(r#"{
+///     "model": "@mecha10/simulation-models/rover",
+///     "environment": "@mecha10/simulation-environments/basic_arena",
+///     "godot": { "headless": false, "viewport_width": 320, "viewport_height": 320 }
+/// }"#)?;
+/// assert_eq!(settings.world_config().physics_hz, 100.0);
+/// # Ok::<(), serde_json::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSettings {
+    /// Built-in model, such as `@mecha10/simulation-models/rover`.
+    #[serde(default = "default_model")]
+    pub model: String,
+    /// Built-in environment, such as `@mecha10/simulation-environments/basic_arena`.
+    #[serde(default = "default_environment")]
+    pub environment: String,
+    /// A local `model.json` merged over the model, relative to the project; when absent the
+    /// `simulation.model_config` of `mecha10.json` applies.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_config: Option<String>,
+    /// A local `environment.json` merged over the environment, relative to the project.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment_config: Option<String>,
+    /// Physics steps per simulated second.
+    #[serde(default = "default_physics_hz")]
+    pub physics_rate_hz: f64,
+    /// Noise seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// Index of the spawn point to start at.
+    #[serde(default)]
+    pub spawn_point: usize,
+    /// Simulated seconds per wall-clock second when running live; 0 runs as fast as it can.
+    #[serde(default = "default_speed")]
+    pub speed: f64,
+    /// Settings for the Godot simulator the README describes: accepted so existing files
+    /// load, and not used, because the simulator is built in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub godot: Option<GodotSettings>,
+}
+
+/// The README's `godot` block; see [`SimulationSettings::godot`].
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GodotSettings {
+    /// Whether Godot would show a window.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub headless: Option<bool>,
+    /// Godot's viewport width, pixels (the camera's resolution comes from the model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viewport_width: Option<u32>,
+    /// Godot's viewport height, pixels.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viewport_height: Option<u32>,
+}
+
+fn default_model() -> String {
+    "@mecha10/simulation-models/rover".to_owned()
+}
+
+fn default_environment() -> String {
+    "@mecha10/simulation-environments/basic_arena".to_owned()
+}
+
+fn default_physics_hz() -> f64 {
+    100.0
+}
+
+fn default_speed() -> f64 {
+    1.0
+}
+
+impl Default for SimulationSettings {
+    fn default() -> Self {
+        SimulationSettings {
+            model: default_model(),
+            environment: default_environment(),
+            model_config: None,
+            environment_config: None,
+            physics_rate_hz: default_physics_hz(),
+            seed: 0,
+            spawn_point: 0,
+            speed: default_speed(),
+            godot: None,
+        }
+    }
+}
+
+impl SimulationSettings {
+    /// The world settings these name.
+    pub fn world_config(&self) -> WorldConfig {
+        WorldConfig {
+            physics_hz: self.physics_rate_hz,
+            seed: self.seed,
+            spawn_point: self.spawn_point,
+            ..WorldConfig::default()
+        }
+    }
+}
