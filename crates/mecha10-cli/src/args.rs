@@ -1,0 +1,94 @@
+//! The command line's shape.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Mecha10: build robots in Rust.
+#[derive(Debug, Parser)]
+#[command(name = "mecha10", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub(crate) enum Command {
+    /// Create a new robot project.
+    Init(InitArgs),
+    /// Run the project's nodes for development: build custom nodes, start every node of the
+    /// mode as its own process, restart crashed ones, stop all on Ctrl-C.
+    Dev(RunArgs),
+    /// Run the robot: like `dev` but with release builds and no development extras.
+    Run(RunArgs),
+    /// Build the project's custom nodes and check every config.
+    Build(BuildArgs),
+    /// Show a node's log (`logs/<node>.log`).
+    Logs(LogsArgs),
+    /// Run or list single nodes.
+    #[command(subcommand)]
+    Node(NodeCommand),
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct InitArgs {
+    /// Directory to create; its last component is the project's name.
+    pub(crate) name: PathBuf,
+    /// Write into a directory that is not empty (existing files are kept unless they are
+    /// files the template writes).
+    #[arg(long)]
+    pub(crate) force: bool,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct RunArgs {
+    /// Lifecycle mode to start (default: `lifecycle.default_mode`).
+    #[arg(long, short)]
+    pub(crate) mode: Option<String>,
+    /// Stop after this many seconds (for scripts and tests).
+    #[arg(long = "for", value_name = "SECONDS")]
+    pub(crate) run_for: Option<f64>,
+    /// Never start the interactive dashboard, even on a terminal.
+    #[arg(long)]
+    pub(crate) headless: bool,
+    /// The project directory (default: the nearest directory with a mecha10.json).
+    #[arg(long, value_name = "DIR")]
+    pub(crate) project: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct BuildArgs {
+    /// Build custom nodes without optimisations (faster to build, slower to run).
+    #[arg(long)]
+    pub(crate) debug: bool,
+    /// The project directory.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) project: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct LogsArgs {
+    /// The node, e.g. `speaker` or `@mecha10/speaker`.
+    pub(crate) node: String,
+    /// Keep printing lines as they are written.
+    #[arg(long, short)]
+    pub(crate) follow: bool,
+    /// Show only the last N lines.
+    #[arg(long, short = 'n', value_name = "N")]
+    pub(crate) lines: Option<usize>,
+    /// The project directory.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) project: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+pub(crate) enum NodeCommand {
+    /// Run one framework node in this process, configured from the project here
+    /// (this is what `mecha10 dev` starts for each framework node).
+    Run {
+        /// The node, e.g. `@mecha10/speaker`.
+        node: String,
+    },
+    /// List the framework nodes.
+    List,
+}

@@ -1,0 +1,184 @@
+//! `mecha10 dev`, `mecha10 run`, `mecha10 build` and `mecha10 node list`.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use mecha10_core::config::Environment;
+use mecha10_runtime::{
+    build_node_host, plan_mode, supervise, Launchers, Project, RunPlan, SupervisorEvent,
+    SupervisorOptions,
+};
+use tokio::sync::mpsc;
+
+use crate::args::{BuildArgs, RunArgs};
+use crate::report::UsageError;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Flavor {
+    Dev,
+    Robot,
+}
+
+pub(crate) fn run_dev(args: RunArgs) -> anyhow::Result<()> {
+    run_mode(args, Flavor::Dev)
+}
+
+pub(crate) fn run_robot(args: RunArgs) -> anyhow::Result<()> {
+    run_mode(args, Flavor::Robot)
+}
+
+pub(crate) fn load_project(dir: Option<PathBuf>) -> anyhow::Result<Project> {
+    let start = match dir {
+        Some(d) => d,
+        None => std::env::current_dir().context("cannot read the current directory")?,
+    };
+    Ok(Project::discover(&start)?)
+}
+
+fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
+    let run_for = match args.run_for {
+        Some(s) if !(s.is_finite() && s > 0.0) => {
+            return Err(UsageError(format!("--for takes a positive number of seconds, got {s}")).into())
+        }
+        Some(s) => Some(Duration::from_secs_f64(s)),
+        None => None,
+    };
+    let project = load_project(args.project)?;
+    let environment = Environment::from_env()?;
+    let plan = plan_mode(&project, args.mode.as_deref(), environment)?;
+    for (node, why) in &plan.skipped {
+        eprintln!("mecha10: not starting {node}: {why}");
+    }
+    if plan.nodes.is_empty() {
+        anyhow::bail!("mode `{}` has no nodes to run", plan.mode);
+    }
+    let custom = plan.custom_nodes();
+    let custom_host = if custom.is_empty() {
+        None
+    } else {
+        eprintln!("mecha10: building {} custom node(s)...", custom.len());
+        Some(build_node_host(&project, &custom, flavor == Flavor::Robot)?)
+    };
+    let launchers = Launchers {
+        framework: (
+            std::env::current_exe().context("cannot find the mecha10 binary's own path")?,
+            vec!["node".into(), "run".into()],
+        ),
+        custom_host,
+    };
+    let options = SupervisorOptions {
+        run_for,
+        env: vec![(
+            mecha10_core::config::ENVIRONMENT_VAR.to_string(),
+            environment.as_str().to_string(),
+        )],
+        ..Default::default()
+    };
+    print_plan(&project, &plan, flavor);
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    let summary = runtime.block_on(async move {
+        let (events_tx, events_rx) = mpsc::unbounded_channel();
+        // Kept open so the supervisor runs until time, signal or a dashboard's command; the
+        // interactive dashboard will send mode switches through it.
+        let (_commands_tx, commands_rx) = mpsc::unbounded_channel();
+        let printer = tokio::spawn(print_events(events_rx));
+        let summary = supervise(&project, plan, launchers, options, events_tx, commands_rx).await;
+        let _ = printer.await;
+        summary
+    })?;
+    let restarts: Vec<String> = summary
+        .restarts
+        .iter()
+        .filter(|(_, n)| **n > 0)
+        .map(|(node, n)| format!("{node} restarted {n}×"))
+        .collect();
+    if !restarts.is_empty() {
+        eprintln!("mecha10: {}", restarts.join(", "));
+    }
+    if !summary.gave_up.is_empty() {
+        let names: Vec<&str> = summary.gave_up.keys().map(String::as_str).collect();
+        anyhow::bail!("node(s) gave up: {}", names.join(", "));
+    }
+    Ok(())
+}
+
+fn print_plan(project: &Project, plan: &RunPlan, flavor: Flavor) {
+    let what = match flavor {
+        Flavor::Dev => "dev",
+        Flavor::Robot => "run",
+    };
+    eprintln!(
+        "mecha10 {what}: project `{}`, mode `{}`, environment `{}`, {} node(s); logs in {}",
+        project.config.name,
+        plan.mode,
+        plan.environment,
+        plan.nodes.len(),
+        project.logs_dir().display()
+    );
+    for node in &plan.nodes {
+        let config = node
+            .config
+            .as_ref()
+            .map(|c| format!("{} ({})", c.file.display(), c.section))
+            .unwrap_or_else(|| "defaults".to_string());
+        eprintln!("  {:<24} config: {config}", node.node.to_string());
+    }
+}
+
+async fn print_events(mut events: mpsc::UnboundedReceiver<SupervisorEvent>) {
+    let mut out = std::io::stdout();
+    while let Some(event) = events.recv().await {
+        let line = match event {
+            SupervisorEvent::RouterUp { endpoint } => format!("[mecha10] bus router on {endpoint}"),
+            SupervisorEvent::Started { node, pid, restarts: 0 } => {
+                format!("[mecha10] started {node} (pid {pid})")
+            }
+            SupervisorEvent::Started { node, pid, restarts } => {
+                format!("[mecha10] started {node} (pid {pid}, restart {restarts})")
+            }
+            SupervisorEvent::Output { node, line } => format!("[{node}] {line}"),
+            SupervisorEvent::Exited { node, status, .. } => format!("[mecha10] {node} {status}"),
+            SupervisorEvent::Restarting { node, restart, delay } => format!(
+                "[mecha10] restarting {node} in {:.1}s (restart {restart})",
+                delay.as_secs_f64()
+            ),
+            SupervisorEvent::GaveUp { node, reason } => {
+                format!("[mecha10] not restarting {node}: {reason}")
+            }
+            SupervisorEvent::ModeActive { mode } => format!("[mecha10] mode `{mode}` running"),
+            SupervisorEvent::Stopping { reason } => format!("[mecha10] stopping: {reason}"),
+            _ => continue,
+        };
+        let _ = writeln!(out, "{line}");
+        let _ = out.flush();
+    }
+}
+
+pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
+    let project = load_project(args.project)?;
+    let mut checked = 0;
+    for environment in Environment::ALL {
+        for mode in project.config.lifecycle.modes.keys() {
+            plan_mode(&project, Some(mode), environment)?;
+            checked += 1;
+        }
+    }
+    eprintln!("mecha10: {checked} mode/environment combination(s) check out");
+    let custom: Vec<_> = project.config.nodes.custom.iter().filter(|c| c.enabled).collect();
+    if custom.is_empty() {
+        eprintln!("mecha10: no custom nodes to build");
+        return Ok(());
+    }
+    let binary = build_node_host(&project, &custom, !args.debug)?;
+    eprintln!("mecha10: built {} custom node(s) into {}", custom.len(), binary.display());
+    Ok(())
+}
+
+pub(crate) fn list_nodes() -> anyhow::Result<()> {
+    for node in mecha10_nodes::framework_nodes() {
+        println!("{:<28} {}", node.qualified_name(), node.description);
+    }
+    Ok(())
+}

@@ -1,0 +1,123 @@
+//! `mecha10 init <name>`: a new robot project from `templates/project/`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+
+use crate::args::InitArgs;
+use crate::report::UsageError;
+
+macro_rules! template {
+    ($($path:literal),* $(,)?) => {
+        &[$(($path, include_str!(concat!("../../../templates/project/", $path)))),*]
+    };
+}
+
+/// Every file of the template, by its path in the new project. `gitignore` is stored without
+/// its dot so that the framework's own `.gitignore` rules do not apply to it.
+const TEMPLATE: &[(&str, &str)] = template![
+    "README.md",
+    "mecha10.json",
+    "Cargo.toml",
+    "build.rs",
+    "src/main.rs",
+    "gitignore",
+    "requirements.txt",
+    "behaviors/idle_wander.json",
+    "behaviors/patrol_simple.json",
+    "configs/nodes/@mecha10/speaker/config.json",
+    "configs/nodes/@mecha10/listener/config.json",
+    "configs/nodes/@mecha10/behavior-executor/config.json",
+    "configs/simulation/config.json",
+    "nodes/.gitkeep",
+    "drivers/.gitkeep",
+    "types/.gitkeep",
+    "simulation/.gitkeep",
+    "logs/.gitkeep",
+];
+
+pub(crate) fn run(args: InitArgs) -> anyhow::Result<()> {
+    let dir = args.name;
+    let name = project_name(&dir)?;
+    if dir.exists() {
+        let not_empty = std::fs::read_dir(&dir)
+            .with_context(|| format!("cannot read {}", dir.display()))?
+            .next()
+            .is_some();
+        if not_empty && !args.force {
+            return Err(UsageError(format!(
+                "{} already exists and is not empty; choose another name, or pass --force to write the template into it",
+                dir.display()
+            ))
+            .into());
+        }
+    }
+    let framework = mecha10_runtime::framework_root();
+    let patch = mecha10_runtime::patch_table(&framework);
+    for (path, text) in TEMPLATE {
+        let target = dir.join(target_path(path));
+        if let Some(parent) = target.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        let content = text
+            .replace("{{project_name}}", &name)
+            .replace("{{patch_table}}", patch.trim_end());
+        std::fs::write(&target, content)
+            .with_context(|| format!("cannot write {}", target.display()))?;
+    }
+    println!("Created robot project `{name}` in {}", dir.display());
+    println!();
+    println!("Next:");
+    println!("  cd {}", dir.display());
+    println!("  mecha10 dev                    # speaker and listener talk over the bus");
+    println!("  mecha10 dev --mode simulation  # a simulated rover driven by a behavior tree");
+    Ok(())
+}
+
+fn target_path(template_path: &str) -> PathBuf {
+    match template_path {
+        "gitignore" => PathBuf::from(".gitignore"),
+        other => PathBuf::from(other),
+    }
+}
+
+/// The project's name: the directory's last component, which must also be a valid crate name
+/// since the project's `Cargo.toml` is named after it.
+fn project_name(dir: &Path) -> anyhow::Result<String> {
+    let name = dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| UsageError(format!("`{}` does not end in a directory name", dir.display())))?;
+    let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if !valid {
+        return Err(UsageError(format!(
+            "`{name}` cannot name a robot project: use letters, digits, `-` and `_`, starting with a letter (it becomes the crate name)"
+        ))
+        .into());
+    }
+    Ok(name.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_must_be_crate_names() {
+        assert_eq!(project_name(Path::new("/tmp/my-robot")).unwrap(), "my-robot");
+        assert!(project_name(Path::new("9lives")).is_err());
+        assert!(project_name(Path::new("my robot")).is_err());
+    }
+
+    #[test]
+    fn every_template_json_file_parses() {
+        for (path, text) in TEMPLATE {
+            if path.ends_with(".json") {
+                let text = text.replace("{{project_name}}", "x");
+                mecha10_jsonc::Document::parse(*path, text).unwrap_or_else(|e| panic!("{}", e.render()));
+            }
+        }
+    }
+}

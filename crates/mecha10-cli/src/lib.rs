@@ -1,0 +1,55 @@
+//! The `mecha10` command line.
+//!
+//! `main.rs` only calls [`main`]; every command is a module here. Exit codes: `0` success,
+//! `1` an error in the user's project (bad config, build failure, a node that gave up),
+//! `2` a usage error.
+#![warn(missing_docs, unreachable_pub)]
+
+mod args;
+mod dev;
+mod init;
+mod logs;
+mod report;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+pub use args::Cli;
+
+/// Parses the command line and runs the command.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    run(cli)
+}
+
+/// Runs a parsed command.
+pub fn run(cli: Cli) -> ExitCode {
+    use args::Command;
+    let result = match cli.command {
+        Command::Init(a) => init::run(a),
+        Command::Dev(a) => dev::run_dev(a),
+        Command::Run(a) => dev::run_robot(a),
+        Command::Build(a) => dev::build(a),
+        Command::Logs(a) => logs::run(a),
+        Command::Node(args::NodeCommand::Run { node }) => {
+            return mecha10_runtime::node_process_main(&framework_entries(), &node);
+        }
+        Command::Node(args::NodeCommand::List) => dev::list_nodes(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => report::print_error(&e),
+    }
+}
+
+fn framework_entries() -> Vec<mecha10_core::NodeEntry> {
+    mecha10_nodes::framework_nodes().iter().map(|n| (n.entry)()).collect()
+}

@@ -1,0 +1,241 @@
+//! The node host: one generated binary that runs any of the project's custom nodes.
+//!
+//! A custom node is a library crate (the README's `nodes/my-custom-node` has only a
+//! `src/lib.rs`), so something must turn it into a process. `mecha10 dev` writes a small crate
+//! under `target/mecha10/node-host/` that depends on every custom node crate and on the
+//! framework, and whose `main` calls each node's exported entry point by its symbol (see
+//! `mecha10-macros`), then builds it with cargo. The node host is started once per custom node,
+//! with the node's name as its argument.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use crate::error::{Error, Result};
+use crate::project::{CustomNode, Project};
+
+/// The framework crates a generated project may depend on by version; each is patched to the
+/// framework's own source so that `mecha10-core = "0.1"` means this checkout.
+pub const FRAMEWORK_CRATES: &[&str] = &[
+    "mecha10-behavior-runtime",
+    "mecha10-build",
+    "mecha10-core",
+    "mecha10-jsonc",
+    "mecha10-macros",
+    "mecha10-messaging",
+    "mecha10-nodes",
+    "mecha10-runtime",
+    "mecha10-sim",
+];
+
+/// The environment variable that points at the framework's source checkout.
+pub const FRAMEWORK_PATH_VAR: &str = "MECHA10_FRAMEWORK_PATH";
+
+/// Where the framework's source is: `MECHA10_FRAMEWORK_PATH`, else the checkout this binary
+/// was built from.
+pub fn framework_root() -> PathBuf {
+    if let Some(p) = std::env::var_os(FRAMEWORK_PATH_VAR) {
+        return PathBuf::from(p);
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .and_then(Path::parent)
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// The `[patch.crates-io]` table that points the framework crates at `framework`.
+pub fn patch_table(framework: &Path) -> String {
+    let mut out = String::from("[patch.crates-io]\n");
+    for name in FRAMEWORK_CRATES {
+        let _ = writeln!(
+            out,
+            "{name} = {{ path = {} }}",
+            toml_string(&framework.join("crates").join(name))
+        );
+    }
+    out
+}
+
+fn toml_string(path: &Path) -> String {
+    format!("{:?}", path.display().to_string())
+}
+
+/// The cargo target directory for the project's builds: `CARGO_TARGET_DIR` if set, else
+/// `<project>/target`.
+pub fn target_dir(project: &Project) -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .map(|p| if p.is_absolute() { p } else { project.root.join(p) })
+        .unwrap_or_else(|| project.root.join("target"))
+}
+
+/// A custom node crate as cargo knows it.
+#[derive(Debug, Clone)]
+struct NodeCrate {
+    node: String,
+    package: String,
+    lib_name: String,
+    path: PathBuf,
+}
+
+fn read_crate(project: &Project, node: &CustomNode) -> Result<NodeCrate> {
+    let dir = project.root.join(&node.path);
+    let manifest = dir.join("Cargo.toml");
+    let text = std::fs::read_to_string(&manifest).map_err(|e| Error::Plan {
+        message: format!(
+            "custom node `{}`: cannot read {}: {e}",
+            node.name,
+            manifest.strip_prefix(&project.root).unwrap_or(&manifest).display()
+        ),
+        hint: Some("`nodes.custom[].path` in mecha10.json names the node's crate directory".into()),
+    })?;
+    let parsed: toml::Table = text.parse().map_err(|e| Error::Plan {
+        message: format!("{}: not valid TOML: {e}", manifest.display()),
+        hint: None,
+    })?;
+    let package = parsed
+        .get("package")
+        .and_then(|p| p.get("name"))
+        .and_then(|n| n.as_str())
+        .ok_or_else(|| Error::Plan {
+            message: format!("{}: no `[package] name`", manifest.display()),
+            hint: None,
+        })?
+        .to_string();
+    let lib_name = parsed
+        .get("lib")
+        .and_then(|l| l.get("name"))
+        .and_then(|n| n.as_str())
+        .map(String::from)
+        .unwrap_or_else(|| package.replace('-', "_"));
+    Ok(NodeCrate {
+        node: node.name.clone(),
+        package,
+        lib_name,
+        path: dir,
+    })
+}
+
+/// The symbol `#[derive(Node)]` exports for node `name`.
+pub fn entry_symbol(name: &str) -> String {
+    format!("__mecha10_node_entry_{}", name.replace('-', "_"))
+}
+
+fn manifest(framework: &Path, crates: &[NodeCrate]) -> String {
+    let mut out = String::from(
+        "# Written by `mecha10 dev`: the binary that runs this project's custom nodes.\n\
+         # Do not edit; it is rewritten on every build.\n\
+         [package]\nname = \"mecha10-node-host\"\nversion = \"0.0.0\"\nedition = \"2021\"\npublish = false\n\n\
+         [dependencies]\n",
+    );
+    let _ = writeln!(
+        out,
+        "mecha10-runtime = {{ path = {} }}",
+        toml_string(&framework.join("crates/mecha10-runtime"))
+    );
+    let _ = writeln!(
+        out,
+        "mecha10-core = {{ path = {} }}",
+        toml_string(&framework.join("crates/mecha10-core"))
+    );
+    for c in crates {
+        let _ = writeln!(out, "{} = {{ path = {} }}", c.package, toml_string(&c.path));
+    }
+    out.push_str("\n[workspace]\n\n");
+    out.push_str(&patch_table(framework));
+    out
+}
+
+fn main_rs(crates: &[NodeCrate]) -> String {
+    let mut out = String::from("// Written by `mecha10 dev`; do not edit.\n");
+    for c in crates {
+        let _ = writeln!(out, "extern crate {};", c.lib_name);
+    }
+    out.push_str("\nextern \"Rust\" {\n");
+    for c in crates {
+        let _ = writeln!(out, "    fn {}() -> mecha10_core::NodeEntry;", entry_symbol(&c.node));
+    }
+    out.push_str("}\n\nfn main() -> std::process::ExitCode {\n");
+    out.push_str("    // SAFETY: each symbol is the `NodeEntry` function `#[derive(Node)]` exports,\n");
+    out.push_str("    // with exactly this signature.\n");
+    out.push_str("    let entries = unsafe { [\n");
+    for c in crates {
+        let _ = writeln!(out, "        {}(),", entry_symbol(&c.node));
+    }
+    out.push_str("    ] };\n");
+    out.push_str("    let node = std::env::args().nth(1).unwrap_or_default();\n");
+    out.push_str("    mecha10_runtime::node_process_main(&entries, &node)\n}\n");
+    out
+}
+
+/// Writes and builds the node host for `nodes`; returns the binary's path.
+pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) -> Result<PathBuf> {
+    let crates: Vec<NodeCrate> = nodes.iter().map(|n| read_crate(project, n)).collect::<Result<_>>()?;
+    let framework = framework_root();
+    let dir = project.root.join("target").join("mecha10").join("node-host");
+    std::fs::create_dir_all(dir.join("src")).map_err(Error::io(format!("creating {}", dir.display())))?;
+    write_if_changed(&dir.join("Cargo.toml"), &manifest(&framework, &crates))?;
+    write_if_changed(&dir.join("src/main.rs"), &main_rs(&crates))?;
+    let lock = dir.join("Cargo.lock");
+    if !lock.exists() {
+        // Start from the framework's own resolution, so a shared target directory reuses what
+        // the framework already compiled instead of building newer versions of everything.
+        let _ = std::fs::copy(framework.join("Cargo.lock"), &lock);
+    }
+    let target = target_dir(project);
+    let mut cargo = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    cargo
+        .arg("build")
+        .arg("--manifest-path")
+        .arg(dir.join("Cargo.toml"))
+        .env("CARGO_TARGET_DIR", &target);
+    if release {
+        cargo.arg("--release");
+    }
+    let status = cargo
+        .status()
+        .map_err(|e| Error::Build(format!("cannot run cargo: {e}")))?;
+    if !status.success() {
+        return Err(Error::Build(format!(
+            "cargo could not build the custom nodes ({}); see cargo's messages above",
+            status
+        )));
+    }
+    let binary = target
+        .join(if release { "release" } else { "debug" })
+        .join("mecha10-node-host");
+    if !binary.is_file() {
+        return Err(Error::Build(format!("cargo built, but {} is missing", binary.display())));
+    }
+    Ok(binary)
+}
+
+fn write_if_changed(path: &Path, content: &str) -> Result<()> {
+    if std::fs::read_to_string(path).ok().as_deref() == Some(content) {
+        return Ok(());
+    }
+    std::fs::write(path, content).map_err(Error::io(format!("writing {}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn generated_main_calls_each_entry_symbol() {
+        let crates = vec![NodeCrate {
+            node: "my-custom-node".into(),
+            package: "my-custom-node".into(),
+            lib_name: "my_custom_node".into(),
+            path: PathBuf::from("/p/nodes/my-custom-node"),
+        }];
+        let main = main_rs(&crates);
+        assert!(main.contains("extern crate my_custom_node;"));
+        assert!(main.contains("fn __mecha10_node_entry_my_custom_node() -> mecha10_core::NodeEntry;"));
+        let manifest = manifest(Path::new("/fw"), &crates);
+        assert!(manifest.contains("my-custom-node = { path = \"/p/nodes/my-custom-node\" }"));
+        assert!(manifest.contains("mecha10-core = { path = \"/fw/crates/mecha10-core\" }"));
+        assert!(manifest.contains("[workspace]"));
+    }
+}

@@ -1,0 +1,41 @@
+//! The Mecha10 runtime: what `mecha10 dev` and `mecha10 run` do.
+//!
+//! - [`Project`]: `mecha10.json` and the directories around it.
+//! - [`plan_mode`]: a lifecycle mode resolved into nodes with their configs for the active
+//!   environment, checked before anything starts.
+//! - [`supervise`]: every node as its own OS process with its output in `logs/<node>.log`,
+//!   crashed nodes restarted with exponential backoff, everything stopped cleanly at the end;
+//!   it reports [`SupervisorEvent`]s and takes [`SupervisorCommand`]s, so a console printer and
+//!   an interactive dashboard drive it alike.
+//! - [`build_node_host`]: the generated binary that runs the project's custom nodes.
+//! - [`node_process_main`]: the inside of a node process.
+//!
+//! ```no_run
+//! use mecha10_runtime::{plan_mode, Project};
+//! use mecha10_core::config::Environment;
+//!
+//! let project = Project::discover(std::path::Path::new("."))?;
+//! let plan = plan_mode(&project, None, Environment::from_env()?)?;
+//! for node in &plan.nodes {
+//!     println!("{}", node.node);
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![warn(missing_docs, unreachable_pub)]
+
+mod error;
+mod host;
+mod node_process;
+mod plan;
+mod project;
+mod standalone;
+mod supervisor;
+
+pub use error::{Error, Result};
+pub use host::{build_node_host, entry_symbol, framework_root, patch_table, target_dir, FRAMEWORK_CRATES, FRAMEWORK_PATH_VAR};
+pub use node_process::{env, init_logging, node_process_main, render, stop_signal, EXIT_CONFIG, STOP_GRACE};
+pub use plan::{plan_mode, NodeKind, NodePlan, RunPlan};
+pub use project::{log_name, CustomNode, Lifecycle, Mode, NodesSection, Project, ProjectConfig, SimulationSection, PROJECT_FILE};
+pub use mecha10_core::NodeEntry;
+pub use standalone::robot_main;
+pub use supervisor::{supervise, Launchers, Summary, SupervisorCommand, SupervisorEvent, SupervisorOptions};

@@ -1,0 +1,198 @@
+//! The inside of a node process: find the config, join the bus, run the node, stop on a signal.
+//!
+//! The supervisor starts a node process with the environment below; the same code runs a node
+//! by hand (`mecha10 node run @mecha10/speaker`) from inside a project.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use mecha10_core::config::{resolve_node_config, Environment, NodeRef};
+use mecha10_core::{Clock, NodeEntry, NodeLaunch};
+use mecha10_messaging::{Bus, NetworkConfig};
+use tokio::sync::watch;
+
+use crate::project::Project;
+
+/// Environment variables a supervisor sets for its node processes.
+pub mod env {
+    /// The project directory.
+    pub const PROJECT_ROOT: &str = "MECHA10_PROJECT_ROOT";
+    /// Set to `1` by the supervisor: logs go to its pipes, so no colour and no timestamps of
+    /// our own (the supervisor stamps lines).
+    pub const SUPERVISED: &str = "MECHA10_SUPERVISED";
+}
+
+/// Exit code of a node whose config is wrong: the supervisor does not restart it, since
+/// restarting cannot help. (`EX_CONFIG` from BSD's sysexits.)
+pub const EXIT_CONFIG: u8 = 78;
+
+/// How long a node has to finish after being asked to stop.
+pub const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// Sets up `tracing` for a node process: `RUST_LOG` filters (default `info`, zenoh at `warn`).
+pub fn init_logging() {
+    let supervised = std::env::var_os(env::SUPERVISED).is_some();
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        // zenoh's own INFO lines (session ids, locators) are noise to a robot developer.
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false);
+    let result = if supervised {
+        builder.with_ansi(false).without_time().try_init()
+    } else {
+        builder.try_init()
+    };
+    // Already initialised (a test harness, an embedding program): keep theirs.
+    let _ = result;
+}
+
+/// Runs the node `name` out of `entries` in this process, as a supervisor asked; returns the
+/// process's exit code.
+pub fn node_process_main(entries: &[NodeEntry], name: &str) -> ExitCode {
+    init_logging();
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("mecha10: cannot start the async runtime: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    runtime.block_on(run_node_process(entries, name))
+}
+
+async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
+    let node = match NodeRef::parse(name) {
+        Ok(n) => n,
+        Err(why) => {
+            eprintln!("mecha10: {why}");
+            return ExitCode::from(2);
+        }
+    };
+    let Some(entry) = entries.iter().find(|e| e.name == node.name) else {
+        let known: Vec<_> = entries.iter().map(|e| e.name).collect();
+        eprintln!(
+            "mecha10: this binary has no node `{}` (it has: {})",
+            node.name,
+            known.join(", ")
+        );
+        return ExitCode::from(2);
+    };
+    let root = std::env::var_os(env::PROJECT_ROOT)
+        .map(PathBuf::from)
+        .or_else(|| std::env::current_dir().ok())
+        .unwrap_or_else(|| PathBuf::from("."));
+    let (project, launch_config) = match load_config(&root, &node) {
+        Ok(v) => v,
+        Err(message) => {
+            eprintln!("{message}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    let mut network = NetworkConfig::from_env();
+    if network.connect.is_empty() && network.listen.is_empty() {
+        if let Some(p) = &project {
+            network = p.config.network.clone();
+        }
+    }
+    let bus = match Bus::connect(&network).await {
+        Ok(bus) => bus,
+        Err(e) => {
+            eprintln!("mecha10: node {}: cannot join the bus: {e}", node.name);
+            return ExitCode::from(1);
+        }
+    };
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let launch = NodeLaunch {
+        config: launch_config.as_ref().map(|c| c.value()).unwrap_or_default(),
+        config_source: launch_config,
+        bus: bus.clone(),
+        clock: Clock::wall(),
+        shutdown: stop_rx,
+    };
+    tracing::debug!(node = entry.name, "starting");
+    let run = tokio::spawn((entry.run)(launch));
+    let code = tokio::select! {
+        joined = run => exit_code_of(entry.name, joined),
+        signal = stop_signal() => {
+            tracing::debug!("received {signal}, stopping");
+            let _ = stop_tx.send(true);
+            ExitCode::SUCCESS
+        }
+    };
+    // Give zenoh a moment to say goodbye, but never hang the stop on it.
+    let _ = tokio::time::timeout(Duration::from_millis(500), bus.close()).await;
+    code
+}
+
+fn exit_code_of(
+    name: &str,
+    joined: Result<mecha10_core::Result<()>, tokio::task::JoinError>,
+) -> ExitCode {
+    match joined {
+        Ok(Ok(())) => {
+            tracing::info!("finished");
+            ExitCode::SUCCESS
+        }
+        Ok(Err(e)) => {
+            if let Some(mecha10_core::Error::Config(c)) = e.downcast_ref::<mecha10_core::Error>() {
+                eprintln!("mecha10: node {name}: bad config: {}", c.render());
+                return ExitCode::from(EXIT_CONFIG);
+            }
+            eprintln!("mecha10: node {name} failed: {e:#}");
+            ExitCode::from(1)
+        }
+        Err(join) => {
+            eprintln!("mecha10: node {name} panicked: {join}");
+            ExitCode::from(101)
+        }
+    }
+}
+
+type Loaded = (Option<Project>, Option<mecha10_core::config::ResolvedConfig>);
+
+fn load_config(root: &std::path::Path, node: &NodeRef) -> Result<Loaded, String> {
+    let environment = Environment::from_env().map_err(|e| format!("mecha10: {e}"))?;
+    let project = match Project::discover(root) {
+        Ok(p) => Some(p),
+        Err(crate::Error::NotAProject(_)) => None,
+        Err(e) => return Err(render(&e)),
+    };
+    let config_root = project.as_ref().map(|p| p.root.clone()).unwrap_or_else(|| root.to_path_buf());
+    let config = resolve_node_config(&config_root, node, environment)
+        .map_err(|e| render(&crate::Error::from(e)))?;
+    Ok((project, config))
+}
+
+/// Renders an error the way the CLI prints it: `mecha10: ...` plus snippet and hint.
+pub fn render(e: &crate::Error) -> String {
+    match e {
+        crate::Error::File(f) | crate::Error::Core(mecha10_core::Error::Config(f)) => {
+            format!("mecha10: {}", f.render())
+        }
+        other => match other.hint() {
+            Some(h) => format!("mecha10: {other}\n  = hint: {h}"),
+            None => format!("mecha10: {other}"),
+        },
+    }
+}
+
+/// Resolves on SIGTERM or SIGINT, naming which.
+pub async fn stop_signal() -> &'static str {
+    use tokio::signal::unix::{signal, SignalKind};
+    let (Ok(mut term), Ok(mut int)) = (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) else {
+        // Cannot listen for signals: wait forever; the supervisor's SIGKILL still ends us.
+        std::future::pending::<()>().await;
+        return "nothing";
+    };
+    tokio::select! {
+        _ = term.recv() => "SIGTERM",
+        _ = int.recv() => "SIGINT",
+    }
+}

@@ -1,0 +1,154 @@
+//! What to run: a lifecycle mode resolved into nodes with their configs.
+
+use mecha10_core::config::{resolve_node_config, Environment, NodeRef, NodeScope, ResolvedConfig};
+use mecha10_jsonc::JsonPath;
+use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode};
+
+use crate::error::{Error, Result};
+use crate::project::{CustomNode, Project};
+
+/// One node to run.
+#[derive(Debug, Clone)]
+pub struct NodePlan {
+    /// The node as named in `mecha10.json`.
+    pub node: NodeRef,
+    /// Framework or custom, and what that means for starting it.
+    pub kind: NodeKind,
+    /// Its config for the active environment; `None` runs it on its defaults.
+    pub config: Option<ResolvedConfig>,
+}
+
+impl NodePlan {
+    /// The short name, used for log files and console prefixes (`speaker`).
+    pub fn name(&self) -> &str {
+        &self.node.name
+    }
+}
+
+/// Where a node's code lives.
+#[derive(Debug, Clone)]
+pub enum NodeKind {
+    /// Built into the `mecha10` binary.
+    Framework(&'static FrameworkNode),
+    /// A crate of the project, run by the project's node host.
+    Custom(CustomNode),
+}
+
+/// A mode resolved into nodes.
+#[derive(Debug, Clone)]
+pub struct RunPlan {
+    /// The mode's name.
+    pub mode: String,
+    /// The environment configs were resolved for.
+    pub environment: Environment,
+    /// The nodes to run, in the order the mode lists them.
+    pub nodes: Vec<NodePlan>,
+    /// Nodes of the mode that will not run, with why (disabled custom nodes).
+    pub skipped: Vec<(String, String)>,
+}
+
+impl RunPlan {
+    /// The custom nodes of the plan, which need building.
+    pub fn custom_nodes(&self) -> Vec<&CustomNode> {
+        self.nodes
+            .iter()
+            .filter_map(|n| match &n.kind {
+                NodeKind::Custom(c) => Some(c),
+                NodeKind::Framework(_) => None,
+            })
+            .collect()
+    }
+}
+
+/// Resolves `mode` (the project's default when `None`) for `environment`, checking that every
+/// node exists and that every config file parses and decodes.
+pub fn plan_mode(project: &Project, mode: Option<&str>, environment: Environment) -> Result<RunPlan> {
+    let mode_name = match mode {
+        Some(m) => m.to_string(),
+        None => project
+            .default_mode()
+            .ok_or_else(|| Error::Plan {
+                message: "no mode to run: `lifecycle.default_mode` is not set".into(),
+                hint: Some("set `lifecycle.default_mode` in mecha10.json or pass --mode".into()),
+            })?
+            .to_string(),
+    };
+    let Some(mode) = project.config.lifecycle.modes.get(&mode_name) else {
+        return Err(Error::Plan {
+            message: format!("unknown mode `{mode_name}`"),
+            hint: Some(project.modes_hint(&mode_name)),
+        });
+    };
+    let mut nodes = Vec::new();
+    let mut skipped = Vec::new();
+    for (i, text) in mode.nodes.iter().enumerate() {
+        let path = JsonPath::root()
+            .key("lifecycle")
+            .key("modes")
+            .key(&mode_name)
+            .key("nodes")
+            .index(i);
+        let at = |message: String, hint: Option<String>| -> Error {
+            mecha10_jsonc::Error::at(&project.document, &path, message, hint).into()
+        };
+        let node = NodeRef::parse(text).map_err(|why| at(why, None))?;
+        if nodes.iter().any(|n: &NodePlan| n.node == node) {
+            return Err(at(format!("`{text}` is listed twice in mode `{mode_name}`"), None));
+        }
+        let kind = match node.scope {
+            NodeScope::Framework => match framework_node(&node.name) {
+                Some(f) => NodeKind::Framework(f),
+                None => {
+                    return Err(at(
+                        format!("unknown framework node `{text}`"),
+                        Some(framework_hint(&node.name)),
+                    ))
+                }
+            },
+            NodeScope::Local => match project.custom_node(&node.name) {
+                Some(c) if !c.enabled => {
+                    skipped.push((text.clone(), "disabled in `nodes.custom`".to_string()));
+                    continue;
+                }
+                Some(c) => NodeKind::Custom(c.clone()),
+                None => return Err(at(format!("unknown node `{text}`"), Some(custom_hint(project, &node.name)))),
+            },
+        };
+        let config = resolve_node_config(&project.root, &node, environment)?;
+        if let (NodeKind::Framework(f), Some(c)) = (&kind, &config) {
+            (f.check_config)(c)?;
+        }
+        nodes.push(NodePlan { node, kind, config });
+    }
+    Ok(RunPlan {
+        mode: mode_name,
+        environment,
+        nodes,
+        skipped,
+    })
+}
+
+fn framework_hint(name: &str) -> String {
+    let names = framework_nodes().iter().map(|f| f.name);
+    match mecha10_jsonc::suggest(name, names.clone()) {
+        Some(close) => format!("did you mean `@mecha10/{close}`?"),
+        None => format!(
+            "framework nodes are: {}",
+            names.map(|n| format!("@mecha10/{n}")).collect::<Vec<_>>().join(", ")
+        ),
+    }
+}
+
+fn custom_hint(project: &Project, name: &str) -> String {
+    let custom: Vec<&str> = project.config.nodes.custom.iter().map(|c| c.name.as_str()).collect();
+    if let Some(close) = mecha10_jsonc::suggest(name, custom.iter().copied()) {
+        return format!("did you mean `{close}`?");
+    }
+    if let Some(close) = mecha10_jsonc::suggest(name, framework_nodes().iter().map(|f| f.name)) {
+        return format!("did you mean the framework node `@mecha10/{close}`?");
+    }
+    if framework_node(name).is_some() {
+        return format!("framework nodes are written `@mecha10/{name}`");
+    }
+    "custom nodes must be listed in `nodes.custom` with their `path`".to_string()
+}

@@ -1,0 +1,526 @@
+//! The supervisor: every node of a mode as its own OS process, restarted when it crashes,
+//! stopped cleanly at the end.
+//!
+//! What happens is reported as [`SupervisorEvent`]s on a channel, so a headless console printer
+//! and an interactive dashboard can show the same run; [`SupervisorCommand`]s come back the
+//! other way (switch mode, stop).
+
+use std::collections::BTreeMap;
+use std::ffi::OsString;
+use std::path::PathBuf;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use mecha10_messaging::{Bus, NetworkConfig, NetworkMode};
+use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
+use tokio::process::{Child, Command};
+use tokio::sync::{mpsc, watch};
+
+use crate::error::{Error, Result};
+use crate::node_process::{env, EXIT_CONFIG};
+use crate::plan::{NodeKind, NodePlan, RunPlan};
+use crate::project::Project;
+
+/// How to start node processes.
+#[derive(Debug, Clone)]
+pub struct Launchers {
+    /// Program and leading arguments that run a framework node; the node's
+    /// `@mecha10/<name>` is appended. Normally the `mecha10` binary itself.
+    pub framework: (PathBuf, Vec<OsString>),
+    /// The project's node host binary, which runs custom nodes; the node's name is appended.
+    pub custom_host: Option<PathBuf>,
+}
+
+/// Timing of supervision.
+#[derive(Debug, Clone)]
+pub struct SupervisorOptions {
+    /// Stop everything after this long; run until told otherwise when `None`.
+    pub run_for: Option<Duration>,
+    /// How long a node has between SIGTERM and SIGKILL.
+    pub grace: Duration,
+    /// Delay before the first restart of a crashed node; doubles with each crash in a row.
+    pub backoff_initial: Duration,
+    /// The longest delay between restarts.
+    pub backoff_max: Duration,
+    /// A node that ran this long before crashing starts its backoff afresh.
+    pub healthy_after: Duration,
+    /// Environment variables for every node process (e.g. `MECHA10_ENVIRONMENT`).
+    pub env: Vec<(String, String)>,
+}
+
+impl Default for SupervisorOptions {
+    fn default() -> Self {
+        Self {
+            run_for: None,
+            grace: Duration::from_secs(3),
+            backoff_initial: Duration::from_millis(500),
+            backoff_max: Duration::from_secs(30),
+            healthy_after: Duration::from_secs(10),
+            env: Vec::new(),
+        }
+    }
+}
+
+/// What the supervisor reports.
+#[derive(Debug, Clone)]
+#[non_exhaustive]
+pub enum SupervisorEvent {
+    /// The zenoh router every node connects to is up.
+    RouterUp {
+        /// Its endpoint.
+        endpoint: String,
+    },
+    /// A node process started.
+    Started {
+        /// The node's short name.
+        node: String,
+        /// Its process id.
+        pid: u32,
+        /// How many times it has been restarted so far.
+        restarts: u32,
+    },
+    /// A line a node printed.
+    Output {
+        /// The node's short name.
+        node: String,
+        /// The line, without its newline.
+        line: String,
+    },
+    /// A node process ended on its own.
+    Exited {
+        /// The node's short name.
+        node: String,
+        /// How it ended, in words (`exit code 1`, `killed by SIGKILL`).
+        status: String,
+        /// Whether it ended successfully.
+        success: bool,
+    },
+    /// A crashed node will be started again.
+    Restarting {
+        /// The node's short name.
+        node: String,
+        /// The restart about to happen, from 1.
+        restart: u32,
+        /// The wait before it.
+        delay: Duration,
+    },
+    /// A node will not be restarted.
+    GaveUp {
+        /// The node's short name.
+        node: String,
+        /// Why.
+        reason: String,
+    },
+    /// Now running this mode.
+    ModeActive {
+        /// The mode.
+        mode: String,
+    },
+    /// Stopping every node.
+    Stopping {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// What the supervisor can be told while it runs.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum SupervisorCommand {
+    /// Stop nodes that are not in the new plan, start the ones that are missing.
+    SwitchMode(Box<RunPlan>),
+    /// Stop everything and return.
+    Stop,
+}
+
+/// How each node fared.
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    /// Node → restarts.
+    pub restarts: BTreeMap<String, u32>,
+    /// Nodes that were given up on, with why.
+    pub gave_up: BTreeMap<String, String>,
+}
+
+/// Runs `plan`'s nodes until `run_for` elapses, a stop command or SIGINT/SIGTERM arrives.
+pub async fn supervise(
+    project: &Project,
+    plan: RunPlan,
+    launchers: Launchers,
+    options: SupervisorOptions,
+    events: mpsc::UnboundedSender<SupervisorEvent>,
+    mut commands: mpsc::UnboundedReceiver<SupervisorCommand>,
+) -> Result<Summary> {
+    let logs = project.logs_dir();
+    std::fs::create_dir_all(&logs).map_err(Error::io(format!("creating {}", logs.display())))?;
+    let (router, endpoint) = start_router(project).await?;
+    let _ = events.send(SupervisorEvent::RouterUp {
+        endpoint: endpoint.clone(),
+    });
+    let mut base_env = options.env.clone();
+    base_env.push((env::PROJECT_ROOT.into(), project.root.display().to_string()));
+    base_env.push((env::SUPERVISED.into(), "1".into()));
+    base_env.push((mecha10_messaging::env::CONNECT.into(), endpoint));
+    base_env.push((mecha10_messaging::env::LISTEN.into(), "tcp/127.0.0.1:0".into()));
+    base_env.push((mecha10_messaging::env::MODE.into(), "peer".into()));
+    let ctx = KeeperContext {
+        project: project.clone(),
+        launchers,
+        options: options.clone(),
+        env: base_env,
+        events: events.clone(),
+    };
+
+    let mut keepers: BTreeMap<String, Keeper> = BTreeMap::new();
+    let mut finished: BTreeMap<String, KeeperResult> = BTreeMap::new();
+    start_missing(&ctx, &plan, &mut keepers);
+    let _ = events.send(SupervisorEvent::ModeActive { mode: plan.mode.clone() });
+
+    let deadline = options.run_for.map(|d| tokio::time::Instant::now() + d);
+    let reason = loop {
+        let until_deadline = async {
+            match deadline {
+                Some(d) => tokio::time::sleep_until(d).await,
+                None => std::future::pending().await,
+            }
+        };
+        tokio::select! {
+            _ = until_deadline => break "time is up (--for)".to_string(),
+            signal = crate::node_process::stop_signal() => break format!("received {signal}"),
+            command = commands.recv() => match command {
+                Some(SupervisorCommand::SwitchMode(next)) => {
+                    let wanted: Vec<&str> = next.nodes.iter().map(|n| n.name()).collect();
+                    let leaving: Vec<String> = keepers.keys().filter(|k| !wanted.contains(&k.as_str())).cloned().collect();
+                    for name in leaving {
+                        if let Some(k) = keepers.remove(&name) {
+                            finished.insert(name, k.stop().await);
+                        }
+                    }
+                    start_missing(&ctx, &next, &mut keepers);
+                    let _ = events.send(SupervisorEvent::ModeActive { mode: next.mode.clone() });
+                }
+                Some(SupervisorCommand::Stop) | None => break "asked to stop".to_string(),
+            },
+        }
+    };
+    let _ = events.send(SupervisorEvent::Stopping { reason });
+    let stops = keepers.into_iter().map(|(name, k)| async move { (name, k.stop().await) });
+    for (name, result) in futures_join_all(stops).await {
+        finished.insert(name, result);
+    }
+    router.close().await;
+    let mut summary = Summary::default();
+    for (name, result) in finished {
+        summary.restarts.insert(name.clone(), result.restarts);
+        if let Some(reason) = result.gave_up {
+            summary.gave_up.insert(name, reason);
+        }
+    }
+    Ok(summary)
+}
+
+async fn futures_join_all<F, T>(futures: impl IntoIterator<Item = F>) -> Vec<T>
+where
+    F: std::future::Future<Output = T> + Send + 'static,
+    T: Send + 'static,
+{
+    let handles: Vec<_> = futures.into_iter().map(tokio::spawn).collect();
+    let mut out = Vec::with_capacity(handles.len());
+    for h in handles {
+        if let Ok(v) = h.await {
+            out.push(v);
+        }
+    }
+    out
+}
+
+fn start_missing(ctx: &KeeperContext, plan: &RunPlan, keepers: &mut BTreeMap<String, Keeper>) {
+    for node in &plan.nodes {
+        if keepers.contains_key(node.name()) {
+            continue;
+        }
+        let (stop_tx, stop_rx) = watch::channel(false);
+        let task = tokio::spawn(keep_node(ctx.clone(), node.clone(), stop_rx));
+        keepers.insert(node.name().to_string(), Keeper { stop: stop_tx, task });
+    }
+}
+
+/// The zenoh router of this run: on the configured `network.listen` endpoints plus a free
+/// loopback port that the nodes connect to.
+async fn start_router(project: &Project) -> Result<(Bus, String)> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map_err(Error::io("finding a free loopback port for the router"))?
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let configured = &project.config.network;
+    let mut listen = configured.listen.clone();
+    listen.push(endpoint.clone());
+    let network = NetworkConfig {
+        mode: NetworkMode::Router,
+        listen,
+        ..configured.clone()
+    };
+    let bus = Bus::connect(&network)
+        .await
+        .map_err(|e| Error::Plan { message: format!("cannot start the zenoh router on {endpoint}: {e}"), hint: None })?;
+    Ok((bus, endpoint))
+}
+
+#[derive(Clone)]
+struct KeeperContext {
+    project: Project,
+    launchers: Launchers,
+    options: SupervisorOptions,
+    env: Vec<(String, String)>,
+    events: mpsc::UnboundedSender<SupervisorEvent>,
+}
+
+struct Keeper {
+    stop: watch::Sender<bool>,
+    task: tokio::task::JoinHandle<KeeperResult>,
+}
+
+impl Keeper {
+    async fn stop(self) -> KeeperResult {
+        let _ = self.stop.send(true);
+        self.task.await.unwrap_or_default()
+    }
+}
+
+#[derive(Debug, Default)]
+struct KeeperResult {
+    restarts: u32,
+    gave_up: Option<String>,
+}
+
+/// Starts one node, restarts it with backoff when it crashes, stops it when told.
+async fn keep_node(ctx: KeeperContext, node: NodePlan, mut stop: watch::Receiver<bool>) -> KeeperResult {
+    let name = node.name().to_string();
+    let mut result = KeeperResult::default();
+    let log_path = ctx.project.log_file(&name);
+    let mut crashes_in_a_row = 0u32;
+    let send = |e: SupervisorEvent| {
+        let _ = ctx.events.send(e);
+    };
+    // One log per `mecha10 dev`; restarts append to it.
+    let _ = std::fs::write(&log_path, b"");
+    loop {
+        let mut child = match spawn(&ctx, &node) {
+            Ok(c) => c,
+            Err(e) => {
+                let reason = format!("cannot start: {e}");
+                send(SupervisorEvent::GaveUp { node: name.clone(), reason: reason.clone() });
+                result.gave_up = Some(reason);
+                return result;
+            }
+        };
+        let started = Instant::now();
+        send(SupervisorEvent::Started {
+            node: name.clone(),
+            pid: child.id().unwrap_or(0),
+            restarts: result.restarts,
+        });
+        let pumps = pump_output(&mut child, &name, &log_path, &ctx.events, result.restarts).await;
+        let status = tokio::select! {
+            status = child.wait() => status,
+            _ = stopped(&mut stop) => {
+                terminate(&mut child, ctx.options.grace).await;
+                finish_pumps(pumps).await;
+                return result;
+            }
+        };
+        finish_pumps(pumps).await;
+        let (words, success, code) = describe(status);
+        send(SupervisorEvent::Exited { node: name.clone(), status: words.clone(), success });
+        if success {
+            return result;
+        }
+        if code == Some(EXIT_CONFIG as i32) {
+            let reason = "its config is wrong (see the message above); fix it and start again".to_string();
+            send(SupervisorEvent::GaveUp { node: name.clone(), reason: reason.clone() });
+            result.gave_up = Some(reason);
+            return result;
+        }
+        if started.elapsed() >= ctx.options.healthy_after {
+            crashes_in_a_row = 0;
+        }
+        crashes_in_a_row += 1;
+        let delay = backoff(&ctx.options, crashes_in_a_row);
+        result.restarts += 1;
+        send(SupervisorEvent::Restarting { node: name.clone(), restart: result.restarts, delay });
+        tokio::select! {
+            _ = tokio::time::sleep(delay) => {}
+            _ = stopped(&mut stop) => return result,
+        }
+    }
+}
+
+/// Resolves once `stop` turns true (or its sender is gone).
+async fn stopped(stop: &mut watch::Receiver<bool>) {
+    let _ = stop.wait_for(|s| *s).await;
+}
+
+/// `initial × 2^(n-1)`, at most `max`.
+fn backoff(options: &SupervisorOptions, crashes_in_a_row: u32) -> Duration {
+    let factor = 2u32.saturating_pow(crashes_in_a_row.saturating_sub(1).min(16));
+    options.backoff_initial.saturating_mul(factor).min(options.backoff_max)
+}
+
+fn spawn(ctx: &KeeperContext, node: &NodePlan) -> std::io::Result<Child> {
+    let (program, args): (PathBuf, Vec<OsString>) = match &node.kind {
+        NodeKind::Framework(_) => {
+            let (program, prefix) = &ctx.launchers.framework;
+            let mut args = prefix.clone();
+            args.push(node.node.to_string().into());
+            (program.clone(), args)
+        }
+        NodeKind::Custom(_) => match &ctx.launchers.custom_host {
+            Some(host) => (host.clone(), vec![node.node.name.clone().into()]),
+            None => {
+                return Err(std::io::Error::other("custom nodes were not built (no node host)"));
+            }
+        },
+    };
+    let mut command = Command::new(program);
+    command
+        .args(args)
+        .current_dir(&ctx.project.root)
+        .envs(ctx.env.iter().map(|(k, v)| (k, v)))
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .kill_on_drop(true);
+    // SAFETY: the closure runs in the child between fork and exec and only makes
+    // async-signal-safe calls (setpgid, prctl).
+    unsafe {
+        command.pre_exec(|| {
+            // Own process group: a Ctrl-C in the terminal reaches the supervisor, which stops
+            // the nodes in order, rather than every node at once.
+            libc::setpgid(0, 0);
+            // And if the supervisor dies without stopping them, the kernel stops them.
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        });
+    }
+    command.spawn()
+}
+
+type Pumps = Vec<tokio::task::JoinHandle<()>>;
+
+async fn pump_output(
+    child: &mut Child,
+    name: &str,
+    log_path: &std::path::Path,
+    events: &mpsc::UnboundedSender<SupervisorEvent>,
+    restarts: u32,
+) -> Pumps {
+    let (tx, mut rx) = mpsc::unbounded_channel::<String>();
+    let mut handles = Vec::new();
+    if let Some(out) = child.stdout.take() {
+        handles.push(tokio::spawn(read_lines(out, tx.clone())));
+    }
+    if let Some(err) = child.stderr.take() {
+        handles.push(tokio::spawn(read_lines(err, tx)));
+    }
+    let log_path = log_path.to_path_buf();
+    let name = name.to_string();
+    let events = events.clone();
+    handles.push(tokio::spawn(async move {
+        let file = tokio::fs::OpenOptions::new().create(true).append(true).open(&log_path).await;
+        let mut file = match file {
+            Ok(f) => Some(f),
+            Err(e) => {
+                let _ = events.send(SupervisorEvent::Output {
+                    node: name.clone(),
+                    line: format!("(cannot write {}: {e})", log_path.display()),
+                });
+                None
+            }
+        };
+        if restarts > 0 {
+            if let Some(f) = file.as_mut() {
+                let _ = f.write_all(format!("--- restarted (restart {restarts}) ---\n").as_bytes()).await;
+            }
+        }
+        while let Some(line) = rx.recv().await {
+            if let Some(f) = file.as_mut() {
+                let _ = f.write_all(format!("{line}\n").as_bytes()).await;
+            }
+            let _ = events.send(SupervisorEvent::Output { node: name.clone(), line });
+        }
+        if let Some(f) = file.as_mut() {
+            let _ = f.flush().await;
+        }
+    }));
+    handles
+}
+
+async fn read_lines(stream: impl tokio::io::AsyncRead + Unpin, tx: mpsc::UnboundedSender<String>) {
+    let mut lines = BufReader::new(stream).lines();
+    while let Ok(Some(line)) = lines.next_line().await {
+        if tx.send(line).is_err() {
+            break;
+        }
+    }
+}
+
+async fn finish_pumps(pumps: Pumps) {
+    for p in pumps {
+        let _ = tokio::time::timeout(Duration::from_secs(2), p).await;
+    }
+}
+
+/// SIGTERM, then SIGKILL after `grace`.
+async fn terminate(child: &mut Child, grace: Duration) {
+    if let Some(pid) = child.id() {
+        // SAFETY: sending a signal to our own child's pid.
+        unsafe {
+            libc::kill(pid as libc::pid_t, libc::SIGTERM);
+        }
+        if tokio::time::timeout(grace, child.wait()).await.is_ok() {
+            return;
+        }
+    }
+    let _ = child.kill().await;
+}
+
+fn describe(status: std::io::Result<std::process::ExitStatus>) -> (String, bool, Option<i32>) {
+    use std::os::unix::process::ExitStatusExt;
+    match status {
+        Ok(s) if s.success() => ("exited successfully".into(), true, Some(0)),
+        Ok(s) => match (s.code(), s.signal()) {
+            (Some(code), _) => (format!("exit code {code}"), false, Some(code)),
+            (None, Some(sig)) => (format!("killed by {}", signal_name(sig)), false, None),
+            _ => ("ended".into(), false, None),
+        },
+        Err(e) => (format!("lost: {e}"), false, None),
+    }
+}
+
+fn signal_name(sig: i32) -> String {
+    match sig {
+        libc::SIGKILL => "SIGKILL".into(),
+        libc::SIGTERM => "SIGTERM".into(),
+        libc::SIGSEGV => "SIGSEGV".into(),
+        libc::SIGABRT => "SIGABRT".into(),
+        libc::SIGINT => "SIGINT".into(),
+        other => format!("signal {other}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backoff_doubles_up_to_the_limit() {
+        let o = SupervisorOptions {
+            backoff_initial: Duration::from_millis(500),
+            backoff_max: Duration::from_secs(4),
+            ..Default::default()
+        };
+        let delays: Vec<_> = (1..=6).map(|n| backoff(&o, n).as_millis()).collect();
+        assert_eq!(delays, [500, 1000, 2000, 4000, 4000, 4000]);
+    }
+}
