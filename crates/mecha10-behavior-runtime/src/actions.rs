@@ -1,0 +1,534 @@
+//! The built-in actions: `wander`, `move`, `timer`, `sensor_check`, `stop`, `idle`.
+//!
+//! Each is a small synchronous state machine over the tick's time and the tree's [`Io`];
+//! none allocates or awaits while ticking.
+
+use std::time::Duration;
+
+use mecha10_core::messages::{topics, Twist};
+use mecha10_core::messaging::TopicPath;
+use mecha10_core::NodeStatus;
+use mecha10_jsonc::{Document, Error, JsonPath};
+use serde::de::DeserializeOwned;
+use serde::Deserialize;
+use serde_json::Value;
+
+use crate::io::Io;
+use crate::parse::describe;
+
+/// The built-in action a registry name stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum BuiltinAction {
+    Wander,
+    Move,
+    Timer,
+    SensorCheck,
+    Stop,
+    Idle,
+}
+
+impl BuiltinAction {
+    pub(crate) const ALL: [BuiltinAction; 6] = [
+        BuiltinAction::Wander,
+        BuiltinAction::Move,
+        BuiltinAction::Timer,
+        BuiltinAction::SensorCheck,
+        BuiltinAction::Stop,
+        BuiltinAction::Idle,
+    ];
+
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            BuiltinAction::Wander => "wander",
+            BuiltinAction::Move => "move",
+            BuiltinAction::Timer => "timer",
+            BuiltinAction::SensorCheck => "sensor_check",
+            BuiltinAction::Stop => "stop",
+            BuiltinAction::Idle => "idle",
+        }
+    }
+
+    /// Builds the action from its `config` (at `config_path`, or absent at `node_path`),
+    /// pushing every mistake found onto `errors`.
+    pub(crate) fn build(
+        self,
+        at: &ConfigAt<'_>,
+        io: &mut Io,
+        errors: &mut Vec<Error>,
+    ) -> Option<Action> {
+        let action = match self {
+            BuiltinAction::Wander => {
+                let c: WanderConfig = at.deserialize(errors)?;
+                let topic = at.topic(&c.topic, errors);
+                let linear = at.finite("linear_speed", c.linear_speed, errors);
+                let angular = at
+                    .finite("angular_speed", c.angular_speed, errors)
+                    .map(f64::abs);
+                let interval = at.seconds(
+                    "change_interval_secs",
+                    c.change_interval_secs,
+                    false,
+                    errors,
+                );
+                let seed = c.seed.unwrap_or_else(random_seed);
+                Action::Wander(Box::new(Wander {
+                    topic: io.command_slot(topic?),
+                    linear: linear?,
+                    angular_speed: angular?,
+                    interval: interval?,
+                    rng: SplitMix64(seed),
+                    angular: 0.0,
+                    next_change: None,
+                }))
+            }
+            BuiltinAction::Move => {
+                let c: MoveConfig = at.deserialize(errors)?;
+                let topic = at.topic(&c.topic, errors);
+                let linear = at.finite("linear", c.linear, errors);
+                let angular = at.finite("angular", c.angular, errors);
+                let duration = at.seconds("duration_secs", c.duration_secs, true, errors);
+                Action::Move(Move {
+                    topic: io.command_slot(topic?),
+                    twist: Twist {
+                        linear: linear?,
+                        angular: angular?,
+                    },
+                    duration: duration?,
+                    started: None,
+                })
+            }
+            BuiltinAction::Timer => {
+                let c: TimerConfig = at.deserialize(errors)?;
+                let duration = at.seconds("duration_secs", c.duration_secs, true, errors)?;
+                Action::Timer(Timer {
+                    duration,
+                    started: None,
+                })
+            }
+            BuiltinAction::SensorCheck => {
+                let c: SensorCheckConfig = at.deserialize(errors)?;
+                let topic = at.topic(&c.topic, errors);
+                let field = at.field_path(&c.field, errors);
+                let threshold = at.threshold(c.operator, &c.threshold, errors);
+                Action::SensorCheck(Box::new(SensorCheck {
+                    sensor: io.sensor_slot(topic?),
+                    field: field?,
+                    operator: c.operator,
+                    threshold: threshold?,
+                }))
+            }
+            BuiltinAction::Stop => {
+                let c: StopConfig = at.deserialize(errors)?;
+                Action::Stop {
+                    topic: io.command_slot(at.topic(&c.topic, errors)?),
+                }
+            }
+            BuiltinAction::Idle => {
+                let _: IdleConfig = at.deserialize(errors)?;
+                Action::Idle
+            }
+        };
+        Some(action)
+    }
+}
+
+fn default_cmd_vel() -> String {
+    topics::CMD_VEL.to_owned()
+}
+
+fn default_change_interval() -> f64 {
+    3.0
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WanderConfig {
+    #[serde(default = "default_cmd_vel")]
+    topic: String,
+    linear_speed: f64,
+    angular_speed: f64,
+    #[serde(default = "default_change_interval")]
+    change_interval_secs: f64,
+    #[serde(default)]
+    seed: Option<u64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MoveConfig {
+    #[serde(default = "default_cmd_vel")]
+    topic: String,
+    #[serde(default)]
+    linear: f64,
+    #[serde(default)]
+    angular: f64,
+    duration_secs: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TimerConfig {
+    duration_secs: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorCheckConfig {
+    topic: String,
+    field: String,
+    operator: Operator,
+    threshold: Value,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StopConfig {
+    #[serde(default = "default_cmd_vel")]
+    topic: String,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IdleConfig {}
+
+/// How `sensor_check` compares the field with its threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum Operator {
+    LessThan,
+    LessEqual,
+    GreaterThan,
+    GreaterEqual,
+    Equal,
+    NotEqual,
+}
+
+impl Operator {
+    fn is_ordering(self) -> bool {
+        !matches!(self, Operator::Equal | Operator::NotEqual)
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Operator::LessThan => "less_than",
+            Operator::LessEqual => "less_equal",
+            Operator::GreaterThan => "greater_than",
+            Operator::GreaterEqual => "greater_equal",
+            Operator::Equal => "equal",
+            Operator::NotEqual => "not_equal",
+        }
+    }
+}
+
+/// Where an action's config is, for deserializing it and pointing errors into it.
+pub(crate) struct ConfigAt<'a> {
+    pub(crate) doc: &'a Document,
+    /// The `{"type": "node", ...}` object.
+    pub(crate) node_path: JsonPath,
+    /// Whether the node has a `config`.
+    pub(crate) present: bool,
+}
+
+impl ConfigAt<'_> {
+    fn config_path(&self) -> JsonPath {
+        self.node_path.clone().key("config")
+    }
+
+    fn field(&self, key: &str) -> JsonPath {
+        self.config_path().key(key)
+    }
+
+    fn deserialize<T: DeserializeOwned>(&self, errors: &mut Vec<Error>) -> Option<T> {
+        if self.present {
+            return self
+                .doc
+                .deserialize_at(&self.config_path())
+                .map_err(|e| errors.push(e))
+                .ok();
+        }
+        match serde_json::from_value(Value::Object(Default::default())) {
+            Ok(config) => Some(config),
+            Err(e) => {
+                let hint = Some(r#"add "config": {...} with the action's settings"#.to_owned());
+                errors.push(Error::at(
+                    self.doc,
+                    &self.node_path,
+                    format!("config: {e}"),
+                    hint,
+                ));
+                None
+            }
+        }
+    }
+
+    fn invalid(&self, key: &str, message: String, errors: &mut Vec<Error>) {
+        errors.push(Error::at(self.doc, &self.field(key), message, None));
+    }
+
+    fn topic<'t>(&self, topic: &'t str, errors: &mut Vec<Error>) -> Option<&'t str> {
+        match TopicPath::new(topic) {
+            Ok(_) => Some(topic),
+            Err(e) => {
+                errors.push(Error::at(
+                    self.doc,
+                    &self.field("topic"),
+                    e.to_string(),
+                    None,
+                ));
+                None
+            }
+        }
+    }
+
+    fn finite(&self, key: &str, value: f64, errors: &mut Vec<Error>) -> Option<f64> {
+        if value.is_finite() {
+            return Some(value);
+        }
+        self.invalid(
+            key,
+            format!("expected a finite number, found {value}"),
+            errors,
+        );
+        None
+    }
+
+    fn seconds(
+        &self,
+        key: &str,
+        secs: f64,
+        zero_ok: bool,
+        errors: &mut Vec<Error>,
+    ) -> Option<Duration> {
+        match Duration::try_from_secs_f64(secs) {
+            Ok(d) if !d.is_zero() || zero_ok => Some(d),
+            _ => {
+                let bound = if zero_ok { "0 or more" } else { "more than 0" };
+                self.invalid(
+                    key,
+                    format!("expected a number of seconds, {bound}, found {secs}"),
+                    errors,
+                );
+                None
+            }
+        }
+    }
+
+    fn field_path(&self, field: &str, errors: &mut Vec<Error>) -> Option<Vec<String>> {
+        let parts: Vec<String> = field.split('.').map(str::to_owned).collect();
+        if parts.iter().any(String::is_empty) {
+            let message = format!("`{field}` is not a dotted field path");
+            let hint = Some(
+                "name the field like `distance` or `pose.x`; array elements by index: `ranges.0`"
+                    .to_owned(),
+            );
+            errors.push(Error::at(self.doc, &self.field("field"), message, hint));
+            return None;
+        }
+        Some(parts)
+    }
+
+    fn threshold(
+        &self,
+        operator: Operator,
+        threshold: &Value,
+        errors: &mut Vec<Error>,
+    ) -> Option<Value> {
+        let fits = match threshold {
+            Value::Number(_) => true,
+            Value::String(_) | Value::Bool(_) => !operator.is_ordering(),
+            _ => false,
+        };
+        if fits {
+            return Some(threshold.clone());
+        }
+        let expected = if operator.is_ordering() {
+            "a number"
+        } else {
+            "a number, string or boolean"
+        };
+        let message = format!(
+            "`{}` needs {expected} as threshold, found {}",
+            operator.name(),
+            describe(threshold)
+        );
+        self.invalid("threshold", message, errors);
+        None
+    }
+}
+
+/// A built-in action with its state.
+#[derive(Debug)]
+pub(crate) enum Action {
+    Wander(Box<Wander>),
+    Move(Move),
+    Timer(Timer),
+    SensorCheck(Box<SensorCheck>),
+    Stop { topic: u32 },
+    Idle,
+}
+
+impl Action {
+    #[inline]
+    pub(crate) fn tick(&mut self, now: Duration, io: &mut Io) -> NodeStatus {
+        match self {
+            Action::Timer(t) => {
+                let started = *t.started.get_or_insert(now);
+                if now.saturating_sub(started) >= t.duration {
+                    t.started = None;
+                    NodeStatus::Success
+                } else {
+                    NodeStatus::Running
+                }
+            }
+            Action::Move(m) => {
+                let started = *m.started.get_or_insert(now);
+                if now.saturating_sub(started) >= m.duration {
+                    m.started = None;
+                    io.release(m.topic);
+                    NodeStatus::Success
+                } else {
+                    io.command(m.topic, m.twist);
+                    NodeStatus::Running
+                }
+            }
+            Action::Wander(w) => {
+                if w.next_change.is_none_or(|at| now >= at) {
+                    w.angular = w.angular_speed * (2.0 * w.rng.next_unit() - 1.0);
+                    w.next_change = Some(now + w.interval);
+                }
+                io.command(
+                    w.topic,
+                    Twist {
+                        linear: w.linear,
+                        angular: w.angular,
+                    },
+                );
+                NodeStatus::Running
+            }
+            Action::SensorCheck(s) => {
+                let holds = io
+                    .sensor_value(s.sensor)
+                    .is_some_and(|message| s.holds(message));
+                if holds {
+                    NodeStatus::Success
+                } else {
+                    NodeStatus::Failure
+                }
+            }
+            Action::Stop { topic } => {
+                io.command(*topic, Twist::ZERO);
+                NodeStatus::Success
+            }
+            Action::Idle => NodeStatus::Running,
+        }
+    }
+
+    /// Stops a running action; motion actions leave their topic commanded to zero.
+    pub(crate) fn halt(&mut self, io: &mut Io) {
+        match self {
+            Action::Move(m) => io.release(m.topic),
+            Action::Wander(w) => io.release(w.topic),
+            _ => {}
+        }
+        self.reset();
+    }
+
+    pub(crate) fn reset(&mut self) {
+        match self {
+            Action::Timer(t) => t.started = None,
+            Action::Move(m) => m.started = None,
+            Action::Wander(w) => w.next_change = None,
+            Action::SensorCheck(_) | Action::Stop { .. } | Action::Idle => {}
+        }
+    }
+}
+
+#[derive(Debug)]
+pub(crate) struct Wander {
+    topic: u32,
+    linear: f64,
+    angular_speed: f64,
+    interval: Duration,
+    rng: SplitMix64,
+    angular: f64,
+    next_change: Option<Duration>,
+}
+
+#[derive(Debug)]
+pub(crate) struct Move {
+    topic: u32,
+    twist: Twist,
+    duration: Duration,
+    started: Option<Duration>,
+}
+
+#[derive(Debug)]
+pub(crate) struct Timer {
+    duration: Duration,
+    started: Option<Duration>,
+}
+
+#[derive(Debug)]
+pub(crate) struct SensorCheck {
+    sensor: u32,
+    field: Vec<String>,
+    operator: Operator,
+    threshold: Value,
+}
+
+impl SensorCheck {
+    /// Whether `message` has the field and it compares true; false otherwise, never a panic.
+    fn holds(&self, message: &Value) -> bool {
+        let mut value = message;
+        for part in &self.field {
+            let next = match value {
+                Value::Object(map) => map.get(part),
+                Value::Array(items) => part.parse::<usize>().ok().and_then(|i| items.get(i)),
+                _ => None,
+            };
+            match next {
+                Some(v) => value = v,
+                None => return false,
+            }
+        }
+        if let (Some(x), Some(t)) = (value.as_f64(), self.threshold.as_f64()) {
+            return match self.operator {
+                Operator::LessThan => x < t,
+                Operator::LessEqual => x <= t,
+                Operator::GreaterThan => x > t,
+                Operator::GreaterEqual => x >= t,
+                Operator::Equal => x == t,
+                Operator::NotEqual => x != t,
+            };
+        }
+        match self.operator {
+            Operator::Equal => *value == self.threshold,
+            Operator::NotEqual => *value != self.threshold && !value.is_null(),
+            _ => false,
+        }
+    }
+}
+
+/// SplitMix64: tiny, fast, and good enough to pick wander directions.
+#[derive(Debug)]
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    fn next_unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn random_seed() -> u64 {
+    use std::hash::BuildHasher;
+    std::collections::hash_map::RandomState::new().hash_one(0x5eed_u64)
+}

@@ -1,0 +1,167 @@
+//! What built-in actions touch outside the tree: velocity topics they command and sensor
+//! topics they read, shared by every action on the same topic.
+//!
+//! Commands are collected during a tick and published once per topic when the tick ends.
+//! A command given while ticking wins over the zero that a finished or halted motion
+//! action leaves behind, so a higher-priority branch that takes over a running `wander` is
+//! not undercut by `wander`'s stop.
+
+use std::sync::Arc;
+
+use mecha10_core::messages::Twist;
+use mecha10_core::messaging::Publisher;
+use mecha10_core::{Context, Watch};
+use serde_json::Value;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pending {
+    Nothing,
+    /// A motion action stopped: command zero unless someone commands something else.
+    Release,
+    Command(Twist),
+}
+
+#[derive(Debug)]
+struct CommandSlot {
+    path: String,
+    publisher: Option<Arc<Publisher>>,
+    pending: Pending,
+}
+
+struct SensorSlot {
+    path: String,
+    watch: Option<Watch>,
+    /// Which message `value` was decoded from: publisher, sequence number, timestamp.
+    seen: Option<(Arc<str>, u64, u64)>,
+    value: Option<Value>,
+    refreshed_at: u64,
+}
+
+impl std::fmt::Debug for SensorSlot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SensorSlot")
+            .field("path", &self.path)
+            .finish()
+    }
+}
+
+/// The topics of one tree.
+#[derive(Debug, Default)]
+pub(crate) struct Io {
+    commands: Vec<CommandSlot>,
+    sensors: Vec<SensorSlot>,
+    bound: bool,
+    /// Counts ticks so each sensor is read at most once per tick.
+    tick: u64,
+}
+
+impl Io {
+    /// The slot of the velocity topic `path`, created on first use.
+    pub(crate) fn command_slot(&mut self, path: &str) -> u32 {
+        if let Some(i) = self.commands.iter().position(|c| c.path == path) {
+            return i as u32;
+        }
+        self.commands.push(CommandSlot {
+            path: path.to_owned(),
+            publisher: None,
+            pending: Pending::Nothing,
+        });
+        (self.commands.len() - 1) as u32
+    }
+
+    /// The slot of the sensor topic `path`, created on first use.
+    pub(crate) fn sensor_slot(&mut self, path: &str) -> u32 {
+        if let Some(i) = self.sensors.iter().position(|s| s.path == path) {
+            return i as u32;
+        }
+        self.sensors.push(SensorSlot {
+            path: path.to_owned(),
+            watch: None,
+            seen: None,
+            value: None,
+            refreshed_at: u64::MAX,
+        });
+        (self.sensors.len() - 1) as u32
+    }
+
+    /// Commands `twist` on the topic of `slot` at the end of this tick.
+    #[inline]
+    pub(crate) fn command(&mut self, slot: u32, twist: Twist) {
+        if let Some(c) = self.commands.get_mut(slot as usize) {
+            c.pending = Pending::Command(twist);
+        }
+    }
+
+    /// Commands zero on the topic of `slot` at the end of this tick, unless something
+    /// else is commanded there during the tick.
+    #[inline]
+    pub(crate) fn release(&mut self, slot: u32) {
+        if let Some(c) = self.commands.get_mut(slot as usize) {
+            if c.pending == Pending::Nothing {
+                c.pending = Pending::Release;
+            }
+        }
+    }
+
+    /// The latest message on the sensor topic of `slot`, decoded once per message.
+    pub(crate) fn sensor_value(&mut self, slot: u32) -> Option<&Value> {
+        let tick = self.tick;
+        let sensor = self.sensors.get_mut(slot as usize)?;
+        if sensor.refreshed_at != tick {
+            sensor.refreshed_at = tick;
+            if let Some(envelope) = sensor.watch.as_ref().and_then(Watch::latest) {
+                let key = (
+                    envelope.publisher.clone(),
+                    envelope.seq,
+                    envelope.timestamp_ns,
+                );
+                if sensor.seen.as_ref() != Some(&key) {
+                    sensor.value = envelope.decode::<Value>().ok();
+                    sensor.seen = Some(key);
+                }
+            }
+        }
+        sensor.value.as_ref()
+    }
+
+    /// Starts a tick: declares publishers and watches the first time.
+    pub(crate) async fn begin_tick(&mut self, ctx: &Context) -> Result<(), mecha10_core::Error> {
+        self.tick = self.tick.wrapping_add(1);
+        if self.bound {
+            return Ok(());
+        }
+        for c in &mut self.commands {
+            c.publisher = Some(ctx.publisher_for(&c.path).await?);
+        }
+        for s in &mut self.sensors {
+            s.watch = Some(ctx.watch(&s.path).await?);
+        }
+        self.bound = true;
+        Ok(())
+    }
+
+    /// Publishes what this tick commanded, once per topic.
+    pub(crate) async fn flush(&mut self) -> Result<(), mecha10_core::messaging::Error> {
+        let mut result = Ok(());
+        for c in &mut self.commands {
+            let twist = match std::mem::replace(&mut c.pending, Pending::Nothing) {
+                Pending::Nothing => continue,
+                Pending::Release => Twist::ZERO,
+                Pending::Command(twist) => twist,
+            };
+            if let Some(publisher) = &c.publisher {
+                if let Err(e) = publisher.publish_json(&twist).await {
+                    result = result.and(Err(e));
+                }
+            }
+        }
+        result
+    }
+
+    /// Forgets commands not yet published.
+    pub(crate) fn clear_pending(&mut self) {
+        for c in &mut self.commands {
+            c.pending = Pending::Nothing;
+        }
+    }
+}
