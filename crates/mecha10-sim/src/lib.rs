@@ -70,4 +70,5 @@ pub use crate::model::{
 };
 pub use crate::report::{Recorder, Report, DEFAULT_COVERAGE_CELL};
 pub use crate::settings::{GodotSettings, SimulationSettings};
+pub use crate::trajectory::image_to_png;
 pub use crate::world::{Due, Pose2, SimState, StepInfo, Velocity2, World, WorldConfig};

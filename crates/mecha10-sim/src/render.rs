@@ -216,3 +216,6 @@ fn fill_column(image: &mut Image, col: usize, from: f64, to: f64, px: [u8; 3]) {
         image.data[i..i + 3].copy_from_slice(&px);
     }
 }
+
+#[cfg(test)]
+mod tests;

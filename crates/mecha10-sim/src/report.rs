@@ -178,3 +178,6 @@ impl Recorder {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

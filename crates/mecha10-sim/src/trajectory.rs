@@ -3,6 +3,8 @@
 
 use std::path::Path;
 
+use mecha10_core::messages::Image;
+
 use crate::color::Color;
 use crate::error::{Result, SimError};
 use crate::report::Recorder;
@@ -198,13 +200,22 @@ fn draw_footprint(canvas: &mut Canvas, world: &World, pose: Pose2, color: [u8; 3
 }
 
 fn encode(canvas: &Canvas) -> Result<Vec<u8>> {
+    encode_rgb(canvas.width as u32, canvas.height as u32, &canvas.data)
+}
+
+/// A camera frame as PNG bytes, for snapshots and debugging.
+pub fn image_to_png(image: &Image) -> Result<Vec<u8>> {
+    encode_rgb(image.width, image.height, &image.data)
+}
+
+fn encode_rgb(width: u32, height: u32, data: &[u8]) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     {
-        let mut encoder = png::Encoder::new(&mut out, canvas.width as u32, canvas.height as u32);
+        let mut encoder = png::Encoder::new(&mut out, width, height);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
         let mut writer = encoder.write_header()?;
-        writer.write_image_data(&canvas.data)?;
+        writer.write_image_data(data)?;
         writer.finish()?;
     }
     Ok(out)

@@ -601,3 +601,6 @@ fn approach(from: f64, to: f64, step: f64) -> f64 {
         from + step.copysign(to - from)
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,1 +1,119 @@
+use super::*;
+use crate::environment::ObjectKind;
 
+/// The README's `simulation/environments/basic_arena/environment.json`, comments and all.
+const SPEC_ENVIRONMENT: &str = r##"{
+"name": "basic_arena",
+"dimensions": {
+"arena_size": [15.0, 15.0], // Larger arena
+"arena_height": 4.0
+},
+"lighting": {
+"directional": {
+"energy": 1.5 // Brighter
+}
+},
+"spawn_points": [
+{"position": [0, 0.5, 0], "rotation": [0, 0, 0]},
+{"position": [5, 0.5, 5], "rotation": [0, 180, 0]}
+],
+"objects": [
+{
+"type": "box",
+"position": [3, 0.5, 3],
+"scale": [2, 2, 2], // Large obstacle
+"properties": {"color": "#FF0000"}
+}
+]
+}
+"##;
+
+fn local(text: &str) -> Document {
+    Document::parse("simulation/environments/basic_arena/environment.json", text).unwrap()
+}
+
+fn error(text: &str) -> String {
+    Environment::with_overrides("basic_arena", &local(text))
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn builtin_basic_arena_is_ten_by_ten_with_spawn_points() {
+    let arena = Environment::builtin("@mecha10/simulation-environments/basic_arena").unwrap();
+    assert_eq!(arena.dimensions.arena_size, [10.0, 10.0]);
+    assert!(arena.spawn_points.len() >= 2);
+    assert!(arena.objects.is_empty());
+}
+
+#[test]
+fn spec_environment_json_overrides_only_what_it_names() {
+    let builtin = Environment::builtin("basic_arena").unwrap();
+    let merged = Environment::with_overrides("basic_arena", &local(SPEC_ENVIRONMENT)).unwrap();
+    assert_eq!(merged.dimensions.arena_size, [15.0, 15.0]);
+    assert_eq!(merged.dimensions.arena_height, 4.0);
+    assert_eq!(
+        merged.dimensions.wall_thickness,
+        builtin.dimensions.wall_thickness
+    );
+    assert_eq!(merged.lighting.directional.energy, 1.5);
+    assert_eq!(
+        merged.lighting.directional.direction,
+        builtin.lighting.directional.direction
+    );
+    assert_eq!(merged.lighting.ambient, builtin.lighting.ambient);
+    assert_eq!(merged.appearance, builtin.appearance);
+    assert_eq!(merged.spawn_points.len(), 2);
+    let second = merged.spawn_points[1].pose();
+    assert_eq!((second.x, second.y), (5.0, -5.0));
+    assert!((second.theta - std::f64::consts::PI).abs() < 1e-12);
+    let object = &merged.objects[0];
+    assert_eq!(object.kind, ObjectKind::Box);
+    assert_eq!(object.scale, [2.0, 2.0, 2.0]);
+    assert_eq!(object.properties.color, Color::rgb(255, 0, 0));
+    assert_eq!(object.rotation, [0.0, 0.0, 0.0]);
+}
+
+#[test]
+fn unknown_field_in_an_object_is_located_with_a_suggestion() {
+    let text = "{\n  \"objects\": [\n    {\"type\": \"box\", \"position\": [1, 0.5, 1], \"scael\": [1, 1, 1]}\n  ]\n}";
+    assert_eq!(
+        error(text),
+        "simulation/environments/basic_arena/environment.json:3:46: objects[0].scael: unknown field \
+         `scael`; did you mean `scale`?"
+    );
+}
+
+#[test]
+fn unknown_object_type_and_missing_position_are_located() {
+    let message = error(r#"{"objects": [{"type": "sphere", "position": [0, 0, 0]}]}"#);
+    assert!(
+        message.contains(":1:23: objects[0].type: unknown variant `sphere`"),
+        "{message}"
+    );
+    let message = error(r#"{"spawn_points": [{"rotation": [0, 90, 0]}]}"#);
+    assert!(message.contains("spawn_points[0]"), "{message}");
+    assert!(message.contains("missing field `position`"), "{message}");
+}
+
+#[test]
+fn spawn_point_outside_the_arena_is_refused_where_it_is_written() {
+    let text = "{\n  \"spawn_points\": [\n    {\"position\": [0, 0, 0]},\n    {\"position\": [7, 0.5, 0]}\n  ]\n}";
+    let message = error(text);
+    assert!(
+        message.starts_with(
+            "simulation/environments/basic_arena/environment.json:4:18: spawn_points[1].position: spawn point (7, 0) lies outside the arena"
+        ),
+        "{message}"
+    );
+    let message = error(r#"{"dimensions": {"arena_size": [10, -1]}}"#);
+    assert!(
+        message.contains("dimensions.arena_size[1]: must be between"),
+        "{message}"
+    );
+    let message = error(r#"{"spawn_points": []}"#);
+    assert!(
+        message.contains("spawn_points: there must be at least one spawn point"),
+        "{message}"
+    );
+}

@@ -1,1 +1,163 @@
+use super::*;
 
+/// The README's `simulation/models/rover/model.json`, comments and all.
+const SPEC_MODEL: &str = r#"{
+"name": "rover",
+"locomotion": {
+"max_linear_speed": 1.0, // Faster robot
+"max_angular_speed": 2.0
+},
+"sensors": {
+"cameras": [
+{
+"name": "CameraFront",
+"properties": {
+"fov": 90.0, // Wider field of view
+"resolution": [1280, 720] // Higher resolution
+}
+}
+]
+}
+}
+"#;
+
+fn local(text: &str) -> Document {
+    Document::parse("simulation/models/rover/model.json", text).unwrap()
+}
+
+fn error(text: &str) -> String {
+    RobotModel::with_overrides("rover", &local(text))
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn builtin_rover_is_the_readme_rover() {
+    let rover = RobotModel::builtin("rover").unwrap();
+    assert_eq!(rover.name, "rover");
+    assert_eq!(rover.physical_properties.dimensions, [0.5, 0.3, 0.2]);
+    assert_eq!(rover.locomotion.kind, LocomotionKind::DifferentialDrive);
+    assert_eq!(rover.sensors.cameras[0].name, "CameraFront");
+    assert_eq!(rover.sensors.lidar.properties.rays, 360);
+    assert_eq!(
+        RobotModel::builtin("@mecha10/simulation-models/rover").unwrap(),
+        rover
+    );
+}
+
+#[test]
+fn spec_model_json_overrides_only_what_it_names() {
+    let builtin = RobotModel::builtin("rover").unwrap();
+    let merged =
+        RobotModel::with_overrides("@mecha10/simulation-models/rover", &local(SPEC_MODEL)).unwrap();
+    let mut expected = builtin.clone();
+    expected.locomotion.max_linear_speed = 1.0;
+    expected.locomotion.max_angular_speed = 2.0;
+    expected.sensors.cameras[0].properties.fov = 90.0;
+    expected.sensors.cameras[0].properties.resolution = [1280, 720];
+    assert_eq!(merged, expected);
+}
+
+#[test]
+fn a_camera_with_a_new_name_is_added_from_the_front_camera() {
+    let merged = RobotModel::with_overrides(
+        "rover",
+        &local(
+            r#"{"sensors": {"cameras": [{"name": "CameraRear", "position": [-0.25, 0, 0.15]}]}}"#,
+        ),
+    )
+    .unwrap();
+    let cameras = &merged.sensors.cameras;
+    assert_eq!(cameras.len(), 2);
+    assert_eq!(cameras[1].name, "CameraRear");
+    assert_eq!(cameras[1].position, [-0.25, 0.0, 0.15]);
+    assert_eq!(cameras[1].properties, cameras[0].properties);
+    assert_eq!(
+        merged.primary_camera().map(|c| c.name.as_str()),
+        Some("CameraFront")
+    );
+}
+
+#[test]
+fn unknown_field_is_named_with_line_column_and_a_suggestion() {
+    let text = "{\n  \"locomotion\": {\n    \"max_linear_sped\": 1.0\n  }\n}\n";
+    assert_eq!(
+        error(text),
+        "simulation/models/rover/model.json:3:5: locomotion.max_linear_sped: unknown field \
+         `max_linear_sped`; did you mean `max_linear_speed`?"
+    );
+}
+
+#[test]
+fn wrong_type_is_named_with_its_path() {
+    let text = "{\n  \"sensors\": {\"cameras\": [{\"name\": \"CameraFront\",\n    \"properties\": {\"fov\": \"wide\"}}]}\n}";
+    let message = error(text);
+    assert!(
+        message.starts_with(
+            "simulation/models/rover/model.json:3:27: sensors.cameras[0].properties.fov: expected"
+        ),
+        "{message}"
+    );
+}
+
+#[test]
+fn out_of_range_value_points_at_the_local_file() {
+    let text = "{\n  \"sensors\": {\n    \"lidar\": {\"properties\": {\"range_min\": 20}}\n  }\n}";
+    assert_eq!(
+        error(text),
+        "simulation/models/rover/model.json:3:43: sensors.lidar.properties.range_min: \
+         range_min (20) must be less than range_max (12)"
+    );
+    let text = "{\"physical_properties\": {\"mass\": -5}}";
+    assert_eq!(
+        error(text),
+        "simulation/models/rover/model.json:1:34: physical_properties.mass: must be greater than 0, found -5"
+    );
+}
+
+#[test]
+fn bad_colour_and_unknown_drive_are_located() {
+    let message = error(r#"{"physical_properties": {"color": "blue"}}"#);
+    assert!(
+        message.contains("1:35: physical_properties.color"),
+        "{message}"
+    );
+    assert!(message.contains("#FF8800"), "{message}");
+    let message = error(r#"{"locomotion": {"type": "diferential_drive"}}"#);
+    assert!(message.contains("locomotion.type"), "{message}");
+    assert!(
+        message.contains("did you mean `differential_drive`"),
+        "{message}"
+    );
+}
+
+#[test]
+fn unknown_builtin_model_suggests_the_closest() {
+    let e = RobotModel::builtin("@mecha10/simulation-models/rovr").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "unknown simulation model `@mecha10/simulation-models/rovr`; did you mean `rover`?"
+    );
+}
+
+#[test]
+fn load_reads_the_local_file_and_names_it_in_errors() {
+    let dir = std::env::temp_dir().join(format!("mecha10-sim-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("model.json");
+    std::fs::write(&path, SPEC_MODEL).unwrap();
+    let model = RobotModel::load("rover", Some(&path)).unwrap();
+    assert_eq!(model.locomotion.max_linear_speed, 1.0);
+    std::fs::write(&path, "{\"sensors\": {\"imu\": {\"rate\": 5}}}").unwrap();
+    let message = RobotModel::load("rover", Some(&path))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.starts_with(&format!(
+            "{}:1:22: sensors.imu.rate: unknown field",
+            path.display()
+        )),
+        "{message}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,125 @@
+use mecha10_core::messages::Twist;
+use mecha10_jsonc::Document;
+
+use super::*;
+use crate::{Environment, RobotModel, WorldConfig};
+
+fn arena_with_objects() -> Environment {
+    let text = r##"{"objects": [
+        {"type": "box", "position": [3, 0.5, 3], "scale": [2, 2, 2], "properties": {"color": "#FF0000"}},
+        {"type": "cylinder", "position": [-2, 0.5, -2], "scale": [1, 1, 1], "properties": {"color": "#0000FF"}}
+    ]}"##;
+    Environment::with_overrides(
+        "basic_arena",
+        &Document::parse("environment.json", text).unwrap(),
+    )
+    .unwrap()
+}
+
+fn decode(bytes: &[u8]) -> (u32, u32, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+#[test]
+fn distance_coverage_and_report_follow_the_drive() {
+    let mut world = World::new(
+        RobotModel::builtin("rover").unwrap(),
+        arena_with_objects(),
+        WorldConfig::default(),
+    )
+    .unwrap();
+    let mut recorder = Recorder::new(&world);
+    // Footprint 0.5 × 0.3 m on 0.25 m cells: two or three cells by two, at the start.
+    let at_start = recorder.coverage() * 1600.0;
+    assert!((4.0..=9.0).contains(&at_start), "{at_start} cells");
+    for _ in 0..200 {
+        world.step(Twist {
+            linear: 0.5,
+            angular: 0.0,
+        });
+        recorder.record(&world);
+    }
+    assert!(
+        (recorder.distance_m() - 0.9375).abs() < 0.01,
+        "{}",
+        recorder.distance_m()
+    );
+    // Sweeping ~0.94 m more covers about four more columns of cells.
+    let cells = recorder.coverage() * 1600.0;
+    assert!(
+        cells >= at_start + 6.0 && cells <= at_start + 16.0,
+        "{cells} cells"
+    );
+    let report = recorder.report(&world, 0.5);
+    assert_eq!(report.ticks, 200);
+    assert!((report.sim_seconds - 2.0).abs() < 1e-12);
+    assert!((report.real_time_factor - 4.0).abs() < 1e-12);
+    assert_eq!(report.collisions, 0);
+    assert_eq!(report.start_pose, Pose2::default());
+    assert!((report.final_pose.x - 0.9375).abs() < 0.01);
+    let json = serde_json::to_value(&report).unwrap();
+    for field in [
+        "sim_seconds",
+        "wall_seconds",
+        "real_time_factor",
+        "ticks",
+        "collisions",
+        "distance_m",
+        "final_pose",
+        "coverage",
+        "seed",
+    ] {
+        assert!(json.get(field).is_some(), "report has `{field}`");
+    }
+}
+
+#[test]
+fn trajectory_picture_shows_arena_objects_path_and_marks() {
+    let mut world = World::new(
+        RobotModel::builtin("rover").unwrap(),
+        arena_with_objects(),
+        WorldConfig::default(),
+    )
+    .unwrap();
+    let mut recorder = Recorder::new(&world);
+    for _ in 0..1500 {
+        world.step(Twist {
+            linear: 0.5,
+            angular: 0.3,
+        });
+        recorder.record(&world);
+    }
+    let bytes = recorder.trajectory_png(&world).unwrap();
+    let (w, h, data) = decode(&bytes);
+    // 10.4 m with walls at 60 px/m, plus a 16 px margin on each side.
+    assert_eq!((w, h), (656, 656));
+    let has = |rgb: [u8; 3]| data.chunks_exact(3).any(|p| p == rgb);
+    assert!(has([255, 0, 0]), "the red box");
+    assert!(has([0, 0, 255]), "the blue cylinder");
+    assert!(
+        has(world.model().physical_properties.color.to_array()),
+        "the path"
+    );
+    assert!(
+        has([0x1E, 0xA0, 0x3C]) && has([0xD6, 0x27, 0x28]),
+        "start and end marks"
+    );
+    // The box at file (3, _, 3) is world (3, -3): right of and below the centre.
+    let scale = 60.0;
+    let px = |x: f64, y: f64| {
+        let (cx, cy) = (w as f64 / 2.0 + x * scale, h as f64 / 2.0 - y * scale);
+        let i = (cy as usize * w as usize + cx as usize) * 3;
+        [data[i], data[i + 1], data[i + 2]]
+    };
+    assert_eq!(px(3.0, -3.0), [255, 0, 0]);
+    assert_eq!(px(-2.0, 2.0), [0, 0, 255]);
+    if let Ok(dir) = std::env::var("MECHA10_SIM_TEST_OUT") {
+        std::fs::write(std::path::Path::new(&dir).join("trajectory.png"), &bytes).unwrap();
+    }
+}
