@@ -15,6 +15,7 @@ use serde_json::Value;
 
 use crate::io::Io;
 use crate::parse::describe;
+use crate::tree::Now;
 
 /// The built-in action a registry name stands for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -369,9 +370,10 @@ pub(crate) enum Action {
 
 impl Action {
     #[inline]
-    pub(crate) fn tick(&mut self, now: Duration, io: &mut Io) -> NodeStatus {
+    pub(crate) fn tick(&mut self, now: &mut Now<'_>, io: &mut Io) -> NodeStatus {
         match self {
             Action::Timer(t) => {
+                let now = now.get();
                 let started = *t.started.get_or_insert(now);
                 if now.saturating_sub(started) >= t.duration {
                     t.started = None;
@@ -381,6 +383,7 @@ impl Action {
                 }
             }
             Action::Move(m) => {
+                let now = now.get();
                 let started = *m.started.get_or_insert(now);
                 if now.saturating_sub(started) >= m.duration {
                     m.started = None;
@@ -392,6 +395,7 @@ impl Action {
                 }
             }
             Action::Wander(w) => {
+                let now = now.get();
                 if w.next_change.is_none_or(|at| now >= at) {
                     w.angular = w.angular_speed * (2.0 * w.rng.next_unit() - 1.0);
                     w.next_change = Some(now + w.interval);

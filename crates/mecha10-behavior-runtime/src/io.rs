@@ -124,12 +124,20 @@ impl Io {
         sensor.value.as_ref()
     }
 
-    /// Starts a tick: declares publishers and watches the first time.
-    pub(crate) async fn begin_tick(&mut self, ctx: &Context) -> Result<(), mecha10_core::Error> {
+    /// Starts a tick: sensors are read afresh from now on.
+    #[inline]
+    pub(crate) fn begin_tick(&mut self) {
         self.tick = self.tick.wrapping_add(1);
-        if self.bound {
-            return Ok(());
-        }
+    }
+
+    /// Whether publishers and watches are declared.
+    #[inline]
+    pub(crate) fn is_bound(&self) -> bool {
+        self.bound
+    }
+
+    /// Declares the publishers and watches on `ctx`.
+    pub(crate) async fn bind(&mut self, ctx: &Context) -> Result<(), mecha10_core::Error> {
         for c in &mut self.commands {
             c.publisher = Some(ctx.publisher_for(&c.path).await?);
         }
@@ -138,6 +146,12 @@ impl Io {
         }
         self.bound = true;
         Ok(())
+    }
+
+    /// Whether this tick commanded anything yet to publish.
+    #[inline]
+    pub(crate) fn has_pending(&self) -> bool {
+        self.commands.iter().any(|c| c.pending != Pending::Nothing)
     }
 
     /// Publishes what this tick commanded, once per topic.

@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use async_trait::async_trait;
-use mecha10_core::{Context, NodeStatus};
+use mecha10_core::{Clock, Context, NodeStatus};
 
 use crate::actions::Action;
 use crate::behavior::{BehaviorNode, BoxedBehavior};
@@ -82,6 +82,27 @@ pub(crate) struct SlotInfo {
     pub(crate) kind: &'static str,
     pub(crate) name: String,
     pub(crate) label: String,
+}
+
+/// The tick's time, read from the clock once, when a node first needs it: every node of
+/// a tick sees the same instant, and a tick of untimed nodes does not read the clock.
+pub(crate) struct Now<'c> {
+    clock: &'c Clock,
+    at: Option<Duration>,
+}
+
+impl Now<'_> {
+    #[inline]
+    pub(crate) fn get(&mut self) -> Duration {
+        match self.at {
+            Some(at) => at,
+            None => {
+                let at = self.clock.now();
+                self.at = Some(at);
+                at
+            }
+        }
+    }
 }
 
 enum Step {
@@ -161,16 +182,24 @@ impl BehaviorTree {
     /// Ticks the tree once at the context's current time and publishes what its actions
     /// commanded.
     pub async fn tick(&mut self, ctx: &Context) -> anyhow::Result<NodeStatus> {
-        self.io.begin_tick(ctx).await?;
+        if !self.io.is_bound() {
+            // Boxed: declaring publishers is a large future that later ticks need not carry.
+            Box::pin(self.io.bind(ctx)).await?;
+        }
+        self.io.begin_tick();
         self.ticks += 1;
-        let now = ctx.now();
+        let mut now = Now {
+            clock: ctx.clock(),
+            at: None,
+        };
         let mut stack = std::mem::take(&mut self.stack);
         stack.clear();
-        let result = self.walk(&mut stack, ctx, now).await;
+        let result = self.walk(&mut stack, ctx, &mut now).await;
         self.stack = stack;
-        let flushed = self.io.flush().await;
+        if self.io.has_pending() {
+            self.io.flush().await?;
+        }
         let status = result?;
-        flushed?;
         self.status = Some(status);
         Ok(status)
     }
@@ -241,7 +270,7 @@ impl BehaviorTree {
         &mut self,
         stack: &mut Vec<u32>,
         ctx: &Context,
-        now: Duration,
+        now: &mut Now<'_>,
     ) -> anyhow::Result<NodeStatus> {
         let mut id = 0u32;
         let mut step = self.enter(id, now);
@@ -293,7 +322,7 @@ impl BehaviorTree {
     }
 
     /// The first step of ticking node `id`.
-    fn enter(&mut self, id: u32, now: Duration) -> Step {
+    fn enter(&mut self, id: u32, now: &mut Now<'_>) -> Step {
         let first = id + 1;
         let slot = &mut self.slots[id as usize];
         let end = slot.end;
@@ -308,6 +337,7 @@ impl BehaviorTree {
             | Node::Subtree => Step::Child(first),
             Node::Parallel { .. } => self.next_in_parallel(id, first),
             Node::Timeout { limit, started } => {
+                let now = now.get();
                 let since = *started.get_or_insert(now);
                 if now.saturating_sub(since) >= *limit {
                     *started = None;
@@ -324,13 +354,14 @@ impl BehaviorTree {
                 period,
                 finished_at,
             } => {
-                if finished_at.is_some_and(|at| now.saturating_sub(at) < *period) {
+                if finished_at.is_some_and(|at| now.get().saturating_sub(at) < *period) {
                     Step::Done(Failure)
                 } else {
                     Step::Child(first)
                 }
             }
             Node::Delay { wait, started } => {
+                let now = now.get();
                 let since = *started.get_or_insert(now);
                 if now.saturating_sub(since) < *wait {
                     Step::Done(Running)
@@ -344,7 +375,7 @@ impl BehaviorTree {
     }
 
     /// The next step of node `id` after its child `child` returned `status`.
-    fn resume(&mut self, id: u32, child: u32, status: NodeStatus, now: Duration) -> Step {
+    fn resume(&mut self, id: u32, child: u32, status: NodeStatus, now: &mut Now<'_>) -> Step {
         let next_sibling = self.slots[child as usize].end;
         let slot = &mut self.slots[id as usize];
         let end = slot.end;
@@ -443,7 +474,7 @@ impl BehaviorTree {
             }
             Node::Cooldown { finished_at, .. } => {
                 if status.is_done() {
-                    *finished_at = Some(now);
+                    *finished_at = Some(now.get());
                 }
                 Step::Done(status)
             }
