@@ -306,7 +306,7 @@ impl ConfigAt<'_> {
                 let bound = if zero_ok { "0 or more" } else { "more than 0" };
                 self.invalid(
                     key,
-                    format!("expected a number of seconds, {bound}, found {secs}"),
+                    format!("expected a number of seconds, {bound}, found a number {secs}"),
                     errors,
                 );
                 None

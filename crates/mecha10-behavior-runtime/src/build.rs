@@ -1,4 +1,4 @@
-//! Turning a [`BehaviorSpec`] into a [`BehaviorTree`]: actions built through the registry,
+//! Turning a [`BehaviorSpec`](crate::BehaviorSpec) into a [`BehaviorTree`]: actions built through the registry,
 //! subtrees read and expanded, every mistake collected.
 
 use std::collections::HashMap;
@@ -11,9 +11,9 @@ use serde_json::Value;
 
 use crate::actions::ConfigAt;
 use crate::io::Io;
-use crate::parse::parse_file;
+use crate::parse::{parse_file, ParsedFile};
 use crate::registry::{Entry, NodeRegistry};
-use crate::spec::{BehaviorSpec, NodeKind, NodeSpec};
+use crate::spec::{NodeKind, NodeSpec};
 use crate::tree::{BehaviorTree, Node, Slot, SlotInfo};
 
 /// Most nodes a tree may have once subtrees are expanded.
@@ -21,7 +21,21 @@ pub(crate) const MAX_NODES: usize = 100_000;
 /// Most subtree files nested inside each other.
 const MAX_SUBTREE_DEPTH: usize = 32;
 
-type Parsed = Option<Rc<(Document, BehaviorSpec)>>;
+type Parsed = Option<Rc<(Document, ParsedFile)>>;
+
+/// The JSON paths of a file's nodes, handed out in the pre-order the builder visits them.
+struct Paths<'a> {
+    paths: &'a [JsonPath],
+    next: usize,
+}
+
+impl Paths<'_> {
+    fn next(&mut self) -> JsonPath {
+        let path = self.paths.get(self.next).cloned().unwrap_or_default();
+        self.next += 1;
+        path
+    }
+}
 
 pub(crate) struct Builder<'r> {
     registry: &'r NodeRegistry,
@@ -61,7 +75,7 @@ impl<'r> Builder<'r> {
     pub(crate) fn build(
         mut self,
         doc: &Document,
-        spec: &BehaviorSpec,
+        parsed: &ParsedFile,
         file: Option<&Path>,
         dir: &Path,
         fallback_name: &str,
@@ -70,15 +84,12 @@ impl<'r> Builder<'r> {
             self.files
                 .push(file.canonicalize().unwrap_or_else(|_| file.to_owned()));
         }
-        self.node(
-            doc,
-            &spec.root,
-            JsonPath::root().key("root"),
-            None,
-            0,
-            "",
-            dir,
-        );
+        let spec = &parsed.spec;
+        let mut paths = Paths {
+            paths: &parsed.paths,
+            next: 0,
+        };
+        self.node(doc, &spec.root, &mut paths, None, 0, "", dir);
         if !self.errors.is_empty() {
             return Err(dedup(self.errors));
         }
@@ -100,12 +111,13 @@ impl<'r> Builder<'r> {
         &mut self,
         doc: &Document,
         spec: &NodeSpec,
-        path: JsonPath,
+        paths: &mut Paths<'_>,
         parent: Option<u32>,
         depth: u16,
         prefix: &str,
         dir: &Path,
     ) {
+        let path = paths.next();
         if self.slots.len() >= MAX_NODES {
             if !self.too_big {
                 self.too_big = true;
@@ -146,14 +158,8 @@ impl<'r> Builder<'r> {
                 Some(Node::Subtree)
             }
             other => {
-                let child_path = |i: usize| match other {
-                    NodeKind::Sequence { .. }
-                    | NodeKind::Selector { .. }
-                    | NodeKind::Parallel { .. } => path.clone().key("children").index(i),
-                    _ => path.clone().key("child"),
-                };
-                for (i, child) in other.children().iter().enumerate() {
-                    self.node(doc, child, child_path(i), Some(id), depth + 1, prefix, dir);
+                for child in other.children() {
+                    self.node(doc, child, paths, Some(id), depth + 1, prefix, dir);
                 }
                 Some(composite(other))
             }
@@ -179,7 +185,10 @@ impl<'r> Builder<'r> {
             if let Some(guess) = guess {
                 message.push_str(&format!("; did you mean `{guess}`?"));
             }
-            message.push_str(&format!(" registered actions: {}", self.actions.join(", ")));
+            message.push_str(&format!(
+                " (registered actions: {})",
+                self.actions.join(", ")
+            ));
             let hint = Some(
                 "custom actions must be registered with NodeRegistry::register before loading"
                     .to_owned(),
@@ -239,25 +248,7 @@ impl<'r> Builder<'r> {
         };
         let file = dir.join(&file_name);
         if !file.is_file() {
-            let stems = behavior_names(dir);
-            let guess = suggest(behavior, stems.iter().map(String::as_str));
-            let mut message = format!(
-                "no behavior `{behavior}`: {} does not exist",
-                file.display()
-            );
-            if let Some(guess) = guess {
-                message.push_str(&format!("; did you mean `{guess}`?"));
-            }
-            let hint = if stems.is_empty() {
-                None
-            } else {
-                Some(format!(
-                    "behaviors in {}: {}",
-                    dir.display(),
-                    stems.join(", ")
-                ))
-            };
-            self.errors.push(Error::at(doc, &at, message, hint));
+            self.missing_subtree(doc, &at, behavior, &file, dir);
             return;
         }
         let canonical = file.canonicalize().unwrap_or_else(|_| file.clone());
@@ -285,7 +276,11 @@ impl<'r> Builder<'r> {
         let Some(parsed) = self.read(&canonical, &file) else {
             return;
         };
-        let (sub_doc, sub_spec) = &*parsed;
+        let (sub_doc, sub_parsed) = &*parsed;
+        let mut sub_paths = Paths {
+            paths: &sub_parsed.paths,
+            next: 0,
+        };
         let sub_dir = file
             .parent()
             .map(Path::to_owned)
@@ -294,14 +289,57 @@ impl<'r> Builder<'r> {
         let prefix = format!("{path_text}/");
         self.node(
             sub_doc,
-            &sub_spec.root,
-            JsonPath::root().key("root"),
+            &sub_parsed.spec.root,
+            &mut sub_paths,
             Some(id),
             depth + 1,
             &prefix,
             &sub_dir,
         );
         self.files.pop();
+    }
+
+    /// Reports that `behavior` (looked for at `file`) does not exist, with the behaviors
+    /// that do exist in that directory and the closest of them.
+    fn missing_subtree(
+        &mut self,
+        doc: &Document,
+        at: &JsonPath,
+        behavior: &str,
+        file: &Path,
+        dir: &Path,
+    ) {
+        let folder = file.parent().unwrap_or(dir);
+        let stems = behavior_names(folder);
+        // `behavior` may name a file in a subdirectory: compare its last part, and suggest
+        // the whole name.
+        let (prefix, wanted) = match behavior.rsplit_once('/') {
+            Some((prefix, last)) => (format!("{prefix}/"), last),
+            None => (String::new(), behavior),
+        };
+        let wanted = wanted.strip_suffix(".json").unwrap_or(wanted);
+        let mut message = format!(
+            "no behavior `{behavior}`: {} does not exist",
+            file.display()
+        );
+        if let Some(guess) = suggest(wanted, stems.iter().map(String::as_str)) {
+            message.push_str(&format!("; did you mean `{prefix}{guess}`?"));
+        }
+        const SHOWN: usize = 12;
+        let hint = (!stems.is_empty()).then(|| {
+            let more = stems.len().saturating_sub(SHOWN);
+            let mut list = stems
+                .iter()
+                .take(SHOWN)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ");
+            if more > 0 {
+                list.push_str(&format!(" and {more} more"));
+            }
+            format!("behaviors in {}: {list}", folder.display())
+        });
+        self.errors.push(Error::at(doc, at, message, hint));
     }
 
     /// Reads and parses a subtree file once; its mistakes are reported the first time.
@@ -312,9 +350,9 @@ impl<'r> Builder<'r> {
         let parsed = match Document::read(file) {
             Ok(doc) => {
                 let before = self.errors.len();
-                let spec = parse_file(&doc, &self.actions, &mut self.errors);
-                match spec {
-                    Some(spec) if self.errors.len() == before => Some(Rc::new((doc, spec))),
+                let parsed = parse_file(&doc, &self.actions, &mut self.errors);
+                match parsed {
+                    Some(parsed) if self.errors.len() == before => Some(Rc::new((doc, parsed))),
                     _ => None,
                 }
             }

@@ -102,10 +102,10 @@ impl BehaviorLoader {
     ) -> Result<BehaviorTree, LoadError> {
         let builder = Builder::new(&self.registry);
         let mut errors = Vec::new();
-        let Some(spec) = parse_file(doc, builder.actions(), &mut errors) else {
+        let Some(parsed) = parse_file(doc, builder.actions(), &mut errors) else {
             return Err(LoadError::Invalid(errors));
         };
-        match builder.build(doc, &spec, file, dir, stem) {
+        match builder.build(doc, &parsed, file, dir, stem) {
             Ok(tree) if errors.is_empty() => Ok(tree),
             Ok(_) => Err(LoadError::Invalid(errors)),
             Err(more) => {
@@ -131,7 +131,7 @@ pub fn parse_behavior(name: &str, text: &str) -> Result<BehaviorSpec, LoadError>
     let doc = Document::parse(name, text).map_err(|e| LoadError::Invalid(vec![e]))?;
     let mut errors = Vec::new();
     match parse_file(&doc, &[], &mut errors) {
-        Some(spec) if errors.is_empty() => Ok(spec),
+        Some(parsed) if errors.is_empty() => Ok(parsed.spec),
         _ => Err(LoadError::Invalid(errors)),
     }
 }

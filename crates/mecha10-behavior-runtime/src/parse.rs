@@ -59,19 +59,34 @@ pub(crate) fn parse_file(
     doc: &Document,
     actions: &[&str],
     errors: &mut Vec<Error>,
-) -> Option<BehaviorSpec> {
+) -> Option<ParsedFile> {
     let mut parser = Parser {
         doc,
         actions,
         errors,
+        paths: Vec::new(),
     };
-    parser.file()
+    let spec = parser.file()?;
+    Some(ParsedFile {
+        spec,
+        paths: parser.paths,
+    })
+}
+
+/// A parsed file: the spec, and the JSON path of each of its nodes in pre-order. Broken
+/// nodes are left out of the spec, so a node's index among its siblings in the spec need
+/// not be its index in the file.
+#[derive(Debug)]
+pub(crate) struct ParsedFile {
+    pub(crate) spec: BehaviorSpec,
+    pub(crate) paths: Vec<JsonPath>,
 }
 
 struct Parser<'a> {
     doc: &'a Document,
     actions: &'a [&'a str],
     errors: &'a mut Vec<Error>,
+    paths: Vec<JsonPath>,
 }
 
 impl Parser<'_> {
@@ -139,22 +154,22 @@ impl Parser<'_> {
             let suggestion = suggest(key, known.iter().copied());
             let hint = match (key.as_str(), ty) {
                 ("children", Some(t)) if fields_of(t).contains(&"child") => Some(format!(
-                    "a `{t}` decorates one node: write it as \"child\": {{...}}"
+                    "`{t}` decorates one node: write it as \"child\": {{...}}"
                 )),
-                ("child", Some(t)) if fields_of(t).contains(&"children") => Some(format!(
-                    "a `{t}` takes a list: write \"children\": [{{...}}]"
-                )),
+                ("child", Some(t)) if fields_of(t).contains(&"children") => {
+                    Some(format!("`{t}` takes a list: write \"children\": [{{...}}]"))
+                }
                 ("config", Some(t)) if t != "node" => Some(format!(
-                    "only {{\"type\": \"node\"}} entries take a `config`; a `{t}` has: {}",
+                    "only {{\"type\": \"node\"}} entries take a `config`; `{t}` has: {}",
                     known.join(", ")
                 )),
                 _ if suggestion.is_none() => {
-                    Some(format!("{what} has these fields: {}", known.join(", ")))
+                    Some(format!("the fields of {what} are: {}", known.join(", ")))
                 }
                 _ => None,
             };
             let message = format!(
-                "unknown field `{key}` in {what}{}",
+                "unknown field `{key}` for {what}{}",
                 did_you_mean(suggestion)
             );
             self.error_at_key(&path.clone().key(key.as_str()), message, hint);
@@ -184,6 +199,16 @@ impl Parser<'_> {
     }
 
     fn node(&mut self, path: &JsonPath, value: &Value) -> Option<NodeSpec> {
+        let mark = self.paths.len();
+        self.paths.push(path.clone());
+        let node = self.node_at(path, value);
+        if node.is_none() {
+            self.paths.truncate(mark);
+        }
+        node
+    }
+
+    fn node_at(&mut self, path: &JsonPath, value: &Value) -> Option<NodeSpec> {
         let Some(obj) = value.as_object() else {
             let found = describe(value);
             let hint =
@@ -231,7 +256,7 @@ impl Parser<'_> {
         }
         let mut known: Vec<&str> = COMMON_FIELDS.to_vec();
         known.extend_from_slice(fields_of(ty));
-        self.unknown_fields(obj, path, &known, &format!("a `{ty}` node"), Some(ty));
+        self.unknown_fields(obj, path, &known, &format!("`{ty}`"), Some(ty));
         let name = self.opt_string(obj, path, "name");
         let kind = self.kind(ty, obj, path);
         Some(NodeSpec {
