@@ -85,6 +85,14 @@ fn target_path(template_path: &str) -> PathBuf {
 /// The project's name: the directory's last component, which must also be a valid crate name
 /// since the project's `Cargo.toml` is named after it.
 fn project_name(dir: &Path) -> anyhow::Result<String> {
+    // `mecha10 init .` names the project after the directory it is run in.
+    let absolute;
+    let dir = if dir.file_name().is_none() {
+        absolute = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+        absolute.components().as_path()
+    } else {
+        dir
+    };
     let name = dir
         .file_name()
         .and_then(|n| n.to_str())

@@ -13,3 +13,5 @@ pub use serde::{Deserialize, Serialize};
 pub use serde_json::json;
 pub use std::path::PathBuf;
 pub use std::time::Duration;
+/// Logging: `tracing::info!(...)` works in a node with no dependency of its own on `tracing`.
+pub use tracing;

@@ -6,7 +6,9 @@
 /// counted in characters and ignoring ASCII case, so a swapped pair of letters costs one
 /// edit. A candidate qualifies when its distance is at most a third of the longer name's
 /// length (and at least one edit is always allowed), which accepts `interval_sec` for
-/// `interval_secs` but not `foo` for `bar`. Ties go to the earliest candidate.
+/// `interval_secs` but not `foo` for `bar`. Failing that, a candidate that the unknown name
+/// abbreviates (a prefix of at least three characters: `prod` for `production`) qualifies.
+/// Ties go to the earliest candidate.
 ///
 /// ```
 /// use mecha10_jsonc::suggest;
@@ -15,6 +17,7 @@
 /// assert_eq!(suggest("interval_sec", fields), Some("interval_secs"));
 /// assert_eq!(suggest("tpoics", fields), Some("topics"));
 /// assert_eq!(suggest("colour", fields), None);
+/// assert_eq!(suggest("prod", ["dev", "production"]), Some("production"));
 /// ```
 pub fn suggest<'a>(
     unknown: &str,
@@ -22,7 +25,9 @@ pub fn suggest<'a>(
 ) -> Option<&'a str> {
     let unknown: Vec<char> = unknown.chars().map(|c| c.to_ascii_lowercase()).collect();
     let mut best: Option<(usize, &'a str)> = None;
+    let mut seen = Vec::new();
     for candidate in candidates {
+        seen.push(candidate);
         let lowered: Vec<char> = candidate.chars().map(|c| c.to_ascii_lowercase()).collect();
         let limit = (unknown.len().max(lowered.len()) / 3).max(1);
         let distance = edit_distance(&unknown, &lowered);
@@ -30,7 +35,17 @@ pub fn suggest<'a>(
             best = Some((distance, candidate));
         }
     }
+    if best.is_none() && unknown.len() >= 3 {
+        let prefix: String = unknown.iter().collect();
+        return candidates_prefixed(&prefix, seen);
+    }
     best.map(|(_, candidate)| candidate)
+}
+
+fn candidates_prefixed<'a>(prefix: &str, candidates: Vec<&'a str>) -> Option<&'a str> {
+    candidates
+        .into_iter()
+        .find(|c| c.len() > prefix.len() && c.to_ascii_lowercase().starts_with(prefix))
 }
 
 /// Optimal string alignment distance: insertions, deletions, substitutions and

@@ -46,8 +46,12 @@ pub fn framework_root() -> PathBuf {
 
 /// The `[patch.crates-io]` table that points the framework crates at `framework`.
 pub fn patch_table(framework: &Path) -> String {
+    patch_table_of(framework, FRAMEWORK_CRATES)
+}
+
+fn patch_table_of(framework: &Path, crates: &[&str]) -> String {
     let mut out = String::from("[patch.crates-io]\n");
-    for name in FRAMEWORK_CRATES {
+    for name in crates {
         let _ = writeln!(
             out,
             "{name} = {{ path = {} }}",
@@ -143,7 +147,10 @@ fn manifest(framework: &Path, crates: &[NodeCrate]) -> String {
         let _ = writeln!(out, "{} = {{ path = {} }}", c.package, toml_string(&c.path));
     }
     out.push_str("\n[workspace]\n\n");
-    out.push_str(&patch_table(framework));
+    // Build-script support is for the project's own crate, never a node's: patching it here
+    // would only earn a cargo warning that the patch is unused.
+    let node_crates: Vec<&str> = FRAMEWORK_CRATES.iter().copied().filter(|c| *c != "mecha10-build").collect();
+    out.push_str(&patch_table_of(framework, &node_crates));
     out
 }
 

@@ -1,0 +1,134 @@
+//! `TestProject`: a fresh project in a temp dir, and the real `mecha10` binary run on it.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A project made by `mecha10 init` in a temporary directory.
+pub struct TestProject {
+    _dir: tempfile::TempDir,
+    pub root: PathBuf,
+}
+
+/// The `mecha10` binary under test.
+pub fn mecha10_bin() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_mecha10"))
+}
+
+/// One target directory for every project a test builds, so zenoh and the framework compile
+/// once per test run, not once per test. It is not the workspace's own target directory,
+/// whose lock `cargo test` may hold while tests run.
+pub fn shared_target_dir() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("projects-target")
+}
+
+/// A `mecha10` command with the test environment.
+pub fn mecha10(cwd: &Path) -> Command {
+    let mut c = Command::new(mecha10_bin());
+    c.current_dir(cwd)
+        .env("CARGO_TARGET_DIR", shared_target_dir())
+        .env_remove("MECHA10_ENVIRONMENT")
+        .env_remove("RUST_LOG");
+    c
+}
+
+impl TestProject {
+    /// `mecha10 init <name>` in a fresh temp dir.
+    pub fn init(name: &str) -> TestProject {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let out = mecha10(dir.path()).args(["init", name]).output().expect("run mecha10 init");
+        assert_success(&out, "mecha10 init");
+        let root = dir.path().join(name);
+        TestProject { _dir: dir, root }
+    }
+
+    pub fn path(&self, relative: &str) -> PathBuf {
+        self.root.join(relative)
+    }
+
+    pub fn read(&self, relative: &str) -> String {
+        std::fs::read_to_string(self.path(relative))
+            .unwrap_or_else(|e| panic!("reading {relative}: {e}"))
+    }
+
+    pub fn write(&self, relative: &str, text: &str) {
+        let p = self.path(relative);
+        std::fs::create_dir_all(p.parent().expect("parent")).expect("mkdir");
+        std::fs::write(p, text).expect("write");
+    }
+
+    /// Edits `mecha10.json` as JSON.
+    pub fn edit_project(&self, edit: impl FnOnce(&mut serde_json::Value)) {
+        let mut v: serde_json::Value = serde_json::from_str(&self.read("mecha10.json")).expect("json");
+        edit(&mut v);
+        self.write("mecha10.json", &serde_json::to_string_pretty(&v).expect("json"));
+    }
+
+    /// `mecha10 <args>` in the project.
+    pub fn run(&self, args: &[&str]) -> Output {
+        mecha10(&self.root).args(args).output().expect("run mecha10")
+    }
+
+    /// `mecha10 <args>` in the project with extra environment variables.
+    pub fn run_env(&self, args: &[&str], env: &[(&str, &str)]) -> Output {
+        mecha10(&self.root).args(args).envs(env.iter().copied()).output().expect("run mecha10")
+    }
+
+    /// Copies a fixture node crate from `tests/fixtures/<name>` into `nodes/<name>`, with its
+    /// config, and lists it in `nodes.custom` and in `mode`.
+    pub fn add_custom_node(&self, name: &str, mode: &str) {
+        let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name);
+        copy_dir(&fixture.join("crate"), &self.path(&format!("nodes/{name}")));
+        let config = std::fs::read_to_string(fixture.join("config.json")).expect("fixture config");
+        self.write(&format!("configs/nodes/@local/{name}/config.json"), &config);
+        self.edit_project(|p| {
+            p["nodes"]["custom"]
+                .as_array_mut()
+                .expect("custom list")
+                .push(serde_json::json!({"name": name, "path": format!("nodes/{name}"), "enabled": true}));
+            p["lifecycle"]["modes"][mode]["nodes"]
+                .as_array_mut()
+                .expect("mode nodes")
+                .push(serde_json::json!(name));
+        });
+    }
+
+    pub fn log(&self, node: &str) -> String {
+        std::fs::read_to_string(self.path(&format!("logs/{node}.log"))).unwrap_or_default()
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("mkdir");
+    for entry in std::fs::read_dir(from).expect("read fixture") {
+        let entry = entry.expect("entry");
+        let target = to.join(entry.file_name());
+        if entry.file_type().expect("type").is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).expect("copy");
+        }
+    }
+}
+
+pub fn text(out: &Output) -> String {
+    format!(
+        "--- stdout\n{}\n--- stderr\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+pub fn assert_success(out: &Output, what: &str) {
+    assert!(out.status.success(), "{what} failed ({}):\n{}", out.status, text(out));
+}
+
+/// Asserts the command failed with `code` and that stderr contains every one of `needles`.
+pub fn assert_fails_with(out: &Output, code: i32, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "expected exit code {code}:\n{}", text(out));
+    for n in needles {
+        assert!(stderr.contains(n), "stderr lacks {n:?}:\n{}", text(out));
+    }
+    assert!(!stderr.contains("panicked"), "a panic reached the user:\n{}", text(out));
+}
