@@ -12,7 +12,7 @@ use std::sync::{Arc, Weak};
 use parking_lot::RwLock;
 use serde::Serialize;
 
-use crate::envelope::{wall_clock_ns, Encoding, Envelope, Payload};
+use crate::envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
 use crate::error::{Error, Result};
 use crate::queue::{BoundedQueue, QueueOptions};
 use crate::topic::{TopicPath, TopicPattern};
@@ -163,6 +163,24 @@ impl Publisher {
             source,
         })?;
         self.publish(Encoding::Json, Payload::from(bytes)).await
+    }
+
+    /// A zeroed buffer of `len` bytes to fill and hand to
+    /// [`publish_buffer`](Publisher::publish_buffer): in shared memory when the bus reaches
+    /// other processes and zenoh's shared-memory pool has room, else on the heap.
+    pub fn buffer(&self, len: usize) -> PayloadBuf {
+        #[cfg(feature = "zenoh")]
+        if self.remote.is_some() {
+            if let Some(buf) = self.bus.link().and_then(|l| l.alloc_shm(len)) {
+                return buf;
+            }
+        }
+        PayloadBuf::heap(len)
+    }
+
+    /// Publishes a filled [`buffer`](Publisher::buffer) as raw bytes, without copying it.
+    pub async fn publish_buffer(&self, buf: PayloadBuf) -> Result<()> {
+        self.publish(Encoding::Raw, Payload::from(buf)).await
     }
 
     /// Publishes opaque bytes.

@@ -58,7 +58,7 @@ pub struct Payload(PayloadBytes);
 
 #[derive(Clone)]
 enum PayloadBytes {
-    Heap(Arc<[u8]>),
+    Heap(bytes::Bytes),
     #[cfg(feature = "zenoh")]
     Zenoh(zenoh::bytes::ZBytes),
 }
@@ -90,7 +90,7 @@ impl Payload {
     #[cfg(feature = "zenoh")]
     pub(crate) fn to_zbytes(&self) -> zenoh::bytes::ZBytes {
         match &self.0 {
-            PayloadBytes::Heap(b) => zenoh::bytes::ZBytes::from(b.to_vec()),
+            PayloadBytes::Heap(b) => zenoh::bytes::ZBytes::from(b.clone()),
             PayloadBytes::Zenoh(z) => z.clone(),
         }
     }
@@ -103,19 +103,94 @@ impl Payload {
 
 impl From<Vec<u8>> for Payload {
     fn from(v: Vec<u8>) -> Self {
-        Self(PayloadBytes::Heap(Arc::from(v)))
+        Self(PayloadBytes::Heap(bytes::Bytes::from(v)))
     }
 }
 
 impl From<&[u8]> for Payload {
     fn from(v: &[u8]) -> Self {
-        Self(PayloadBytes::Heap(Arc::from(v)))
+        Self(PayloadBytes::Heap(bytes::Bytes::copy_from_slice(v)))
     }
 }
 
-impl From<Arc<[u8]>> for Payload {
-    fn from(v: Arc<[u8]>) -> Self {
+impl From<bytes::Bytes> for Payload {
+    fn from(v: bytes::Bytes) -> Self {
         Self(PayloadBytes::Heap(v))
+    }
+}
+
+/// A buffer to fill and then publish with [`Publisher::publish_buffer`](crate::Publisher::publish_buffer).
+///
+/// When the bus reaches other processes, the buffer lives in zenoh's shared memory, so a large
+/// message (a camera frame) crosses to a subscriber on the same machine without being copied:
+/// the bytes the producer writes are the bytes the subscriber reads.
+pub struct PayloadBuf(BufBytes);
+
+enum BufBytes {
+    Heap(Vec<u8>),
+    #[cfg(feature = "zenoh")]
+    Shm(zenoh::shm::ZShmMut),
+}
+
+impl PayloadBuf {
+    pub(crate) fn heap(len: usize) -> Self {
+        Self(BufBytes::Heap(vec![0; len]))
+    }
+
+    #[cfg(feature = "zenoh")]
+    pub(crate) fn shm(buf: zenoh::shm::ZShmMut) -> Self {
+        Self(BufBytes::Shm(buf))
+    }
+
+    /// Whether the buffer is in shared memory.
+    pub fn is_shared_memory(&self) -> bool {
+        match &self.0 {
+            BufBytes::Heap(_) => false,
+            #[cfg(feature = "zenoh")]
+            BufBytes::Shm(_) => true,
+        }
+    }
+}
+
+impl std::ops::Deref for PayloadBuf {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match &self.0 {
+            BufBytes::Heap(v) => v,
+            #[cfg(feature = "zenoh")]
+            BufBytes::Shm(s) => s,
+        }
+    }
+}
+
+impl std::ops::DerefMut for PayloadBuf {
+    fn deref_mut(&mut self) -> &mut [u8] {
+        match &mut self.0 {
+            BufBytes::Heap(v) => v,
+            #[cfg(feature = "zenoh")]
+            BufBytes::Shm(s) => s,
+        }
+    }
+}
+
+impl From<PayloadBuf> for Payload {
+    fn from(buf: PayloadBuf) -> Self {
+        match buf.0 {
+            BufBytes::Heap(v) => Payload::from(v),
+            #[cfg(feature = "zenoh")]
+            BufBytes::Shm(s) => Payload::from_zbytes(zenoh::bytes::ZBytes::from(s)),
+        }
+    }
+}
+
+impl fmt::Debug for PayloadBuf {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "PayloadBuf({} bytes, shared memory: {})",
+            self.len(),
+            self.is_shared_memory()
+        )
     }
 }
 
@@ -247,18 +322,15 @@ mod tests {
         let header = sample().encode_header();
         assert_eq!(
             header,
-            [
-                1, 1, 42, 0, 0, 0, 0, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, b's', b'i', b'm'
-            ]
+            [1, 1, 42, 0, 0, 0, 0, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, b's', b'i', b'm']
         );
     }
 
     #[test]
     fn header_round_trips() {
         let e = sample();
-        let back =
-            Envelope::decode_header(e.topic.clone(), &e.encode_header(), e.payload.clone())
-                .unwrap();
+        let back = Envelope::decode_header(e.topic.clone(), &e.encode_header(), e.payload.clone())
+            .unwrap();
         assert_eq!(back.seq, 42);
         assert_eq!(back.timestamp_ns, e.timestamp_ns);
         assert_eq!(&*back.publisher, "sim");

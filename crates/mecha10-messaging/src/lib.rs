@@ -37,7 +37,7 @@ mod topic;
 mod zenoh_link;
 
 pub use bus::{Bus, Publisher, Subscription};
-pub use envelope::{wall_clock_ns, Encoding, Envelope, Payload};
+pub use envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
 pub use error::{Error, Result};
 pub use network::{env, NetworkConfig, NetworkMode};
 pub use queue::QueueOptions;

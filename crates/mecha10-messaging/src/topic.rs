@@ -171,7 +171,12 @@ mod tests {
 
     #[test]
     fn accepts_ordinary_paths() {
-        for p in ["/odom", "/motor/cmd_vel", "/vision/object/detections", "/a-b/c_d/e.f"] {
+        for p in [
+            "/odom",
+            "/motor/cmd_vel",
+            "/vision/object/detections",
+            "/a-b/c_d/e.f",
+        ] {
             assert_eq!(TopicPath::new(p).unwrap().as_str(), p);
         }
     }

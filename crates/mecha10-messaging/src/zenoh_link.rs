@@ -6,7 +6,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
 use zenoh::Wait;
 
-use crate::envelope::{Envelope, Payload};
+use crate::envelope::{Envelope, Payload, PayloadBuf};
 use crate::error::{Error, Result};
 use crate::network::NetworkConfig;
 use crate::queue::BoundedQueue;
@@ -34,9 +34,11 @@ impl ZenohLink {
         self.session
             .declare_publisher(topic.key_expr())
             .allowed_destination(Locality::Remote)
-            // A slow peer must never stall a publisher: zenoh drops instead, and the
-            // subscriber sees the gap in `seq`.
-            .congestion_control(CongestionControl::Drop)
+            // Block, not Drop: with Drop zenoh discards whole multi-fragment messages (camera
+            // frames) under ordinary load. A slow *subscriber* still never slows a publisher:
+            // the subscriber's callback only pushes into its own drop-oldest queue. What Block
+            // propagates is a saturated link, and zenoh closes a link that stays stuck.
+            .congestion_control(CongestionControl::Block)
             .express(true)
             .await
             .map_err(transport)
@@ -80,6 +82,19 @@ impl ZenohLink {
         if let Err(e) = self.session.close().await {
             tracing::debug!("closing the zenoh session: {e}");
         }
+    }
+
+    /// A shared-memory buffer from the session's own pool; `None` while the pool is still
+    /// being set up, when shared memory is off, or when the pool is full.
+    pub(crate) fn alloc_shm(&self, len: usize) -> Option<PayloadBuf> {
+        use zenoh::shm::{BlockOn, GarbageCollect};
+        let provider = self.session.get_shm_provider().into_option()?;
+        provider
+            .alloc(len)
+            .with_policy::<BlockOn<GarbageCollect>>()
+            .wait()
+            .ok()
+            .map(PayloadBuf::shm)
     }
 
     pub(crate) fn session(&self) -> &zenoh::Session {

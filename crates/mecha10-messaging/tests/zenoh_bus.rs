@@ -1,0 +1,111 @@
+//! Two buses joined through zenoh over loopback TCP, as two node processes are.
+
+use std::time::Duration;
+
+use mecha10_messaging::{Bus, Encoding, NetworkConfig, NetworkMode, QueueOptions, TopicPath};
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("free port")
+}
+
+async fn joined_pair() -> (Bus, Bus) {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let router = Bus::connect(&NetworkConfig {
+        mode: NetworkMode::Router,
+        listen: vec![endpoint.clone()],
+        ..Default::default()
+    })
+    .await
+    .expect("router");
+    let peer = Bus::connect(&NetworkConfig {
+        mode: NetworkMode::Peer,
+        connect: vec![endpoint],
+        ..Default::default()
+    })
+    .await
+    .expect("peer");
+    (router, peer)
+}
+
+/// Declarations travel asynchronously; publish until the subscriber sees the first message.
+async fn wait_for_route(
+    publisher: &mecha10_messaging::Publisher,
+    sub: &mecha10_messaging::Subscription,
+) {
+    for _ in 0..100 {
+        publisher.publish_json(&"ping").await.expect("ping");
+        if tokio::time::timeout(Duration::from_millis(50), sub.recv())
+            .await
+            .is_ok()
+        {
+            while sub.try_recv().is_some() {}
+            return;
+        }
+    }
+    panic!("no route between the two buses after 5 s");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn messages_cross_zenoh_in_order_without_local_duplicates() {
+    let (a, b) = joined_pair().await;
+    let topic = TopicPath::new("/test/order").expect("topic");
+    let sub = b
+        .subscribe(topic.clone(), QueueOptions { capacity: 1024 })
+        .await
+        .expect("sub");
+    let local = a
+        .subscribe(topic.clone(), QueueOptions { capacity: 1024 })
+        .await
+        .expect("local sub");
+    let publisher = a.publisher(&topic, "tester").await.expect("pub");
+    wait_for_route(&publisher, &sub).await;
+    while local.try_recv().is_some() {}
+    let first_seq = publisher.sent();
+    for i in 0..200u32 {
+        publisher.publish_json(&i).await.expect("publish");
+    }
+    for i in 0..200u32 {
+        let e = tokio::time::timeout(Duration::from_secs(5), sub.recv())
+            .await
+            .expect("in time")
+            .expect("open");
+        assert_eq!(e.decode::<u32>().expect("decode"), i);
+        assert_eq!(e.seq, first_seq + u64::from(i));
+        assert_eq!(&*e.publisher, "tester");
+    }
+    // The publisher's own bus delivered each message once, in-process, not again via zenoh.
+    let mut local_count = 0;
+    while local.try_recv().is_some() {
+        local_count += 1;
+    }
+    assert_eq!(local_count, 200);
+    assert_eq!(sub.dropped(), 0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn large_raw_buffer_arrives_intact() {
+    let (a, b) = joined_pair().await;
+    let topic = TopicPath::new("/test/big").expect("topic");
+    let sub = b
+        .subscribe(topic.clone(), QueueOptions::default())
+        .await
+        .expect("sub");
+    let publisher = a.publisher(&topic, "camera").await.expect("pub");
+    wait_for_route(&publisher, &sub).await;
+    let mut buf = publisher.buffer(4 * 1024 * 1024);
+    for (i, byte) in buf.iter_mut().enumerate() {
+        *byte = (i % 251) as u8;
+    }
+    publisher.publish_buffer(buf).await.expect("publish");
+    let e = tokio::time::timeout(Duration::from_secs(5), sub.recv())
+        .await
+        .expect("in time")
+        .expect("open");
+    assert_eq!(e.encoding, Encoding::Raw);
+    let bytes = e.payload.bytes();
+    assert_eq!(bytes.len(), 4 * 1024 * 1024);
+    assert!(bytes.iter().enumerate().all(|(i, b)| *b == (i % 251) as u8));
+}
