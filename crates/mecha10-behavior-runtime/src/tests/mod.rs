@@ -4,6 +4,7 @@
 mod actions;
 mod composites;
 mod decorators;
+mod schema;
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
