@@ -193,3 +193,16 @@ async fn a_subtree_runs_inline_and_shows_in_the_snapshot_and_outline() {
     assert!(outline.contains("│  └─ sequence\n"), "{outline}");
     assert!(outline.contains("parallel (require_n 1)"), "{outline}");
 }
+
+#[test]
+fn explore_shows_as_the_guide_prints_it() {
+    let outline = load("explore").outline();
+    let expected = r#"explore
+└─ selector
+   ├─ sequence
+   │  ├─ sensor_check {"field":"distance","operator":"less_than","threshold":0.5,"topic":"/sensors/obstacle"}
+   │  └─ move {"angular":0.8,"duration_secs":2.0,"linear":-0.3,"topic":"/motor/cmd_vel"}
+   └─ wander {"angular_speed":0.5,"change_interval_secs":3.0,"linear_speed":0.3,"topic":"/motor/cmd_vel"}
+"#;
+    assert_eq!(outline, expected);
+}
