@@ -7,14 +7,27 @@ use crate::environment::{file_to_world, file_yaw_to_heading, Environment, Object
 /// A solid's outline on the floor plane (world coordinates).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Outline {
-    /// A rectangle centred on `center`, `half` extents along its own axes, turned by `yaw`.
+    /// A rectangle centred on `center`, `half` extents along its own axes, turned by `yaw`
+    /// (whose sine and cosine are kept: ray casts need them millions of times).
     Rect {
         center: (f64, f64),
         half: (f64, f64),
         yaw: f64,
+        sin_cos: (f64, f64),
     },
     /// A circle.
     Circle { center: (f64, f64), radius: f64 },
+}
+
+impl Outline {
+    pub(crate) fn rect(center: (f64, f64), half: (f64, f64), yaw: f64) -> Outline {
+        Outline::Rect {
+            center,
+            half,
+            yaw,
+            sin_cos: yaw.sin_cos(),
+        }
+    }
 }
 
 /// An upright prism: an outline extruded from `bottom` to `top` metres above the floor.
@@ -41,9 +54,25 @@ impl Solid {
     /// Where the ray `origin + t·dir` (t ≥ 0) crosses this solid's outline, if it enters it
     /// ahead of the origin. A ray starting inside reports no hit.
     pub(crate) fn intersect(&self, origin: (f64, f64), dir: (f64, f64)) -> Option<RayHit> {
+        self.span(origin, dir).filter(|hit| hit.enter >= 0.0)
+    }
+
+    /// Distance along the unit ray to this solid: where it enters, or 0 when the origin is
+    /// inside (a sensor pressed into a wall reads 0, not "nothing").
+    pub(crate) fn distance(&self, origin: (f64, f64), dir: (f64, f64)) -> Option<f64> {
+        self.span(origin, dir).map(|hit| hit.enter.max(0.0))
+    }
+
+    /// The stretch of the line `origin + t·dir` inside the outline, if any of it lies at
+    /// t ≥ 0 (`enter` is negative when the origin is inside).
+    fn span(&self, origin: (f64, f64), dir: (f64, f64)) -> Option<RayHit> {
         match self.outline {
-            Outline::Rect { center, half, yaw } => {
-                let (s, c) = yaw.sin_cos();
+            Outline::Rect {
+                center,
+                half,
+                sin_cos: (s, c),
+                ..
+            } => {
                 let (ox, oy) = (origin.0 - center.0, origin.1 - center.1);
                 // Into the rectangle's own axes.
                 let lo = (c * ox + s * oy, -s * ox + c * oy);
@@ -75,7 +104,7 @@ impl Solid {
                     }
                     exit = exit.min(far);
                 }
-                if enter > exit || enter < 0.0 {
+                if enter > exit || exit < 0.0 {
                     return None;
                 }
                 let normal = (
@@ -100,7 +129,7 @@ impl Solid {
                 let root = disc.sqrt();
                 let enter = (-b - root) / a;
                 let exit = (-b + root) / a;
-                if enter < 0.0 {
+                if exit < 0.0 {
                     return None;
                 }
                 let hx = ox + enter * dir.0;
@@ -118,8 +147,12 @@ impl Solid {
     /// Whether the world point is inside the outline.
     pub(crate) fn contains(&self, p: (f64, f64)) -> bool {
         match self.outline {
-            Outline::Rect { center, half, yaw } => {
-                let (s, c) = yaw.sin_cos();
+            Outline::Rect {
+                center,
+                half,
+                sin_cos: (s, c),
+                ..
+            } => {
                 let (dx, dy) = (p.0 - center.0, p.1 - center.1);
                 (c * dx + s * dy).abs() <= half.0 && (-s * dx + c * dy).abs() <= half.1
             }
@@ -137,11 +170,7 @@ pub(crate) fn solids(env: &Environment) -> Vec<Solid> {
     let t = env.dimensions.wall_thickness;
     let h = env.dimensions.arena_height;
     let wall = |center: (f64, f64), half: (f64, f64)| Solid {
-        outline: Outline::Rect {
-            center,
-            half,
-            yaw: 0.0,
-        },
+        outline: Outline::rect(center, half, 0.0),
         bottom: 0.0,
         top: h,
         color: env.appearance.wall_color,
@@ -158,11 +187,11 @@ pub(crate) fn solids(env: &Environment) -> Vec<Solid> {
         let bottom = (object.position[1] - sy / 2.0).max(0.0);
         let top = object.position[1] + sy / 2.0;
         let outline = match object.kind {
-            ObjectKind::Box => Outline::Rect {
+            ObjectKind::Box => Outline::rect(
                 center,
-                half: (sx / 2.0, sz / 2.0),
-                yaw: file_yaw_to_heading(object.rotation),
-            },
+                (sx / 2.0, sz / 2.0),
+                file_yaw_to_heading(object.rotation),
+            ),
             ObjectKind::Cylinder => Outline::Circle {
                 center,
                 radius: sx.max(sz) / 2.0,
@@ -193,11 +222,11 @@ mod tests {
 
     #[test]
     fn ray_enters_a_turned_box_through_the_facing_side() {
-        let b = solid(Outline::Rect {
-            center: (3.0, 0.0),
-            half: (0.5, 1.0),
-            yaw: std::f64::consts::FRAC_PI_2,
-        });
+        let b = solid(Outline::rect(
+            (3.0, 0.0),
+            (0.5, 1.0),
+            std::f64::consts::FRAC_PI_2,
+        ));
         // Turned a quarter, its long side lies along x: the near face is at x = 2.
         let hit = b.intersect((0.0, 0.0), (1.0, 0.0)).unwrap();
         assert!((hit.enter - 2.0).abs() < 1e-9, "{hit:?}");

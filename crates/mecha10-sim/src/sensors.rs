@@ -48,12 +48,20 @@ fn splitmix(mut z: u64) -> u64 {
 /// A standard normal sample that depends only on its arguments, so a reading's noise is the
 /// same however often, and in whatever order, sensors are read.
 pub(crate) fn gaussian(seed: u64, tick: u64, stream: u64, index: u64) -> f64 {
+    gaussian_pair(seed, tick, stream, index)[0]
+}
+
+/// Two independent standard normal samples (Box–Muller gives them in pairs), for the
+/// sensors that need many.
+pub(crate) fn gaussian_pair(seed: u64, tick: u64, stream: u64, index: u64) -> [f64; 2] {
     let h = splitmix(splitmix(splitmix(seed ^ stream.rotate_left(56)) ^ tick) ^ index);
     let h2 = splitmix(h);
-    // Two uniforms in (0, 1], Box–Muller.
+    // Two uniforms, the first in (0, 1] so that its logarithm is finite.
     let u1 = ((h >> 11) as f64 + 1.0) / (1u64 << 53) as f64;
     let u2 = (h2 >> 11) as f64 / (1u64 << 53) as f64;
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    let r = (-2.0 * u1.ln()).sqrt();
+    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+    [r * c, r * s]
 }
 
 /// First ray angle and angle between rays, rad, for a lidar sweeping `fov_deg` with `rays`

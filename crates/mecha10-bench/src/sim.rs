@@ -1,0 +1,219 @@
+//! `sim`: how much faster than real time the headless simulator runs, in one run.
+//!
+//! The world is `basic_arena` with the README's red box and two more obstacles; the rover is
+//! driven by a small reactive controller (forward, turning away when the obstacle sensor
+//! reads under 0.6 m) so that it sweeps the arena and bumps into things as a behavior would.
+//! Physics runs at 100 Hz, the 360-ray lidar at 10 Hz, the obstacle sensor at 20 Hz, the
+//! IMU at 100 Hz, odometry at 50 Hz and the state at 10 Hz; every reading that falls due is
+//! produced, and a [`Recorder`] tracks distance and coverage as `mecha10 sim run` does.
+//!
+//! Two configurations: the camera off, and a 320×240 camera at 10 Hz. Each figure is the
+//! median of [`RUNS`] runs of [`SIM_SECONDS`] simulated seconds, on one thread. Also
+//! reported: the median cost of one physics step, one lidar scan and one camera frame.
+
+use std::time::Instant;
+
+use anyhow::{Context as _, Result};
+use mecha10_core::messages::{Image, Twist};
+use mecha10_jsonc::Document;
+use mecha10_sim::{Environment, Recorder, RobotModel, World, WorldConfig};
+use serde_json::{json, Value};
+
+/// Runs per figure; the median is reported.
+pub const RUNS: usize = 5;
+/// Simulated seconds per run.
+pub const SIM_SECONDS: f64 = 120.0;
+/// Targets from the simulation issue: real-time factors with the camera off and on.
+pub const TARGET_CAMERA_OFF: f64 = 1000.0;
+/// See [`TARGET_CAMERA_OFF`].
+pub const TARGET_CAMERA_ON: f64 = 200.0;
+
+const ARENA: &str = r##"{
+  "objects": [
+    {"type": "box", "position": [3, 0.5, 3], "scale": [2, 2, 2], "properties": {"color": "#FF0000"}},
+    {"type": "box", "position": [-2.5, 0.5, 1.5], "rotation": [0, 30, 0], "properties": {"color": "#2CA02C"}},
+    {"type": "cylinder", "position": [1, 0.5, -3], "scale": [0.8, 1, 0.8], "properties": {"color": "#1F77B4"}}
+  ]
+}"##;
+
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        (values[n / 2 - 1] + values[n / 2]) / 2.0
+    }
+}
+
+fn world(camera: bool, seed: u64) -> Result<World> {
+    let mut model = RobotModel::builtin("rover")?;
+    for c in &mut model.sensors.cameras {
+        c.enabled = camera;
+        c.properties.resolution = [320, 240];
+        c.properties.rate_hz = 10.0;
+    }
+    model.sensors.lidar.properties.rays = 360;
+    model.sensors.lidar.properties.rate_hz = 10.0;
+    let env = Environment::with_overrides("basic_arena", &Document::parse("bench/environment.json", ARENA)?)?;
+    let config = WorldConfig {
+        physics_hz: 100.0,
+        seed,
+        ..WorldConfig::default()
+    };
+    Ok(World::new(model, env, config)?)
+}
+
+/// What one run measured.
+struct RunResult {
+    real_time_factor: f64,
+    collisions: u64,
+    coverage: f64,
+    frames: u64,
+    scans: u64,
+}
+
+/// One run of [`SIM_SECONDS`] as fast as it goes.
+fn run_once(camera: bool, seed: u64) -> Result<RunResult> {
+    let mut world = world(camera, seed)?;
+    let mut recorder = Recorder::new(&world);
+    let mut image = Image::default();
+    let ticks = (SIM_SECONDS * world.config().physics_hz).round() as u64;
+    let (mut frames, mut scans) = (0u64, 0u64);
+    let mut cmd = Twist {
+        linear: 0.4,
+        angular: 0.0,
+    };
+    let mut checksum = 0.0f64;
+    let start = Instant::now();
+    for _ in 0..ticks {
+        let step = world.step(cmd);
+        recorder.record(&world);
+        let due = step.due;
+        if due.odometry {
+            checksum += world.odometry().x;
+        }
+        if due.state {
+            checksum += world.state().pose.y;
+        }
+        if due.imu {
+            checksum += world.imu().yaw;
+        }
+        if due.scan {
+            checksum += f64::from(world.laser_scan().ranges[0]);
+            scans += 1;
+        }
+        if due.camera && world.render_camera_into(&mut image) {
+            checksum += f64::from(image.data[image.data.len() / 2]);
+            frames += 1;
+        }
+        if due.obstacle {
+            let ahead = world.obstacle_distance().distance;
+            let t = step.time;
+            cmd = if ahead < 0.6 {
+                Twist {
+                    linear: -0.1,
+                    angular: 1.2,
+                }
+            } else {
+                Twist {
+                    linear: 0.45,
+                    angular: 0.4 * (t * 0.3).sin(),
+                }
+            };
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    std::hint::black_box(checksum);
+    let report = recorder.report(&world, wall);
+    Ok(RunResult {
+        real_time_factor: report.real_time_factor,
+        collisions: report.collisions,
+        coverage: report.coverage,
+        frames,
+        scans,
+    })
+}
+
+fn configuration(camera: bool) -> Result<Value> {
+    let runs = (0..RUNS)
+        .map(|i| run_once(camera, i as u64))
+        .collect::<Result<Vec<_>>>()
+        .with_context(|| format!("simulating with the camera {}", if camera { "on" } else { "off" }))?;
+    let factors: Vec<f64> = runs.iter().map(|r| r.real_time_factor).collect();
+    let first = &runs[0];
+    Ok(json!({
+        "real_time_factor_median": median(factors.clone()),
+        "real_time_factor_runs": factors,
+        "sim_seconds_per_run": SIM_SECONDS,
+        "camera": if camera { json!({"resolution": [320, 240], "rate_hz": 10.0}) } else { Value::Null },
+        "frames_per_run": first.frames,
+        "scans_per_run": first.scans,
+        "collisions_first_run": first.collisions,
+        "coverage_first_run": first.coverage,
+        "target": if camera { TARGET_CAMERA_ON } else { TARGET_CAMERA_OFF },
+    }))
+}
+
+/// Median microseconds per call of `f`, over [`RUNS`] batches of `n` calls.
+fn micros(n: u32, mut f: impl FnMut()) -> f64 {
+    let runs = (0..RUNS)
+        .map(|_| {
+            let start = Instant::now();
+            for _ in 0..n {
+                f();
+            }
+            start.elapsed().as_secs_f64() * 1e6 / f64::from(n)
+        })
+        .collect();
+    median(runs)
+}
+
+fn parts() -> Result<Value> {
+    let mut w = world(true, 0)?;
+    let cmd = Twist {
+        linear: 0.3,
+        angular: 0.2,
+    };
+    let step_us = micros(2000, || {
+        w.step(cmd);
+    });
+    let scan_us = micros(200, || {
+        std::hint::black_box(w.laser_scan());
+    });
+    let mut image = Image::default();
+    let frame_us = micros(50, || {
+        w.render_camera_into(&mut image);
+    });
+    Ok(json!({
+        "physics_step_us": step_us,
+        "lidar_scan_360_us": scan_us,
+        "camera_frame_320x240_us": frame_us,
+    }))
+}
+
+/// Runs the benchmark and returns its figures.
+pub fn run() -> Result<Value> {
+    let parts = parts()?;
+    let off = configuration(false)?;
+    let on = configuration(true)?;
+    let meets = |v: &Value| {
+        let (Some(f), Some(t)) = (v["real_time_factor_median"].as_f64(), v["target"].as_f64()) else {
+            return false;
+        };
+        f >= t
+    };
+    Ok(json!({
+        "benchmark": "sim",
+        "physics_hz": 100.0,
+        "lidar": {"rays": 360, "rate_hz": 10.0},
+        "runs": RUNS,
+        "camera_off": off,
+        "camera_on": on,
+        "parts": parts,
+        "meets_targets": meets(&off) && meets(&on),
+    }))
+}
