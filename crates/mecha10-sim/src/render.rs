@@ -159,9 +159,11 @@ impl Renderer {
                 }
                 _ => first_floor_row,
             };
-            for row in floor_from..h {
-                let depth = self.depth_rows[row];
-                column[row] = if inv_tile > 0.0 && depth.is_finite() {
+            for (px, &depth) in column[floor_from..]
+                .iter_mut()
+                .zip(&self.depth_rows[floor_from..])
+            {
+                *px = if inv_tile > 0.0 && depth.is_finite() {
                     let fx = (view.x + dir.0 * depth) * inv_tile + offset;
                     let fy = (view.y + dir.1 * depth) * inv_tile + offset;
                     if (fx as i64 + fy as i64) & 1 == 0 {
