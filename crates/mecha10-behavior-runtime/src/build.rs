@@ -12,7 +12,7 @@ use serde_json::Value;
 use crate::actions::ConfigAt;
 use crate::io::Io;
 use crate::parse::{parse_file, ParsedFile};
-use crate::registry::{Entry, NodeRegistry};
+use crate::registry::{ConfigSource, Entry, NodeRegistry};
 use crate::spec::{NodeKind, NodeSpec};
 use crate::tree::{BehaviorTree, Node, Slot, SlotInfo};
 
@@ -46,6 +46,8 @@ pub(crate) struct Builder<'r> {
     errors: Vec<Error>,
     /// The subtree files being expanded, outermost first, for finding cycles.
     files: Vec<PathBuf>,
+    /// Every file the tree is made of, in the order first read.
+    sources: Vec<PathBuf>,
     /// Subtree files read so far; `None` for one with mistakes (reported once).
     parsed: HashMap<PathBuf, Parsed>,
     too_big: bool,
@@ -61,6 +63,7 @@ impl<'r> Builder<'r> {
             io: Io::default(),
             errors: Vec::new(),
             files: Vec::new(),
+            sources: Vec::new(),
             parsed: HashMap::new(),
             too_big: false,
         }
@@ -81,8 +84,9 @@ impl<'r> Builder<'r> {
         fallback_name: &str,
     ) -> Result<BehaviorTree, Vec<Error>> {
         if let Some(file) = file {
-            self.files
-                .push(file.canonicalize().unwrap_or_else(|_| file.to_owned()));
+            let canonical = file.canonicalize().unwrap_or_else(|_| file.to_owned());
+            self.sources.push(canonical.clone());
+            self.files.push(canonical);
         }
         let spec = &parsed.spec;
         let mut paths = Paths {
@@ -103,6 +107,7 @@ impl<'r> Builder<'r> {
             self.slots,
             self.info,
             self.io,
+            self.sources,
         ))
     }
 
@@ -225,6 +230,18 @@ impl<'r> Builder<'r> {
                         None
                     }
                 }
+            }
+            Entry::Typed(build) => {
+                let source = ConfigSource {
+                    doc,
+                    node_path: path,
+                    present: config.is_some(),
+                    action: name,
+                };
+                build(&source)
+                    .map(Node::Custom)
+                    .map_err(|e| self.errors.push(e))
+                    .ok()
             }
         }
     }
@@ -361,6 +378,7 @@ impl<'r> Builder<'r> {
                 None
             }
         };
+        self.sources.push(canonical.to_owned());
         self.parsed.insert(canonical.to_owned(), parsed.clone());
         parsed
     }

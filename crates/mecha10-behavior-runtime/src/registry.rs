@@ -4,17 +4,55 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::sync::Arc;
 
+use mecha10_jsonc::{Document, JsonPath};
+use serde::de::DeserializeOwned;
 use serde_json::Value;
 
 use crate::actions::BuiltinAction;
 use crate::behavior::BoxedBehavior;
 
 type Factory = dyn Fn(Value) -> anyhow::Result<BoxedBehavior> + Send + Sync;
+type TypedFactory =
+    dyn Fn(&ConfigSource<'_>) -> Result<BoxedBehavior, mecha10_jsonc::Error> + Send + Sync;
 
 #[derive(Clone)]
 pub(crate) enum Entry {
     Builtin(BuiltinAction),
     Custom(Arc<Factory>),
+    Typed(Arc<TypedFactory>),
+}
+
+/// Where a node's config is, for factories that deserialize it themselves.
+pub(crate) struct ConfigSource<'a> {
+    pub(crate) doc: &'a Document,
+    /// The `{"type": "node", ...}` object.
+    pub(crate) node_path: &'a JsonPath,
+    pub(crate) present: bool,
+    pub(crate) action: &'a str,
+}
+
+impl ConfigSource<'_> {
+    fn deserialize<C: DeserializeOwned>(&self) -> Result<C, mecha10_jsonc::Error> {
+        if self.present {
+            return self
+                .doc
+                .deserialize_at(&self.node_path.clone().key("config"));
+        }
+        serde_json::from_value(Value::Object(Default::default())).map_err(|e| {
+            let hint = Some(r#"add "config": {...} with the action's settings"#.to_owned());
+            mecha10_jsonc::Error::at(self.doc, self.node_path, format!("config: {e}"), hint)
+        })
+    }
+
+    fn rejected(&self, e: &anyhow::Error) -> mecha10_jsonc::Error {
+        let at = if self.present {
+            self.node_path.clone().key("config")
+        } else {
+            self.node_path.clone()
+        };
+        let message = format!("action `{}` rejected its config: {e:#}", self.action);
+        mecha10_jsonc::Error::at(self.doc, &at, message, None)
+    }
 }
 
 /// Maps action names (`"move"`, `"my_custom_action"`) to how to build them from their
@@ -47,6 +85,50 @@ impl NodeRegistry {
     {
         self.entries
             .insert(name.into(), Entry::Custom(Arc::new(factory)));
+    }
+
+    /// Registers `name` with a typed config: the loader deserializes `config` into `C`
+    /// itself, so a mistake in it is reported like one in a built-in's config, at the field
+    /// with its JSON path (use `#[serde(deny_unknown_fields)]` to get "did you mean" for
+    /// misspelt fields). An error from `factory` is reported at the `config`.
+    ///
+    /// ```
+    /// use mecha10_behavior_runtime::{BehaviorLoader, BehaviorNode, NodeRegistry, NodeStatus};
+    ///
+    /// #[derive(serde::Deserialize)]
+    /// #[serde(deny_unknown_fields)]
+    /// struct BeepConfig { times: u32 }
+    ///
+    /// struct Beep { times: u32 }
+    ///
+    /// #[async_trait::async_trait]
+    /// impl BehaviorNode for Beep {
+    ///     async fn tick(&mut self, _ctx: &mecha10_core::Context) -> anyhow::Result<NodeStatus> {
+    ///         Ok(NodeStatus::Success)
+    ///     }
+    /// }
+    ///
+    /// let mut registry = NodeRegistry::new();
+    /// registry.register_with_config("beep", |c: BeepConfig| Ok(Box::new(Beep { times: c.times })));
+    /// let text = r#"{"root": {"type": "node", "node": "beep", "config": {"tmes": 2}}}"#;
+    /// let error = BehaviorLoader::new(registry).load_from_str("b.json", text).unwrap_err();
+    /// assert_eq!(
+    ///     error.errors()[0].to_string(),
+    ///     "b.json:1:54: root.config.tmes: unknown field `tmes`; did you mean `times`?"
+    /// );
+    /// ```
+    pub fn register_with_config<C, F>(&mut self, name: impl Into<String>, factory: F)
+    where
+        C: DeserializeOwned + 'static,
+        F: Fn(C) -> anyhow::Result<BoxedBehavior> + Send + Sync + 'static,
+    {
+        let build =
+            move |source: &ConfigSource<'_>| -> Result<BoxedBehavior, mecha10_jsonc::Error> {
+                let config = source.deserialize::<C>()?;
+                factory(config).map_err(|e| source.rejected(&e))
+            };
+        self.entries
+            .insert(name.into(), Entry::Typed(Arc::new(build)));
     }
 
     /// Whether `name` is registered.

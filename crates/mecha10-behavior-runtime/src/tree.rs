@@ -6,6 +6,7 @@
 //! nodes are ticked by a `match` without allocating or awaiting, and only custom
 //! [`BehaviorNode`]s (and publishing at the end of the tick) await.
 
+use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context as _;
@@ -135,6 +136,7 @@ pub struct BehaviorTree {
     stack: Vec<u32>,
     ticks: u64,
     status: Option<NodeStatus>,
+    files: Vec<PathBuf>,
 }
 
 impl BehaviorTree {
@@ -144,6 +146,7 @@ impl BehaviorTree {
         slots: Vec<Slot>,
         info: Vec<SlotInfo>,
         io: Io,
+        files: Vec<PathBuf>,
     ) -> Self {
         let depth = info.iter().map(|i| i.depth as usize).max().unwrap_or(0);
         Self {
@@ -155,7 +158,14 @@ impl BehaviorTree {
             stack: Vec::with_capacity(depth + 1),
             ticks: 0,
             status: None,
+            files,
         }
+    }
+
+    /// The files the tree was loaded from: its own (if it came from one) and every
+    /// subtree file, canonicalized. An executor watches these for hot reload.
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
     }
 
     /// The behavior's name.
