@@ -6,14 +6,19 @@
 //! "move", "config": {...}}`); `subtree` reuses another file. The semantics, every field
 //! and the executor's topics are in `docs/BEHAVIOR_TREES_GUIDE.md`.
 //!
-//! - [`NodeRegistry`] maps action names to factories; [`register_builtin_actions`] adds
-//!   `wander`, `move`, `timer`, `sensor_check`, `stop` and `idle`.
+//! - [`NodeRegistry`] maps action names to factories (raw `config` with
+//!   [`register`](NodeRegistry::register), typed with
+//!   [`register_with_config`](NodeRegistry::register_with_config));
+//!   [`register_builtin_actions`] adds `wander`, `move`, `timer`, `sensor_check`, `stop` and
+//!   `idle`.
 //! - [`BehaviorLoader`] reads a file into a [`BehaviorTree`] (or a [`BoxedBehavior`]),
 //!   reporting every mistake with file, line:column and JSON path ([`LoadError`],
 //!   [`validate_file`]).
 //! - [`BehaviorNode`] is the trait custom actions implement; a tree implements it too.
 //! - A tree's [`snapshot`](BehaviorTree::snapshot) gives every node's last status, and
 //!   [`outline`](BehaviorTree::outline) draws it as text.
+//! - [`BehaviorControl`] and [`BehaviorStatus`] are the executor's messages on
+//!   `/behavior/control` and `/behavior/status`.
 //!
 //! Time comes only from the context's clock, so a tree runs the same under a simulated
 //! clock as on the robot, only faster:
@@ -55,6 +60,7 @@
 mod actions;
 mod behavior;
 mod build;
+mod control;
 mod error;
 mod io;
 mod loader;
@@ -69,6 +75,7 @@ mod tree;
 mod tests;
 
 pub use crate::behavior::{BehaviorNode, BoxedBehavior};
+pub use crate::control::{BehaviorControl, BehaviorStatus, ExecutorState};
 pub use crate::error::LoadError;
 pub use crate::loader::{parse_behavior, validate_file, BehaviorLoader};
 pub use crate::registry::{register_builtin_actions, NodeRegistry};
