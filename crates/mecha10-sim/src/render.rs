@@ -37,13 +37,11 @@ pub(crate) struct Renderer {
     sun: [f32; 3],
     ambient: [f32; 3],
     sky: [f32; 3],
-    floor: u32,
-    floor_alt: u32,
+    floor: [u8; 3],
+    floor_alt: [u8; 3],
     tile: f64,
     hits: Vec<(RayHit, usize)>,
-    /// The frame being drawn, column-major.
-    columns: Vec<u32>,
-    sky_rows: Vec<u32>,
+    sky_rows: Vec<[u8; 3]>,
     /// Distance along the optical axis to the floor seen in each row; infinite above the
     /// horizon and beyond the far limit.
     depth_rows: Vec<f64>,
@@ -71,17 +69,16 @@ impl Renderer {
             sun,
             ambient,
             sky: env.appearance.sky_color.to_f32(),
-            floor: 0,
-            floor_alt: 0,
+            floor: [0; 3],
+            floor_alt: [0; 3],
             tile: env.appearance.floor_tile,
             hits: Vec::new(),
-            columns: Vec::new(),
             sky_rows: Vec::new(),
             depth_rows: Vec::new(),
             rows_key: None,
         };
-        renderer.floor = pack(renderer.shade(env.appearance.floor_color, [0.0, 0.0, 1.0]));
-        renderer.floor_alt = pack(renderer.shade(env.appearance.floor_alt_color, [0.0, 0.0, 1.0]));
+        renderer.floor = renderer.shade(env.appearance.floor_color, [0.0, 0.0, 1.0]);
+        renderer.floor_alt = renderer.shade(env.appearance.floor_alt_color, [0.0, 0.0, 1.0]);
         renderer
     }
 
@@ -102,8 +99,9 @@ impl Renderer {
 
     /// Draws the view of `solids` into `image`, resizing it to the view's resolution.
     ///
-    /// Columns are drawn into a column-major scratch image (each column is contiguous, so
-    /// filling a face is a run of stores) and transposed into `image` at the end.
+    /// The background (sky rows, then the floor row by row, where the world point under each
+    /// pixel moves by a constant step along the row) is drawn row-major; the faces are then
+    /// painted column by column.
     pub(crate) fn render(&mut self, solids: &[Solid], view: &CameraView, image: &mut Image) {
         let (w, h) = (view.width as usize, view.height as usize);
         image.width = view.width;
@@ -120,22 +118,52 @@ impl Renderer {
         let right = (sin_h, -cos_h);
         self.prepare_rows(h, horizon, focal * view.z, view.far);
         let first_floor_row = (horizon - 0.5).ceil().clamp(0.0, h as f64) as usize;
-        let row_of = |z: f64, depth: f64| horizon - focal * (z - view.z) / depth;
+        // Column `c` looks along `forward + k·right` with `k = k0 + c·dk`: forward component
+        // 1, so a ray's parameter is the depth along the optical axis.
+        let dk = 2.0 * half_tan / w as f64;
+        let k0 = -half_tan + dk / 2.0;
+
+        for row in 0..first_floor_row {
+            let px = self.sky_rows[row];
+            for chunk in image.data[row * w * 3..(row + 1) * w * 3].chunks_exact_mut(3) {
+                chunk.copy_from_slice(&px);
+            }
+        }
         // Offsetting by a whole number of tiles keeps coordinates positive, so truncation is
         // floor (which, without SSE4.1, is a libm call per pixel).
-        let inv_tile = if self.tile > 0.0 {
-            1.0 / self.tile
-        } else {
-            0.0
-        };
         let offset = 4096.0;
+        for row in first_floor_row..h {
+            let depth = self.depth_rows[row];
+            let line = &mut image.data[row * w * 3..(row + 1) * w * 3];
+            if self.tile <= 0.0 || !depth.is_finite() {
+                for chunk in line.chunks_exact_mut(3) {
+                    chunk.copy_from_slice(&self.floor);
+                }
+                continue;
+            }
+            let inv_tile = 1.0 / self.tile;
+            let mut fx = (view.x + (forward.0 + k0 * right.0) * depth) * inv_tile + offset;
+            let mut fy = (view.y + (forward.1 + k0 * right.1) * depth) * inv_tile + offset;
+            let (dfx, dfy) = (
+                dk * right.0 * depth * inv_tile,
+                dk * right.1 * depth * inv_tile,
+            );
+            for chunk in line.chunks_exact_mut(3) {
+                let px = if (fx as i64 + fy as i64) & 1 == 0 {
+                    &self.floor
+                } else {
+                    &self.floor_alt
+                };
+                chunk.copy_from_slice(px);
+                fx += dfx;
+                fy += dfy;
+            }
+        }
 
+        let row_of = |z: f64, depth: f64| horizon - focal * (z - view.z) / depth;
         let mut hits = std::mem::take(&mut self.hits);
-        let mut columns = std::mem::take(&mut self.columns);
-        columns.resize(w * h, 0);
         for col in 0..w {
-            let k = ((col as f64 + 0.5) / w as f64 * 2.0 - 1.0) * half_tan;
-            // Forward component 1: the ray parameter is the depth along the optical axis.
+            let k = k0 + col as f64 * dk;
             let dir = (forward.0 + k * right.0, forward.1 + k * right.1);
             hits.clear();
             for (index, solid) in solids.iter().enumerate() {
@@ -148,65 +176,25 @@ impl Renderer {
             // Far to near, so nearer faces paint over farther ones; the sort is stable, so
             // equal depths keep scene order and frames are reproducible.
             hits.sort_by(|a, b| b.0.enter.total_cmp(&a.0.enter));
-
-            let column = &mut columns[col * h..(col + 1) * h];
-            column[..first_floor_row].copy_from_slice(&self.sky_rows[..first_floor_row]);
-            // Floor hidden behind the farthest face standing on it need not be shaded.
-            let floor_from = match hits.first() {
-                Some((hit, index)) if solids[*index].bottom <= 0.0 => {
-                    ((row_of(0.0, hit.enter) - 0.5).floor() + 1.0)
-                        .clamp(first_floor_row as f64, h as f64) as usize
-                }
-                _ => first_floor_row,
-            };
-            for (px, &depth) in column[floor_from..]
-                .iter_mut()
-                .zip(&self.depth_rows[floor_from..])
-            {
-                *px = if inv_tile > 0.0 && depth.is_finite() {
-                    let fx = (view.x + dir.0 * depth) * inv_tile + offset;
-                    let fy = (view.y + dir.1 * depth) * inv_tile + offset;
-                    if (fx as i64 + fy as i64) & 1 == 0 {
-                        self.floor
-                    } else {
-                        self.floor_alt
-                    }
-                } else {
-                    self.floor
-                };
-            }
             for (hit, index) in &hits {
                 let solid = &solids[*index];
-                let side = pack(self.shade(solid.color, [hit.normal.0, hit.normal.1, 0.0]));
-                fill(
-                    column,
+                let side = self.shade(solid.color, [hit.normal.0, hit.normal.1, 0.0]);
+                let (top, bottom) = (
                     row_of(solid.top, hit.enter),
                     row_of(solid.bottom, hit.enter),
-                    side,
                 );
+                fill_column(image, col, top, bottom, side);
                 let far_depth = hit.exit.min(view.far);
                 if solid.top < view.z {
-                    let top = pack(self.shade(solid.color, [0.0, 0.0, 1.0]));
-                    fill(
-                        column,
-                        row_of(solid.top, far_depth),
-                        row_of(solid.top, hit.enter),
-                        top,
-                    );
+                    let lid = self.shade(solid.color, [0.0, 0.0, 1.0]);
+                    fill_column(image, col, row_of(solid.top, far_depth), top, lid);
                 } else if solid.bottom > view.z {
-                    let under = pack(self.shade(solid.color, [0.0, 0.0, -1.0]));
-                    fill(
-                        column,
-                        row_of(solid.bottom, hit.enter),
-                        row_of(solid.bottom, far_depth),
-                        under,
-                    );
+                    let under = self.shade(solid.color, [0.0, 0.0, -1.0]);
+                    fill_column(image, col, bottom, row_of(solid.bottom, far_depth), under);
                 }
             }
         }
         self.hits = hits;
-        transpose(&columns, w, h, &mut image.data);
-        self.columns = columns;
     }
 
     /// Per-row tables for a frame of `h` rows: the sky's colour and the floor's depth.
@@ -227,7 +215,7 @@ impl Renderer {
                 px[i] = ((self.sky[i] * (1.0 - t) + sky_top[i] * t).clamp(0.0, 1.0) * 255.0).round()
                     as u8;
             }
-            self.sky_rows.push(pack(px));
+            self.sky_rows.push(px);
             let below = yc - horizon;
             let depth = if below > 0.0 {
                 focal_height / below
@@ -240,42 +228,16 @@ impl Renderer {
     }
 }
 
-/// An RGB pixel as the little-endian bytes of a `u32` (the fourth byte unused).
-fn pack(px: [u8; 3]) -> u32 {
-    u32::from_le_bytes([px[0], px[1], px[2], 0])
-}
-
-/// Copies the column-major `columns` (`w` columns of `h` pixels) into row-major RGB bytes,
-/// in tiles so that both sides stay in cache.
-fn transpose(columns: &[u32], w: usize, h: usize, out: &mut [u8]) {
-    const TILE: usize = 16;
-    for row0 in (0..h).step_by(TILE) {
-        for col0 in (0..w).step_by(TILE) {
-            for row in row0..(row0 + TILE).min(h) {
-                let line = &mut out[row * w * 3..(row + 1) * w * 3];
-                for col in col0..(col0 + TILE).min(w) {
-                    let px = columns[col * h + row].to_le_bytes();
-                    if col + 1 < w {
-                        // Four bytes at once; the fourth is the next pixel's red, written next.
-                        line[col * 3..col * 3 + 4].copy_from_slice(&px);
-                    } else {
-                        line[col * 3..col * 3 + 3].copy_from_slice(&px[..3]);
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// Paints the pixels of a column whose centres lie between rows `from` and `to` (any order,
-/// fractional).
-fn fill(column: &mut [u32], from: f64, to: f64, px: u32) {
+/// Paints the pixels of column `col` whose centres lie between rows `from` and `to` (any
+/// order, fractional).
+fn fill_column(image: &mut Image, col: usize, from: f64, to: f64, px: [u8; 3]) {
     let (lo, hi) = if from <= to { (from, to) } else { (to, from) };
-    let h = column.len() as f64;
+    let (w, h) = (image.width as usize, image.height as f64);
     let start = (lo - 0.5).ceil().clamp(0.0, h) as usize;
     let end = ((hi - 0.5).floor() + 1.0).clamp(0.0, h) as usize;
-    if start < end {
-        column[start..end].fill(px);
+    for row in start..end {
+        let i = (row * w + col) * 3;
+        image.data[i..i + 3].copy_from_slice(&px);
     }
 }
 
