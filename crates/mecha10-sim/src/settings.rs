@@ -107,3 +107,57 @@ impl SimulationSettings {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use mecha10_jsonc::{Document, JsonPath};
+
+    use super::*;
+
+    /// The README's `configs/simulation/config.json`.
+    const SPEC_CONFIG: &str = r#"{
+"dev": {
+"model": "@mecha10/simulation-models/rover",
+"environment": "@mecha10/simulation-environments/basic_arena",
+"godot": {
+"headless": false,
+"viewport_width": 320,
+"viewport_height": 320
+}
+},
+"production": {
+"godot": {
+"headless": true
+}
+}
+}"#;
+
+    #[test]
+    fn spec_config_sections_load_and_godot_is_accepted() {
+        let doc = Document::parse("configs/simulation/config.json", SPEC_CONFIG).unwrap();
+        let dev: SimulationSettings = doc.deserialize_at(&JsonPath::root().key("dev")).unwrap();
+        assert_eq!(dev.model, "@mecha10/simulation-models/rover");
+        assert_eq!(dev.godot.as_ref().and_then(|g| g.viewport_width), Some(320));
+        let production: SimulationSettings = doc
+            .deserialize_at(&JsonPath::root().key("production"))
+            .unwrap();
+        assert_eq!(
+            production.environment,
+            "@mecha10/simulation-environments/basic_arena"
+        );
+        assert_eq!(production.godot.as_ref().and_then(|g| g.headless), Some(true));
+        assert_eq!(production.world_config(), WorldConfig::default());
+    }
+
+    #[test]
+    fn unknown_setting_is_located_with_a_suggestion() {
+        let doc = Document::parse("config.json", r#"{"dev": {"physics_rate": 50}}"#).unwrap();
+        let error = doc
+            .deserialize_at::<SimulationSettings>(&JsonPath::root().key("dev"))
+            .unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "config.json:1:10: dev.physics_rate: unknown field `physics_rate`; did you mean `physics_rate_hz`?"
+        );
+    }
+}

@@ -351,3 +351,9 @@ fn scraping_along_a_wall_is_one_collision() {
     assert!(p.x > 4.6, "pressed against the wall: {p:?}");
     assert_eq!(w.collisions(), 1, "{p:?}");
 }
+
+#[test]
+fn a_world_can_move_to_another_thread() {
+    fn send<T: Send>() {}
+    send::<World>();
+}
