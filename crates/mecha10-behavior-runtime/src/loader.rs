@@ -14,6 +14,15 @@ use crate::tree::BehaviorTree;
 
 /// Loads behavior files with the actions of a [`NodeRegistry`].
 ///
+/// ```
+/// use mecha10_behavior_runtime::{register_builtin_actions, BehaviorLoader, NodeRegistry};
+///
+/// let mut registry = NodeRegistry::new();
+/// register_builtin_actions(&mut registry);
+/// let loader = BehaviorLoader::new(registry).behaviors_dir("behaviors");
+/// assert_eq!(loader.behavior_path("idle_wander"), std::path::Path::new("behaviors/idle_wander.json"));
+/// ```
+///
 /// Subtrees (`{"type": "subtree", "behavior": "avoid"}`) are looked up beside the file
 /// that names them; for text given to [`load_from_str`](BehaviorLoader::load_from_str),
 /// in the [`behaviors_dir`](BehaviorLoader::behaviors_dir) (the current directory unless
@@ -82,6 +91,48 @@ impl BehaviorLoader {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
         self.build(&doc, None, &self.behaviors_dir, &stem)
+    }
+
+    /// The file of the behavior called `name` in the behaviors directory:
+    /// `<behaviors_dir>/<name>.json` (`name` may already end in `.json`).
+    pub fn behavior_path(&self, name: &str) -> PathBuf {
+        if name.ends_with(".json") {
+            self.behaviors_dir.join(name)
+        } else {
+            self.behaviors_dir.join(format!("{name}.json"))
+        }
+    }
+
+    /// The behaviors in the behaviors directory (its `.json` files, without the extension),
+    /// sorted.
+    pub fn behavior_names(&self) -> Vec<String> {
+        crate::build::behavior_names(&self.behaviors_dir)
+    }
+
+    /// Loads the behavior called `name` from the behaviors directory; a name that has no
+    /// file is an error with the names that do exist and the closest of them.
+    pub fn load_tree_by_name(&self, name: &str) -> Result<BehaviorTree, LoadError> {
+        let path = self.behavior_path(name);
+        if path.is_file() {
+            return self.load_tree_from_file(&path);
+        }
+        let names = self.behavior_names();
+        let wanted = name.strip_suffix(".json").unwrap_or(name);
+        let mut message = format!("no behavior `{name}` in {}", self.behaviors_dir.display());
+        if let Some(guess) = mecha10_jsonc::suggest(wanted, names.iter().map(String::as_str)) {
+            message.push_str(&format!("; did you mean `{guess}`?"));
+        }
+        let hint = if names.is_empty() {
+            format!("{} holds no behavior files", self.behaviors_dir.display())
+        } else {
+            format!("behaviors there: {}", names.join(", "))
+        };
+        let file = path.display().to_string();
+        Err(LoadError::Invalid(vec![mecha10_jsonc::Error::in_file(
+            file,
+            message,
+            Some(hint),
+        )]))
     }
 
     /// Every mistake in the behavior file at `path` (and the subtrees it uses); empty when

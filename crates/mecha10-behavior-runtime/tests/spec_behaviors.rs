@@ -206,3 +206,28 @@ fn explore_shows_as_the_guide_prints_it() {
 "#;
     assert_eq!(outline, expected);
 }
+
+#[test]
+fn behaviors_load_by_name_and_a_wrong_name_says_which_exist() {
+    let mut registry = NodeRegistry::new();
+    register_builtin_actions(&mut registry);
+    let loader = BehaviorLoader::new(registry).behaviors_dir(behaviors());
+    assert_eq!(
+        loader.load_tree_by_name("explore").unwrap().name(),
+        "explore"
+    );
+    assert_eq!(
+        loader.behavior_names(),
+        ["avoid", "explore", "idle_wander", "my_behavior", "patrol"]
+    );
+    let error = loader
+        .load_tree_by_name("idle_wandr")
+        .unwrap_err()
+        .to_string();
+    let dir = behaviors().display().to_string();
+    assert_eq!(
+        error.replace(&dir, "behaviors"),
+        "behaviors/idle_wandr.json: no behavior `idle_wandr` in behaviors; did you mean `idle_wander`?\n  \
+         = hint: behaviors there: avoid, explore, idle_wander, my_behavior, patrol"
+    );
+}
