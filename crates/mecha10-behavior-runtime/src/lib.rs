@@ -13,7 +13,8 @@
 //!   `idle`.
 //! - [`BehaviorLoader`] reads a file into a [`BehaviorTree`] (or a [`BoxedBehavior`]),
 //!   reporting every mistake with file, line:column and JSON path ([`LoadError`],
-//!   [`validate_file`]).
+//!   [`validate_file`]); [`validate_behaviors`] and [`show_behavior`] are
+//!   `mecha10 behavior validate` and `mecha10 behavior show`.
 //! - [`BehaviorNode`] is the trait custom actions implement; a tree implements it too.
 //! - A tree's [`snapshot`](BehaviorTree::snapshot) gives every node's last status, and
 //!   [`outline`](BehaviorTree::outline) draws it as text.
@@ -70,6 +71,7 @@ mod registry;
 mod snapshot;
 mod spec;
 mod tree;
+mod validate;
 
 #[cfg(test)]
 mod tests;
@@ -82,4 +84,5 @@ pub use crate::registry::{register_builtin_actions, NodeRegistry};
 pub use crate::snapshot::{NodeSnapshot, TreeSnapshot};
 pub use crate::spec::{BehaviorSpec, NodeKind, NodeSpec, ParallelPolicy, NODE_TYPES};
 pub use crate::tree::BehaviorTree;
+pub use crate::validate::{show_behavior, validate_behaviors, FileReport, ValidationReport};
 pub use mecha10_core::NodeStatus;

@@ -231,3 +231,36 @@ fn behaviors_load_by_name_and_a_wrong_name_says_which_exist() {
          = hint: behaviors there: avoid, explore, idle_wander, my_behavior, patrol"
     );
 }
+
+#[test]
+fn validate_checks_every_behavior_of_the_directory_by_default() {
+    let mut registry = NodeRegistry::new();
+    register_builtin_actions(&mut registry);
+    let loader = BehaviorLoader::new(registry).behaviors_dir(behaviors());
+    let report = mecha10_behavior_runtime::validate_behaviors(&loader, &[]);
+    assert!(report.is_ok(), "{}", report.render());
+    assert_eq!(report.files.len(), 5);
+    assert!(report.render().ends_with("5 behavior files valid\n"));
+
+    let malformed =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/malformed/many_errors_at_once.json");
+    let malformed = malformed.display().to_string();
+    let report =
+        mecha10_behavior_runtime::validate_behaviors(&loader, &["explore", &malformed, "nope"]);
+    assert!(!report.is_ok());
+    let counts: Vec<usize> = report.files.iter().map(|f| f.errors.len()).collect();
+    assert_eq!(counts, [0, 4, 1]);
+    assert!(
+        report
+            .render()
+            .ends_with("5 errors in 2 of 3 behavior files\n"),
+        "{}",
+        report.render()
+    );
+
+    let outline = mecha10_behavior_runtime::show_behavior(&loader, "my_behavior").unwrap();
+    assert!(
+        outline.starts_with("my_behavior — My custom behavior\n└─ sequence\n   ├─ move "),
+        "{outline}"
+    );
+}
