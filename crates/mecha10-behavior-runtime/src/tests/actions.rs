@@ -174,3 +174,25 @@ async fn a_command_in_the_same_tick_wins_over_a_halted_motion_actions_zero() {
     assert_eq!(commands[0].0, 0.3);
     assert_eq!(commands[1], (-0.3, 0.8));
 }
+
+#[tokio::test]
+async fn an_error_from_a_custom_action_names_it_and_its_place_and_motion_still_flushes() {
+    let mut h = Harness::new().await;
+    let mut tree = h.load(composite(
+        "parallel",
+        vec![
+            move_node(0.2, 0.0, 5.0),
+            json!({"type": "node", "node": "boom", "name": "grip"}),
+        ],
+    ));
+    let error = tree.tick(&h.ctx).await.unwrap_err();
+    assert_eq!(
+        format!("{error:#}"),
+        "action `grip` at root.children[1]: the gripper is jammed"
+    );
+    assert_eq!(
+        h.commands(),
+        [(0.2, 0.0)],
+        "what was commanded before the error is published"
+    );
+}

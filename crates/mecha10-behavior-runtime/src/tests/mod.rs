@@ -55,6 +55,16 @@ impl BehaviorNode for Script {
     }
 }
 
+/// A custom action whose tick fails.
+struct Boom;
+
+#[async_trait]
+impl BehaviorNode for Boom {
+    async fn tick(&mut self, _ctx: &Context) -> anyhow::Result<NodeStatus> {
+        anyhow::bail!("the gripper is jammed")
+    }
+}
+
 pub(crate) struct Harness {
     pub(crate) clock: Clock,
     pub(crate) ctx: Context,
@@ -89,6 +99,10 @@ impl Harness {
                     log: shared.clone(),
                 }))
             },
+        );
+        registry.register(
+            "boom",
+            |_config: Value| -> anyhow::Result<crate::BoxedBehavior> { Ok(Box::new(Boom)) },
         );
         Harness {
             clock,
