@@ -116,11 +116,13 @@ impl Recorder {
         let (length, width) = world.model().footprint();
         let steps = |extent: f64| ((extent / (self.cell / 2.0)).ceil() as usize).max(1);
         let (nl, nw) = (steps(length), steps(width));
+        let (s, c) = pose.theta.sin_cos();
         for i in 0..=nl {
             for j in 0..=nw {
                 let forward = -length / 2.0 + length * i as f64 / nl as f64;
                 let left = -width / 2.0 + width * j as f64 / nw as f64;
-                let (x, y) = pose.transform(forward, left);
+                let x = pose.x + c * forward - s * left;
+                let y = pose.y + s * forward + c * left;
                 let cx = ((x - self.origin.0) / self.cell).floor();
                 let cy = ((y - self.origin.1) / self.cell).floor();
                 if cx < 0.0 || cy < 0.0 || cx >= self.columns as f64 || cy >= self.rows as f64 {

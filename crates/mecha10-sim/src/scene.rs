@@ -70,13 +70,20 @@ impl Solid {
             Outline::Rect {
                 center,
                 half,
+                yaw,
                 sin_cos: (s, c),
-                ..
             } => {
                 let (ox, oy) = (origin.0 - center.0, origin.1 - center.1);
-                // Into the rectangle's own axes.
-                let lo = (c * ox + s * oy, -s * ox + c * oy);
-                let ld = (c * dir.0 + s * dir.1, -s * dir.0 + c * dir.1);
+                // Into the rectangle's own axes (walls are not turned: skip the rotation).
+                let turned = yaw != 0.0;
+                let (lo, ld) = if turned {
+                    (
+                        (c * ox + s * oy, -s * ox + c * oy),
+                        (c * dir.0 + s * dir.1, -s * dir.0 + c * dir.1),
+                    )
+                } else {
+                    ((ox, oy), dir)
+                };
                 let mut enter = f64::NEG_INFINITY;
                 let mut exit = f64::INFINITY;
                 let mut normal_local = (0.0, 0.0);
@@ -92,7 +99,8 @@ impl Solid {
                         }
                         continue;
                     }
-                    let (t0, t1) = ((-h - o) / d, (h - o) / d);
+                    let inv = 1.0 / d;
+                    let (t0, t1) = ((-h - o) * inv, (h - o) * inv);
                     let (near, far, sign) = if t0 < t1 {
                         (t0, t1, -1.0)
                     } else {
@@ -103,14 +111,18 @@ impl Solid {
                         normal_local = if axis == 0 { (sign, 0.0) } else { (0.0, sign) };
                     }
                     exit = exit.min(far);
+                    if enter > exit || exit < 0.0 {
+                        return None;
+                    }
                 }
-                if enter > exit || exit < 0.0 {
-                    return None;
-                }
-                let normal = (
-                    c * normal_local.0 - s * normal_local.1,
-                    s * normal_local.0 + c * normal_local.1,
-                );
+                let normal = if turned {
+                    (
+                        c * normal_local.0 - s * normal_local.1,
+                        s * normal_local.0 + c * normal_local.1,
+                    )
+                } else {
+                    normal_local
+                };
                 Some(RayHit {
                     enter,
                     exit,

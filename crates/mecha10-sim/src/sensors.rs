@@ -7,33 +7,45 @@ pub(crate) const STREAM_IMU: u64 = 3;
 
 /// A fixed output rate on the physics clock.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Rate {
-    /// Outputs per physics step; 0 never.
-    per_step: f64,
+pub(crate) enum Rate {
+    /// Never due.
+    Never,
+    /// Due every `n`th step: the rate divides the physics rate (the common case, and no
+    /// floating point per step).
+    Every(u64),
+    /// Due when `tick · per_step` crosses a whole number.
+    Fraction(f64),
 }
 
 impl Rate {
     /// `hz` outputs per simulated second on a clock of `physics_hz` steps per second. A rate
     /// above the physics rate is due every step.
     pub(crate) fn new(hz: f64, physics_hz: f64) -> Rate {
-        let per_step = if hz.is_finite() && hz > 0.0 {
-            (hz / physics_hz).min(1.0)
+        if !(hz.is_finite() && hz > 0.0) {
+            return Rate::Never;
+        }
+        let per_step = (hz / physics_hz).min(1.0);
+        let period = 1.0 / per_step;
+        if (period - period.round()).abs() < 1e-9 {
+            Rate::Every(period.round() as u64)
         } else {
-            0.0
-        };
-        Rate { per_step }
+            Rate::Fraction(per_step)
+        }
     }
 
-    /// Whether an output falls due at step `tick` (1-based: the first step is tick 1): when
-    /// `tick · hz / physics_hz` crosses a whole number.
+    /// Whether an output falls due at step `tick` (1-based: the first step is tick 1).
     pub(crate) fn due(self, tick: u64) -> bool {
-        if self.per_step <= 0.0 || tick == 0 {
-            return false;
+        match self {
+            Rate::Never => false,
+            _ if tick == 0 => false,
+            Rate::Every(n) => tick % n == 0,
+            Rate::Fraction(per_step) => {
+                // The small bias keeps near-exact ratios from missing a tick to rounding.
+                let now = (tick as f64 * per_step + 1e-9).floor();
+                let before = ((tick - 1) as f64 * per_step + 1e-9).floor();
+                now > before
+            }
         }
-        // The small bias keeps exact ratios (10 Hz on 100 Hz) from missing a tick to rounding.
-        let now = (tick as f64 * self.per_step + 1e-9).floor();
-        let before = ((tick - 1) as f64 * self.per_step + 1e-9).floor();
-        now > before
     }
 }
 

@@ -145,7 +145,10 @@ mod tests {
             production.environment,
             "@mecha10/simulation-environments/basic_arena"
         );
-        assert_eq!(production.godot.as_ref().and_then(|g| g.headless), Some(true));
+        assert_eq!(
+            production.godot.as_ref().and_then(|g| g.headless),
+            Some(true)
+        );
         assert_eq!(production.world_config(), WorldConfig::default());
     }
 

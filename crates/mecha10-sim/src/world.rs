@@ -296,8 +296,10 @@ impl World {
         {
             let body = &mut self.physics.bodies[self.rover];
             world_vel_before = body.linvel();
-            let heading = f64::from(body.rotation().angle());
-            let (s, c) = heading.sin_cos();
+            let (s, c) = (
+                f64::from(body.rotation().sin()),
+                f64::from(body.rotation().cos()),
+            );
             // No sideways slip: whatever the contacts did sideways, the wheels undo.
             body.set_linvel(Vector::new((c * linear) as f32, (s * linear) as f32), true);
             body.set_angvel(angular as f32, true);
@@ -307,8 +309,10 @@ impl World {
 
         let body = &self.physics.bodies[self.rover];
         let accel = (body.linvel() - world_vel_before) / (dt as f32);
-        let heading = f64::from(body.rotation().angle());
-        let (s, c) = heading.sin_cos();
+        let (s, c) = (
+            f64::from(body.rotation().sin()),
+            f64::from(body.rotation().cos()),
+        );
         let (ax, ay) = (f64::from(accel.x), f64::from(accel.y));
         self.accel_body = (c * ax + s * ay, -s * ax + c * ay);
 
@@ -414,10 +418,10 @@ impl World {
     /// How the robot moves: measured forward speed and turn rate.
     pub fn velocity(&self) -> Velocity2 {
         let body = &self.physics.bodies[self.rover];
-        let heading = f64::from(body.rotation().angle());
+        let rotation = body.rotation();
         let v = body.linvel();
         Velocity2 {
-            linear: heading.cos() * f64::from(v.x) + heading.sin() * f64::from(v.y),
+            linear: f64::from(rotation.cos() * v.x + rotation.sin() * v.y),
             angular: f64::from(body.angvel()),
         }
     }
