@@ -357,3 +357,30 @@ fn a_world_can_move_to_another_thread() {
     fn send<T: Send>() {}
     send::<World>();
 }
+
+#[test]
+fn a_disabled_camera_renders_nothing_and_is_never_due() {
+    let model = rover(r#"{"sensors": {"cameras": [{"name": "CameraFront", "enabled": false}]}}"#);
+    let mut w = world(model, Environment::builtin("basic_arena").unwrap());
+    assert!((0..100).all(|_| !w.step(Twist::ZERO).due.camera));
+    assert!(w.render_camera().is_none());
+}
+
+#[test]
+fn objects_above_the_robot_are_seen_but_not_hit() {
+    // A 1 m box floating from 0.5 m to 1.5 m, straight ahead: the 0.2 m rover drives under it.
+    let env =
+        arena(r#"{"objects": [{"type": "box", "position": [2, 1.0, 0], "scale": [1, 1, 1]}]}"#);
+    let mut w = world(RobotModel::builtin("rover").unwrap(), env);
+    assert!(w.obstacle_distance().distance > 4.0 - 1e-9);
+    run(
+        &mut w,
+        Twist {
+            linear: 0.5,
+            angular: 0.0,
+        },
+        6.0,
+    );
+    assert_eq!(w.collisions(), 0);
+    assert!(w.pose().x > 2.5, "{:?}", w.pose());
+}
