@@ -22,7 +22,13 @@ fn transport(e: impl std::fmt::Display) -> Error {
 
 impl ZenohLink {
     pub(crate) async fn open(network: &NetworkConfig) -> Result<Self> {
-        let config = zenoh_config(network)?;
+        if network.shared_memory {
+            // A node killed by a signal leaves its shared-memory segments behind; a restart
+            // would otherwise add a new set each time. zenoh removes segments no live process
+            // maps.
+            zenoh::shm::cleanup_orphaned_shm_segments();
+        }
+        let config = network.zenoh_config()?;
         let session = zenoh::open(config).await.map_err(transport)?;
         Ok(Self { session })
     }
@@ -39,7 +45,6 @@ impl ZenohLink {
             // the subscriber's callback only pushes into its own drop-oldest queue. What Block
             // propagates is a saturated link, and zenoh closes a link that stays stuck.
             .congestion_control(CongestionControl::Block)
-            .express(true)
             .await
             .map_err(transport)
     }
@@ -110,6 +115,14 @@ pub(crate) async fn put(publisher: &zenoh::pubsub::Publisher<'static>, e: &Envel
         .attachment(e.encode_header())
         .wait()
         .map_err(transport)
+}
+
+impl NetworkConfig {
+    /// The zenoh configuration this network configuration stands for: what every Mecha10
+    /// process opens its session with (also what benchmarks give raw zenoh, to compare alike).
+    pub fn zenoh_config(&self) -> Result<zenoh::Config> {
+        zenoh_config(self)
+    }
 }
 
 fn zenoh_config(network: &NetworkConfig) -> Result<zenoh::Config> {

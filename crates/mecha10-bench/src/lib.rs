@@ -1,0 +1,16 @@
+//! Mecha10's benchmarks, each suite beside the peer it is compared with in the same run:
+//!
+//! | suite | measures | peer |
+//! |---|---|---|
+//! | `pubsub` | one-way latency between processes (8 B, 4 KB, 4 MB), 8 B throughput, in-process delivery | raw zenoh, Redis Streams |
+//! | `bt` | ns per full behavior-tree tick, 10/100/1000 nodes | `bonsai-bt` |
+//! | `sim` | real-time factor of the headless simulator | the targets in `docs/PERFORMANCE.md` |
+//!
+//! Run one with `cargo run --release -p mecha10-bench -- <suite> --json`; results are recorded
+//! in `docs/PERFORMANCE.md`. Timing lives here, never in tests.
+#![warn(missing_docs)]
+
+pub mod bt;
+pub mod pubsub;
+mod redis_streams;
+pub mod sim;
