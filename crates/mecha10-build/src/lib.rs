@@ -42,7 +42,8 @@ type Unlinked = Vec<(String, String)>;
 /// Enabled custom nodes of `mecha10.json`, split into those this crate depends on
 /// (node name, library name) and those it does not (node name, path).
 fn custom_nodes(root: &Path) -> Result<(Linked, Unlinked), String> {
-    let project = mecha10_jsonc::Document::read(&root.join("mecha10.json")).map_err(|e| e.render())?;
+    let project =
+        mecha10_jsonc::Document::read(&root.join("mecha10.json")).map_err(|e| e.render())?;
     let manifest = read_toml(&root.join("Cargo.toml"))?;
     let deps = manifest.get("dependencies").and_then(|d| d.as_table());
     let mut linked = Vec::new();
@@ -54,9 +55,20 @@ fn custom_nodes(root: &Path) -> Result<(Linked, Unlinked), String> {
         .cloned()
         .unwrap_or_default();
     for node in custom {
-        let name = node.get("name").and_then(|n| n.as_str()).unwrap_or_default().to_string();
-        let path = node.get("path").and_then(|p| p.as_str()).unwrap_or_default().to_string();
-        let enabled = node.get("enabled").and_then(|e| e.as_bool()).unwrap_or(true);
+        let name = node
+            .get("name")
+            .and_then(|n| n.as_str())
+            .unwrap_or_default()
+            .to_string();
+        let path = node
+            .get("path")
+            .and_then(|p| p.as_str())
+            .unwrap_or_default()
+            .to_string();
+        let enabled = node
+            .get("enabled")
+            .and_then(|e| e.as_bool())
+            .unwrap_or(true);
         if name.is_empty() || !enabled {
             continue;
         }
@@ -94,10 +106,16 @@ pub fn node_table(linked: &[(String, String)], unlinked: &[(String, String)]) ->
     }
     out.push_str("extern \"Rust\" {\n");
     for (node, _) in linked {
-        let _ = writeln!(out, "    fn {}() -> ::mecha10_runtime::NodeEntry;", symbol(node));
+        let _ = writeln!(
+            out,
+            "    fn {}() -> ::mecha10_runtime::NodeEntry;",
+            symbol(node)
+        );
     }
     out.push_str("}\n\n/// The custom nodes linked into this binary.\npub fn linked_custom_nodes() -> Vec<::mecha10_runtime::NodeEntry> {\n");
-    out.push_str("    // SAFETY: each symbol is a `NodeEntry` function exported by `#[derive(Node)]`.\n");
+    out.push_str(
+        "    // SAFETY: each symbol is a `NodeEntry` function exported by `#[derive(Node)]`.\n",
+    );
     out.push_str("    unsafe { vec![");
     for (node, _) in linked {
         let _ = write!(out, "{}(), ", symbol(node));

@@ -93,12 +93,16 @@ fn project_name(dir: &Path) -> anyhow::Result<String> {
     } else {
         dir
     };
-    let name = dir
-        .file_name()
-        .and_then(|n| n.to_str())
-        .ok_or_else(|| UsageError(format!("`{}` does not end in a directory name", dir.display())))?;
+    let name = dir.file_name().and_then(|n| n.to_str()).ok_or_else(|| {
+        UsageError(format!(
+            "`{}` does not end in a directory name",
+            dir.display()
+        ))
+    })?;
     let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
     if !valid {
         return Err(UsageError(format!(
             "`{name}` cannot name a robot project: use letters, digits, `-` and `_`, starting with a letter (it becomes the crate name)"
@@ -114,7 +118,10 @@ mod tests {
 
     #[test]
     fn names_must_be_crate_names() {
-        assert_eq!(project_name(Path::new("/tmp/my-robot")).unwrap(), "my-robot");
+        assert_eq!(
+            project_name(Path::new("/tmp/my-robot")).unwrap(),
+            "my-robot"
+        );
         assert!(project_name(Path::new("9lives")).is_err());
         assert!(project_name(Path::new("my robot")).is_err());
     }
@@ -124,7 +131,8 @@ mod tests {
         for (path, text) in TEMPLATE {
             if path.ends_with(".json") {
                 let text = text.replace("{{project_name}}", "x");
-                mecha10_jsonc::Document::parse(*path, text).unwrap_or_else(|e| panic!("{}", e.render()));
+                mecha10_jsonc::Document::parse(*path, text)
+                    .unwrap_or_else(|e| panic!("{}", e.render()));
             }
         }
     }

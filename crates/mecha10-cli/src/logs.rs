@@ -17,7 +17,12 @@ pub(crate) fn run(args: LogsArgs) -> anyhow::Result<()> {
             .into_iter()
             .flatten()
             .flatten()
-            .filter_map(|e| e.file_name().to_str()?.strip_suffix(".log").map(String::from))
+            .filter_map(|e| {
+                e.file_name()
+                    .to_str()?
+                    .strip_suffix(".log")
+                    .map(String::from)
+            })
             .collect();
         known.sort();
         let hint = if known.is_empty() {
@@ -30,7 +35,10 @@ pub(crate) fn run(args: LogsArgs) -> anyhow::Result<()> {
     let text = std::fs::read(&path)?;
     let text = String::from_utf8_lossy(&text);
     let lines: Vec<&str> = text.lines().collect();
-    let start = args.lines.map(|n| lines.len().saturating_sub(n)).unwrap_or(0);
+    let start = args
+        .lines
+        .map(|n| lines.len().saturating_sub(n))
+        .unwrap_or(0);
     let mut out = std::io::stdout().lock();
     for line in &lines[start..] {
         writeln!(out, "{line}")?;
@@ -47,7 +55,9 @@ pub(crate) fn run(args: LogsArgs) -> anyhow::Result<()> {
 fn follow(path: &std::path::Path, mut offset: u64) -> anyhow::Result<()> {
     loop {
         std::thread::sleep(Duration::from_millis(200));
-        let Ok(mut file) = std::fs::File::open(path) else { continue };
+        let Ok(mut file) = std::fs::File::open(path) else {
+            continue;
+        };
         let len = file.metadata()?.len();
         if len < offset {
             offset = 0;

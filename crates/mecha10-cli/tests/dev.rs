@@ -21,18 +21,33 @@ fn listener_hears_speaker_across_processes() {
     let out = project.run(&["dev", "--for", "8"]);
     assert_success(&out, "mecha10 dev");
     let counts = heard(&project.log("listener"));
-    assert!(counts.len() >= 2, "listener heard too little:\n{}\n{}", project.log("listener"), text(&out));
-    assert!(counts.windows(2).all(|w| w[1] == w[0] + 1), "messages out of order or lost: {counts:?}");
-    assert!(project.log("speaker").contains("saying: Hello from speaker #1"));
+    assert!(
+        counts.len() >= 2,
+        "listener heard too little:\n{}\n{}",
+        project.log("listener"),
+        text(&out)
+    );
+    assert!(
+        counts.windows(2).all(|w| w[1] == w[0] + 1),
+        "messages out of order or lost: {counts:?}"
+    );
+    assert!(project
+        .log("speaker")
+        .contains("saying: Hello from speaker #1"));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("[listener]") && stdout.contains("[speaker]"), "console lines are not prefixed:\n{stdout}");
+    assert!(
+        stdout.contains("[listener]") && stdout.contains("[speaker]"),
+        "console lines are not prefixed:\n{stdout}"
+    );
 }
 
 #[test]
 fn production_environment_uses_the_production_section() {
     let project = TestProject::init("robot");
-    let out = project
-        .run_env(&["dev", "--for", "3"], &[("MECHA10_ENVIRONMENT", "production")]);
+    let out = project.run_env(
+        &["dev", "--for", "3"],
+        &[("MECHA10_ENVIRONMENT", "production")],
+    );
     assert_success(&out, "mecha10 dev (production)");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("environment `production`"), "{stderr}");
@@ -47,9 +62,16 @@ fn spec_custom_node_talks_to_a_second_custom_node() {
     let out = project.run(&["dev", "--for", "8"]);
     assert_success(&out, "mecha10 dev with custom nodes");
     let echo = project.log("chatter-echo");
-    assert!(echo.contains("echo got value 42"), "chatter-echo heard nothing:\n{echo}\n{}", text(&out));
+    assert!(
+        echo.contains("echo got value 42"),
+        "chatter-echo heard nothing:\n{echo}\n{}",
+        text(&out)
+    );
     let custom = project.log("my-custom-node");
-    assert!(custom.contains("Received: Object {\"echo\": Number("), "my-custom-node received no echo:\n{custom}");
+    assert!(
+        custom.contains("Received: Object {\"echo\": Number("),
+        "my-custom-node received no echo:\n{custom}"
+    );
     // The framework nodes kept running beside them.
     assert!(!heard(&project.log("listener")).is_empty());
 }
@@ -77,8 +99,13 @@ fn killed_node_is_restarted_and_the_others_keep_talking() {
     let mut speaker_pid = None;
     // Wait until the listener has heard the speaker, then kill the speaker.
     while started.elapsed() < Duration::from_secs(10) {
-        let Ok(line) = rx.recv_timeout(Duration::from_millis(200)) else { continue };
-        if let Some(pid) = line.strip_prefix("[mecha10] started speaker (pid ").and_then(|r| r.strip_suffix(')')) {
+        let Ok(line) = rx.recv_timeout(Duration::from_millis(200)) else {
+            continue;
+        };
+        if let Some(pid) = line
+            .strip_prefix("[mecha10] started speaker (pid ")
+            .and_then(|r| r.strip_suffix(')'))
+        {
             speaker_pid = pid.parse::<i32>().ok();
         }
         let ready = line.contains("[listener]") && line.contains("heard:");
@@ -94,13 +121,24 @@ fn killed_node_is_restarted_and_the_others_keep_talking() {
     lines.extend(rx.iter());
     let status = child.wait().expect("wait");
     let all = lines.join("\n");
-    assert!(status.success(), "mecha10 dev failed after the kill:\n{all}");
+    assert!(
+        status.success(),
+        "mecha10 dev failed after the kill:\n{all}"
+    );
     assert!(all.contains("[mecha10] speaker killed by SIGKILL"), "{all}");
     assert!(all.contains("[mecha10] restarting speaker in"), "{all}");
-    assert!(all.contains("started speaker (pid") && all.contains("restart 1)"), "{all}");
+    assert!(
+        all.contains("started speaker (pid") && all.contains("restart 1)"),
+        "{all}"
+    );
     let heard_after = heard(&project.log("listener")).len();
-    assert!(heard_after >= heard_before + 2, "listener heard {heard_before} before and {heard_after} after the restart:\n{all}");
-    assert!(project.log("speaker").contains("--- restarted (restart 1) ---"));
+    assert!(
+        heard_after >= heard_before + 2,
+        "listener heard {heard_before} before and {heard_after} after the restart:\n{all}"
+    );
+    assert!(project
+        .log("speaker")
+        .contains("--- restarted (restart 1) ---"));
 }
 
 #[test]
@@ -114,5 +152,12 @@ fn logs_command_shows_the_tail_of_a_node_log() {
     let full = project.run(&["logs", "@mecha10/speaker"]);
     assert!(String::from_utf8_lossy(&full.stdout).contains("saying: Hello from speaker #1"));
     let missing = project.run(&["logs", "nobody"]);
-    support::assert_fails_with(&missing, 1, &["no log for node `nobody`", "logs exist for: listener, speaker"]);
+    support::assert_fails_with(
+        &missing,
+        1,
+        &[
+            "no log for node `nobody`",
+            "logs exist for: listener, speaker",
+        ],
+    );
 }

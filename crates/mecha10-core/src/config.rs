@@ -220,9 +220,8 @@ pub fn resolve_node_config(
 
 /// Reads `relative` under `root`, naming it by its project-relative path in errors.
 pub fn read_document(root: &Path, relative: &Path) -> Result<Document, Error> {
-    let text = std::fs::read_to_string(root.join(relative)).map_err(|e| {
-        Error::ConfigLookup(format!("{}: cannot read: {e}", relative.display()))
-    })?;
+    let text = std::fs::read_to_string(root.join(relative))
+        .map_err(|e| Error::ConfigLookup(format!("{}: cannot read: {e}", relative.display())))?;
     Ok(Document::parse(relative.display().to_string(), text)?)
 }
 
@@ -313,17 +312,25 @@ mod tests {
     #[test]
     fn node_refs_parse_with_clear_errors() {
         let r = NodeRef::parse("@mecha10/speaker").unwrap();
-        assert_eq!((r.scope, r.name.as_str()), (NodeScope::Framework, "speaker"));
+        assert_eq!(
+            (r.scope, r.name.as_str()),
+            (NodeScope::Framework, "speaker")
+        );
         assert_eq!(NodeRef::parse("@local/x").unwrap().scope, NodeScope::Local);
         assert_eq!(NodeRef::parse("my-node").unwrap().to_string(), "my-node");
-        assert!(NodeRef::parse("@other/x").unwrap_err().contains("unknown scope"));
+        assert!(NodeRef::parse("@other/x")
+            .unwrap_err()
+            .contains("unknown scope"));
         assert!(NodeRef::parse("@mecha10/").is_err());
         assert!(NodeRef::parse("a b").is_err());
     }
 
     #[test]
     fn environment_parse_suggests() {
-        assert_eq!(Environment::parse("production").unwrap(), Environment::Production);
+        assert_eq!(
+            Environment::parse("production").unwrap(),
+            Environment::Production
+        );
         let err = Environment::parse("prod").unwrap_err().to_string();
         assert!(err.contains("expected `dev` or `production`"), "{err}");
     }

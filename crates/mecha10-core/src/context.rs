@@ -174,14 +174,16 @@ impl Context {
     /// Publishes `value` as JSON under the semantic name `semantic`, which
     /// `topics.publishes` maps to a topic path.
     pub async fn publish<T: Serialize + Send>(&self, semantic: &str, value: T) -> Result<()> {
-        let path = self.inner.topics.publish_path(semantic).ok_or_else(|| {
-            Error::UnknownTopicName {
-                node: self.inner.node.clone(),
-                name: semantic.to_string(),
-                direction: "publishes",
-                configured: TopicsConfig::names(&self.inner.topics.publishes),
-            }
-        })?;
+        let path =
+            self.inner
+                .topics
+                .publish_path(semantic)
+                .ok_or_else(|| Error::UnknownTopicName {
+                    node: self.inner.node.clone(),
+                    name: semantic.to_string(),
+                    direction: "publishes",
+                    configured: TopicsConfig::names(&self.inner.topics.publishes),
+                })?;
         let publisher = self.publisher(path).await?;
         publisher.publish_json(&value).await?;
         Ok(())
@@ -414,9 +416,19 @@ mod tests {
     #[tokio::test]
     async fn semantic_names_resolve_through_the_topic_table() {
         let bus = Bus::in_process();
-        let rx = ctx_with(&bus, serde_json::json!({"subscribes": [{"input": "/wire"}]})).await;
-        let tx = ctx_with(&bus, serde_json::json!({"publishes": [{"output": "/wire"}]})).await;
-        tx.publish("output", serde_json::json!({"value": 42})).await.unwrap();
+        let rx = ctx_with(
+            &bus,
+            serde_json::json!({"subscribes": [{"input": "/wire"}]}),
+        )
+        .await;
+        let tx = ctx_with(
+            &bus,
+            serde_json::json!({"publishes": [{"output": "/wire"}]}),
+        )
+        .await;
+        tx.publish("output", serde_json::json!({"value": 42}))
+            .await
+            .unwrap();
         let got: serde_json::Value = rx.try_recv("input").unwrap().unwrap();
         assert_eq!(got["value"], 42);
         assert!(rx.try_recv::<serde_json::Value>("input").unwrap().is_none());
@@ -427,7 +439,10 @@ mod tests {
         let bus = Bus::in_process();
         let ctx = ctx_with(&bus, serde_json::json!({"publishes": [{"output": "/o"}]})).await;
         let err = ctx.publish("outptu", 1).await.unwrap_err().to_string();
-        assert!(err.contains("`outptu`") && err.contains("`output` (/o)"), "{err}");
+        assert!(
+            err.contains("`outptu`") && err.contains("`output` (/o)"),
+            "{err}"
+        );
         let err = ctx.try_recv::<i32>("input").unwrap_err().to_string();
         assert!(err.contains("subscribes") && err.contains("none"), "{err}");
     }
@@ -437,18 +452,36 @@ mod tests {
         let bus = Bus::in_process();
         let ctx = ctx_with(&bus, serde_json::json!({})).await;
         let mut rx = ctx.subscribe::<Twist>("/motor/cmd_vel").await.unwrap();
-        assert!(ctx.latest::<Twist>("/motor/cmd_vel").await.unwrap().is_none());
+        assert!(ctx
+            .latest::<Twist>("/motor/cmd_vel")
+            .await
+            .unwrap()
+            .is_none());
         for linear in [0.1, 0.2] {
-            ctx.publish_to("/motor/cmd_vel", &Twist { linear, angular: 0.0 })
-                .await
-                .unwrap();
+            ctx.publish_to(
+                "/motor/cmd_vel",
+                &Twist {
+                    linear,
+                    angular: 0.0,
+                },
+            )
+            .await
+            .unwrap();
         }
         assert_eq!(rx.recv().await.unwrap().unwrap().linear, 0.1);
-        let latest = ctx.latest::<Twist>("/motor/cmd_vel").await.unwrap().unwrap();
+        let latest = ctx
+            .latest::<Twist>("/motor/cmd_vel")
+            .await
+            .unwrap()
+            .unwrap();
         assert_eq!(latest.linear, 0.2);
         // Still the latest when nothing newer came.
         assert_eq!(
-            ctx.latest::<Twist>("/motor/cmd_vel").await.unwrap().unwrap().linear,
+            ctx.latest::<Twist>("/motor/cmd_vel")
+                .await
+                .unwrap()
+                .unwrap()
+                .linear,
             0.2
         );
     }
@@ -457,7 +490,9 @@ mod tests {
     async fn recv_ends_on_shutdown() {
         let (tx, rx) = watch::channel(false);
         let ctx = Context::builder("n")
-            .topics(serde_json::from_value(serde_json::json!({"subscribes": [{"in": "/i"}]})).unwrap())
+            .topics(
+                serde_json::from_value(serde_json::json!({"subscribes": [{"in": "/i"}]})).unwrap(),
+            )
             .shutdown(rx)
             .build()
             .await

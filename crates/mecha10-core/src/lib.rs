@@ -54,8 +54,8 @@ pub use node::{run_node, Node, NodeEntry, NodeFuture, NodeImpl, NodeLaunch};
 pub use status::NodeStatus;
 pub use topics::TopicsConfig;
 
-/// The bus, re-exported so node crates need no second dependency for it.
-pub use mecha10_messaging as messaging;
 /// Re-exported for the code `#[derive(Node)]` generates.
 #[doc(hidden)]
 pub use async_trait;
+/// The bus, re-exported so node crates need no second dependency for it.
+pub use mecha10_messaging as messaging;

@@ -131,7 +131,13 @@ pub struct Image {
 
 impl std::fmt::Debug for Image {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Image({}x{}, {} bytes)", self.width, self.height, self.data.len())
+        write!(
+            f,
+            "Image({}x{}, {} bytes)",
+            self.width,
+            self.height,
+            self.data.len()
+        )
     }
 }
 
@@ -191,7 +197,9 @@ impl Image {
         if bytes.len() < IMAGE_HEADER || &bytes[..4] != IMAGE_MAGIC {
             return Err(ImageDecodeError::NotAnImage);
         }
-        let u32_at = |at: usize| u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+        let u32_at = |at: usize| {
+            u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
+        };
         let width = u32_at(4);
         let height = u32_at(8);
         let mut ts = [0u8; 8];

@@ -101,7 +101,9 @@ pub struct NodeEntry {
 
 impl std::fmt::Debug for NodeEntry {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("NodeEntry").field("name", &self.name).finish()
+        f.debug_struct("NodeEntry")
+            .field("name", &self.name)
+            .finish()
     }
 }
 

@@ -148,9 +148,7 @@ impl<'de> Deserialize<'de> for TopicsConfig {
                 while let Some(key) = map.next_key::<String>()? {
                     match key.as_str() {
                         "publishes" => topics.publishes.extend(map.next_value::<EntryList>()?.0),
-                        "subscribes" => {
-                            topics.subscribes.extend(map.next_value::<EntryList>()?.0)
-                        }
+                        "subscribes" => topics.subscribes.extend(map.next_value::<EntryList>()?.0),
                         _ => {
                             let Path(path) = map.next_value()?;
                             topics.named.push((key, path));
@@ -176,7 +174,10 @@ mod tests {
             "subscribes": [{ "input": "/some/input" }]
         }))
         .unwrap();
-        assert_eq!(t.publish_path("output").unwrap().as_str(), "/my-node/output");
+        assert_eq!(
+            t.publish_path("output").unwrap().as_str(),
+            "/my-node/output"
+        );
         assert_eq!(t.publish_path("status").unwrap().as_str(), "/status");
         assert_eq!(t.subscribe_path("input").unwrap().as_str(), "/some/input");
         assert!(t.publish_path("input").is_none());
@@ -191,8 +192,14 @@ mod tests {
         }))
         .unwrap();
         assert_eq!(t.publish_path("output").unwrap().as_str(), "/x");
-        assert_eq!(t.subscribe_path("command_in").unwrap().as_str(), "/ai/command");
-        assert_eq!(t.publish_path("response_out").unwrap().as_str(), "/ai/response");
+        assert_eq!(
+            t.subscribe_path("command_in").unwrap().as_str(),
+            "/ai/command"
+        );
+        assert_eq!(
+            t.publish_path("response_out").unwrap().as_str(),
+            "/ai/response"
+        );
     }
 
     #[test]

@@ -70,7 +70,13 @@ fn toml_string(path: &Path) -> String {
 pub fn target_dir(project: &Project) -> PathBuf {
     std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
-        .map(|p| if p.is_absolute() { p } else { project.root.join(p) })
+        .map(|p| {
+            if p.is_absolute() {
+                p
+            } else {
+                project.root.join(p)
+            }
+        })
         .unwrap_or_else(|| project.root.join("target"))
 }
 
@@ -90,7 +96,10 @@ fn read_crate(project: &Project, node: &CustomNode) -> Result<NodeCrate> {
         message: format!(
             "custom node `{}`: cannot read {}: {e}",
             node.name,
-            manifest.strip_prefix(&project.root).unwrap_or(&manifest).display()
+            manifest
+                .strip_prefix(&project.root)
+                .unwrap_or(&manifest)
+                .display()
         ),
         hint: Some("`nodes.custom[].path` in mecha10.json names the node's crate directory".into()),
     })?;
@@ -149,7 +158,11 @@ fn manifest(framework: &Path, crates: &[NodeCrate]) -> String {
     out.push_str("\n[workspace]\n\n");
     // Build-script support is for the project's own crate, never a node's: patching it here
     // would only earn a cargo warning that the patch is unused.
-    let node_crates: Vec<&str> = FRAMEWORK_CRATES.iter().copied().filter(|c| *c != "mecha10-build").collect();
+    let node_crates: Vec<&str> = FRAMEWORK_CRATES
+        .iter()
+        .copied()
+        .filter(|c| *c != "mecha10-build")
+        .collect();
     out.push_str(&patch_table_of(framework, &node_crates));
     out
 }
@@ -161,10 +174,16 @@ fn main_rs(crates: &[NodeCrate]) -> String {
     }
     out.push_str("\nextern \"Rust\" {\n");
     for c in crates {
-        let _ = writeln!(out, "    fn {}() -> mecha10_core::NodeEntry;", entry_symbol(&c.node));
+        let _ = writeln!(
+            out,
+            "    fn {}() -> mecha10_core::NodeEntry;",
+            entry_symbol(&c.node)
+        );
     }
     out.push_str("}\n\nfn main() -> std::process::ExitCode {\n");
-    out.push_str("    // SAFETY: each symbol is the `NodeEntry` function `#[derive(Node)]` exports,\n");
+    out.push_str(
+        "    // SAFETY: each symbol is the `NodeEntry` function `#[derive(Node)]` exports,\n",
+    );
     out.push_str("    // with exactly this signature.\n");
     out.push_str("    let entries = unsafe { [\n");
     for c in crates {
@@ -178,10 +197,18 @@ fn main_rs(crates: &[NodeCrate]) -> String {
 
 /// Writes and builds the node host for `nodes`; returns the binary's path.
 pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) -> Result<PathBuf> {
-    let crates: Vec<NodeCrate> = nodes.iter().map(|n| read_crate(project, n)).collect::<Result<_>>()?;
+    let crates: Vec<NodeCrate> = nodes
+        .iter()
+        .map(|n| read_crate(project, n))
+        .collect::<Result<_>>()?;
     let framework = framework_root();
-    let dir = project.root.join("target").join("mecha10").join("node-host");
-    std::fs::create_dir_all(dir.join("src")).map_err(Error::io(format!("creating {}", dir.display())))?;
+    let dir = project
+        .root
+        .join("target")
+        .join("mecha10")
+        .join("node-host");
+    std::fs::create_dir_all(dir.join("src"))
+        .map_err(Error::io(format!("creating {}", dir.display())))?;
     write_if_changed(&dir.join("Cargo.toml"), &manifest(&framework, &crates))?;
     write_if_changed(&dir.join("src/main.rs"), &main_rs(&crates))?;
     let lock = dir.join("Cargo.lock");
@@ -213,7 +240,10 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
         .join(if release { "release" } else { "debug" })
         .join("mecha10-node-host");
     if !binary.is_file() {
-        return Err(Error::Build(format!("cargo built, but {} is missing", binary.display())));
+        return Err(Error::Build(format!(
+            "cargo built, but {} is missing",
+            binary.display()
+        )));
     }
     Ok(binary)
 }
@@ -239,7 +269,9 @@ mod tests {
         }];
         let main = main_rs(&crates);
         assert!(main.contains("extern crate my_custom_node;"));
-        assert!(main.contains("fn __mecha10_node_entry_my_custom_node() -> mecha10_core::NodeEntry;"));
+        assert!(
+            main.contains("fn __mecha10_node_entry_my_custom_node() -> mecha10_core::NodeEntry;")
+        );
         let manifest = manifest(Path::new("/fw"), &crates);
         assert!(manifest.contains("my-custom-node = { path = \"/p/nodes/my-custom-node\" }"));
         assert!(manifest.contains("mecha10-core = { path = \"/fw/crates/mecha10-core\" }"));

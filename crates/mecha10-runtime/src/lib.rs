@@ -32,10 +32,20 @@ mod standalone;
 mod supervisor;
 
 pub use error::{Error, Result};
-pub use host::{build_node_host, entry_symbol, framework_root, patch_table, target_dir, FRAMEWORK_CRATES, FRAMEWORK_PATH_VAR};
-pub use node_process::{env, init_logging, node_process_main, render, stop_signal, EXIT_CONFIG, STOP_GRACE};
-pub use plan::{plan_mode, NodeKind, NodePlan, RunPlan};
-pub use project::{log_name, CustomNode, Lifecycle, Mode, NodesSection, Project, ProjectConfig, SimulationSection, PROJECT_FILE};
+pub use host::{
+    build_node_host, entry_symbol, framework_root, patch_table, target_dir, FRAMEWORK_CRATES,
+    FRAMEWORK_PATH_VAR,
+};
 pub use mecha10_core::NodeEntry;
+pub use node_process::{
+    env, init_logging, node_process_main, render, stop_signal, EXIT_CONFIG, STOP_GRACE,
+};
+pub use plan::{plan_mode, NodeKind, NodePlan, RunPlan};
+pub use project::{
+    log_name, CustomNode, Lifecycle, Mode, NodesSection, Project, ProjectConfig, SimulationSection,
+    PROJECT_FILE,
+};
 pub use standalone::robot_main;
-pub use supervisor::{supervise, Launchers, Summary, SupervisorCommand, SupervisorEvent, SupervisorOptions};
+pub use supervisor::{
+    supervise, Launchers, Summary, SupervisorCommand, SupervisorEvent, SupervisorOptions,
+};

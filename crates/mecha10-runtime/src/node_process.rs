@@ -110,7 +110,10 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
     };
     let (stop_tx, stop_rx) = watch::channel(false);
     let launch = NodeLaunch {
-        config: launch_config.as_ref().map(|c| c.value()).unwrap_or_default(),
+        config: launch_config
+            .as_ref()
+            .map(|c| c.value())
+            .unwrap_or_default(),
         config_source: launch_config,
         bus: bus.clone(),
         clock: Clock::wall(),
@@ -155,7 +158,10 @@ fn exit_code_of(
     }
 }
 
-type Loaded = (Option<Project>, Option<mecha10_core::config::ResolvedConfig>);
+type Loaded = (
+    Option<Project>,
+    Option<mecha10_core::config::ResolvedConfig>,
+);
 
 fn load_config(root: &std::path::Path, node: &NodeRef) -> Result<Loaded, String> {
     let environment = Environment::from_env().map_err(|e| format!("mecha10: {e}"))?;
@@ -164,7 +170,10 @@ fn load_config(root: &std::path::Path, node: &NodeRef) -> Result<Loaded, String>
         Err(crate::Error::NotAProject(_)) => None,
         Err(e) => return Err(render(&e)),
     };
-    let config_root = project.as_ref().map(|p| p.root.clone()).unwrap_or_else(|| root.to_path_buf());
+    let config_root = project
+        .as_ref()
+        .map(|p| p.root.clone())
+        .unwrap_or_else(|| root.to_path_buf());
     let config = resolve_node_config(&config_root, node, environment)
         .map_err(|e| render(&crate::Error::from(e)))?;
     Ok((project, config))
@@ -186,7 +195,10 @@ pub fn render(e: &crate::Error) -> String {
 /// Resolves on SIGTERM or SIGINT, naming which.
 pub async fn stop_signal() -> &'static str {
     use tokio::signal::unix::{signal, SignalKind};
-    let (Ok(mut term), Ok(mut int)) = (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) else {
+    let (Ok(mut term), Ok(mut int)) = (
+        signal(SignalKind::terminate()),
+        signal(SignalKind::interrupt()),
+    ) else {
         // Cannot listen for signals: wait forever; the supervisor's SIGKILL still ends us.
         std::future::pending::<()>().await;
         return "nothing";

@@ -62,7 +62,11 @@ impl RunPlan {
 
 /// Resolves `mode` (the project's default when `None`) for `environment`, checking that every
 /// node exists and that every config file parses and decodes.
-pub fn plan_mode(project: &Project, mode: Option<&str>, environment: Environment) -> Result<RunPlan> {
+pub fn plan_mode(
+    project: &Project,
+    mode: Option<&str>,
+    environment: Environment,
+) -> Result<RunPlan> {
     let mode_name = match mode {
         Some(m) => m.to_string(),
         None => project
@@ -93,7 +97,10 @@ pub fn plan_mode(project: &Project, mode: Option<&str>, environment: Environment
         };
         let node = NodeRef::parse(text).map_err(|why| at(why, None))?;
         if nodes.iter().any(|n: &NodePlan| n.node == node) {
-            return Err(at(format!("`{text}` is listed twice in mode `{mode_name}`"), None));
+            return Err(at(
+                format!("`{text}` is listed twice in mode `{mode_name}`"),
+                None,
+            ));
         }
         let kind = match node.scope {
             NodeScope::Framework => match framework_node(&node.name) {
@@ -111,7 +118,12 @@ pub fn plan_mode(project: &Project, mode: Option<&str>, environment: Environment
                     continue;
                 }
                 Some(c) => NodeKind::Custom(c.clone()),
-                None => return Err(at(format!("unknown node `{text}`"), Some(custom_hint(project, &node.name)))),
+                None => {
+                    return Err(at(
+                        format!("unknown node `{text}`"),
+                        Some(custom_hint(project, &node.name)),
+                    ))
+                }
             },
         };
         let config = resolve_node_config(&project.root, &node, environment)?;
@@ -134,13 +146,22 @@ fn framework_hint(name: &str) -> String {
         Some(close) => format!("did you mean `@mecha10/{close}`?"),
         None => format!(
             "framework nodes are: {}",
-            names.map(|n| format!("@mecha10/{n}")).collect::<Vec<_>>().join(", ")
+            names
+                .map(|n| format!("@mecha10/{n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     }
 }
 
 fn custom_hint(project: &Project, name: &str) -> String {
-    let custom: Vec<&str> = project.config.nodes.custom.iter().map(|c| c.name.as_str()).collect();
+    let custom: Vec<&str> = project
+        .config
+        .nodes
+        .custom
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect();
     if let Some(close) = mecha10_jsonc::suggest(name, custom.iter().copied()) {
         return format!("did you mean `{close}`?");
     }

@@ -172,7 +172,11 @@ impl Project {
             }
         }
         for (i, custom) in self.config.nodes.custom.iter().enumerate() {
-            let path = JsonPath::root().key("nodes").key("custom").index(i).key("name");
+            let path = JsonPath::root()
+                .key("nodes")
+                .key("custom")
+                .index(i)
+                .key("name");
             if let Err(why) = NodeRef::parse(&custom.name) {
                 return Err(mecha10_jsonc::Error::at(&self.document, &path, why, None).into());
             }

@@ -30,13 +30,14 @@ pub fn robot_main(binary: &str, custom: &[NodeEntry], unlinked: &[(&str, &str)])
         eprintln!("{usage}");
         return ExitCode::from(2);
     };
-    let project = match project_root().and_then(|root| Project::discover(&root).map_err(|e| render(&e))) {
-        Ok(p) => p,
-        Err(message) => {
-            eprintln!("{message}");
-            return ExitCode::from(1);
-        }
-    };
+    let project =
+        match project_root().and_then(|root| Project::discover(&root).map_err(|e| render(&e))) {
+            Ok(p) => p,
+            Err(message) => {
+                eprintln!("{message}");
+                return ExitCode::from(1);
+            }
+        };
     match command.as_str() {
         "run" => run(&project, custom, &args[1..]),
         "list" => list(&project, custom, unlinked),
@@ -55,23 +56,42 @@ pub fn robot_main(binary: &str, custom: &[NodeEntry], unlinked: &[(&str, &str)])
 fn project_root() -> Result<PathBuf, String> {
     match std::env::var_os(crate::node_process::env::PROJECT_ROOT) {
         Some(p) => Ok(PathBuf::from(p)),
-        None => std::env::current_dir().map_err(|e| format!("mecha10: cannot read the current directory: {e}")),
+        None => std::env::current_dir()
+            .map_err(|e| format!("mecha10: cannot read the current directory: {e}")),
     }
 }
 
 fn info(project: &Project, custom: &[NodeEntry]) -> ExitCode {
-    let environment = Environment::from_env().map(|e| e.to_string()).unwrap_or_else(|e| e.to_string());
-    println!("project:     {} {}", project.config.name, project.config.version);
+    let environment = Environment::from_env()
+        .map(|e| e.to_string())
+        .unwrap_or_else(|e| e.to_string());
+    println!(
+        "project:     {} {}",
+        project.config.name, project.config.version
+    );
     println!("root:        {}", project.root.display());
     println!("environment: {environment}");
-    println!("default mode: {}", project.default_mode().unwrap_or("(none)"));
+    println!(
+        "default mode: {}",
+        project.default_mode().unwrap_or("(none)")
+    );
     for (name, mode) in &project.config.lifecycle.modes {
         println!("mode {name}: {}", mode.nodes.join(", "));
     }
-    let framework: Vec<_> = mecha10_nodes::framework_nodes().iter().map(|n| n.name).collect();
+    let framework: Vec<_> = mecha10_nodes::framework_nodes()
+        .iter()
+        .map(|n| n.name)
+        .collect();
     println!("framework nodes in this binary: {}", framework.join(", "));
     let names: Vec<_> = custom.iter().map(|e| e.name).collect();
-    println!("custom nodes in this binary: {}", if names.is_empty() { "none".to_string() } else { names.join(", ") });
+    println!(
+        "custom nodes in this binary: {}",
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        }
+    );
     ExitCode::SUCCESS
 }
 
@@ -81,7 +101,11 @@ fn list(project: &Project, custom: &[NodeEntry], unlinked: &[(&str, &str)]) -> E
         for node in &spec.nodes {
             let short = crate::project::log_name(node);
             let status = if node.starts_with("@mecha10/") {
-                if mecha10_nodes::framework_node(short).is_some() { "framework" } else { "unknown framework node" }
+                if mecha10_nodes::framework_node(short).is_some() {
+                    "framework"
+                } else {
+                    "unknown framework node"
+                }
             } else if custom.iter().any(|e| e.name == short) {
                 "custom, linked"
             } else if project.custom_node(short).is_some_and(|c| !c.enabled) {
@@ -163,7 +187,11 @@ fn run(project: &Project, custom: &[NodeEntry], args: &[String]) -> ExitCode {
     runtime.block_on(run_in_process(project, runnable, run_for))
 }
 
-async fn run_in_process(project: &Project, nodes: Vec<(NodePlan, NodeEntry)>, run_for: Option<Duration>) -> ExitCode {
+async fn run_in_process(
+    project: &Project,
+    nodes: Vec<(NodePlan, NodeEntry)>,
+    run_for: Option<Duration>,
+) -> ExitCode {
     let bus = match Bus::connect(&project.config.network).await {
         Ok(b) => b,
         Err(e) => {
@@ -175,7 +203,12 @@ async fn run_in_process(project: &Project, nodes: Vec<(NodePlan, NodeEntry)>, ru
     let mut tasks = Vec::new();
     for (plan, entry) in nodes {
         tracing::info!("starting {}", plan.node);
-        tasks.push(tokio::spawn(keep_in_process(plan, entry, bus.clone(), stop_rx.clone())));
+        tasks.push(tokio::spawn(keep_in_process(
+            plan,
+            entry,
+            bus.clone(),
+            stop_rx.clone(),
+        )));
     }
     let until = async {
         match run_for {
@@ -195,7 +228,12 @@ async fn run_in_process(project: &Project, nodes: Vec<(NodePlan, NodeEntry)>, ru
     ExitCode::SUCCESS
 }
 
-async fn keep_in_process(plan: NodePlan, entry: NodeEntry, bus: Bus, mut stop: watch::Receiver<bool>) {
+async fn keep_in_process(
+    plan: NodePlan,
+    entry: NodeEntry,
+    bus: Bus,
+    mut stop: watch::Receiver<bool>,
+) {
     let options = SupervisorOptions::default();
     let mut restarts = 0u32;
     loop {
@@ -219,8 +257,15 @@ async fn keep_in_process(plan: NodePlan, entry: NodeEntry, bus: Bus, mut stop: w
             Err(panic) => tracing::error!("{} panicked: {panic}", plan.node),
         }
         restarts += 1;
-        let delay = options.backoff_initial.saturating_mul(2u32.saturating_pow(restarts.min(16) - 1)).min(options.backoff_max);
-        tracing::warn!("restarting {} in {:.1}s (restart {restarts})", plan.node, delay.as_secs_f64());
+        let delay = options
+            .backoff_initial
+            .saturating_mul(2u32.saturating_pow(restarts.min(16) - 1))
+            .min(options.backoff_max);
+        tracing::warn!(
+            "restarting {} in {:.1}s (restart {restarts})",
+            plan.node,
+            delay.as_secs_f64()
+        );
         tokio::select! {
             _ = tokio::time::sleep(delay) => {}
             _ = stop.wait_for(|s| *s) => return,

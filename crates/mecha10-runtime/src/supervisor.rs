@@ -161,7 +161,10 @@ pub async fn supervise(
     base_env.push((env::PROJECT_ROOT.into(), project.root.display().to_string()));
     base_env.push((env::SUPERVISED.into(), "1".into()));
     base_env.push((mecha10_messaging::env::CONNECT.into(), endpoint));
-    base_env.push((mecha10_messaging::env::LISTEN.into(), "tcp/127.0.0.1:0".into()));
+    base_env.push((
+        mecha10_messaging::env::LISTEN.into(),
+        "tcp/127.0.0.1:0".into(),
+    ));
     base_env.push((mecha10_messaging::env::MODE.into(), "peer".into()));
     let ctx = KeeperContext {
         project: project.clone(),
@@ -174,7 +177,9 @@ pub async fn supervise(
     let mut keepers: BTreeMap<String, Keeper> = BTreeMap::new();
     let mut finished: BTreeMap<String, KeeperResult> = BTreeMap::new();
     start_missing(&ctx, &plan, &mut keepers);
-    let _ = events.send(SupervisorEvent::ModeActive { mode: plan.mode.clone() });
+    let _ = events.send(SupervisorEvent::ModeActive {
+        mode: plan.mode.clone(),
+    });
 
     let deadline = options.run_for.map(|d| tokio::time::Instant::now() + d);
     let reason = loop {
@@ -204,7 +209,9 @@ pub async fn supervise(
         }
     };
     let _ = events.send(SupervisorEvent::Stopping { reason });
-    let stops = keepers.into_iter().map(|(name, k)| async move { (name, k.stop().await) });
+    let stops = keepers
+        .into_iter()
+        .map(|(name, k)| async move { (name, k.stop().await) });
     for (name, result) in futures_join_all(stops).await {
         finished.insert(name, result);
     }
@@ -241,7 +248,13 @@ fn start_missing(ctx: &KeeperContext, plan: &RunPlan, keepers: &mut BTreeMap<Str
         }
         let (stop_tx, stop_rx) = watch::channel(false);
         let task = tokio::spawn(keep_node(ctx.clone(), node.clone(), stop_rx));
-        keepers.insert(node.name().to_string(), Keeper { stop: stop_tx, task });
+        keepers.insert(
+            node.name().to_string(),
+            Keeper {
+                stop: stop_tx,
+                task,
+            },
+        );
     }
 }
 
@@ -261,9 +274,10 @@ async fn start_router(project: &Project) -> Result<(Bus, String)> {
         listen,
         ..configured.clone()
     };
-    let bus = Bus::connect(&network)
-        .await
-        .map_err(|e| Error::Plan { message: format!("cannot start the zenoh router on {endpoint}: {e}"), hint: None })?;
+    let bus = Bus::connect(&network).await.map_err(|e| Error::Plan {
+        message: format!("cannot start the zenoh router on {endpoint}: {e}"),
+        hint: None,
+    })?;
     Ok((bus, endpoint))
 }
 
@@ -295,7 +309,11 @@ struct KeeperResult {
 }
 
 /// Starts one node, restarts it with backoff when it crashes, stops it when told.
-async fn keep_node(ctx: KeeperContext, node: NodePlan, mut stop: watch::Receiver<bool>) -> KeeperResult {
+async fn keep_node(
+    ctx: KeeperContext,
+    node: NodePlan,
+    mut stop: watch::Receiver<bool>,
+) -> KeeperResult {
     let name = node.name().to_string();
     let mut result = KeeperResult::default();
     let log_path = ctx.project.log_file(&name);
@@ -310,7 +328,10 @@ async fn keep_node(ctx: KeeperContext, node: NodePlan, mut stop: watch::Receiver
             Ok(c) => c,
             Err(e) => {
                 let reason = format!("cannot start: {e}");
-                send(SupervisorEvent::GaveUp { node: name.clone(), reason: reason.clone() });
+                send(SupervisorEvent::GaveUp {
+                    node: name.clone(),
+                    reason: reason.clone(),
+                });
                 result.gave_up = Some(reason);
                 return result;
             }
@@ -332,13 +353,21 @@ async fn keep_node(ctx: KeeperContext, node: NodePlan, mut stop: watch::Receiver
         };
         finish_pumps(pumps).await;
         let (words, success, code) = describe(status);
-        send(SupervisorEvent::Exited { node: name.clone(), status: words.clone(), success });
+        send(SupervisorEvent::Exited {
+            node: name.clone(),
+            status: words.clone(),
+            success,
+        });
         if success {
             return result;
         }
         if code == Some(EXIT_CONFIG as i32) {
-            let reason = "its config is wrong (see the message above); fix it and start again".to_string();
-            send(SupervisorEvent::GaveUp { node: name.clone(), reason: reason.clone() });
+            let reason =
+                "its config is wrong (see the message above); fix it and start again".to_string();
+            send(SupervisorEvent::GaveUp {
+                node: name.clone(),
+                reason: reason.clone(),
+            });
             result.gave_up = Some(reason);
             return result;
         }
@@ -348,7 +377,11 @@ async fn keep_node(ctx: KeeperContext, node: NodePlan, mut stop: watch::Receiver
         crashes_in_a_row += 1;
         let delay = backoff(&ctx.options, crashes_in_a_row);
         result.restarts += 1;
-        send(SupervisorEvent::Restarting { node: name.clone(), restart: result.restarts, delay });
+        send(SupervisorEvent::Restarting {
+            node: name.clone(),
+            restart: result.restarts,
+            delay,
+        });
         tokio::select! {
             _ = tokio::time::sleep(delay) => {}
             _ = stopped(&mut stop) => return result,
@@ -364,7 +397,10 @@ async fn stopped(stop: &mut watch::Receiver<bool>) {
 /// `initial × 2^(n-1)`, at most `max`.
 fn backoff(options: &SupervisorOptions, crashes_in_a_row: u32) -> Duration {
     let factor = 2u32.saturating_pow(crashes_in_a_row.saturating_sub(1).min(16));
-    options.backoff_initial.saturating_mul(factor).min(options.backoff_max)
+    options
+        .backoff_initial
+        .saturating_mul(factor)
+        .min(options.backoff_max)
 }
 
 fn spawn(ctx: &KeeperContext, node: &NodePlan) -> std::io::Result<Child> {
@@ -378,7 +414,9 @@ fn spawn(ctx: &KeeperContext, node: &NodePlan) -> std::io::Result<Child> {
         NodeKind::Custom(_) => match &ctx.launchers.custom_host {
             Some(host) => (host.clone(), vec![node.node.name.clone().into()]),
             None => {
-                return Err(std::io::Error::other("custom nodes were not built (no node host)"));
+                return Err(std::io::Error::other(
+                    "custom nodes were not built (no node host)",
+                ));
             }
         },
     };
@@ -427,7 +465,11 @@ async fn pump_output(
     let name = name.to_string();
     let events = events.clone();
     handles.push(tokio::spawn(async move {
-        let file = tokio::fs::OpenOptions::new().create(true).append(true).open(&log_path).await;
+        let file = tokio::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&log_path)
+            .await;
         let mut file = match file {
             Ok(f) => Some(f),
             Err(e) => {
@@ -440,14 +482,19 @@ async fn pump_output(
         };
         if restarts > 0 {
             if let Some(f) = file.as_mut() {
-                let _ = f.write_all(format!("--- restarted (restart {restarts}) ---\n").as_bytes()).await;
+                let _ = f
+                    .write_all(format!("--- restarted (restart {restarts}) ---\n").as_bytes())
+                    .await;
             }
         }
         while let Some(line) = rx.recv().await {
             if let Some(f) = file.as_mut() {
                 let _ = f.write_all(format!("{line}\n").as_bytes()).await;
             }
-            let _ = events.send(SupervisorEvent::Output { node: name.clone(), line });
+            let _ = events.send(SupervisorEvent::Output {
+                node: name.clone(),
+                line,
+            });
         }
         if let Some(f) = file.as_mut() {
             let _ = f.flush().await;

@@ -36,7 +36,10 @@ impl TestProject {
     /// `mecha10 init <name>` in a fresh temp dir.
     pub fn init(name: &str) -> TestProject {
         let dir = tempfile::tempdir().expect("temp dir");
-        let out = mecha10(dir.path()).args(["init", name]).output().expect("run mecha10 init");
+        let out = mecha10(dir.path())
+            .args(["init", name])
+            .output()
+            .expect("run mecha10 init");
         assert_success(&out, "mecha10 init");
         let root = dir.path().join(name);
         TestProject { _dir: dir, root }
@@ -59,25 +62,38 @@ impl TestProject {
 
     /// Edits `mecha10.json` as JSON.
     pub fn edit_project(&self, edit: impl FnOnce(&mut serde_json::Value)) {
-        let mut v: serde_json::Value = serde_json::from_str(&self.read("mecha10.json")).expect("json");
+        let mut v: serde_json::Value =
+            serde_json::from_str(&self.read("mecha10.json")).expect("json");
         edit(&mut v);
-        self.write("mecha10.json", &serde_json::to_string_pretty(&v).expect("json"));
+        self.write(
+            "mecha10.json",
+            &serde_json::to_string_pretty(&v).expect("json"),
+        );
     }
 
     /// `mecha10 <args>` in the project.
     pub fn run(&self, args: &[&str]) -> Output {
-        mecha10(&self.root).args(args).output().expect("run mecha10")
+        mecha10(&self.root)
+            .args(args)
+            .output()
+            .expect("run mecha10")
     }
 
     /// `mecha10 <args>` in the project with extra environment variables.
     pub fn run_env(&self, args: &[&str], env: &[(&str, &str)]) -> Output {
-        mecha10(&self.root).args(args).envs(env.iter().copied()).output().expect("run mecha10")
+        mecha10(&self.root)
+            .args(args)
+            .envs(env.iter().copied())
+            .output()
+            .expect("run mecha10")
     }
 
     /// Copies a fixture node crate from `tests/fixtures/<name>` into `nodes/<name>`, with its
     /// config, and lists it in `nodes.custom` and in `mode`.
     pub fn add_custom_node(&self, name: &str, mode: &str) {
-        let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name);
+        let fixture = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures")
+            .join(name);
         copy_dir(&fixture.join("crate"), &self.path(&format!("nodes/{name}")));
         let config = std::fs::read_to_string(fixture.join("config.json")).expect("fixture config");
         self.write(&format!("configs/nodes/@local/{name}/config.json"), &config);
@@ -120,15 +136,29 @@ pub fn text(out: &Output) -> String {
 }
 
 pub fn assert_success(out: &Output, what: &str) {
-    assert!(out.status.success(), "{what} failed ({}):\n{}", out.status, text(out));
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n{}",
+        out.status,
+        text(out)
+    );
 }
 
 /// Asserts the command failed with `code` and that stderr contains every one of `needles`.
 pub fn assert_fails_with(out: &Output, code: i32, needles: &[&str]) {
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(code), "expected exit code {code}:\n{}", text(out));
+    assert_eq!(
+        out.status.code(),
+        Some(code),
+        "expected exit code {code}:\n{}",
+        text(out)
+    );
     for n in needles {
         assert!(stderr.contains(n), "stderr lacks {n:?}:\n{}", text(out));
     }
-    assert!(!stderr.contains("panicked"), "a panic reached the user:\n{}", text(out));
+    assert!(
+        !stderr.contains("panicked"),
+        "a panic reached the user:\n{}",
+        text(out)
+    );
 }
