@@ -236,7 +236,9 @@ async fn keep_in_process(
 ) {
     let options = SupervisorOptions::default();
     let mut restarts = 0u32;
+    let mut crashes_in_a_row = 0u32;
     loop {
+        let started = std::time::Instant::now();
         let launch = NodeLaunch {
             config: plan.config.as_ref().map(|c| c.value()).unwrap_or_default(),
             config_source: plan.config.clone(),
@@ -257,10 +259,11 @@ async fn keep_in_process(
             Err(panic) => tracing::error!("{} panicked: {panic}", plan.node),
         }
         restarts += 1;
-        let delay = options
-            .backoff_initial
-            .saturating_mul(2u32.saturating_pow(restarts.min(16) - 1))
-            .min(options.backoff_max);
+        if started.elapsed() >= options.healthy_after {
+            crashes_in_a_row = 0;
+        }
+        crashes_in_a_row += 1;
+        let delay = crate::supervisor::backoff(&options, crashes_in_a_row);
         tracing::warn!(
             "restarting {} in {:.1}s (restart {restarts})",
             plan.node,

@@ -395,7 +395,7 @@ async fn stopped(stop: &mut watch::Receiver<bool>) {
 }
 
 /// `initial × 2^(n-1)`, at most `max`.
-fn backoff(options: &SupervisorOptions, crashes_in_a_row: u32) -> Duration {
+pub(crate) fn backoff(options: &SupervisorOptions, crashes_in_a_row: u32) -> Duration {
     let factor = 2u32.saturating_pow(crashes_in_a_row.saturating_sub(1).min(16));
     options
         .backoff_initial
