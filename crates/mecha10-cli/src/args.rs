@@ -25,6 +25,9 @@ pub(crate) enum Command {
     Build(BuildArgs),
     /// Show a node's log (`logs/<node>.log`).
     Logs(LogsArgs),
+    /// Check behavior trees (`validate`) and print them as outlines (`show`).
+    #[command(subcommand)]
+    Behavior(crate::behavior::BehaviorCommand),
     /// Run or list single nodes.
     #[command(subcommand)]
     Node(NodeCommand),

@@ -166,6 +166,7 @@ pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
         }
     }
     eprintln!("mecha10: {checked} mode/environment combination(s) check out");
+    crate::behavior::check_project_behaviors(&project)?;
     let custom: Vec<_> = project.config.nodes.custom.iter().filter(|c| c.enabled).collect();
     if custom.is_empty() {
         eprintln!("mecha10: no custom nodes to build");

@@ -6,6 +6,7 @@
 #![warn(missing_docs, unreachable_pub)]
 
 mod args;
+mod behavior;
 mod dev;
 mod init;
 mod logs;
@@ -39,6 +40,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Run(a) => dev::run_robot(a),
         Command::Build(a) => dev::build(a),
         Command::Logs(a) => logs::run(a),
+        Command::Behavior(c) => behavior::run(c),
         Command::Node(args::NodeCommand::Run { node }) => {
             return mecha10_runtime::node_process_main(&framework_entries(), &node);
         }

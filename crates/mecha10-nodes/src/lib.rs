@@ -2,6 +2,7 @@
 //!
 //! | node | does |
 //! |---|---|
+//! | `@mecha10/behavior-executor` | ticks a behavior tree of `behaviors/`, with hot reload |
 //! | `@mecha10/speaker` | publishes `"<message_prefix> #<n>"` every `interval_secs` |
 //! | `@mecha10/listener` | logs every message it hears |
 //!
@@ -11,6 +12,7 @@
 //! ```
 #![warn(missing_docs, unreachable_pub)]
 
+pub mod behavior_executor;
 pub mod listener;
 mod registry;
 pub mod speaker;

@@ -46,6 +46,13 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
     use crate::{listener, speaker};
     &[
         FrameworkNode {
+            name: "behavior-executor",
+            description: "ticks a behavior tree of behaviors/ (status on /behavior/status, commands on /behavior/control)",
+            entry: entry::<crate::behavior_executor::BehaviorExecutor>,
+            default_config: crate::behavior_executor::default_config_file,
+            check_config: check::<crate::behavior_executor::BehaviorExecutor>,
+        },
+        FrameworkNode {
             name: "listener",
             description: "logs every message on its input topic (default /chatter)",
             entry: entry::<listener::Listener>,

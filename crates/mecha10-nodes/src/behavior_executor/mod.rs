@@ -1,0 +1,521 @@
+//! `@mecha10/behavior-executor`: loads `<behaviors_dir>/<behavior_name>.json` and ticks it
+//! `tick_rate_hz` times a second on the context's clock.
+//!
+//! - Publishes a [`BehaviorStatus`] on `status` (default `/behavior/status`) after every
+//!   batch of ticks (every tick up to 10 Hz, every `ceil(rate / 10)` ticks above) and on
+//!   every change of state.
+//! - Obeys [`BehaviorControl`] commands on `control` (default `/behavior/control`).
+//! - Reloads the tree when one of its files changes (polled every 0.5 s of wall time), at a
+//!   tick boundary; an invalid new file keeps the old tree running, with the error in the
+//!   log and in the status.
+//! - When the root returns Success or Failure the tree is left finished (state `finished`)
+//!   and the node idles, still listening: `resume`, `enable`, `reload`, `load` or an edit
+//!   of the file start it again. When `max_ticks` ticks have been done it halts the tree,
+//!   reports `finished` and the node ends (exit code 0; the supervisor does not restart
+//!   it).
+//!
+//! The semantics and wire format are in `docs/BEHAVIOR_TREES_GUIDE.md`.
+
+mod files;
+mod stats;
+#[cfg(test)]
+mod tests;
+
+use std::time::{Duration, Instant};
+
+use mecha10_behavior_runtime::{
+    register_builtin_actions, BehaviorControl, BehaviorLoader, BehaviorStatus, BehaviorTree,
+    ExecutorState, LoadError, NodeRegistry,
+};
+use mecha10_core::prelude::*;
+
+use files::FileStamps;
+use stats::TickStats;
+
+/// How often the tree's files are checked for changes, in wall time (files change in
+/// real time, whatever the node's clock does).
+const RELOAD_POLL: Duration = Duration::from_millis(500);
+
+/// Status messages are published at most this often per second of the node's clock.
+const MAX_STATUS_HZ: f64 = 10.0;
+
+/// Config of the behavior executor.
+///
+/// `behavior_name` is required, so the struct has no container-level `#[serde(default)]`:
+/// each other field has its own default.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BehaviorExecutorConfig {
+    /// The behavior to run: a file name of `behaviors_dir` without `.json`. Required.
+    pub behavior_name: String,
+    /// Directory of behavior files, relative to the project root (the node's current
+    /// directory); default `behaviors`.
+    #[serde(default = "default_behaviors_dir")]
+    pub behaviors_dir: PathBuf,
+    /// Ticks per second, > 0; default 10.
+    #[serde(default = "default_tick_rate_hz")]
+    pub tick_rate_hz: f64,
+    /// Stop after this many ticks; `null` (the default) never stops.
+    #[serde(default)]
+    pub max_ticks: Option<u64>,
+    /// Log tick statistics every 5 s; default true.
+    #[serde(default = "default_log_stats")]
+    pub log_stats: bool,
+    /// `publishes: [{"status": ..}]`, `subscribes: [{"control": ..}]`; default
+    /// `/behavior/status` and `/behavior/control`.
+    #[serde(default = "default_topics")]
+    pub topics: TopicsConfig,
+}
+
+fn default_behaviors_dir() -> PathBuf {
+    PathBuf::from("behaviors")
+}
+
+fn default_tick_rate_hz() -> f64 {
+    10.0
+}
+
+fn default_log_stats() -> bool {
+    true
+}
+
+fn default_topics() -> TopicsConfig {
+    TopicsConfig::new(
+        &[("status", "/behavior/status")],
+        &[("control", "/behavior/control")],
+    )
+}
+
+impl BehaviorExecutorConfig {
+    /// The defaults of every field, running `behavior_name`.
+    pub fn new(behavior_name: impl Into<String>) -> Self {
+        Self {
+            behavior_name: behavior_name.into(),
+            behaviors_dir: default_behaviors_dir(),
+            tick_rate_hz: default_tick_rate_hz(),
+            max_ticks: None,
+            log_stats: default_log_stats(),
+            topics: default_topics(),
+        }
+    }
+}
+
+/// The config file `mecha10 add` writes: the spec's example, `idle_wander` at 5 Hz with
+/// statistics in `dev`, at 20 Hz without in `production`.
+pub fn default_config_file() -> serde_json::Value {
+    let dev = BehaviorExecutorConfig {
+        tick_rate_hz: 5.0,
+        ..BehaviorExecutorConfig::new("idle_wander")
+    };
+    let production = BehaviorExecutorConfig {
+        tick_rate_hz: 20.0,
+        log_stats: false,
+        ..dev.clone()
+    };
+    json!({
+        "dev": serde_json::to_value(dev).unwrap_or_default(),
+        "production": serde_json::to_value(production).unwrap_or_default(),
+    })
+}
+
+/// Runs a behavior tree; see the [module](self) documentation.
+#[derive(Debug, Node)]
+#[node(name = "behavior-executor")]
+pub struct BehaviorExecutor {
+    config: BehaviorExecutorConfig,
+    loader: BehaviorLoader,
+    tree: BehaviorTree,
+    /// `None` turns hot reload off (tests that want only the `reload` command).
+    reload_poll: Option<Duration>,
+}
+
+/// A load error at start, as a config error: the node process prints it with its snippet
+/// and exits with the config exit code (no restart: restarting cannot fix a file).
+fn load_error_at_start(behavior: &str, error: LoadError) -> anyhow::Error {
+    let mut errors = error.into_errors();
+    if errors.len() > 1 {
+        tracing::error!("behavior `{behavior}` has {} errors:", errors.len());
+        for e in &errors {
+            tracing::error!("{}", e.render());
+        }
+    }
+    if errors.is_empty() {
+        return anyhow::anyhow!("behavior `{behavior}` did not load");
+    }
+    mecha10_core::Error::Config(errors.swap_remove(0)).into()
+}
+
+#[async_trait]
+impl NodeImpl for BehaviorExecutor {
+    type Config = BehaviorExecutorConfig;
+
+    async fn init(config: Self::Config) -> Result<Self> {
+        if config.behavior_name.trim().is_empty() {
+            anyhow::bail!(
+                "behavior-executor: `behavior_name` must name a behavior of `{}`",
+                config.behaviors_dir.display()
+            );
+        }
+        if !(config.tick_rate_hz.is_finite() && config.tick_rate_hz > 0.0) {
+            anyhow::bail!(
+                "behavior-executor: `tick_rate_hz` must be a positive number, got {}",
+                config.tick_rate_hz
+            );
+        }
+        let mut registry = NodeRegistry::new();
+        register_builtin_actions(&mut registry);
+        let loader = BehaviorLoader::new(registry).behaviors_dir(&config.behaviors_dir);
+        let tree = loader
+            .load_tree_by_name(&config.behavior_name)
+            .map_err(|e| load_error_at_start(&config.behavior_name, e))?;
+        Ok(Self {
+            config,
+            loader,
+            tree,
+            reload_poll: Some(RELOAD_POLL),
+        })
+    }
+
+    async fn run(self, ctx: Context) -> Result<()> {
+        Executor::new(self, &ctx).run(&ctx).await
+    }
+}
+
+/// Where control commands come from: the context's `control` input when the runtime
+/// wired one, else a subscription of our own to the configured topic.
+enum ControlInput {
+    Named,
+    Own(Receiver<BehaviorControl>),
+    None,
+}
+
+impl ControlInput {
+    async fn open(ctx: &Context, topics: &TopicsConfig) -> Result<Self> {
+        if ctx.topics().subscribe_path("control").is_some() {
+            return Ok(ControlInput::Named);
+        }
+        match topics.subscribe_path("control") {
+            Some(path) => Ok(ControlInput::Own(ctx.subscribe(path.as_str()).await?)),
+            None => Ok(ControlInput::None),
+        }
+    }
+
+    /// The next command, an error for a message that is not one, or never (no input, or
+    /// shutting down: the shutdown branch ends the loop).
+    async fn next(&mut self, ctx: &Context) -> Result<BehaviorControl> {
+        let received = match self {
+            ControlInput::Named => ctx
+                .recv::<BehaviorControl>("control")
+                .await
+                .transpose()
+                .map(|r| r.map_err(anyhow::Error::from)),
+            ControlInput::Own(rx) => rx.recv().await.map(|r| r.map_err(anyhow::Error::from)),
+            ControlInput::None => None,
+        };
+        match received {
+            Some(result) => result,
+            None => {
+                *self = ControlInput::None;
+                std::future::pending().await
+            }
+        }
+    }
+}
+
+/// The executor while it runs.
+struct Executor {
+    config: BehaviorExecutorConfig,
+    loader: BehaviorLoader,
+    tree: BehaviorTree,
+    behavior: String,
+    state: ExecutorState,
+    error: Option<String>,
+    ticks: u64,
+    period: Duration,
+    /// Ticks per status message.
+    batch: u64,
+    stamps: FileStamps,
+    reload_poll: Option<Duration>,
+    stats: TickStats,
+    /// The last tick error logged, so a tree failing every tick logs it once.
+    last_tick_error: Option<String>,
+    status_topic: Option<String>,
+}
+
+/// What the loop does after a tick.
+enum AfterTick {
+    Continue,
+    Exit,
+}
+
+impl Executor {
+    fn new(node: BehaviorExecutor, ctx: &Context) -> Self {
+        let period = Duration::from_secs_f64(1.0 / node.config.tick_rate_hz);
+        let batch = (node.config.tick_rate_hz / MAX_STATUS_HZ).ceil().max(1.0) as u64;
+        let status_topic = node
+            .config
+            .topics
+            .publish_path("status")
+            .map(|t| t.to_string());
+        Self {
+            behavior: node.config.behavior_name.clone(),
+            stamps: FileStamps::of(node.tree.files()),
+            config: node.config,
+            loader: node.loader,
+            tree: node.tree,
+            state: ExecutorState::Running,
+            error: None,
+            ticks: 0,
+            period,
+            batch,
+            reload_poll: node.reload_poll,
+            stats: TickStats::starting_at(ctx.now()),
+            last_tick_error: None,
+            status_topic,
+        }
+    }
+
+    async fn run(mut self, ctx: &Context) -> Result<()> {
+        let mut control = ControlInput::open(ctx, &self.config.topics).await?;
+        let mut poll = tokio::time::interval(self.reload_poll.unwrap_or(RELOAD_POLL));
+        poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        tracing::info!(
+            "loaded behavior `{}` from {} ({} nodes); ticking at {} Hz{}",
+            self.behavior,
+            self.loader.behavior_path(&self.behavior).display(),
+            self.tree.node_count(),
+            self.config.tick_rate_hz,
+            match self.config.max_ticks {
+                Some(n) => format!(", at most {n} ticks"),
+                None => String::new(),
+            }
+        );
+        if self.config.max_ticks == Some(0) {
+            return self.stop_at_max_ticks(ctx).await;
+        }
+        self.publish_status(ctx).await;
+        let mut next = ctx.now();
+        loop {
+            let ticking = self.state == ExecutorState::Running;
+            tokio::select! {
+                biased;
+                _ = ctx.shutdown_requested() => {
+                    self.halt(ctx).await;
+                    self.log_stats(ctx);
+                    return Ok(());
+                }
+                command = control.next(ctx) => {
+                    let was_ticking = ticking;
+                    match command {
+                        Ok(command) => self.obey(command, ctx).await,
+                        Err(e) => tracing::warn!("ignoring a control message: {e:#}"),
+                    }
+                    if !was_ticking && self.state == ExecutorState::Running {
+                        next = ctx.now();
+                    }
+                }
+                _ = poll.tick(), if self.reload_poll.is_some() => {
+                    if self.stamps.changed() {
+                        let was_ticking = ticking;
+                        tracing::info!("behavior `{}` changed on disk; reloading", self.behavior);
+                        let name = self.behavior.clone();
+                        self.swap(&name, ctx).await;
+                        self.publish_status(ctx).await;
+                        if !was_ticking && self.state == ExecutorState::Running {
+                            next = ctx.now();
+                        }
+                    }
+                }
+                _ = ctx.clock().sleep_until(next), if ticking => {
+                    if let AfterTick::Exit = self.tick(ctx).await {
+                        return Ok(());
+                    }
+                    next = self.next_deadline(next, ctx.now());
+                }
+            }
+        }
+    }
+
+    /// The tick after the one due at `due`; ticks whose time has already passed are
+    /// skipped, not caught up in a burst.
+    fn next_deadline(&self, due: Duration, now: Duration) -> Duration {
+        let next = due + self.period;
+        if next > now {
+            return next;
+        }
+        let behind = (now - next).as_nanos() / self.period.as_nanos().max(1) + 1;
+        next + self.period * behind as u32
+    }
+
+    async fn tick(&mut self, ctx: &Context) -> AfterTick {
+        // The wall clock measures what a tick costs; the tree itself lives by `ctx`'s clock.
+        let started = Instant::now();
+        let result = self.tree.tick(ctx).await;
+        let cost = started.elapsed();
+        self.ticks += 1;
+        self.stats.record(cost, self.period);
+        let mut report = self.ticks % self.batch == 0;
+        match result {
+            Ok(NodeStatus::Running) => self.last_tick_error = None,
+            Ok(done) => {
+                self.last_tick_error = None;
+                self.state = ExecutorState::Finished;
+                tracing::info!(
+                    "behavior `{}` finished: {done} after {} ticks",
+                    self.behavior,
+                    self.tree.tick_count()
+                );
+                self.log_stats(ctx);
+                report = true;
+            }
+            Err(e) => {
+                let text = format!("{e:#}");
+                if self.last_tick_error.as_deref() != Some(text.as_str()) {
+                    tracing::error!("tick {} of `{}` failed: {text}", self.ticks, self.behavior);
+                    self.last_tick_error = Some(text);
+                }
+            }
+        }
+        if self.config.max_ticks.is_some_and(|max| self.ticks >= max) {
+            let _ = self.stop_at_max_ticks(ctx).await;
+            return AfterTick::Exit;
+        }
+        if report {
+            self.publish_status(ctx).await;
+        }
+        if self.config.log_stats && self.stats.is_due(ctx.now()) {
+            self.log_stats(ctx);
+        }
+        AfterTick::Continue
+    }
+
+    async fn stop_at_max_ticks(&mut self, ctx: &Context) -> Result<()> {
+        self.halt(ctx).await;
+        self.state = ExecutorState::Finished;
+        tracing::info!(
+            "behavior `{}` stopped after max_ticks = {} ticks",
+            self.behavior,
+            self.ticks
+        );
+        self.log_stats(ctx);
+        self.publish_status(ctx).await;
+        Ok(())
+    }
+
+    async fn obey(&mut self, command: BehaviorControl, ctx: &Context) {
+        use ExecutorState::*;
+        tracing::info!("control: {}", command_name(&command));
+        match command {
+            BehaviorControl::Enable => {
+                if self.state != Running {
+                    self.state = Running;
+                }
+            }
+            BehaviorControl::Disable => {
+                self.halt(ctx).await;
+                self.log_stats(ctx);
+                self.state = Disabled;
+            }
+            BehaviorControl::Interrupt => {
+                self.halt(ctx).await;
+                self.log_stats(ctx);
+                if self.state != Disabled {
+                    self.state = Interrupted;
+                }
+            }
+            BehaviorControl::Resume => match self.state {
+                Interrupted | Finished => self.state = Running,
+                Disabled => {
+                    tracing::warn!("`resume` ignored: the executor is disabled; send `enable`")
+                }
+                _ => {}
+            },
+            BehaviorControl::Reload => {
+                let name = self.behavior.clone();
+                self.swap(&name, ctx).await;
+            }
+            BehaviorControl::Load { behavior } => self.swap(&behavior, ctx).await,
+            other => tracing::warn!("ignoring control command {other:?}"),
+        }
+        self.publish_status(ctx).await;
+    }
+
+    /// Loads `name` and, if it loads, halts the running tree and puts the new one in its
+    /// place; if not, keeps the running tree and reports why.
+    async fn swap(&mut self, name: &str, ctx: &Context) {
+        match self.loader.load_tree_by_name(name) {
+            Ok(tree) => {
+                self.halt(ctx).await;
+                tracing::info!(
+                    "loaded behavior `{name}` from {} ({} nodes)",
+                    self.loader.behavior_path(name).display(),
+                    tree.node_count()
+                );
+                self.stamps = FileStamps::of(tree.files());
+                self.tree = tree;
+                self.behavior = name.to_owned();
+                self.error = None;
+                self.last_tick_error = None;
+                if self.state == ExecutorState::Finished {
+                    self.state = ExecutorState::Running;
+                }
+            }
+            Err(e) => {
+                // Take the new stamps anyway, so a broken file is reported once per edit.
+                self.stamps = FileStamps::of(self.tree.files());
+                let text = e.to_string();
+                tracing::error!(
+                    "behavior `{name}` did not load; `{}` keeps running:\n{text}",
+                    self.behavior
+                );
+                self.error = Some(text);
+            }
+        }
+    }
+
+    /// Halts the tree: running actions stop and motion is commanded to zero.
+    async fn halt(&mut self, ctx: &Context) {
+        if let Err(e) = self.tree.halt(ctx).await {
+            tracing::error!("halting `{}`: {e:#}", self.behavior);
+        }
+    }
+
+    fn log_stats(&mut self, ctx: &Context) {
+        let line = self.stats.take_line(ctx.now(), self.period);
+        if let (true, Some(line)) = (self.config.log_stats, line) {
+            tracing::info!("{line}");
+        }
+    }
+
+    fn status(&self) -> BehaviorStatus {
+        BehaviorStatus {
+            behavior: self.behavior.clone(),
+            state: self.state,
+            status: self.tree.status(),
+            tick: self.ticks,
+            error: self.error.clone(),
+            tree: Some(self.tree.snapshot()),
+        }
+    }
+
+    // `&mut`: the tree is not `Sync`, so a shared borrow held across the await would make
+    // the node's future not `Send`.
+    async fn publish_status(&mut self, ctx: &Context) {
+        let Some(topic) = &self.status_topic else {
+            return;
+        };
+        if let Err(e) = ctx.publish_to(topic, &self.status()).await {
+            tracing::warn!("cannot publish the behavior status on {topic}: {e}");
+        }
+    }
+}
+
+fn command_name(command: &BehaviorControl) -> String {
+    match command {
+        BehaviorControl::Load { behavior } => format!("load `{behavior}`"),
+        other => serde_json::to_value(other)
+            .ok()
+            .and_then(|v| v.get("command").and_then(|c| c.as_str()).map(str::to_owned))
+            .unwrap_or_else(|| format!("{other:?}")),
+    }
+}
