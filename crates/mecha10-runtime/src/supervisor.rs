@@ -489,7 +489,7 @@ async fn pump_output(
         }
         while let Some(line) = rx.recv().await {
             if let Some(f) = file.as_mut() {
-                let _ = f.write_all(format!("{line}\n").as_bytes()).await;
+                let _ = f.write_all(format!("{} {line}\n", time_of_day()).as_bytes()).await;
             }
             let _ = events.send(SupervisorEvent::Output {
                 node: name.clone(),
@@ -501,6 +501,13 @@ async fn pump_output(
         }
     }));
     handles
+}
+
+/// `HH:MM:SS.mmm` UTC, the stamp of each line in a node's log file.
+fn time_of_day() -> String {
+    let ms = mecha10_messaging::wall_clock_ns() / 1_000_000;
+    let (s, ms) = (ms / 1000, ms % 1000);
+    format!("{:02}:{:02}:{:02}.{ms:03}", (s / 3600) % 24, (s / 60) % 60, s % 60)
 }
 
 async fn read_lines(stream: impl tokio::io::AsyncRead + Unpin, tx: mpsc::UnboundedSender<String>) {
