@@ -10,6 +10,12 @@
 //! Two configurations: the camera off, and a 320×240 camera at 10 Hz. Each figure is the
 //! median of [`RUNS`] runs of [`SIM_SECONDS`] simulated seconds, on one thread. Also
 //! reported: the median cost of one physics step, one lidar scan and one camera frame.
+//!
+//! `with_behavior_tree`: the same two configurations through the batch runner of
+//! `mecha10 sim run --headless` (`mecha10_nodes::sim_batch`), with the README's
+//! `idle_wander` tree ticking at 10 Hz instead of the controller: every due reading is
+//! published on the in-process bus (the camera as raw frames), the tree reads and commands
+//! through it, on a simulated clock advanced step by step.
 
 use std::time::Instant;
 
@@ -58,7 +64,10 @@ fn world(camera: bool, seed: u64) -> Result<World> {
     }
     model.sensors.lidar.properties.rays = 360;
     model.sensors.lidar.properties.rate_hz = 10.0;
-    let env = Environment::with_overrides("basic_arena", &Document::parse("bench/environment.json", ARENA)?)?;
+    let env = Environment::with_overrides(
+        "basic_arena",
+        &Document::parse("bench/environment.json", ARENA)?,
+    )?;
     let config = WorldConfig {
         physics_hz: 100.0,
         seed,
@@ -142,7 +151,12 @@ fn configuration(camera: bool) -> Result<Value> {
     let runs = (0..RUNS)
         .map(|i| run_once(camera, i as u64))
         .collect::<Result<Vec<_>>>()
-        .with_context(|| format!("simulating with the camera {}", if camera { "on" } else { "off" }))?;
+        .with_context(|| {
+            format!(
+                "simulating with the camera {}",
+                if camera { "on" } else { "off" }
+            )
+        })?;
     let factors: Vec<f64> = runs.iter().map(|r| r.real_time_factor).collect();
     let first = &runs[0];
     Ok(json!({
@@ -195,13 +209,70 @@ fn parts() -> Result<Value> {
     }))
 }
 
+/// The README's `idle_wander`, seeded so that runs repeat.
+const IDLE_WANDER: &str = r#"{
+  "name": "idle_wander",
+  "root": {"type": "node", "node": "wander", "config": {
+    "topic": "/motor/cmd_vel", "linear_speed": 0.3, "angular_speed": 0.5,
+    "change_interval_secs": 3.0, "seed": 1}}
+}"#;
+
+/// Real-time factor of [`SIM_SECONDS`] through the batch runner with `idle_wander` ticking.
+fn batch_once(camera: bool, seed: u64, runtime: &tokio::runtime::Runtime) -> Result<(f64, u64)> {
+    use mecha10_nodes::sim_batch::{behavior_loader, run_batch, BatchOptions, Speed};
+    use mecha10_nodes::simulation_bridge::SimulationSetup;
+    let w = world(camera, seed)?;
+    let setup = SimulationSetup {
+        settings: mecha10_sim::SimulationSettings::default(),
+        model: w.model().clone(),
+        environment: w.environment().clone(),
+        root: ".".into(),
+    };
+    let tree = behavior_loader(".").load_tree_from_str("idle_wander.json", IDLE_WANDER)?;
+    let options = BatchOptions {
+        duration_secs: SIM_SECONDS,
+        speed: Speed::Max,
+        seed: Some(seed),
+        tick_rate_hz: 10.0,
+        camera,
+        ..BatchOptions::default()
+    };
+    let run = runtime.block_on(run_batch(&setup, tree, &options))?;
+    Ok((run.report.real_time_factor, run.behavior_ticks))
+}
+
+fn with_behavior_tree() -> Result<Value> {
+    let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let mut out = serde_json::Map::new();
+    for camera in [false, true] {
+        let runs = (0..RUNS)
+            .map(|i| batch_once(camera, i as u64, &runtime))
+            .collect::<Result<Vec<_>>>()
+            .context("batch with idle_wander")?;
+        let factors: Vec<f64> = runs.iter().map(|r| r.0).collect();
+        out.insert(
+            if camera { "camera_on" } else { "camera_off" }.into(),
+            json!({
+                "real_time_factor_median": median(factors.clone()),
+                "real_time_factor_runs": factors,
+                "behavior_ticks_per_run": runs[0].1,
+                "target": if camera { TARGET_CAMERA_ON } else { TARGET_CAMERA_OFF },
+            }),
+        );
+    }
+    out.insert("behavior".into(), json!("idle_wander at 10 Hz"));
+    Ok(Value::Object(out))
+}
+
 /// Runs the benchmark and returns its figures.
 pub fn run() -> Result<Value> {
     let parts = parts()?;
     let off = configuration(false)?;
     let on = configuration(true)?;
+    let tree = with_behavior_tree()?;
     let meets = |v: &Value| {
-        let (Some(f), Some(t)) = (v["real_time_factor_median"].as_f64(), v["target"].as_f64()) else {
+        let (Some(f), Some(t)) = (v["real_time_factor_median"].as_f64(), v["target"].as_f64())
+        else {
             return false;
         };
         f >= t
@@ -213,7 +284,9 @@ pub fn run() -> Result<Value> {
         "runs": RUNS,
         "camera_off": off,
         "camera_on": on,
+        "with_behavior_tree": tree,
         "parts": parts,
-        "meets_targets": meets(&off) && meets(&on),
+        "meets_targets": meets(&off) && meets(&on)
+            && meets(&tree["camera_off"]) && meets(&tree["camera_on"]),
     }))
 }

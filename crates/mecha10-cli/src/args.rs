@@ -31,6 +31,9 @@ pub(crate) enum Command {
     /// Run or list single nodes.
     #[command(subcommand)]
     Node(NodeCommand),
+    /// Run the project's simulation: live in real time, or as a headless batch.
+    #[command(subcommand)]
+    Sim(crate::sim::SimCommand),
 }
 
 #[derive(Debug, Args)]

@@ -11,6 +11,7 @@ mod dev;
 mod init;
 mod logs;
 mod report;
+mod sim;
 
 use std::process::ExitCode;
 
@@ -45,6 +46,7 @@ pub fn run(cli: Cli) -> ExitCode {
             return mecha10_runtime::node_process_main(&framework_entries(), &node);
         }
         Command::Node(args::NodeCommand::List) => dev::list_nodes(),
+        Command::Sim(c) => sim::run(c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -53,5 +55,8 @@ pub fn run(cli: Cli) -> ExitCode {
 }
 
 fn framework_entries() -> Vec<mecha10_core::NodeEntry> {
-    mecha10_nodes::framework_nodes().iter().map(|n| (n.entry)()).collect()
+    mecha10_nodes::framework_nodes()
+        .iter()
+        .map(|n| (n.entry)())
+        .collect()
 }

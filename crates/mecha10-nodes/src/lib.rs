@@ -5,6 +5,7 @@
 //! | `@mecha10/behavior-executor` | ticks a behavior tree of `behaviors/`, with hot reload |
 //! | `@mecha10/speaker` | publishes `"<message_prefix> #<n>"` every `interval_secs` |
 //! | `@mecha10/listener` | logs every message it hears |
+//! | `@mecha10/simulation-bridge` | runs the built-in simulator and bridges it to the bus |
 //!
 //! ```
 //! let speaker = mecha10_nodes::framework_node("speaker").expect("shipped");
@@ -15,6 +16,8 @@
 pub mod behavior_executor;
 pub mod listener;
 mod registry;
+pub mod sim_batch;
+pub mod simulation_bridge;
 pub mod speaker;
 
 pub use registry::{framework_node, framework_nodes, FrameworkNode};

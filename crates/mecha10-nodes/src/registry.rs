@@ -43,7 +43,7 @@ fn both_environments<T: Serialize>(config: T) -> serde_json::Value {
 
 /// Every framework node, sorted by name.
 pub fn framework_nodes() -> &'static [FrameworkNode] {
-    use crate::{listener, speaker};
+    use crate::{listener, simulation_bridge, speaker};
     &[
         FrameworkNode {
             name: "behavior-executor",
@@ -60,12 +60,23 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             check_config: check::<listener::Listener>,
         },
         FrameworkNode {
+            name: "simulation-bridge",
+            description: "runs the built-in simulator: /motor/cmd_vel in; /odom, /scan, /camera/rgb, ... out",
+            entry: entry::<simulation_bridge::SimulationBridge>,
+            default_config: || {
+                both_environments(simulation_bridge::SimulationBridgeConfig::default())
+            },
+            check_config: check::<simulation_bridge::SimulationBridge>,
+        },
+        FrameworkNode {
             name: "speaker",
             description: "publishes \"<message_prefix> #<n>\" every interval_secs (default /chatter)",
             entry: entry::<speaker::Speaker>,
             default_config: || {
-                let mut production = speaker::SpeakerConfig::default();
-                production.interval_secs = 5.0;
+                let production = speaker::SpeakerConfig {
+                    interval_secs: 5.0,
+                    ..Default::default()
+                };
                 serde_json::json!({
                     "dev": serde_json::to_value(speaker::SpeakerConfig::default()).unwrap_or_default(),
                     "production": serde_json::to_value(production).unwrap_or_default(),

@@ -1,0 +1,165 @@
+//! `mecha10 sim run`: the project's simulation, live in real time or as a headless batch.
+//! The work is in `mecha10_nodes::sim_batch`; this is the command line around it.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::Context as _;
+use clap::{Args, Subcommand};
+use mecha10_core::config::Environment;
+use mecha10_nodes::sim_batch::{self, BatchOptions, Speed};
+use mecha10_nodes::simulation_bridge::{SimulationBridgeConfig, SimulationSetup};
+
+use crate::report::UsageError;
+
+#[derive(Debug, Subcommand)]
+pub(crate) enum SimCommand {
+    /// Run the simulation with a behavior tree.
+    ///
+    /// Live (the default): the simulation bridge and the behavior tree in this process on one
+    /// in-process bus, in real time, until Ctrl-C or `--duration`; the bridge logs the pose
+    /// every 2 s. For the bus across processes use `mecha10 dev --mode simulation`.
+    ///
+    /// Headless (`--headless --duration SECS`): a batch on a simulated clock, one physics step
+    /// at a time, the tree ticked at the behavior executor's `tick_rate_hz` in lockstep, as
+    /// fast as the machine allows with `--speed max`; prints a JSON report (or writes it to
+    /// `--report`) and with `--trajectory` draws the run as a PNG.
+    ///
+    /// Recording runs (`--record`) comes with the recording issue.
+    #[command(verbatim_doc_comment)]
+    Run(SimRunArgs),
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct SimRunArgs {
+    /// Run a batch on a simulated clock instead of live.
+    #[arg(long, requires = "duration")]
+    headless: bool,
+    /// The behavior to run, `behaviors/<NAME>.json` (default: the behavior executor's
+    /// `behavior_name`).
+    #[arg(long, value_name = "NAME")]
+    behavior: Option<String>,
+    /// Simulated seconds to run (live: stop after this long).
+    #[arg(long, value_name = "SECS")]
+    duration: Option<f64>,
+    /// Headless only: `max` (as fast as possible) or simulated seconds per wall-clock second
+    /// (1 = real time).
+    #[arg(long, value_name = "max|FACTOR", requires = "headless", value_parser = parse_speed)]
+    speed: Option<Speed>,
+    /// Noise seed of the world and of `wander` nodes without a seed of their own.
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+    /// Headless only: write the JSON report to FILE instead of stdout.
+    #[arg(long, value_name = "FILE", requires = "headless")]
+    report: Option<PathBuf>,
+    /// Headless only: draw the arena, the objects and the path to FILE (PNG).
+    #[arg(long, value_name = "FILE", requires = "headless")]
+    trajectory: Option<PathBuf>,
+    /// Do not render the camera (faster; nothing is published on `/camera/rgb`).
+    #[arg(long)]
+    no_camera: bool,
+    /// The project directory (default: the nearest directory with a mecha10.json).
+    #[arg(long, value_name = "DIR")]
+    project: Option<PathBuf>,
+}
+
+fn parse_speed(text: &str) -> Result<Speed, String> {
+    if text == "max" {
+        return Ok(Speed::Max);
+    }
+    match text.parse::<f64>() {
+        Ok(f) if f.is_finite() && f > 0.0 => Ok(Speed::Factor(f)),
+        _ => Err(format!(
+            "expected `max` or a positive factor such as 1 or 10, got `{text}`"
+        )),
+    }
+}
+
+pub(crate) fn run(command: SimCommand) -> anyhow::Result<()> {
+    match command {
+        SimCommand::Run(args) => run_sim(args),
+    }
+}
+
+fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(UsageError(format!(
+                "--duration takes a positive number of seconds, got {d}"
+            ))
+            .into());
+        }
+    }
+    let project = crate::dev::load_project(args.project.clone())?;
+    let environment = Environment::from_env()?;
+    let root = project.root.as_path();
+    let setup = SimulationSetup::load(root, environment)?;
+    let (tick_rate_hz, behaviors_dir) = sim_batch::executor_settings(root, environment)?;
+    let behaviors_dir = root.join(behaviors_dir);
+    let behavior = match &args.behavior {
+        Some(name) => name.clone(),
+        None => configured_behavior(root, environment)?,
+    };
+    let tree = sim_batch::load_behavior(&behaviors_dir, &behavior, args.seed)?;
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    if !args.headless {
+        mecha10_runtime::init_logging();
+        let mut setup = setup;
+        if let Some(seed) = args.seed {
+            setup.settings.seed = seed;
+        }
+        let bridge = SimulationBridgeConfig {
+            real_time_factor: Some(1.0),
+            camera: !args.no_camera,
+            ..SimulationBridgeConfig::default()
+        };
+        eprintln!("mecha10: simulating `{behavior}` live at {tick_rate_hz} Hz; Ctrl-C stops");
+        let duration = args.duration.map(Duration::from_secs_f64);
+        return runtime.block_on(sim_batch::run_live(
+            setup,
+            bridge,
+            Some(tree),
+            tick_rate_hz,
+            duration,
+        ));
+    }
+    let options = BatchOptions {
+        // `requires = "duration"` makes this present.
+        duration_secs: args.duration.unwrap_or_default(),
+        speed: args.speed.unwrap_or(Speed::Max),
+        seed: args.seed,
+        tick_rate_hz,
+        camera: !args.no_camera,
+        ..BatchOptions::default()
+    };
+    let run = runtime.block_on(sim_batch::run_batch(&setup, tree, &options))?;
+    let text = serde_json::to_string_pretty(&run.report_json())?;
+    match &args.report {
+        Some(file) => std::fs::write(file, text + "\n")
+            .with_context(|| format!("cannot write the report to {}", file.display()))?,
+        None => println!("{text}"),
+    }
+    if let Some(file) = &args.trajectory {
+        run.write_trajectory_png(file)?;
+    }
+    Ok(())
+}
+
+/// The behavior executor's `behavior_name`, for a run that names none.
+fn configured_behavior(root: &Path, environment: Environment) -> anyhow::Result<String> {
+    let node = mecha10_core::config::NodeRef::parse("@mecha10/behavior-executor")
+        .map_err(anyhow::Error::msg)?;
+    let name = mecha10_core::config::resolve_node_config(root, &node, environment)?.and_then(|c| {
+        c.value()
+            .get("behavior_name")
+            .and_then(|v| v.as_str())
+            .map(str::to_owned)
+    });
+    name.ok_or_else(|| {
+        UsageError(
+            "name a behavior with --behavior NAME (the behavior executor's config names none)"
+                .into(),
+        )
+        .into()
+    })
+}

@@ -1,0 +1,382 @@
+//! `mecha10 sim run` and `mecha10 dev --mode simulation` end to end, with the real binary on
+//! a fresh project.
+
+mod support;
+
+use serde_json::Value;
+use support::{assert_fails_with, assert_success, text, TestProject};
+
+/// The README's `explore` tree: back away from anything nearer than 0.5 m, else wander.
+const EXPLORE: &str = r#"{
+  "name": "explore",
+  "root": {
+    "type": "selector",
+    "children": [
+      {
+        "type": "sequence",
+        "children": [
+          {
+            "type": "node",
+            "node": "sensor_check",
+            "config": {
+              "topic": "/sensors/obstacle",
+              "field": "distance",
+              "operator": "less_than",
+              "threshold": 0.5
+            }
+          },
+          {
+            "type": "node",
+            "node": "move",
+            "config": {
+              "topic": "/motor/cmd_vel",
+              "linear": -0.3,
+              "angular": 0.8,
+              "duration_secs": 2.0
+            }
+          }
+        ]
+      },
+      {
+        "type": "node",
+        "node": "wander",
+        "config": {
+          "topic": "/motor/cmd_vel",
+          "linear_speed": 0.3,
+          "angular_speed": 0.5,
+          "change_interval_secs": 3.0
+        }
+      }
+    ]
+  }
+}"#;
+
+/// `basic_arena` with eight 1 m boxes scattered over it (file coordinates: y up, z = -world y).
+const BOXES: &str = r##"{
+  // Obstacles for explore to avoid.
+  "objects": [
+    {"type": "box", "position": [2.0, 0.5, 0.0], "properties": {"color": "#FF0000"}},
+    {"type": "box", "position": [-2.0, 0.5, -2.0], "properties": {"color": "#00AA00"}},
+    {"type": "box", "position": [0.0, 0.5, 3.0], "properties": {"color": "#0000FF"}},
+    {"type": "box", "position": [3.0, 0.5, -3.0], "properties": {"color": "#FFAA00"}},
+    {"type": "box", "position": [-3.0, 0.5, 2.5], "properties": {"color": "#AA00AA"}},
+    {"type": "box", "position": [1.0, 0.5, -2.0], "scale": [1.5, 1, 0.5], "properties": {"color": "#00AAAA"}},
+    {"type": "box", "position": [-1.5, 0.5, 0.5], "properties": {"color": "#888800"}},
+    {"type": "cylinder", "position": [3.0, 0.5, 2.0], "properties": {"color": "#444444"}}
+  ]
+}"##;
+
+fn report(project: &TestProject, args: &[&str]) -> Value {
+    let out = project.run(args);
+    assert_success(&out, &args.join(" "));
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("report is not JSON: {e}\n{}", text(&out)))
+}
+
+fn headless(behavior: &str, secs: &str, seed: &str) -> Vec<String> {
+    [
+        "sim",
+        "run",
+        "--headless",
+        "--behavior",
+        behavior,
+        "--duration",
+        secs,
+        "--speed",
+        "max",
+        "--seed",
+        seed,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+fn run_report(project: &TestProject, args: &[String]) -> Value {
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    report(project, &args)
+}
+
+fn pose(v: &Value) -> (f64, f64) {
+    (v["x"].as_f64().expect("x"), v["y"].as_f64().expect("y"))
+}
+
+#[test]
+fn patrol_simple_drives_a_square_and_ends_near_its_start() {
+    let project = TestProject::init("robot");
+    let r = run_report(&project, &headless("patrol_simple", "60", "1"));
+    let (sx, sy) = pose(&r["start_pose"]);
+    let (fx, fy) = pose(&r["final_pose"]);
+    let off = (fx - sx).hypot(fy - sy);
+    eprintln!("patrol_simple: ends {off:.3} m from its start, {} collisions, {:.2} m driven, real-time factor {:.0}", r["collisions"], r["distance_m"].as_f64().unwrap_or(0.0), r["real_time_factor"].as_f64().unwrap_or(0.0));
+    assert!(off < 0.5, "ended {off} m from the start: {r:#}");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    // It went round the square (4 m) rather than standing still.
+    let driven = r["distance_m"].as_f64().expect("distance_m");
+    assert!((3.8..4.3).contains(&driven), "drove {driven} m: {r:#}");
+    assert_eq!(r["behavior_status"], "success", "{r:#}");
+    for key in [
+        "sim_seconds",
+        "wall_seconds",
+        "real_time_factor",
+        "ticks",
+        "coverage",
+    ] {
+        assert!(r[key].is_number(), "report lacks {key}: {r:#}");
+    }
+    assert_eq!(r["ticks"], 6000);
+}
+
+#[test]
+fn explore_collides_far_less_than_idle_wander_among_boxes() {
+    let project = TestProject::init("robot");
+    project.write("behaviors/explore.json", EXPLORE);
+    // The README's explore is a reactive loop: its selector succeeds once a back-off ends,
+    // and the executor (like this runner) stops ticking a tree that has finished. Ticked
+    // forever, as it is meant to be, it is the same tree under a `repeat`.
+    let mut forever: Value = serde_json::from_str(EXPLORE).expect("explore is JSON");
+    forever["name"] = "explore_forever".into();
+    forever["root"] = serde_json::json!({"type": "repeat", "child": forever["root"].take()});
+    project.write("behaviors/explore_forever.json", &forever.to_string());
+    project.write("simulation/environments/boxes/environment.json", BOXES);
+    project.edit_project(|p| {
+        p["simulation"]["environment_config"] =
+            "simulation/environments/boxes/environment.json".into();
+    });
+    let run = |behavior: &str, seed: u64| {
+        let mut args = headless(behavior, "60", &seed.to_string());
+        args.push("--no-camera".into());
+        run_report(&project, &args)
+    };
+    let once = run("explore", 1);
+    assert_eq!(
+        once["behavior_status"], "success",
+        "the README tree finishes after one back-off: {once:#}"
+    );
+    // idle_wander, blind, drives into the first box or wall and pushes against it; explore
+    // backs off at 0.5 m and touches only what its sensor cone misses. Eight seeds of 60 s
+    // each: seeds are deterministic, so the totals are exact for this code.
+    let (mut explore, mut wander) = (Vec::new(), Vec::new());
+    for seed in 1..=8 {
+        explore.push(
+            run("explore_forever", seed)["collisions"]
+                .as_u64()
+                .expect("collisions"),
+        );
+        wander.push(
+            run("idle_wander", seed)["collisions"]
+                .as_u64()
+                .expect("collisions"),
+        );
+    }
+    let (e, w): (u64, u64) = (explore.iter().sum(), wander.iter().sum());
+    eprintln!("collisions over 8 seeds x 60 s among 8 obstacles: explore {e} {explore:?}, idle_wander {w} {wander:?}");
+    assert!(
+        w >= 8,
+        "idle_wander should hit something in most runs: {wander:?}"
+    );
+    assert!(
+        e * 2 < w,
+        "explore should collide less than half as often: {explore:?} vs {wander:?}"
+    );
+}
+
+#[test]
+fn same_seed_same_run() {
+    let project = TestProject::init("robot");
+    let mut args = headless("idle_wander", "30", "7");
+    args.push("--no-camera".into());
+    let a = run_report(&project, &args);
+    let b = run_report(&project, &args);
+    assert_eq!(a["final_pose"], b["final_pose"]);
+    assert_eq!(a["distance_m"], b["distance_m"]);
+}
+
+#[test]
+fn trajectory_is_a_png_and_report_can_go_to_a_file() {
+    let project = TestProject::init("robot");
+    let png = project.path("out.png");
+    let json = project.path("report.json");
+    let mut args = headless("patrol_simple", "30", "1");
+    args.extend([
+        "--trajectory".into(),
+        png.display().to_string(),
+        "--report".into(),
+        json.display().to_string(),
+    ]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = project.run(&args);
+    assert_success(&out, "sim run --trajectory");
+    assert!(
+        out.stdout.is_empty(),
+        "the report went to the file, not stdout:\n{}",
+        text(&out)
+    );
+    let r: Value = serde_json::from_str(&project.read("report.json")).expect("report file is JSON");
+    assert_eq!(r["sim_seconds"], 30.0);
+    let bytes = std::fs::read(&png).expect("png written");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    let height = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+    assert!(
+        (200..=4000).contains(&width) && (200..=4000).contains(&height),
+        "{width}x{height}"
+    );
+    assert!(bytes.len() > 2000, "{} bytes", bytes.len());
+}
+
+#[test]
+fn bad_model_json_is_named_by_file_line_column_and_field() {
+    let project = TestProject::init("robot");
+    project.write(
+        "simulation/models/rover/model.json",
+        "{\n  // faster rover\n  \"locomotion\": {\n    \"max_linear_sped\": 1.0\n  }\n}\n",
+    );
+    project.edit_project(|p| {
+        p["simulation"]["model_config"] = "simulation/models/rover/model.json".into();
+    });
+    let out = project.run(&[
+        "sim",
+        "run",
+        "--headless",
+        "--behavior",
+        "patrol_simple",
+        "--duration",
+        "1",
+    ]);
+    assert_fails_with(
+        &out,
+        1,
+        &[
+            "simulation/models/rover/model.json:4:5",
+            "max_linear_sped",
+            "max_linear_speed",
+        ],
+    );
+}
+
+#[test]
+fn bad_environment_json_is_named_by_file_line_column_and_field() {
+    let project = TestProject::init("robot");
+    project.write(
+        "simulation/environments/basic_arena/environment.json",
+        "{\n  \"dimensions\": {\n    \"arena_size\": [10, \"ten\"]\n  }\n}\n",
+    );
+    project.edit_project(|p| {
+        p["simulation"]["environment_config"] =
+            "simulation/environments/basic_arena/environment.json".into();
+    });
+    let out = project.run(&[
+        "sim",
+        "run",
+        "--headless",
+        "--behavior",
+        "patrol_simple",
+        "--duration",
+        "1",
+    ]);
+    assert_fails_with(
+        &out,
+        1,
+        &[
+            "simulation/environments/basic_arena/environment.json:3:",
+            "arena_size",
+        ],
+    );
+}
+
+#[test]
+fn senseless_flag_combinations_are_usage_errors() {
+    let project = TestProject::init("robot");
+    let cases: &[&[&str]] = &[
+        &["sim", "run", "--headless", "--behavior", "patrol_simple"],
+        &["sim", "run", "--report", "r.json", "--duration", "1"],
+        &["sim", "run", "--trajectory", "t.png", "--duration", "1"],
+        &["sim", "run", "--speed", "max", "--duration", "1"],
+        &[
+            "sim",
+            "run",
+            "--headless",
+            "--duration",
+            "1",
+            "--speed",
+            "0",
+        ],
+        &[
+            "sim",
+            "run",
+            "--headless",
+            "--duration",
+            "1",
+            "--speed",
+            "fast",
+        ],
+        &[
+            "sim",
+            "run",
+            "--headless",
+            "--duration",
+            "-3",
+            "--behavior",
+            "patrol_simple",
+        ],
+    ];
+    for args in cases {
+        let out = project.run(args);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?} should be a usage error:\n{}",
+            text(&out)
+        );
+    }
+    let out = project.run(&[
+        "sim",
+        "run",
+        "--headless",
+        "--duration",
+        "1",
+        "--behavior",
+        "patrol_simpel",
+    ]);
+    assert_fails_with(
+        &out,
+        1,
+        &[
+            "no behavior `patrol_simpel`",
+            "did you mean `patrol_simple`?",
+        ],
+    );
+}
+
+/// The pose lines the bridge logs every 2 s: `pose x=0.123 y=-0.456 ...`.
+fn logged_poses(log: &str) -> Vec<(f64, f64)> {
+    log.lines()
+        .filter_map(|l| {
+            let rest = l.split("pose x=").nth(1)?;
+            let mut it = rest.split_whitespace();
+            let x = it.next()?.parse().ok()?;
+            let y = it.next()?.strip_prefix("y=")?.parse().ok()?;
+            Some((x, y))
+        })
+        .collect()
+}
+
+#[test]
+fn simulation_mode_moves_the_rover_across_processes() {
+    let project = TestProject::init("robot");
+    let out = project.run(&["dev", "--mode", "simulation", "--for", "10"]);
+    assert_success(&out, "mecha10 dev --mode simulation");
+    let log = project.log("simulation-bridge");
+    let poses = logged_poses(&log);
+    eprintln!("bridge poses: {poses:?}");
+    assert!(
+        poses.len() >= 3,
+        "the bridge logged too few poses:\n{log}\n{}",
+        text(&out)
+    );
+    let (first, last) = (poses[0], poses[poses.len() - 1]);
+    let moved = (last.0 - first.0).hypot(last.1 - first.1);
+    assert!(moved > 0.5, "the rover moved only {moved} m: the executor's commands did not reach the bridge\n{log}\n{}", text(&out));
+}

@@ -1,0 +1,355 @@
+//! The simulator with a behavior tree in one process: batches as fast as the machine allows
+//! ([`run_batch`], `mecha10 sim run --headless`) and live runs in real time ([`run_live`],
+//! `mecha10 sim run`).
+//!
+//! A batch runs the world, the bridge and the tree on one in-process bus and one simulated
+//! clock, advanced one physics step at a time; the tree is ticked at `tick_rate_hz` in
+//! lockstep with the world, exactly as the behavior executor would tick it against the
+//! bridge in real time, so a batch predicts a live run without waiting for it.
+//!
+//! ```
+//! use mecha10_nodes::sim_batch::{load_behavior, run_batch, BatchOptions};
+//! use mecha10_nodes::simulation_bridge::SimulationSetup;
+//!
+//! # #[tokio::main(flavor = "current_thread")]
+//! # async fn main() -> anyhow::Result<()> {
+//! let text = r#"{"name": "forward", "root": {"type": "node", "node": "move",
+//!     "config": {"linear": 0.5, "duration_secs": 2.0}}}"#;
+//! let tree = mecha10_nodes::sim_batch::behavior_loader(".").load_tree_from_str("forward.json", text)?;
+//! let options = BatchOptions { duration_secs: 4.0, ..BatchOptions::default() };
+//! let run = run_batch(&SimulationSetup::builtin()?, tree, &options).await?;
+//! assert!((run.report.final_pose.x - 1.0).abs() < 0.1, "{:?}", run.report.final_pose);
+//! assert_eq!(run.behavior_ticks, 21); // 0 s to 2 s at 10 Hz; then the tree has finished
+//! # let _ = load_behavior;
+//! # Ok(())
+//! # }
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use mecha10_behavior_runtime::{
+    register_builtin_actions, BehaviorLoader, BehaviorTree, NodeRegistry,
+};
+use mecha10_core::config::{resolve_node_config, Environment, NodeRef};
+use mecha10_core::messaging::Bus;
+use mecha10_core::{Clock, Context, NodeImpl, NodeStatus};
+use mecha10_jsonc::Document;
+use mecha10_sim::{Recorder, Report, World};
+use serde_json::Value;
+
+use crate::simulation_bridge::{Bridge, SimulationBridge, SimulationBridgeConfig, SimulationSetup};
+
+/// The executor's tick rate when its config does not say, Hz.
+pub const DEFAULT_TICK_RATE_HZ: f64 = 10.0;
+
+/// How fast a batch runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Speed {
+    /// As fast as the machine allows.
+    Max,
+    /// This many simulated seconds per wall-clock second (1 = real time).
+    Factor(f64),
+}
+
+/// What a batch runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchOptions {
+    /// Simulated seconds to run.
+    pub duration_secs: f64,
+    /// How fast.
+    pub speed: Speed,
+    /// Noise seed of the world (and of `wander` nodes, through [`load_behavior`]); `None`
+    /// keeps the settings' seed.
+    pub seed: Option<u64>,
+    /// Behavior-tree ticks per simulated second.
+    pub tick_rate_hz: f64,
+    /// Whether to render the camera (and publish `/camera/rgb`) when it falls due.
+    pub camera: bool,
+    /// The bridge's safety stop, simulated seconds without a command.
+    pub command_timeout_secs: f64,
+}
+
+impl Default for BatchOptions {
+    fn default() -> Self {
+        BatchOptions {
+            duration_secs: 60.0,
+            speed: Speed::Max,
+            seed: None,
+            tick_rate_hz: DEFAULT_TICK_RATE_HZ,
+            camera: true,
+            command_timeout_secs: SimulationBridgeConfig::default().command_timeout_secs,
+        }
+    }
+}
+
+/// A finished batch.
+pub struct BatchRun {
+    /// The simulator's summary.
+    pub report: Report,
+    /// The behavior's name.
+    pub behavior: String,
+    /// Times the tree was ticked.
+    pub behavior_ticks: u64,
+    /// The tree's last status (`success` or `failure` once it has finished).
+    pub behavior_status: Option<NodeStatus>,
+    /// The tick rate used, Hz.
+    pub tick_rate_hz: f64,
+    world: World,
+    recorder: Recorder,
+}
+
+impl std::fmt::Debug for BatchRun {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BatchRun")
+            .field("report", &self.report)
+            .field("behavior_ticks", &self.behavior_ticks)
+            .finish()
+    }
+}
+
+impl BatchRun {
+    /// The report as `mecha10 sim run --headless` prints it: the simulator's [`Report`]
+    /// (`ticks` counts physics steps) plus `behavior`, `behavior_ticks`,
+    /// `behavior_status` and `tick_rate_hz`.
+    pub fn report_json(&self) -> Value {
+        let mut value = serde_json::to_value(&self.report).unwrap_or(Value::Null);
+        if let Value::Object(map) = &mut value {
+            map.insert("behavior".into(), Value::from(self.behavior.clone()));
+            map.insert("behavior_ticks".into(), Value::from(self.behavior_ticks));
+            map.insert(
+                "behavior_status".into(),
+                serde_json::to_value(self.behavior_status).unwrap_or(Value::Null),
+            );
+            map.insert("tick_rate_hz".into(), Value::from(self.tick_rate_hz));
+        }
+        value
+    }
+
+    /// Writes the top-down picture of the arena, the objects and the path as a PNG.
+    pub fn write_trajectory_png(&self, path: &Path) -> anyhow::Result<()> {
+        Ok(self.recorder.write_trajectory_png(&self.world, path)?)
+    }
+}
+
+/// The behavior executor's `tick_rate_hz` and `behaviors_dir` (relative to `root`) from
+/// `configs/nodes/@mecha10/behavior-executor/config.json`, or 10 Hz and `behaviors`.
+pub fn executor_settings(root: &Path, environment: Environment) -> anyhow::Result<(f64, PathBuf)> {
+    let node = NodeRef::parse("@mecha10/behavior-executor").map_err(anyhow::Error::msg)?;
+    let Some(config) = resolve_node_config(root, &node, environment)? else {
+        return Ok((DEFAULT_TICK_RATE_HZ, PathBuf::from("behaviors")));
+    };
+    let value = config.value();
+    let rate = value
+        .get("tick_rate_hz")
+        .and_then(Value::as_f64)
+        .unwrap_or(DEFAULT_TICK_RATE_HZ);
+    anyhow::ensure!(
+        rate.is_finite() && rate > 0.0,
+        "{}: `tick_rate_hz` must be a positive number, got {rate}",
+        config.file.display()
+    );
+    let dir = value
+        .get("behaviors_dir")
+        .and_then(Value::as_str)
+        .unwrap_or("behaviors");
+    Ok((rate, PathBuf::from(dir)))
+}
+
+/// A loader with the built-in actions, looking for behaviors in `dir`.
+pub fn behavior_loader(dir: impl Into<PathBuf>) -> BehaviorLoader {
+    let mut registry = NodeRegistry::new();
+    register_builtin_actions(&mut registry);
+    BehaviorLoader::new(registry).behaviors_dir(dir)
+}
+
+/// Loads the behavior `name` from `dir`. With a `seed`, every `wander` whose config has no
+/// `seed` of its own gets one derived from it, so that a seeded batch is repeatable (a
+/// `wander` otherwise seeds itself at random).
+pub fn load_behavior(dir: &Path, name: &str, seed: Option<u64>) -> anyhow::Result<BehaviorTree> {
+    let loader = behavior_loader(dir);
+    // Loading the file as it is first reports its mistakes where they are in it.
+    let tree = loader.load_tree_by_name(name)?;
+    let Some(seed) = seed else {
+        return Ok(tree);
+    };
+    let path = loader.behavior_path(name);
+    let mut value = Document::read(&path)?.into_value();
+    let mut index = 0;
+    if !seed_wanders(&mut value, seed, &mut index) {
+        return Ok(tree);
+    }
+    let text = serde_json::to_string_pretty(&value)?;
+    Ok(loader.load_tree_from_str(&path.display().to_string(), &text)?)
+}
+
+/// Gives each `wander` without a seed one; whether any was given.
+fn seed_wanders(value: &mut Value, seed: u64, index: &mut u64) -> bool {
+    let mut changed = false;
+    match value {
+        Value::Object(map) => {
+            let is_wander = map.get("type").and_then(Value::as_str) == Some("node")
+                && map.get("node").and_then(Value::as_str) == Some("wander");
+            if is_wander {
+                if let Some(Value::Object(config)) = map.get_mut("config") {
+                    if !config.contains_key("seed") {
+                        let derived = seed
+                            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                            .wrapping_add(*index);
+                        config.insert("seed".into(), Value::from(derived));
+                        changed = true;
+                    }
+                }
+                *index += 1;
+            }
+            for child in map.values_mut() {
+                changed |= seed_wanders(child, seed, index);
+            }
+        }
+        Value::Array(items) => {
+            for item in items {
+                changed |= seed_wanders(item, seed, index);
+            }
+        }
+        _ => {}
+    }
+    changed
+}
+
+/// Runs `tree` against the simulation for `options.duration_secs` simulated seconds.
+///
+/// Each physics step: if a behavior tick is due (every `1 / tick_rate_hz` s, from 0), the
+/// tree is ticked and publishes its commands; the bridge takes the latest command, steps the
+/// world and publishes the sensors that fell due; the clock moves one step on. Once the
+/// tree returns `success` or `failure` it is not ticked again (as the executor stops), and
+/// the bridge's safety stop halts the rover.
+pub async fn run_batch(
+    setup: &SimulationSetup,
+    mut tree: BehaviorTree,
+    options: &BatchOptions,
+) -> anyhow::Result<BatchRun> {
+    anyhow::ensure!(
+        options.duration_secs.is_finite() && options.duration_secs > 0.0,
+        "the duration must be a positive number of seconds, got {}",
+        options.duration_secs
+    );
+    anyhow::ensure!(
+        options.tick_rate_hz.is_finite() && options.tick_rate_hz > 0.0,
+        "the tick rate must be a positive number of hertz, got {}",
+        options.tick_rate_hz
+    );
+    if let Speed::Factor(f) = options.speed {
+        anyhow::ensure!(
+            f.is_finite() && f > 0.0,
+            "the speed must be a positive factor, got {f}"
+        );
+    }
+    let clock = Clock::simulated();
+    let ctx = Context::builder("sim-batch")
+        .bus(Bus::in_process())
+        .clock(clock.clone())
+        .build()
+        .await?;
+    let world = setup.world(options.seed)?;
+    let physics_hz = world.config().physics_hz;
+    let mut bridge = Bridge::new(&ctx, world, options.camera, options.command_timeout_secs).await?;
+    bridge.publish_all().await?;
+    let mut recorder = Recorder::new(bridge.world());
+    let steps = (options.duration_secs * physics_hz).round() as u64;
+    let step_ns = |k: u64| (k as f64 * 1e9 / physics_hz).round() as u64;
+    let tick_ns = 1e9 / options.tick_rate_hz;
+    let mut next_tick = 0u64;
+    let mut ticks = 0u64;
+    let mut status = None;
+    // The runner, not the simulation, looks at the wall clock: to report how long the run
+    // took and, at a finite speed, to pace it.
+    let started = Instant::now();
+    for k in 0..steps {
+        let now = step_ns(k);
+        if status.is_none_or(|s| s == NodeStatus::Running) && now >= step_due(next_tick, tick_ns) {
+            status = Some(tree.tick(&ctx).await?);
+            ticks += 1;
+            next_tick += 1;
+        }
+        bridge.step().await?;
+        recorder.record(bridge.world());
+        clock.advance_to(Duration::from_nanos(step_ns(k + 1)));
+        if let Speed::Factor(factor) = options.speed {
+            let due = started + Duration::from_secs_f64(step_ns(k + 1) as f64 / 1e9 / factor);
+            tokio::time::sleep_until(due.into()).await;
+        }
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let world = bridge.into_world();
+    Ok(BatchRun {
+        report: recorder.report(&world, wall),
+        behavior: tree.name().to_owned(),
+        behavior_ticks: ticks,
+        behavior_status: status,
+        tick_rate_hz: options.tick_rate_hz,
+        world,
+        recorder,
+    })
+}
+
+/// When behavior tick `n` falls due, ns.
+fn step_due(n: u64, tick_ns: f64) -> u64 {
+    (n as f64 * tick_ns).round() as u64
+}
+
+/// Runs the simulation bridge and, when given, `tree` at `tick_rate_hz`, on one in-process
+/// bus and the wall clock, for `duration` or until Ctrl-C.
+pub async fn run_live(
+    setup: SimulationSetup,
+    bridge_config: SimulationBridgeConfig,
+    tree: Option<BehaviorTree>,
+    tick_rate_hz: f64,
+    duration: Option<Duration>,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        tick_rate_hz.is_finite() && tick_rate_hz > 0.0,
+        "the tick rate must be a positive number of hertz, got {tick_rate_hz}"
+    );
+    let bus = Bus::in_process();
+    let clock = Clock::wall();
+    let bridge_ctx = Context::builder("simulation-bridge")
+        .bus(bus.clone())
+        .clock(clock.clone())
+        .build()
+        .await?;
+    let behavior_ctx = Context::builder("behavior-executor")
+        .bus(bus)
+        .clock(clock.clone())
+        .build()
+        .await?;
+    let bridge = SimulationBridge::with_setup(bridge_config, setup)?;
+    let behavior = async move {
+        let Some(mut tree) = tree else {
+            return std::future::pending::<anyhow::Result<()>>().await;
+        };
+        let period = Duration::from_secs_f64(1.0 / tick_rate_hz);
+        let mut next = clock.now();
+        loop {
+            let status = tree.tick(&behavior_ctx).await?;
+            if status != NodeStatus::Running {
+                tracing::info!("behavior `{}` finished: {status:?}", tree.name());
+                return std::future::pending().await;
+            }
+            next += period;
+            clock.sleep_until(next).await;
+        }
+    };
+    let stop = async {
+        match duration {
+            Some(d) => tokio::time::sleep(d).await,
+            None => {
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
+    };
+    tokio::select! {
+        result = bridge.run(bridge_ctx) => result,
+        result = behavior => result,
+        () = stop => Ok(()),
+    }
+}

@@ -1,0 +1,177 @@
+//! [`Bridge`]: one world and the bus around it — the latest `/motor/cmd_vel` in, every sensor
+//! that falls due out. The node paces it on the wall clock, the batch runner on simulated
+//! time; the bridge itself reads no clock but the world's.
+
+use std::sync::Arc;
+
+use mecha10_core::messages::{topics, Image, Twist};
+use mecha10_core::messaging::Publisher;
+use mecha10_core::{Context, Watch};
+use mecha10_sim::{StepInfo, World};
+
+/// Bytes before the pixels in an image frame (see [`Image::to_bytes`]).
+const IMAGE_HEADER: usize = 24;
+
+/// The publishers of the simulator's outputs.
+struct Outputs {
+    odom: Arc<Publisher>,
+    obstacle: Arc<Publisher>,
+    scan: Arc<Publisher>,
+    imu: Arc<Publisher>,
+    state: Arc<Publisher>,
+    camera: Arc<Publisher>,
+}
+
+/// The simulator bridged to a bus.
+pub(crate) struct Bridge {
+    world: World,
+    outputs: Outputs,
+    cmd_vel: Watch,
+    /// The publisher and sequence number of the last command taken.
+    last_seen: Option<(Arc<str>, u64)>,
+    command: Twist,
+    /// Simulated time the last command arrived.
+    command_at: Option<f64>,
+    command_timeout: f64,
+    timed_out: bool,
+    camera: bool,
+    image: Image,
+}
+
+impl Bridge {
+    /// Bridges `world` to the bus of `ctx`. With `camera` off no frame is rendered.
+    /// A command older than `command_timeout` simulated seconds is replaced by zero.
+    pub(crate) async fn new(
+        ctx: &Context,
+        world: World,
+        camera: bool,
+        command_timeout: f64,
+    ) -> anyhow::Result<Bridge> {
+        let outputs = Outputs {
+            odom: ctx.publisher_for(topics::ODOM).await?,
+            obstacle: ctx.publisher_for(topics::OBSTACLE).await?,
+            scan: ctx.publisher_for(topics::SCAN).await?,
+            imu: ctx.publisher_for(topics::IMU).await?,
+            state: ctx.publisher_for(topics::SIM_STATE).await?,
+            camera: ctx.publisher_for(topics::CAMERA_RGB).await?,
+        };
+        Ok(Bridge {
+            cmd_vel: ctx.watch(topics::CMD_VEL).await?,
+            world,
+            outputs,
+            last_seen: None,
+            command: Twist::ZERO,
+            command_at: None,
+            command_timeout,
+            timed_out: false,
+            camera,
+            image: Image::default(),
+        })
+    }
+
+    /// The world.
+    pub(crate) fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The world, by value.
+    pub(crate) fn into_world(self) -> World {
+        self.world
+    }
+
+    /// The command the next step applies: the latest on `/motor/cmd_vel`, or zero when none
+    /// came for longer than the timeout (a safety stop: a crashed or stalled controller must
+    /// not leave the rover driving).
+    pub(crate) fn command(&mut self) -> Twist {
+        let now = self.world.time();
+        if let Some(envelope) = self.cmd_vel.latest() {
+            let key = (envelope.publisher.clone(), envelope.seq);
+            if self.last_seen.as_ref() != Some(&key) {
+                self.last_seen = Some(key);
+                match envelope.decode::<Twist>() {
+                    Ok(twist) => {
+                        self.command = twist;
+                        self.command_at = Some(now);
+                        self.timed_out = false;
+                    }
+                    Err(e) => tracing::warn!("ignoring a bad {}: {e}", topics::CMD_VEL),
+                }
+            }
+        }
+        match self.command_at {
+            Some(at) if now - at <= self.command_timeout + 1e-9 => self.command,
+            Some(_) => {
+                if !self.timed_out && self.command != Twist::ZERO {
+                    tracing::info!(
+                        "no {} for {} s: stopping the rover",
+                        topics::CMD_VEL,
+                        self.command_timeout
+                    );
+                }
+                self.timed_out = true;
+                Twist::ZERO
+            }
+            None => Twist::ZERO,
+        }
+    }
+
+    /// One physics step under the current command, then every output that fell due.
+    pub(crate) async fn step(&mut self) -> anyhow::Result<StepInfo> {
+        let command = self.command();
+        let info = self.world.step(command);
+        self.publish(info.due).await?;
+        Ok(info)
+    }
+
+    /// Publishes every output, as at the start of a run, so that subscribers have readings
+    /// before the first step.
+    pub(crate) async fn publish_all(&mut self) -> anyhow::Result<()> {
+        let all = mecha10_sim::Due {
+            odometry: true,
+            state: true,
+            obstacle: true,
+            scan: true,
+            imu: true,
+            camera: true,
+        };
+        self.publish(all).await
+    }
+
+    async fn publish(&mut self, due: mecha10_sim::Due) -> anyhow::Result<()> {
+        let o = &self.outputs;
+        if due.odometry {
+            o.odom.publish_json(&self.world.odometry()).await?;
+        }
+        if due.obstacle {
+            o.obstacle
+                .publish_json(&self.world.obstacle_distance())
+                .await?;
+        }
+        if due.imu {
+            o.imu.publish_json(&self.world.imu()).await?;
+        }
+        if due.scan {
+            o.scan.publish_json(&self.world.laser_scan()).await?;
+        }
+        if due.state {
+            o.state.publish_json(&self.world.state()).await?;
+        }
+        if due.camera && self.camera && self.world.render_camera_into(&mut self.image) {
+            let mut frame = o.camera.buffer(IMAGE_HEADER + self.image.data.len());
+            write_frame(&self.image, &mut frame);
+            o.camera.publish_buffer(frame).await?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes `image` in [`Image::to_bytes`]'s layout into `out` (exactly that long), without
+/// building the frame in a vector first.
+fn write_frame(image: &Image, out: &mut [u8]) {
+    out[..4].copy_from_slice(b"M10I");
+    out[4..8].copy_from_slice(&image.width.to_le_bytes());
+    out[8..12].copy_from_slice(&image.height.to_le_bytes());
+    out[12..20].copy_from_slice(&image.timestamp_ns.to_le_bytes());
+    out[20..24].copy_from_slice(&1u32.to_le_bytes());
+    out[IMAGE_HEADER..].copy_from_slice(&image.data);
+}

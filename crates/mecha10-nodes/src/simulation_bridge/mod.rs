@@ -1,0 +1,179 @@
+//! `@mecha10/simulation-bridge`: the built-in simulator on the bus.
+//!
+//! It loads the project's simulation ([`SimulationSetup`]: `configs/simulation/config.json`'s
+//! active section, the model and environment named there or in `mecha10.json`, their local
+//! overrides), then steps the world at its physics rate (100 Hz by default) paced by the
+//! node's clock: real time unless `real_time_factor` says otherwise. Each step applies the
+//! latest `/motor/cmd_vel` — or zero once none has come for `command_timeout_secs` (0.5 s),
+//! so a stalled controller cannot leave the rover driving — and publishes `/odom`,
+//! `/sensors/obstacle`, `/scan`, `/imu`, `/sim/state` and `/camera/rgb` (raw image frames) at
+//! their rates. Message timestamps are simulated time. Every `log_pose_secs` it logs
+//! `pose x=.. y=.. theta=.. collisions=..`.
+
+mod bridge;
+mod setup;
+#[cfg(test)]
+mod tests;
+
+use std::time::Duration;
+
+use mecha10_core::prelude::*;
+
+pub(crate) use self::bridge::Bridge;
+pub use self::setup::{SimulationSetup, SIMULATION_CONFIG};
+
+/// If the node falls this far behind its schedule on the wall clock, it stops trying to
+/// catch up (which would run the world in bursts) and carries on from now.
+const MAX_LAG: Duration = Duration::from_millis(250);
+
+/// Config of the simulation bridge (`configs/nodes/@mecha10/simulation-bridge/config.json`,
+/// optional). What is simulated comes from `configs/simulation/config.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationBridgeConfig {
+    /// Simulated seconds per wall-clock second; `0` runs as fast as it can. Default: the
+    /// simulation settings' `speed` (1, real time).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub real_time_factor: Option<f64>,
+    /// Whether to render and publish `/camera/rgb`; default true.
+    pub camera: bool,
+    /// Simulated seconds without a new `/motor/cmd_vel` after which the rover is stopped;
+    /// default 0.5.
+    pub command_timeout_secs: f64,
+    /// Simulated seconds between `pose x=.. y=..` log lines; default 2, `0` for none.
+    pub log_pose_secs: f64,
+}
+
+impl Default for SimulationBridgeConfig {
+    fn default() -> Self {
+        SimulationBridgeConfig {
+            real_time_factor: None,
+            camera: true,
+            command_timeout_secs: 0.5,
+            log_pose_secs: 2.0,
+        }
+    }
+}
+
+/// Runs the simulator and bridges it to the bus.
+#[derive(Debug, Node)]
+#[node(name = "simulation-bridge")]
+pub struct SimulationBridge {
+    config: SimulationBridgeConfig,
+    setup: SimulationSetup,
+}
+
+impl SimulationBridge {
+    /// A bridge for an already loaded simulation (`init` loads the project's from the
+    /// current directory).
+    pub fn with_setup(
+        config: SimulationBridgeConfig,
+        setup: SimulationSetup,
+    ) -> anyhow::Result<SimulationBridge> {
+        let positive_or_zero = |v: f64| v.is_finite() && v >= 0.0;
+        if let Some(f) = config.real_time_factor {
+            anyhow::ensure!(
+                positive_or_zero(f),
+                "simulation-bridge: `real_time_factor` must be 0 or a positive number, got {f}"
+            );
+        }
+        anyhow::ensure!(
+            positive_or_zero(config.command_timeout_secs),
+            "simulation-bridge: `command_timeout_secs` must be 0 or more seconds, got {}",
+            config.command_timeout_secs
+        );
+        anyhow::ensure!(
+            positive_or_zero(config.log_pose_secs),
+            "simulation-bridge: `log_pose_secs` must be 0 or more seconds, got {}",
+            config.log_pose_secs
+        );
+        anyhow::ensure!(
+            positive_or_zero(setup.settings.speed),
+            "{SIMULATION_CONFIG}: `speed` must be 0 or a positive number, got {}",
+            setup.settings.speed
+        );
+        Ok(SimulationBridge { config, setup })
+    }
+
+    /// Simulated seconds per wall-clock second; 0 for as fast as possible.
+    pub fn real_time_factor(&self) -> f64 {
+        self.config
+            .real_time_factor
+            .unwrap_or(self.setup.settings.speed)
+    }
+}
+
+#[async_trait]
+impl NodeImpl for SimulationBridge {
+    type Config = SimulationBridgeConfig;
+
+    async fn init(config: Self::Config) -> Result<Self> {
+        let root = std::env::var_os("MECHA10_PROJECT_ROOT")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("."));
+        let environment = mecha10_core::config::Environment::from_env()?;
+        let setup = SimulationSetup::load(&root, environment)?;
+        SimulationBridge::with_setup(config, setup)
+    }
+
+    async fn run(self, ctx: Context) -> Result<()> {
+        let factor = self.real_time_factor();
+        let world = self.setup.world(None)?;
+        let dt = world.dt();
+        tracing::info!(
+            "simulating `{}` in `{}`: physics {} Hz, {}, camera {}",
+            world.model().name,
+            world.environment().name,
+            world.config().physics_hz,
+            if factor > 0.0 {
+                format!("{factor}x real time")
+            } else {
+                "as fast as possible".to_owned()
+            },
+            if self.config.camera { "on" } else { "off" },
+        );
+        let mut bridge = Bridge::new(
+            &ctx,
+            world,
+            self.config.camera,
+            self.config.command_timeout_secs,
+        )
+        .await?;
+        bridge.publish_all().await?;
+        let clock = ctx.clock().clone();
+        let mut base = clock.now();
+        let mut base_steps = 0u64;
+        let mut steps = 0u64;
+        let mut next_log = 0.0;
+        loop {
+            let info = bridge.step().await?;
+            steps += 1;
+            if self.config.log_pose_secs > 0.0 && info.time + 1e-9 >= next_log {
+                let pose = bridge.world().pose();
+                tracing::info!(
+                    "pose x={:.3} y={:.3} theta={:.3} collisions={} t={:.1}",
+                    pose.x,
+                    pose.y,
+                    pose.theta,
+                    bridge.world().collisions(),
+                    info.time
+                );
+                next_log += self.config.log_pose_secs;
+            }
+            if factor > 0.0 {
+                let deadline =
+                    base + Duration::from_secs_f64((steps - base_steps) as f64 * dt / factor);
+                let now = clock.now();
+                if !clock.is_simulated() && now > deadline + MAX_LAG {
+                    tracing::warn!("falling behind real time; carrying on from now");
+                    base = now;
+                    base_steps = steps;
+                } else {
+                    clock.sleep_until(deadline).await;
+                }
+            } else if steps % 1000 == 0 {
+                tokio::task::yield_now().await;
+            }
+        }
+    }
+}
