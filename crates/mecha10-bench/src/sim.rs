@@ -242,7 +242,9 @@ fn batch_once(camera: bool, seed: u64, runtime: &tokio::runtime::Runtime) -> Res
 }
 
 fn with_behavior_tree() -> Result<Value> {
-    let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
     let mut out = serde_json::Map::new();
     for camera in [false, true] {
         let runs = (0..RUNS)

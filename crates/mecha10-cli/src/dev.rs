@@ -40,7 +40,9 @@ pub(crate) fn load_project(dir: Option<PathBuf>) -> anyhow::Result<Project> {
 fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
     let run_for = match args.run_for {
         Some(s) if !(s.is_finite() && s > 0.0) => {
-            return Err(UsageError(format!("--for takes a positive number of seconds, got {s}")).into())
+            return Err(
+                UsageError(format!("--for takes a positive number of seconds, got {s}")).into(),
+            )
         }
         Some(s) => Some(Duration::from_secs_f64(s)),
         None => None,
@@ -132,15 +134,27 @@ async fn print_events(mut events: mpsc::UnboundedReceiver<SupervisorEvent>) {
     while let Some(event) = events.recv().await {
         let line = match event {
             SupervisorEvent::RouterUp { endpoint } => format!("[mecha10] bus router on {endpoint}"),
-            SupervisorEvent::Started { node, pid, restarts: 0 } => {
+            SupervisorEvent::Started {
+                node,
+                pid,
+                restarts: 0,
+            } => {
                 format!("[mecha10] started {node} (pid {pid})")
             }
-            SupervisorEvent::Started { node, pid, restarts } => {
+            SupervisorEvent::Started {
+                node,
+                pid,
+                restarts,
+            } => {
                 format!("[mecha10] started {node} (pid {pid}, restart {restarts})")
             }
             SupervisorEvent::Output { node, line } => format!("[{node}] {line}"),
             SupervisorEvent::Exited { node, status, .. } => format!("[mecha10] {node} {status}"),
-            SupervisorEvent::Restarting { node, restart, delay } => format!(
+            SupervisorEvent::Restarting {
+                node,
+                restart,
+                delay,
+            } => format!(
                 "[mecha10] restarting {node} in {:.1}s (restart {restart})",
                 delay.as_secs_f64()
             ),
@@ -167,13 +181,23 @@ pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
     }
     eprintln!("mecha10: {checked} mode/environment combination(s) check out");
     crate::behavior::check_project_behaviors(&project)?;
-    let custom: Vec<_> = project.config.nodes.custom.iter().filter(|c| c.enabled).collect();
+    let custom: Vec<_> = project
+        .config
+        .nodes
+        .custom
+        .iter()
+        .filter(|c| c.enabled)
+        .collect();
     if custom.is_empty() {
         eprintln!("mecha10: no custom nodes to build");
         return Ok(());
     }
     let binary = build_node_host(&project, &custom, !args.debug)?;
-    eprintln!("mecha10: built {} custom node(s) into {}", custom.len(), binary.display());
+    eprintln!(
+        "mecha10: built {} custom node(s) into {}",
+        custom.len(),
+        binary.display()
+    );
     Ok(())
 }
 

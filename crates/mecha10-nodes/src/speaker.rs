@@ -69,8 +69,15 @@ mod tests {
     async fn speaks_at_its_interval_on_the_simulated_clock() {
         let bus = Bus::in_process();
         let clock = Clock::simulated();
-        let observer = Context::builder("observer").bus(bus.clone()).build().await.unwrap();
-        let mut heard = observer.subscribe::<Chatter>(topics::CHATTER).await.unwrap();
+        let observer = Context::builder("observer")
+            .bus(bus.clone())
+            .build()
+            .await
+            .unwrap();
+        let mut heard = observer
+            .subscribe::<Chatter>(topics::CHATTER)
+            .await
+            .unwrap();
         let ctx = Context::builder("speaker")
             .bus(bus)
             .clock(clock.clone())
@@ -88,7 +95,10 @@ mod tests {
         let task = tokio::spawn(speaker.run(ctx));
         let first = heard.recv().await.unwrap().unwrap();
         assert_eq!(first.message, "Hi #1");
-        assert!(heard.try_recv().is_none(), "no second message before time moves");
+        assert!(
+            heard.try_recv().is_none(),
+            "no second message before time moves"
+        );
         clock.advance(Duration::from_secs(2));
         let second = heard.recv().await.unwrap().unwrap();
         assert_eq!((second.message.as_str(), second.count), ("Hi #2", 2));

@@ -489,7 +489,9 @@ async fn pump_output(
         }
         while let Some(line) = rx.recv().await {
             if let Some(f) = file.as_mut() {
-                let _ = f.write_all(format!("{} {line}\n", time_of_day()).as_bytes()).await;
+                let _ = f
+                    .write_all(format!("{} {line}\n", time_of_day()).as_bytes())
+                    .await;
             }
             let _ = events.send(SupervisorEvent::Output {
                 node: name.clone(),
@@ -507,7 +509,12 @@ async fn pump_output(
 fn time_of_day() -> String {
     let ms = mecha10_messaging::wall_clock_ns() / 1_000_000;
     let (s, ms) = (ms / 1000, ms % 1000);
-    format!("{:02}:{:02}:{:02}.{ms:03}", (s / 3600) % 24, (s / 60) % 60, s % 60)
+    format!(
+        "{:02}:{:02}:{:02}.{ms:03}",
+        (s / 3600) % 24,
+        (s / 60) % 60,
+        s % 60
+    )
 }
 
 async fn read_lines(stream: impl tokio::io::AsyncRead + Unpin, tx: mpsc::UnboundedSender<String>) {
