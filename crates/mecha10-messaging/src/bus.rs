@@ -155,8 +155,13 @@ impl Publisher {
         &self.topic
     }
 
-    /// Publishes `value` encoded as JSON.
+    /// Publishes `value` encoded as JSON. On an in-process bus with nobody subscribed to the
+    /// topic, nothing is encoded: a simulator can publish every sensor at full rate for free.
     pub async fn publish_json<T: Serialize + ?Sized>(&self, value: &T) -> Result<()> {
+        if !self.has_audience() {
+            self.seq.fetch_add(1, Ordering::Relaxed);
+            return Ok(());
+        }
         let bytes = serde_json::to_vec(value).map_err(|source| Error::Codec {
             topic: self.topic.to_string(),
             action: "encoded",
@@ -204,6 +209,16 @@ impl Publisher {
         }
         self.bus.inner.router.deliver(&envelope);
         Ok(())
+    }
+
+    /// Whether anyone could receive a publication: a subscriber in this process, or any peer
+    /// at all when the bus is networked (zenoh decides there).
+    fn has_audience(&self) -> bool {
+        #[cfg(feature = "zenoh")]
+        if self.remote.is_some() {
+            return true;
+        }
+        self.bus.inner.router.has_route(&self.topic)
     }
 
     /// How many messages this publisher has sent.
@@ -307,6 +322,11 @@ impl LocalRouter {
         routes.wildcard.retain(|(_, r)| r.id != id);
     }
 
+    fn has_route(&self, topic: &TopicPath) -> bool {
+        let routes = self.routes.read();
+        routes.exact.contains_key(topic) || routes.wildcard.iter().any(|(p, _)| p.matches(topic))
+    }
+
     fn deliver(&self, envelope: &Envelope) {
         let routes = self.routes.read();
         if let Some(list) = routes.exact.get(&envelope.topic) {
@@ -394,6 +414,21 @@ mod tests {
             "/sensors/obstacle"
         );
         assert!(sensors.try_recv().is_none());
+    }
+
+    #[tokio::test]
+    async fn publishing_to_nobody_still_counts_and_a_later_subscriber_gets_later_messages() {
+        let bus = Bus::in_process();
+        let publisher = bus.publisher(&topic("/quiet"), "p").await.unwrap();
+        publisher.publish_json(&1).await.unwrap();
+        let sub = bus
+            .subscribe(topic("/quiet"), QueueOptions::default())
+            .await
+            .unwrap();
+        publisher.publish_json(&2).await.unwrap();
+        let e = sub.try_recv().unwrap();
+        assert_eq!((e.seq, e.decode::<i32>().unwrap()), (1, 2));
+        assert!(sub.try_recv().is_none());
     }
 
     #[tokio::test]
