@@ -202,15 +202,7 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
             Ok(result)
         }
         Transport::Zenoh => {
-            let session = zenoh::open(config.zenoh_config()?)
-                .await
-                .map_err(anyhow::Error::msg)?;
-            let publisher = session
-                .declare_publisher("bench/latency")
-                .congestion_control(zenoh::qos::CongestionControl::Block)
-                .await
-                .map_err(anyhow::Error::msg)?;
-            tokio::time::sleep(Duration::from_millis(500)).await;
+            let (session, publisher) = raw_publisher(&config, "bench/latency").await?;
             for i in 0..WARMUP + count {
                 let t0 = if i < WARMUP { 0 } else { wall_clock_ns() };
                 let payload = zenoh_buffer(&session, size, t0, i as u8);
@@ -222,6 +214,25 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
             Ok(result)
         }
     }
+}
+
+/// A raw zenoh session and publisher on `key`, configured as Mecha10's own (same zenoh
+/// configuration, same congestion control), given time for the subscriber's declaration to
+/// arrive.
+async fn raw_publisher(
+    config: &NetworkConfig,
+    key: &'static str,
+) -> Result<(zenoh::Session, zenoh::pubsub::Publisher<'static>)> {
+    let session = zenoh::open(config.zenoh_config()?)
+        .await
+        .map_err(anyhow::Error::msg)?;
+    let publisher = session
+        .declare_publisher(key)
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .await
+        .map_err(anyhow::Error::msg)?;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    Ok((session, publisher))
 }
 
 /// A fresh buffer for raw zenoh: from the session's shared-memory pool when it has one, as
@@ -268,15 +279,7 @@ async fn throughput_case(transport: Transport) -> Result<Value> {
             }
         }
         Transport::Zenoh => {
-            let session = zenoh::open(config.zenoh_config()?)
-                .await
-                .map_err(anyhow::Error::msg)?;
-            let publisher = session
-                .declare_publisher("bench/throughput")
-                .congestion_control(zenoh::qos::CongestionControl::Block)
-                .await
-                .map_err(anyhow::Error::msg)?;
-            tokio::time::sleep(Duration::from_millis(500)).await;
+            let (_session, publisher) = raw_publisher(&config, "bench/throughput").await?;
             started = Instant::now();
             for i in 0..MESSAGES as u64 {
                 publisher
