@@ -21,7 +21,9 @@ pub(crate) enum Command {
     Dev(RunArgs),
     /// Run the robot: like `dev` but with release builds and no development extras.
     Run(RunArgs),
-    /// Build the project's custom nodes and check every config.
+    /// Build the project's custom nodes and check mecha10.json, every mode, every framework
+    /// node's config and every behavior file (custom nodes check their own configs when they
+    /// start).
     Build(BuildArgs),
     /// Show a node's log (`logs/<node>.log`).
     Logs(LogsArgs),
@@ -54,7 +56,8 @@ pub(crate) struct RunArgs {
     /// Stop after this many seconds (for scripts and tests).
     #[arg(long = "for", value_name = "SECONDS")]
     pub(crate) run_for: Option<f64>,
-    /// Never start the interactive dashboard, even on a terminal.
+    /// Never start the interactive dashboard, even on a terminal (the dashboard is not built
+    /// yet: today `dev` always runs headless, printing every node's output prefixed).
     #[arg(long)]
     pub(crate) headless: bool,
     /// The project directory (default: the nearest directory with a mecha10.json).

@@ -56,6 +56,10 @@ fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
     if plan.nodes.is_empty() {
         anyhow::bail!("mode `{}` has no nodes to run", plan.mode);
     }
+    // Read before the (possibly minutes-long) build: if the mecha10 binary is rebuilt
+    // meanwhile, its path gains a " (deleted)" suffix and framework nodes could not start.
+    let mecha10_exe =
+        std::env::current_exe().context("cannot find the mecha10 binary's own path")?;
     let custom = plan.custom_nodes();
     let custom_host = if custom.is_empty() {
         None
@@ -64,10 +68,7 @@ fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
         Some(build_node_host(&project, &custom, flavor == Flavor::Robot)?)
     };
     let launchers = Launchers {
-        framework: (
-            std::env::current_exe().context("cannot find the mecha10 binary's own path")?,
-            vec!["node".into(), "run".into()],
-        ),
+        framework: (mecha10_exe, vec!["node".into(), "run".into()]),
         custom_host,
     };
     let options = SupervisorOptions {
@@ -148,7 +149,7 @@ async fn print_events(mut events: mpsc::UnboundedReceiver<SupervisorEvent>) {
             } => {
                 format!("[mecha10] started {node} (pid {pid}, restart {restarts})")
             }
-            SupervisorEvent::Output { node, line } => format!("[{node}] {line}"),
+            SupervisorEvent::Output { node, line } => format!("[{node}] {}", line.trim_start()),
             SupervisorEvent::Exited { node, status, .. } => format!("[mecha10] {node} {status}"),
             SupervisorEvent::Restarting {
                 node,

@@ -21,6 +21,12 @@ pub use args::Cli;
 
 /// Parses the command line and runs the command.
 pub fn main() -> ExitCode {
+    // Like every Unix tool: `mecha10 ... | head` ends quietly when the reader goes away,
+    // instead of panicking on the failed write.
+    // SAFETY: setting a signal disposition before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

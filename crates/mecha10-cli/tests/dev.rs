@@ -161,3 +161,24 @@ fn logs_command_shows_the_tail_of_a_node_log() {
         ],
     );
 }
+
+#[test]
+fn nodes_without_config_files_run_on_their_documented_defaults() {
+    let project = TestProject::init("robot");
+    for node in ["speaker", "listener"] {
+        std::fs::remove_file(project.path(&format!("configs/nodes/@mecha10/{node}/config.json")))
+            .expect("remove config");
+    }
+    let out = project.run(&["dev", "--for", "6"]);
+    assert_success(&out, "mecha10 dev without node configs");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("config: defaults"),
+        "{}",
+        text(&out)
+    );
+    assert!(
+        !heard(&project.log("listener")).is_empty(),
+        "the default /chatter topic did not connect them:\n{}",
+        text(&out)
+    );
+}

@@ -98,12 +98,17 @@ impl ContextBuilder {
         self
     }
 
-    /// Subscribes to every topic under `topics.subscribes` and returns the context.
+    /// Subscribes to every topic under `topics.subscribes` (and every flat named entry) and
+    /// returns the context.
     pub async fn build(self) -> Result<Context> {
         let bus = self.bus.unwrap_or_else(Bus::in_process);
         let mut inputs = HashMap::new();
-        for (name, path) in &self.topics.subscribes {
-            inputs.insert(name.clone(), bus.subscribe(path.clone(), self.queue).await?);
+        // Flat named entries may be read too, so they are subscribed like `subscribes`; a
+        // node that only publishes on one leaves a bounded queue that drops what it never reads.
+        for (name, path) in self.topics.subscribes.iter().chain(&self.topics.named) {
+            if !inputs.contains_key(name) {
+                inputs.insert(name.clone(), bus.subscribe(path.clone(), self.queue).await?);
+            }
         }
         let (owner, shutdown) = match self.shutdown {
             Some(rx) => (None, rx),
@@ -432,6 +437,27 @@ mod tests {
         let got: serde_json::Value = rx.try_recv("input").unwrap().unwrap();
         assert_eq!(got["value"], 42);
         assert!(rx.try_recv::<serde_json::Value>("input").unwrap().is_none());
+    }
+
+    #[tokio::test]
+    async fn flat_named_topics_work_both_ways() {
+        let bus = Bus::in_process();
+        let llm = ctx_with(
+            &bus,
+            serde_json::json!({"command_in": "/ai/command", "response_out": "/ai/response"}),
+        )
+        .await;
+        let user = ctx_with(&bus, serde_json::json!({"publishes": [{"cmd": "/ai/command"}], "subscribes": [{"answer": "/ai/response"}]})).await;
+        user.publish("cmd", "go forward").await.unwrap();
+        assert_eq!(
+            llm.try_recv::<String>("command_in").unwrap().as_deref(),
+            Some("go forward")
+        );
+        llm.publish("response_out", "ok").await.unwrap();
+        assert_eq!(
+            user.try_recv::<String>("answer").unwrap().as_deref(),
+            Some("ok")
+        );
     }
 
     #[tokio::test]

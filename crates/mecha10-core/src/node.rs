@@ -59,6 +59,12 @@ pub trait NodeImpl: Sized + Send + 'static {
     /// The node's life. Returning ends the node; an error ends it as a failure (and the
     /// supervisor restarts it).
     async fn run(self, ctx: Context) -> Result<()>;
+
+    /// The topic table the node's [`Context`] gets when its config has no `topics` field
+    /// (or there is no config at all). Nodes with documented default topics return them here.
+    fn default_topics() -> TopicsConfig {
+        TopicsConfig::default()
+    }
 }
 
 /// A node's identity, implemented by `#[derive(Node)]` from `#[node(name = "...")]`.
@@ -120,7 +126,7 @@ impl NodeEntry {
 /// Decodes the config, builds the context, then `init` and `run` the node.
 pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
     let config: N::Config = crate::config::decode_config(N::NAME, &launch)?;
-    let topics = topics_of(&launch)?;
+    let topics = topics_of(&launch)?.unwrap_or_else(N::default_topics);
     let ctx = Context::builder(N::NAME)
         .bus(launch.bus.clone())
         .clock(launch.clock.clone())
@@ -138,12 +144,12 @@ pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
     }
 }
 
-fn topics_of(launch: &NodeLaunch) -> Result<TopicsConfig> {
+/// The `topics` field of the node's config; `None` when it has none.
+fn topics_of(launch: &NodeLaunch) -> Result<Option<TopicsConfig>> {
     match launch.config.get("topics") {
-        None | Some(serde_json::Value::Null) => Ok(TopicsConfig::default()),
-        Some(_) => {
-            let topics = crate::config::decode_field::<TopicsConfig>(launch, "topics")?;
-            Ok(topics)
-        }
+        None | Some(serde_json::Value::Null) => Ok(None),
+        Some(_) => Ok(Some(crate::config::decode_field::<TopicsConfig>(
+            launch, "topics",
+        )?)),
     }
 }

@@ -74,9 +74,15 @@ pub mod env {
 }
 
 impl NetworkConfig {
-    /// A node process's configuration: from the environment a supervisor set, else defaults.
+    /// A node process's configuration: defaults, with what a supervisor set in the
+    /// environment on top.
     pub fn from_env() -> Self {
-        let mut config = Self::default();
+        Self::default().with_env_overrides()
+    }
+
+    /// `self` with the endpoints and mode a supervisor set in the environment in place of
+    /// its own; everything else (shared memory, scouting) stays as configured.
+    pub fn with_env_overrides(mut self) -> Self {
         let list = |v: String| -> Vec<String> {
             v.split(',')
                 .map(str::trim)
@@ -85,18 +91,23 @@ impl NetworkConfig {
                 .collect()
         };
         if let Ok(v) = std::env::var(env::CONNECT) {
-            config.connect = list(v);
+            self.connect = list(v);
         }
         if let Ok(v) = std::env::var(env::LISTEN) {
-            config.listen = list(v);
+            self.listen = list(v);
         }
         if let Ok(v) = std::env::var(env::MODE) {
-            config.mode = match v.as_str() {
-                "client" => NetworkMode::Client,
-                "router" => NetworkMode::Router,
-                _ => NetworkMode::Peer,
-            };
+            match v.as_str() {
+                "peer" => self.mode = NetworkMode::Peer,
+                "client" => self.mode = NetworkMode::Client,
+                "router" => self.mode = NetworkMode::Router,
+                other => tracing::warn!(
+                    "{}=`{other}` is not a zenoh mode (peer, client, router); keeping {}",
+                    env::MODE,
+                    self.mode.as_str()
+                ),
+            }
         }
-        config
+        self
     }
 }

@@ -47,4 +47,8 @@ impl NodeImpl for Listener {
         }
         Ok(())
     }
+
+    fn default_topics() -> TopicsConfig {
+        ListenerConfig::default().topics
+    }
 }

@@ -58,6 +58,10 @@ impl NodeImpl for Speaker {
         }
         Ok(())
     }
+
+    fn default_topics() -> TopicsConfig {
+        SpeakerConfig::default().topics
+    }
 }
 
 #[cfg(test)]
@@ -102,6 +106,31 @@ mod tests {
         clock.advance(Duration::from_secs(2));
         let second = heard.recv().await.unwrap().unwrap();
         assert_eq!((second.message.as_str(), second.count), ("Hi #2", 2));
+        task.abort();
+    }
+
+    #[tokio::test]
+    async fn config_without_topics_uses_the_documented_default_topic() {
+        let bus = Bus::in_process();
+        let observer = Context::builder("observer")
+            .bus(bus.clone())
+            .build()
+            .await
+            .unwrap();
+        let mut heard = observer
+            .subscribe::<Chatter>(topics::CHATTER)
+            .await
+            .unwrap();
+        let (_stop, shutdown) = tokio::sync::watch::channel(false);
+        let launch = mecha10_core::NodeLaunch {
+            config: json!({ "interval_secs": 1, "message_prefix": "Hi" }),
+            config_source: None,
+            bus,
+            clock: Clock::simulated(),
+            shutdown,
+        };
+        let task = tokio::spawn(mecha10_core::run_node::<Speaker>(launch));
+        assert_eq!(heard.recv().await.unwrap().unwrap().message, "Hi #1");
         task.abort();
     }
 

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use mecha10_core::config::{resolve_node_config, Environment, NodeRef};
 use mecha10_core::{Clock, NodeEntry, NodeLaunch};
-use mecha10_messaging::{Bus, NetworkConfig};
+use mecha10_messaging::Bus;
 use tokio::sync::watch;
 
 use crate::project::Project;
@@ -95,12 +95,13 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
             return ExitCode::from(EXIT_CONFIG);
         }
     };
-    let mut network = NetworkConfig::from_env();
-    if network.connect.is_empty() && network.listen.is_empty() {
-        if let Some(p) = &project {
-            network = p.config.network.clone();
-        }
-    }
+    // The project's network settings, with the endpoints the supervisor handed out (if any)
+    // in place of the project's own, which are the router's business.
+    let network = project
+        .as_ref()
+        .map(|p| p.config.network.clone())
+        .unwrap_or_default()
+        .with_env_overrides();
     let bus = match Bus::connect(&network).await {
         Ok(bus) => bus,
         Err(e) => {

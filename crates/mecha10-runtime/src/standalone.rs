@@ -255,7 +255,20 @@ async fn keep_in_process(
                 tracing::info!("{} finished", plan.node);
                 return;
             }
-            Ok(Err(e)) => tracing::error!("{} failed: {e:#}", plan.node),
+            Ok(Err(e)) => {
+                if let Some(mecha10_core::Error::Config(c)) =
+                    e.downcast_ref::<mecha10_core::Error>()
+                {
+                    // Restarting cannot fix a config; say so once and leave the node stopped.
+                    tracing::error!(
+                        "{} has a bad config and is not restarted: {}",
+                        plan.node,
+                        c.render()
+                    );
+                    return;
+                }
+                tracing::error!("{} failed: {e:#}", plan.node);
+            }
             Err(panic) => tracing::error!("{} panicked: {panic}", plan.node),
         }
         restarts += 1;

@@ -179,6 +179,10 @@ impl NodeImpl for BehaviorExecutor {
     async fn run(self, ctx: Context) -> Result<()> {
         Executor::new(self, &ctx).run(&ctx).await
     }
+
+    fn default_topics() -> TopicsConfig {
+        default_topics()
+    }
 }
 
 /// Where control commands come from: the context's `control` input when the runtime
