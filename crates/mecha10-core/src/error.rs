@@ -30,3 +30,12 @@ pub enum Error {
 /// `Result` as node code writes it: the error defaults to [`anyhow::Error`], so `?` works on
 /// every error a node meets.
 pub type Result<T, E = anyhow::Error> = std::result::Result<T, E>;
+
+/// The located config error inside a node's error, if that is what it is: a node that failed
+/// this way cannot be helped by a restart.
+pub fn config_error(e: &anyhow::Error) -> Option<&mecha10_jsonc::Error> {
+    match e.downcast_ref::<Error>() {
+        Some(Error::Config(c)) => Some(c),
+        _ => None,
+    }
+}

@@ -49,7 +49,7 @@ mod topics;
 
 pub use clock::Clock;
 pub use context::{Context, ContextBuilder, Receiver, Watch};
-pub use error::{Error, Result};
+pub use error::{config_error, Error, Result};
 pub use node::{run_node, Node, NodeEntry, NodeFuture, NodeImpl, NodeLaunch};
 pub use status::NodeStatus;
 pub use topics::TopicsConfig;

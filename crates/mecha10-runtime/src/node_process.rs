@@ -145,7 +145,7 @@ fn exit_code_of(
             ExitCode::SUCCESS
         }
         Ok(Err(e)) => {
-            if let Some(mecha10_core::Error::Config(c)) = e.downcast_ref::<mecha10_core::Error>() {
+            if let Some(c) = mecha10_core::config_error(&e) {
                 eprintln!("mecha10: node {name}: bad config: {}", c.render());
                 return ExitCode::from(EXIT_CONFIG);
             }

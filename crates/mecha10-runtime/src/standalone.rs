@@ -256,9 +256,7 @@ async fn keep_in_process(
                 return;
             }
             Ok(Err(e)) => {
-                if let Some(mecha10_core::Error::Config(c)) =
-                    e.downcast_ref::<mecha10_core::Error>()
-                {
+                if let Some(c) = mecha10_core::config_error(&e) {
                     // Restarting cannot fix a config; say so once and leave the node stopped.
                     tracing::error!(
                         "{} has a bad config and is not restarted: {}",
