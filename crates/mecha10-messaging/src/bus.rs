@@ -2,8 +2,9 @@
 //!
 //! Messages between nodes of one process take the in-process path (an `Arc` handed to each
 //! subscriber's queue, no encoding of the envelope). When the bus is connected to zenoh, the
-//! same publication also goes out to other processes, and samples from other processes come in;
-//! the zenoh side is restricted to remote peers, so nothing is delivered twice.
+//! same publication also goes to other processes: through the publisher's shared-memory ring
+//! to those on this machine (Linux), through zenoh to the rest. Samples from other processes
+//! come in the same two ways; nothing is delivered twice.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -78,7 +79,7 @@ impl Bus {
     pub async fn publisher(&self, topic: &TopicPath, publisher: &str) -> Result<Publisher> {
         #[cfg(feature = "zenoh")]
         let remote = match &self.inner.remote {
-            Some(link) => Some(link.declare_publisher(topic).await?),
+            Some(link) => Some(link.declare_publisher(topic, publisher).await?),
             None => None,
         };
         Ok(Publisher {
@@ -111,7 +112,7 @@ impl Bus {
             id,
             bus: Arc::downgrade(&self.inner),
             #[cfg(feature = "zenoh")]
-            _remote: remote,
+            remote,
         })
     }
 
@@ -137,7 +138,7 @@ pub struct Publisher {
     name: Arc<str>,
     seq: AtomicU64,
     #[cfg(feature = "zenoh")]
-    remote: Option<zenoh::pubsub::Publisher<'static>>,
+    remote: Option<crate::zenoh_link::RemotePublisher>,
 }
 
 impl std::fmt::Debug for Publisher {
@@ -170,13 +171,16 @@ impl Publisher {
         self.publish(Encoding::Json, Payload::from(bytes)).await
     }
 
-    /// A zeroed buffer of `len` bytes to fill and hand to
+    /// A buffer of `len` bytes to fill and hand to
     /// [`publish_buffer`](Publisher::publish_buffer): in shared memory when the bus reaches
-    /// other processes and zenoh's shared-memory pool has room, else on the heap.
+    /// other processes and the publisher's pool has room, else on the heap.
+    ///
+    /// A shared-memory buffer is reused: it may still hold an earlier message's bytes, so
+    /// write all of it (a heap buffer starts zeroed).
     pub fn buffer(&self, len: usize) -> PayloadBuf {
         #[cfg(feature = "zenoh")]
-        if self.remote.is_some() {
-            if let Some(buf) = self.bus.link().and_then(|l| l.alloc_shm(len)) {
+        if let (Some(remote), Some(link)) = (&self.remote, self.bus.link()) {
+            if let Some(buf) = remote.buffer(link, len) {
                 return buf;
             }
         }
@@ -205,17 +209,17 @@ impl Publisher {
         };
         #[cfg(feature = "zenoh")]
         if let Some(remote) = &self.remote {
-            crate::zenoh_link::put(remote, &envelope).await?;
+            remote.send(&envelope).await?;
         }
         self.bus.inner.router.deliver(&envelope);
         Ok(())
     }
 
-    /// Whether anyone could receive a publication: a subscriber in this process, or any peer
-    /// at all when the bus is networked (zenoh decides there).
+    /// Whether anyone could receive a publication: a subscriber in this process, a reader of
+    /// this publisher's ring, or a subscriber zenoh knows of.
     fn has_audience(&self) -> bool {
         #[cfg(feature = "zenoh")]
-        if self.remote.is_some() {
+        if self.remote.as_ref().is_some_and(|r| r.has_audience()) {
             return true;
         }
         self.bus.inner.router.has_route(&self.topic)
@@ -225,6 +229,33 @@ impl Publisher {
     pub fn sent(&self) -> u64 {
         self.seq.load(Ordering::Relaxed)
     }
+
+    /// Which paths this publisher's messages took so far.
+    pub fn stats(&self) -> PublisherStats {
+        #[cfg(feature = "zenoh")]
+        let (shared_memory, network) = self.remote.as_ref().map_or((0, 0), |r| r.counts());
+        #[cfg(not(feature = "zenoh"))]
+        let (shared_memory, network) = (0, 0);
+        PublisherStats {
+            sent: self.sent(),
+            shared_memory,
+            network,
+        }
+    }
+}
+
+/// Where a publisher's messages went: see [`Publisher::stats`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub struct PublisherStats {
+    /// Messages published.
+    pub sent: u64,
+    /// Messages written to the publisher's shared-memory ring while subscribers of other
+    /// processes on this machine read it.
+    pub shared_memory: u64,
+    /// Messages sent through zenoh, to other machines or to subscribers that do not read
+    /// shared memory.
+    pub network: u64,
 }
 
 /// A subscriber's end of the bus: a bounded queue of envelopes that drops its oldest message
@@ -235,7 +266,7 @@ pub struct Subscription {
     id: u64,
     bus: Weak<BusInner>,
     #[cfg(feature = "zenoh")]
-    _remote: Option<zenoh::pubsub::Subscriber<()>>,
+    remote: Option<crate::zenoh_link::RemoteSubscription>,
 }
 
 impl std::fmt::Debug for Subscription {
@@ -256,21 +287,41 @@ impl Subscription {
 
     /// Waits for the next message.
     pub async fn recv(&self) -> Option<Envelope> {
+        #[cfg(all(feature = "zenoh", target_os = "linux"))]
+        if let Some(reader) = self.ring_reader() {
+            return reader.recv().await;
+        }
         self.queue.pop().await
     }
 
     /// The next message if one is waiting.
     pub fn try_recv(&self) -> Option<Envelope> {
+        self.drain_rings();
         self.queue.try_pop()
     }
 
     /// The newest waiting message, discarding older ones.
     pub fn latest(&self) -> Option<Envelope> {
+        self.drain_rings();
         self.queue.pop_latest()
+    }
+
+    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    fn ring_reader(&self) -> Option<&crate::ring::RingReader> {
+        self.remote.as_ref().and_then(|r| r.reader())
+    }
+
+    /// Moves what waits in publishers' rings into the queue.
+    fn drain_rings(&self) {
+        #[cfg(all(feature = "zenoh", target_os = "linux"))]
+        if let Some(reader) = self.ring_reader() {
+            reader.drain();
+        }
     }
 
     /// How many messages were dropped because this subscriber fell behind.
     pub fn dropped(&self) -> u64 {
+        self.drain_rings();
         self.queue.dropped()
     }
 }

@@ -5,11 +5,13 @@
 //!
 //! | bytes | field |
 //! |---|---|
-//! | 0 | format version, `1` |
+//! | 0 | format version, `2` |
 //! | 1 | encoding: `1` JSON, `2` raw bytes |
-//! | 2..10 | `seq`, u64 little-endian |
-//! | 10..18 | `timestamp_ns`, u64 little-endian, nanoseconds since the UNIX epoch |
-//! | 18.. | publisher name, UTF-8 |
+//! | 2 | flags: bit 0 set when the message did not also go through the publisher's ring |
+//! | 3..11 | `seq`, u64 little-endian |
+//! | 11..19 | `timestamp_ns`, u64 little-endian, nanoseconds since the UNIX epoch |
+//! | 19..27 | origin: the publisher's identity, the same as in its shared-memory ring |
+//! | 27.. | publisher name, UTF-8 |
 
 use std::borrow::Cow;
 use std::fmt;
@@ -33,14 +35,14 @@ pub enum Encoding {
 // The wire codes are only read and written by the zenoh transport.
 #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
 impl Encoding {
-    fn code(self) -> u8 {
+    pub(crate) fn code(self) -> u8 {
         match self {
             Encoding::Json => 1,
             Encoding::Raw => 2,
         }
     }
 
-    fn from_code(code: u8) -> Result<Self> {
+    pub(crate) fn from_code(code: u8) -> Result<Self> {
         match code {
             1 => Ok(Encoding::Json),
             2 => Ok(Encoding::Raw),
@@ -61,6 +63,8 @@ enum PayloadBytes {
     Heap(bytes::Bytes),
     #[cfg(feature = "zenoh")]
     Zenoh(zenoh::bytes::ZBytes),
+    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    Chunk(Arc<crate::ring::ChunkLease>),
 }
 
 impl Payload {
@@ -70,6 +74,8 @@ impl Payload {
             PayloadBytes::Heap(b) => Cow::Borrowed(b),
             #[cfg(feature = "zenoh")]
             PayloadBytes::Zenoh(z) => z.to_bytes(),
+            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            PayloadBytes::Chunk(c) => Cow::Borrowed(c.bytes()),
         }
     }
 
@@ -79,6 +85,8 @@ impl Payload {
             PayloadBytes::Heap(b) => b.len(),
             #[cfg(feature = "zenoh")]
             PayloadBytes::Zenoh(z) => z.len(),
+            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            PayloadBytes::Chunk(c) => c.bytes().len(),
         }
     }
 
@@ -87,17 +95,45 @@ impl Payload {
         self.len() == 0
     }
 
+    /// Whether the bytes are in shared memory another process wrote (received without a
+    /// copy), rather than on this process's heap.
+    pub fn is_shared_memory(&self) -> bool {
+        match &self.0 {
+            PayloadBytes::Heap(_) => false,
+            #[cfg(feature = "zenoh")]
+            PayloadBytes::Zenoh(z) => z.as_shm().is_some(),
+            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            PayloadBytes::Chunk(_) => true,
+        }
+    }
+
     #[cfg(feature = "zenoh")]
     pub(crate) fn to_zbytes(&self) -> zenoh::bytes::ZBytes {
         match &self.0 {
             PayloadBytes::Heap(b) => zenoh::bytes::ZBytes::from(b.clone()),
             PayloadBytes::Zenoh(z) => z.clone(),
+            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            PayloadBytes::Chunk(c) => zenoh::bytes::ZBytes::from(c.bytes().to_vec()),
         }
     }
 
     #[cfg(feature = "zenoh")]
     pub(crate) fn from_zbytes(z: zenoh::bytes::ZBytes) -> Self {
         Self(PayloadBytes::Zenoh(z))
+    }
+
+    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    pub(crate) fn from_chunk(c: Arc<crate::ring::ChunkLease>) -> Self {
+        Self(PayloadBytes::Chunk(c))
+    }
+
+    /// The shared-memory chunk holding these bytes, if they are in one.
+    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    pub(crate) fn chunk(&self) -> Option<&Arc<crate::ring::ChunkLease>> {
+        match &self.0 {
+            PayloadBytes::Chunk(c) => Some(c),
+            _ => None,
+        }
     }
 }
 
@@ -121,15 +157,17 @@ impl From<bytes::Bytes> for Payload {
 
 /// A buffer to fill and then publish with [`Publisher::publish_buffer`](crate::Publisher::publish_buffer).
 ///
-/// When the bus reaches other processes, the buffer lives in zenoh's shared memory, so a large
-/// message (a camera frame) crosses to a subscriber on the same machine without being copied:
-/// the bytes the producer writes are the bytes the subscriber reads.
+/// When the bus reaches other processes, the buffer lives in shared memory, so a large message
+/// (a camera frame) crosses to a subscriber on the same machine without being copied: the
+/// bytes the producer writes are the bytes the subscriber reads.
 pub struct PayloadBuf(BufBytes);
 
 enum BufBytes {
     Heap(Vec<u8>),
     #[cfg(feature = "zenoh")]
     Shm(zenoh::shm::ZShmMut),
+    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    Ring(crate::ring::RingBuf),
 }
 
 impl PayloadBuf {
@@ -142,12 +180,19 @@ impl PayloadBuf {
         Self(BufBytes::Shm(buf))
     }
 
+    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    pub(crate) fn ring(buf: crate::ring::RingBuf) -> Self {
+        Self(BufBytes::Ring(buf))
+    }
+
     /// Whether the buffer is in shared memory.
     pub fn is_shared_memory(&self) -> bool {
         match &self.0 {
             BufBytes::Heap(_) => false,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(_) => true,
+            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            BufBytes::Ring(_) => true,
         }
     }
 }
@@ -159,6 +204,8 @@ impl std::ops::Deref for PayloadBuf {
             BufBytes::Heap(v) => v,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => s,
+            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            BufBytes::Ring(r) => r.bytes(),
         }
     }
 }
@@ -169,6 +216,8 @@ impl std::ops::DerefMut for PayloadBuf {
             BufBytes::Heap(v) => v,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => s,
+            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            BufBytes::Ring(r) => r.bytes_mut(),
         }
     }
 }
@@ -179,6 +228,8 @@ impl From<PayloadBuf> for Payload {
             BufBytes::Heap(v) => Payload::from(v),
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => Payload::from_zbytes(zenoh::bytes::ZBytes::from(s)),
+            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            BufBytes::Ring(r) => Payload::from_chunk(r.into_lease()),
         }
     }
 }
@@ -242,12 +293,14 @@ impl Envelope {
     }
 
     #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
-    pub(crate) fn encode_header(&self) -> Vec<u8> {
+    pub(crate) fn encode_header(&self, wire: Wire) -> Vec<u8> {
         let mut out = Vec::with_capacity(HEADER_FIXED + self.publisher.len());
         out.push(WIRE_VERSION);
         out.push(self.encoding.code());
+        out.push(wire.flags);
         out.extend_from_slice(&self.seq.to_le_bytes());
         out.extend_from_slice(&self.timestamp_ns.to_le_bytes());
+        out.extend_from_slice(&wire.origin.to_le_bytes());
         out.extend_from_slice(self.publisher.as_bytes());
         out
     }
@@ -257,7 +310,7 @@ impl Envelope {
         topic: TopicPath,
         header: &[u8],
         payload: Payload,
-    ) -> Result<Envelope> {
+    ) -> Result<(Envelope, Wire)> {
         if header.len() < HEADER_FIXED {
             return Err(Error::Envelope(format!(
                 "header of {} bytes, expected at least {HEADER_FIXED}",
@@ -278,21 +331,44 @@ impl Envelope {
         };
         let publisher = std::str::from_utf8(&header[HEADER_FIXED..])
             .map_err(|_| Error::Envelope("publisher name is not UTF-8".into()))?;
-        Ok(Envelope {
+        let envelope = Envelope {
             topic,
             publisher: Arc::from(publisher),
-            timestamp_ns: word(10),
-            seq: word(2),
+            timestamp_ns: word(11),
+            seq: word(3),
             encoding,
             payload,
-        })
+        };
+        Ok((
+            envelope,
+            Wire {
+                origin: word(19),
+                flags: header[2],
+            },
+        ))
     }
 }
 
+/// What the zenoh header carries beyond the envelope.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
-const WIRE_VERSION: u8 = 1;
+pub(crate) struct Wire {
+    /// The publisher's identity (its ring's origin), or 0.
+    pub(crate) origin: u64,
+    /// [`Wire::NOT_IN_RING`] or 0.
+    pub(crate) flags: u8,
+}
+
 #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
-const HEADER_FIXED: usize = 18;
+impl Wire {
+    /// This message went through zenoh only, also for subscribers that read the ring.
+    pub(crate) const NOT_IN_RING: u8 = 1;
+}
+
+#[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+const WIRE_VERSION: u8 = 2;
+#[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+const HEADER_FIXED: usize = 27;
 
 /// Nanoseconds since the UNIX epoch, now.
 pub fn wall_clock_ns() -> u64 {
@@ -319,18 +395,30 @@ mod tests {
 
     #[test]
     fn header_wire_format_is_pinned() {
-        let header = sample().encode_header();
+        let header = sample().encode_header(Wire {
+            origin: 0x1122,
+            flags: Wire::NOT_IN_RING,
+        });
         assert_eq!(
             header,
-            [1, 1, 42, 0, 0, 0, 0, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, b's', b'i', b'm']
+            [
+                2, 1, 1, 42, 0, 0, 0, 0, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, 0x22, 0x11, 0, 0, 0, 0,
+                0, 0, b's', b'i', b'm'
+            ]
         );
     }
 
     #[test]
     fn header_round_trips() {
         let e = sample();
-        let back = Envelope::decode_header(e.topic.clone(), &e.encode_header(), e.payload.clone())
-            .unwrap();
+        let wire = Wire {
+            origin: 99,
+            flags: 0,
+        };
+        let (back, back_wire) =
+            Envelope::decode_header(e.topic.clone(), &e.encode_header(wire), e.payload.clone())
+                .unwrap();
+        assert_eq!(back_wire, wire);
         assert_eq!(back.seq, 42);
         assert_eq!(back.timestamp_ns, e.timestamp_ns);
         assert_eq!(&*back.publisher, "sim");
@@ -343,10 +431,10 @@ mod tests {
         let t = TopicPath::new("/x").unwrap();
         let p = Payload::from(Vec::new());
         assert!(Envelope::decode_header(t.clone(), &[1, 1, 0], p.clone()).is_err());
-        let mut h = sample().encode_header();
+        let mut h = sample().encode_header(Wire::default());
         h[0] = 9;
         assert!(Envelope::decode_header(t.clone(), &h, p.clone()).is_err());
-        h[0] = 1;
+        h[0] = 2;
         h[1] = 77;
         assert!(Envelope::decode_header(t, &h, p).is_err());
     }

@@ -32,11 +32,13 @@ mod envelope;
 mod error;
 mod network;
 mod queue;
+#[cfg(all(feature = "zenoh", target_os = "linux"))]
+mod ring;
 mod topic;
 #[cfg(feature = "zenoh")]
 mod zenoh_link;
 
-pub use bus::{Bus, Publisher, Subscription};
+pub use bus::{Bus, Publisher, PublisherStats, Subscription};
 pub use envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
 pub use error::{Error, Result};
 pub use network::{env, NetworkConfig, NetworkMode};

@@ -1,12 +1,15 @@
 //! The zenoh side of the bus.
 
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
 use std::sync::Arc;
 
+use parking_lot::Mutex;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
 use zenoh::Wait;
 
-use crate::envelope::{Envelope, Payload, PayloadBuf};
+use crate::envelope::{Envelope, Payload, PayloadBuf, Wire};
 use crate::error::{Error, Result};
 use crate::network::NetworkConfig;
 use crate::queue::BoundedQueue;
@@ -14,10 +17,90 @@ use crate::topic::{TopicPath, TopicPattern};
 
 pub(crate) struct ZenohLink {
     session: zenoh::Session,
+    /// This bus's identity in announcements (several buses may share a process).
+    bus: u64,
+    /// This machine's identity, `-` where shared memory is not used.
+    host: String,
+    #[cfg(target_os = "linux")]
+    rings: Option<crate::ring::LocalRings>,
+    directory: Arc<SubscriberDirectory>,
+    _directory_watch: zenoh::pubsub::Subscriber<()>,
 }
 
 fn transport(e: impl std::fmt::Display) -> Error {
     Error::Transport(e.to_string())
+}
+
+/// A random 64-bit number, different in every call.
+pub(crate) fn random_u64() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
+    h.write_u32(std::process::id());
+    h.finish()
+}
+
+/// Hex of `s`: topic names and patterns as single key-expression chunks.
+pub(crate) fn hex(s: &str) -> String {
+    s.bytes().map(|b| format!("{b:02x}")).collect()
+}
+
+pub(crate) fn unhex(s: &str) -> Option<String> {
+    if s.len() % 2 != 0 {
+        return None;
+    }
+    let bytes: Option<Vec<u8>> = (0..s.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(s.get(i..i + 2)?, 16).ok())
+        .collect();
+    String::from_utf8(bytes?).ok()
+}
+
+/// Every Mecha10 subscription on the network, from their liveliness tokens
+/// (`m10/@sub/<host>/<bus>/<reads rings: 0|1>/<pattern hex>/<id>`).
+#[derive(Default)]
+struct SubscriberDirectory {
+    entries: Mutex<HashMap<String, SubscriberAd>>,
+    generation: AtomicU64,
+}
+
+struct SubscriberAd {
+    host: String,
+    bus: u64,
+    reads_rings: bool,
+    pattern: TopicPattern,
+}
+
+impl SubscriberDirectory {
+    fn on_token(&self, sample: &zenoh::sample::Sample) {
+        let key = sample.key_expr().as_str().to_string();
+        match sample.kind() {
+            zenoh::sample::SampleKind::Put => {
+                let parts: Vec<&str> = key.split('/').collect();
+                let [_, _, host, bus, rings, pattern, _] = parts[..] else {
+                    return;
+                };
+                let (Ok(bus), Some(pattern)) = (
+                    u64::from_str_radix(bus, 16),
+                    unhex(pattern).and_then(|p| TopicPattern::new(&p).ok()),
+                ) else {
+                    return;
+                };
+                let ad = SubscriberAd {
+                    host: host.to_string(),
+                    bus,
+                    reads_rings: rings == "1",
+                    pattern,
+                };
+                self.entries.lock().insert(key, ad);
+            }
+            zenoh::sample::SampleKind::Delete => {
+                self.entries.lock().remove(&key);
+            }
+        }
+        self.generation.fetch_add(1, Ordering::Release);
+    }
 }
 
 impl ZenohLink {
@@ -30,14 +113,46 @@ impl ZenohLink {
         }
         let config = network.zenoh_config()?;
         let session = zenoh::open(config).await.map_err(transport)?;
-        Ok(Self { session })
+        let bus = random_u64();
+        let directory = Arc::new(SubscriberDirectory::default());
+        let watcher = directory.clone();
+        let directory_watch = session
+            .liveliness()
+            .declare_subscriber("m10/@sub/**")
+            .history(true)
+            .callback(move |sample| watcher.on_token(&sample))
+            .await
+            .map_err(transport)?;
+        #[cfg(target_os = "linux")]
+        let rings = if network.shared_memory {
+            crate::ring::LocalRings::start(&session, bus, network.shared_memory_pool_bytes).await?
+        } else {
+            None
+        };
+        #[cfg(target_os = "linux")]
+        let host = rings
+            .as_ref()
+            .map_or_else(|| "-".to_string(), |r| r.host().to_string());
+        #[cfg(not(target_os = "linux"))]
+        let host = "-".to_string();
+        Ok(Self {
+            session,
+            bus,
+            host,
+            #[cfg(target_os = "linux")]
+            rings,
+            directory,
+            _directory_watch: directory_watch,
+        })
     }
 
     pub(crate) async fn declare_publisher(
         &self,
         topic: &TopicPath,
-    ) -> Result<zenoh::pubsub::Publisher<'static>> {
-        self.session
+        name: &str,
+    ) -> Result<RemotePublisher> {
+        let zenoh = self
+            .session
             .declare_publisher(topic.key_expr())
             .allowed_destination(Locality::Remote)
             // Block, not Drop: with Drop zenoh discards whole multi-fragment messages (camera
@@ -46,16 +161,69 @@ impl ZenohLink {
             // propagates is a saturated link, and zenoh closes a link that stays stuck.
             .congestion_control(CongestionControl::Block)
             .await
-            .map_err(transport)
+            .map_err(transport)?;
+        let matching = Arc::new(AtomicBool::new(false));
+        let flag = matching.clone();
+        zenoh
+            .matching_listener()
+            .callback(move |status| flag.store(status.matching(), Ordering::Release))
+            .background()
+            .await
+            .map_err(transport)?;
+        #[cfg(target_os = "linux")]
+        let ring = match &self.rings {
+            Some(rings) => match rings.publisher(topic, name).await {
+                Ok(ring) => Some(ring),
+                Err(e) => {
+                    tracing::warn!(%topic, "no shared-memory ring, using zenoh only: {e}");
+                    None
+                }
+            },
+            None => None,
+        };
+        #[cfg(not(target_os = "linux"))]
+        let _ = name;
+        Ok(RemotePublisher {
+            zenoh,
+            topic: topic.clone(),
+            bus: self.bus,
+            host: self.host.clone(),
+            directory: self.directory.clone(),
+            matching,
+            cached_generation: AtomicU64::new(u64::MAX),
+            cached_need: AtomicU8::new(0),
+            #[cfg(target_os = "linux")]
+            ring,
+            via_ring: AtomicU64::new(0),
+            via_zenoh: AtomicU64::new(0),
+        })
     }
 
     pub(crate) async fn declare_subscriber(
         &self,
         pattern: &TopicPattern,
         queue: Arc<BoundedQueue<Envelope>>,
-    ) -> Result<zenoh::pubsub::Subscriber<()>> {
+    ) -> Result<RemoteSubscription> {
+        #[cfg(target_os = "linux")]
+        let reader = self
+            .rings
+            .as_ref()
+            .and_then(|rings| rings.reader(pattern, queue.clone()));
+        let reads_rings = {
+            #[cfg(target_os = "linux")]
+            {
+                reader.is_some()
+            }
+            #[cfg(not(target_os = "linux"))]
+            {
+                false
+            }
+        };
+        #[cfg(target_os = "linux")]
+        let ring_reader = reader.clone();
         let exact = pattern.exact();
-        self.session
+        let zenoh = self
+            .session
             .declare_subscriber(pattern.key_expr())
             .allowed_origin(Locality::Remote)
             .callback(move |sample| {
@@ -73,14 +241,43 @@ impl ZenohLink {
                 let header = header.to_bytes();
                 let payload = Payload::from_zbytes(sample.payload().clone());
                 match Envelope::decode_header(topic, &header, payload) {
-                    Ok(envelope) => {
+                    Ok((envelope, wire)) => {
+                        #[cfg(target_os = "linux")]
+                        if wire.flags & Wire::NOT_IN_RING == 0
+                            && ring_reader
+                                .as_ref()
+                                .is_some_and(|r| r.reads_origin(wire.origin))
+                        {
+                            // Already delivered from the publisher's ring.
+                            return;
+                        }
+                        let _ = wire;
                         queue.push(envelope);
                     }
                     Err(e) => tracing::warn!("dropped a message: {e}"),
                 }
             })
             .await
-            .map_err(transport)
+            .map_err(transport)?;
+        let token = self
+            .session
+            .liveliness()
+            .declare_token(format!(
+                "m10/@sub/{}/{:x}/{}/{}/{:x}",
+                self.host,
+                self.bus,
+                u8::from(reads_rings),
+                hex(pattern.as_str()),
+                random_u64()
+            ))
+            .await
+            .map_err(transport)?;
+        Ok(RemoteSubscription {
+            _zenoh: zenoh,
+            _token: token,
+            #[cfg(target_os = "linux")]
+            reader,
+        })
     }
 
     pub(crate) async fn close(&self) {
@@ -89,8 +286,8 @@ impl ZenohLink {
         }
     }
 
-    /// A shared-memory buffer from the session's own pool; `None` while the pool is still
-    /// being set up, when shared memory is off, or when the pool is full.
+    /// A shared-memory buffer from zenoh's pool; `None` while the pool is still being set up,
+    /// when shared memory is off, or when the pool is full.
     pub(crate) fn alloc_shm(&self, len: usize) -> Option<PayloadBuf> {
         use zenoh::shm::{BlockOn, GarbageCollect};
         let provider = self.session.get_shm_provider().into_option()?;
@@ -107,14 +304,143 @@ impl ZenohLink {
     }
 }
 
-pub(crate) async fn put(publisher: &zenoh::pubsub::Publisher<'static>, e: &Envelope) -> Result<()> {
-    // `wait` rather than `.await`: with congestion control `Drop` a put never blocks, and the
-    // synchronous path saves a future per message.
-    publisher
-        .put(e.payload.to_zbytes())
-        .attachment(e.encode_header())
-        .wait()
-        .map_err(transport)
+/// A subscription's network side: its zenoh subscriber, its announcement, and its reading of
+/// this machine's rings.
+pub(crate) struct RemoteSubscription {
+    _zenoh: zenoh::pubsub::Subscriber<()>,
+    _token: zenoh::liveliness::LivelinessToken,
+    #[cfg(target_os = "linux")]
+    reader: Option<Arc<crate::ring::RingReader>>,
+}
+
+impl RemoteSubscription {
+    /// The subscription's reading of this machine's rings, if it reads them.
+    #[cfg(target_os = "linux")]
+    pub(crate) fn reader(&self) -> Option<&crate::ring::RingReader> {
+        self.reader.as_deref()
+    }
+}
+
+/// A publisher's network side: its zenoh publisher and, on Linux, its ring.
+pub(crate) struct RemotePublisher {
+    zenoh: zenoh::pubsub::Publisher<'static>,
+    topic: TopicPath,
+    bus: u64,
+    host: String,
+    directory: Arc<SubscriberDirectory>,
+    /// Whether zenoh sees any matching subscriber in another session.
+    matching: Arc<AtomicBool>,
+    cached_generation: AtomicU64,
+    /// Bit 0: a known Mecha10 subscriber needs the zenoh copy; bit 1: any matches at all.
+    cached_need: AtomicU8,
+    #[cfg(target_os = "linux")]
+    ring: Option<Arc<crate::ring::RingPublisher>>,
+    via_ring: AtomicU64,
+    via_zenoh: AtomicU64,
+}
+
+impl RemotePublisher {
+    /// Whether this message must also go out through zenoh: a matching subscriber is on
+    /// another machine or does not read rings, or zenoh has a subscriber that is not a
+    /// Mecha10 one (no announcement matches but zenoh says someone listens).
+    pub(crate) fn needs_zenoh(&self) -> bool {
+        let generation = self.directory.generation.load(Ordering::Acquire);
+        let need = if self.cached_generation.load(Ordering::Acquire) == generation {
+            self.cached_need.load(Ordering::Acquire)
+        } else {
+            let need = self.compute_need();
+            self.cached_need.store(need, Ordering::Release);
+            self.cached_generation.store(generation, Ordering::Release);
+            need
+        };
+        need & 1 != 0 || (need & 2 == 0 && self.matching.load(Ordering::Acquire))
+    }
+
+    fn compute_need(&self) -> u8 {
+        let has_ring = self.has_ring();
+        let mut need = 0;
+        for ad in self.directory.entries.lock().values() {
+            if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
+                continue;
+            }
+            need |= 2;
+            if !has_ring || !ad.reads_rings || ad.host != self.host {
+                need |= 1;
+            }
+        }
+        need
+    }
+
+    fn has_ring(&self) -> bool {
+        #[cfg(target_os = "linux")]
+        {
+            self.ring.is_some()
+        }
+        #[cfg(not(target_os = "linux"))]
+        {
+            false
+        }
+    }
+
+    /// Messages sent so far: (to readers of the ring, through zenoh).
+    pub(crate) fn counts(&self) -> (u64, u64) {
+        (
+            self.via_ring.load(Ordering::Relaxed),
+            self.via_zenoh.load(Ordering::Relaxed),
+        )
+    }
+
+    /// Whether anyone in another process could receive a message now.
+    pub(crate) fn has_audience(&self) -> bool {
+        #[cfg(target_os = "linux")]
+        if self.ring.as_ref().is_some_and(|r| r.has_readers()) {
+            return true;
+        }
+        self.needs_zenoh()
+    }
+
+    /// A buffer in this publisher's shared memory: its ring's chunk pool, else zenoh's.
+    pub(crate) fn buffer(&self, link: &ZenohLink, len: usize) -> Option<PayloadBuf> {
+        #[cfg(target_os = "linux")]
+        if let Some(ring) = &self.ring {
+            if let Some(buf) = ring.buffer(len) {
+                return Some(PayloadBuf::ring(buf));
+            }
+        }
+        link.alloc_shm(len)
+    }
+
+    /// Sends `e` to the other processes that should have it: through the ring to readers on
+    /// this machine, through zenoh to everyone else.
+    pub(crate) async fn send(&self, e: &Envelope) -> Result<()> {
+        #[cfg(target_os = "linux")]
+        let (in_ring, origin) = match &self.ring {
+            Some(ring) => {
+                let carried = ring.send(e);
+                if carried && ring.has_readers() {
+                    self.via_ring.fetch_add(1, Ordering::Relaxed);
+                }
+                (carried, ring.origin())
+            }
+            None => (false, 0),
+        };
+        #[cfg(not(target_os = "linux"))]
+        let (in_ring, origin) = (false, 0);
+        if in_ring && !self.needs_zenoh() {
+            return Ok(());
+        }
+        self.via_zenoh.fetch_add(1, Ordering::Relaxed);
+        let wire = Wire {
+            origin,
+            flags: if in_ring { 0 } else { Wire::NOT_IN_RING },
+        };
+        // `wait` rather than `.await`: the synchronous path saves a future per message.
+        self.zenoh
+            .put(e.payload.to_zbytes())
+            .attachment(e.encode_header(wire))
+            .wait()
+            .map_err(transport)
+    }
 }
 
 impl NetworkConfig {

@@ -1,0 +1,789 @@
+//! Shared-memory segments of the same-machine transport: a publisher's ring of message slots
+//! and its pools of large-payload chunks, laid out for other processes to map.
+//!
+//! A ring is one file in `/dev/shm`:
+//!
+//! | offset | what |
+//! |---|---|
+//! | 0 | magic `M10RING1`, origin (u64), owner pid (u32), publisher name |
+//! | 512 | `head`: entries written so far (u64) |
+//! | 640 | 63 reader slots: the pid of each attached reader, 0 when free |
+//! | 1024 | 63 `waiting` words: set by a reader about to sleep |
+//! | 1536 | 63 doorbell ids (u64): where each reader sleeps |
+//! | 4096 | [`SLOTS`] slots of [`SLOT_BYTES`]: a 64-byte header, then up to [`INLINE_MAX`] bytes |
+//!
+//! Entry `s` lives in slot `s % SLOTS`. Its header's first word is `s + 1` once written and 0
+//! while being written, so a reader that copies a slot and finds the word unchanged knows it
+//! read a whole entry (a seqlock); a changed word means the writer lapped the reader, and the
+//! entries in between are counted as dropped. The writer never waits for readers.
+//!
+//! A reader with nothing to read sets its `waiting` word, checks the head once more, and
+//! sleeps on a Unix datagram socket (abstract name `mecha10/bell/<id>`, see [`doorbell`]);
+//! the writer, after moving the head, sends one byte to each waiting reader's doorbell. The
+//! socket sits in the subscriber's async runtime, so the byte wakes the very task that asked
+//! for the next message: one wake-up from publisher to subscriber.
+//!
+//! A payload larger than a slot lives in a pool chunk. A pool is a file of [`CHUNKS_PER_POOL`]
+//! chunks of one power-of-two size, each with a `pins` word (one bit per attached reader, plus
+//! [`WRITER`] while the publisher fills it) and a generation. The publisher takes a chunk only
+//! when no bit is set; a reader sets its bit and then checks the generation the entry names,
+//! so a chunk is never rewritten while a subscriber holds a view of it.
+
+use std::fs::OpenOptions;
+use std::os::fd::AsRawFd;
+use std::os::unix::fs::OpenOptionsExt;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{fence, AtomicU32, AtomicU64, Ordering};
+
+use crate::error::{Error, Result};
+
+const MAGIC: u64 = u64::from_le_bytes(*b"M10RING1");
+/// Slots in a ring: how far a reader may fall behind before it loses entries.
+pub(crate) const SLOTS: u64 = 1024;
+/// Bytes per slot, header included.
+pub(crate) const SLOT_BYTES: usize = 1024;
+const SLOT_HEADER: usize = 64;
+/// The largest payload carried in a slot itself.
+pub(crate) const INLINE_MAX: usize = SLOT_BYTES - SLOT_HEADER;
+/// Readers one ring can have attached at once.
+pub(crate) const MAX_READERS: usize = 63;
+/// The `pins` bit the publisher holds while it fills a chunk.
+pub(crate) const WRITER: u64 = 1 << 63;
+/// Chunks per pool file.
+pub(crate) const CHUNKS_PER_POOL: usize = 4;
+const NAME_MAX: usize = 400;
+
+const RING_HEADER: usize = 4096;
+const OFF_MAGIC: usize = 0;
+const OFF_ORIGIN: usize = 8;
+const OFF_PID: usize = 16;
+const OFF_NAME_LEN: usize = 20;
+const OFF_NAME: usize = 24;
+const OFF_HEAD: usize = 512;
+const OFF_READERS: usize = 640;
+const OFF_WAITING: usize = 1024;
+const OFF_BELLS: usize = 1536;
+const RING_BYTES: usize = RING_HEADER + SLOTS as usize * SLOT_BYTES;
+
+const POOL_HEADER: usize = 4096;
+const POOL_META: usize = 16;
+
+/// The directory shared memory lives in.
+pub(crate) fn shm_dir() -> &'static Path {
+    Path::new("/dev/shm")
+}
+
+/// A shared mapping of one file in `/dev/shm`.
+pub(crate) struct Mapping {
+    ptr: *mut u8,
+    len: usize,
+    path: PathBuf,
+    owner: bool,
+}
+
+// The mapping is plain shared memory; every access to words other processes write goes
+// through atomics, and byte ranges are only read under the protocols described above.
+unsafe impl Send for Mapping {}
+unsafe impl Sync for Mapping {}
+
+fn io_error(what: &str, path: &Path, e: std::io::Error) -> Error {
+    Error::Transport(format!("{what} {}: {e}", path.display()))
+}
+
+impl Mapping {
+    /// Creates `name` of `len` zeroed bytes, failing if it exists. The file is removed when
+    /// the mapping is dropped.
+    fn create(name: &str, len: usize) -> Result<Mapping> {
+        let path = shm_dir().join(name);
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .open(&path)
+            .map_err(|e| io_error("creating", &path, e))?;
+        if let Err(e) = file.set_len(len as u64) {
+            let _ = std::fs::remove_file(&path);
+            return Err(io_error("sizing", &path, e));
+        }
+        Self::map(file, len, path, true)
+    }
+
+    /// Maps an existing `name` written by another process.
+    fn open(name: &str) -> Result<Mapping> {
+        let path = shm_dir().join(name);
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(&path)
+            .map_err(|e| io_error("opening", &path, e))?;
+        let len = file
+            .metadata()
+            .map_err(|e| io_error("reading", &path, e))?
+            .len() as usize;
+        Self::map(file, len, path, false)
+    }
+
+    fn map(file: std::fs::File, len: usize, path: PathBuf, owner: bool) -> Result<Mapping> {
+        // SAFETY: a fresh shared mapping of a whole file we hold open; the kernel keeps the
+        // pages alive until `munmap`, even once the file is unlinked.
+        let ptr = unsafe {
+            libc::mmap(
+                std::ptr::null_mut(),
+                len,
+                libc::PROT_READ | libc::PROT_WRITE,
+                libc::MAP_SHARED,
+                file.as_raw_fd(),
+                0,
+            )
+        };
+        if ptr == libc::MAP_FAILED {
+            let e = std::io::Error::last_os_error();
+            if owner {
+                let _ = std::fs::remove_file(&path);
+            }
+            return Err(io_error("mapping", &path, e));
+        }
+        Ok(Mapping {
+            ptr: ptr.cast(),
+            len,
+            path,
+            owner,
+        })
+    }
+
+    fn u32_at(&self, off: usize) -> &AtomicU32 {
+        assert!(off % 4 == 0 && off + 4 <= self.len);
+        // SAFETY: in bounds, aligned (the mapping is page-aligned), and only ever accessed
+        // atomically by every process.
+        unsafe { &*self.ptr.add(off).cast::<AtomicU32>() }
+    }
+
+    fn u64_at(&self, off: usize) -> &AtomicU64 {
+        assert!(off % 8 == 0 && off + 8 <= self.len);
+        // SAFETY: as for `u32_at`.
+        unsafe { &*self.ptr.add(off).cast::<AtomicU64>() }
+    }
+
+    /// Copies `len` bytes from `off` out. Racing writes give torn bytes, never undefined
+    /// behaviour of this process: the callers validate what they read before using it.
+    fn read_bytes(&self, off: usize, out: &mut [u8]) {
+        assert!(off + out.len() <= self.len);
+        // SAFETY: in bounds; volatile-free copying of shared memory another process may be
+        // writing is how every seqlock reads, and the result is checked afterwards.
+        unsafe { std::ptr::copy_nonoverlapping(self.ptr.add(off), out.as_mut_ptr(), out.len()) }
+    }
+
+    fn write_bytes(&self, off: usize, bytes: &[u8]) {
+        assert!(off + bytes.len() <= self.len);
+        // SAFETY: in bounds; only the owning publisher writes these ranges.
+        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), self.ptr.add(off), bytes.len()) }
+    }
+
+    /// The bytes at `off..off + len`.
+    ///
+    /// # Safety
+    /// The caller must hold the range by the pool protocol (the writer bit, or a pin with a
+    /// checked generation) for as long as the slice lives.
+    pub(crate) unsafe fn slice(&self, off: usize, len: usize) -> &[u8] {
+        assert!(off + len <= self.len);
+        std::slice::from_raw_parts(self.ptr.add(off), len)
+    }
+
+    /// The bytes at `off..off + len`, writable.
+    ///
+    /// # Safety
+    /// As for [`slice`](Self::slice), and the caller is the publisher holding [`WRITER`].
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn slice_mut(&self, off: usize, len: usize) -> &mut [u8] {
+        assert!(off + len <= self.len);
+        std::slice::from_raw_parts_mut(self.ptr.add(off), len)
+    }
+}
+
+impl Drop for Mapping {
+    fn drop(&mut self) {
+        // SAFETY: unmapping exactly what `map` mapped; nothing borrows it any more (slices
+        // handed out hold an `Arc` to the mapping).
+        unsafe { libc::munmap(self.ptr.cast(), self.len) };
+        if self.owner {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// The address of doorbell `id`: a socket a reader sleeps on.
+pub(crate) fn doorbell(id: u64) -> std::io::Result<std::os::unix::net::SocketAddr> {
+    use std::os::linux::net::SocketAddrExt;
+    std::os::unix::net::SocketAddr::from_abstract_name(format!("mecha10/bell/{id:016x}"))
+}
+
+/// Whether process `pid` is alive (or at least exists and is not ours to signal).
+pub(crate) fn pid_alive(pid: u32) -> bool {
+    if pid == 0 {
+        return false;
+    }
+    // SAFETY: signal 0 only checks for existence.
+    let r = unsafe { libc::kill(pid as libc::pid_t, 0) };
+    r == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+}
+
+/// Where an entry's payload is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Body {
+    /// In the slot itself.
+    Inline,
+    /// In chunk `chunk` of pool `pool` of size class `class`, at generation `gen`.
+    Chunk {
+        class: u8,
+        pool: u8,
+        chunk: u8,
+        gen: u64,
+    },
+}
+
+/// One entry's header, as written to and read from a slot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct EntryHeader {
+    pub(crate) seq: u64,
+    pub(crate) timestamp_ns: u64,
+    pub(crate) encoding: u8,
+    pub(crate) len: usize,
+    pub(crate) body: Body,
+}
+
+// Slot header layout, after the 8-byte sequence word.
+const S_SEQ: usize = 8;
+const S_TIME: usize = 16;
+const S_LEN: usize = 24;
+const S_ENCODING: usize = 28;
+const S_KIND: usize = 29;
+const S_CLASS: usize = 30;
+const S_POOL: usize = 31;
+const S_CHUNK: usize = 32;
+const S_GEN: usize = 40;
+
+impl EntryHeader {
+    fn encode(&self) -> [u8; SLOT_HEADER - 8] {
+        let mut h = [0u8; SLOT_HEADER - 8];
+        let at = |o: usize| o - 8;
+        h[at(S_SEQ)..at(S_SEQ) + 8].copy_from_slice(&self.seq.to_le_bytes());
+        h[at(S_TIME)..at(S_TIME) + 8].copy_from_slice(&self.timestamp_ns.to_le_bytes());
+        h[at(S_LEN)..at(S_LEN) + 4].copy_from_slice(&(self.len as u32).to_le_bytes());
+        h[at(S_ENCODING)] = self.encoding;
+        if let Body::Chunk {
+            class,
+            pool,
+            chunk,
+            gen,
+        } = self.body
+        {
+            h[at(S_KIND)] = 1;
+            h[at(S_CLASS)] = class;
+            h[at(S_POOL)] = pool;
+            h[at(S_CHUNK)] = chunk;
+            h[at(S_GEN)..at(S_GEN) + 8].copy_from_slice(&gen.to_le_bytes());
+        }
+        h
+    }
+
+    fn decode(h: &[u8; SLOT_HEADER - 8]) -> EntryHeader {
+        let at = |o: usize| o - 8;
+        let u64_at = |o: usize| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&h[at(o)..at(o) + 8]);
+            u64::from_le_bytes(b)
+        };
+        let mut len = [0u8; 4];
+        len.copy_from_slice(&h[at(S_LEN)..at(S_LEN) + 4]);
+        let body = if h[at(S_KIND)] == 1 {
+            Body::Chunk {
+                class: h[at(S_CLASS)],
+                pool: h[at(S_POOL)],
+                chunk: h[at(S_CHUNK)],
+                gen: u64_at(S_GEN),
+            }
+        } else {
+            Body::Inline
+        };
+        EntryHeader {
+            seq: u64_at(S_SEQ),
+            timestamp_ns: u64_at(S_TIME),
+            encoding: h[at(S_ENCODING)],
+            len: u32::from_le_bytes(len) as usize,
+            body,
+        }
+    }
+}
+
+/// A ring: the publisher's end creates it, readers open it.
+pub(crate) struct Ring {
+    map: Mapping,
+    name: String,
+    /// The writer's socket for ringing readers' doorbells.
+    bell: Option<std::os::unix::net::UnixDatagram>,
+}
+
+/// What a reader got for entry `index`.
+pub(crate) enum Read {
+    /// The entry, with its inline bytes (empty for a chunk entry).
+    Entry(EntryHeader, Vec<u8>),
+    /// The writer lapped the reader: resume at the given index; entries before it are lost.
+    Lapped(u64),
+}
+
+impl Ring {
+    /// Creates the ring file `name` for a publisher called `publisher`.
+    pub(crate) fn create(name: &str, origin: u64, publisher: &str) -> Result<Ring> {
+        let map = Mapping::create(name, RING_BYTES)?;
+        let publisher = &publisher.as_bytes()[..publisher.len().min(NAME_MAX)];
+        map.u64_at(OFF_ORIGIN).store(origin, Ordering::Relaxed);
+        map.u32_at(OFF_PID)
+            .store(std::process::id(), Ordering::Relaxed);
+        map.u32_at(OFF_NAME_LEN)
+            .store(publisher.len() as u32, Ordering::Relaxed);
+        map.write_bytes(OFF_NAME, publisher);
+        map.u64_at(OFF_MAGIC).store(MAGIC, Ordering::Release);
+        let bell = std::os::unix::net::UnixDatagram::unbound()
+            .and_then(|s| s.set_nonblocking(true).map(|()| s))
+            .map_err(|e| Error::Transport(format!("a socket to wake readers: {e}")))?;
+        Ok(Ring {
+            map,
+            name: name.to_string(),
+            bell: Some(bell),
+        })
+    }
+
+    /// Opens a ring another process created.
+    pub(crate) fn open(name: &str) -> Result<Ring> {
+        let map = Mapping::open(name)?;
+        if map.len < RING_BYTES || map.u64_at(OFF_MAGIC).load(Ordering::Acquire) != MAGIC {
+            return Err(Error::Transport(format!(
+                "{} is not a Mecha10 ring of this version",
+                map.path.display()
+            )));
+        }
+        Ok(Ring {
+            map,
+            name: name.to_string(),
+            bell: None,
+        })
+    }
+
+    /// The file name.
+    pub(crate) fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The publisher's identity, the same in its zenoh headers.
+    pub(crate) fn origin(&self) -> u64 {
+        self.map.u64_at(OFF_ORIGIN).load(Ordering::Relaxed)
+    }
+
+    /// The publishing node's name.
+    pub(crate) fn publisher(&self) -> String {
+        let len = (self.map.u32_at(OFF_NAME_LEN).load(Ordering::Relaxed) as usize).min(NAME_MAX);
+        let mut name = vec![0u8; len];
+        self.map.read_bytes(OFF_NAME, &mut name);
+        String::from_utf8_lossy(&name).into_owned()
+    }
+
+    /// The pid of the publishing process.
+    pub(crate) fn owner_pid(&self) -> u32 {
+        self.map.u32_at(OFF_PID).load(Ordering::Relaxed)
+    }
+
+    /// Entries written so far.
+    pub(crate) fn head(&self) -> u64 {
+        self.map.u64_at(OFF_HEAD).load(Ordering::SeqCst)
+    }
+
+    fn reader_slot(&self, i: usize) -> &AtomicU32 {
+        self.map.u32_at(OFF_READERS + 4 * i)
+    }
+
+    /// Whether any reader is attached.
+    pub(crate) fn has_readers(&self) -> bool {
+        (0..MAX_READERS).any(|i| self.reader_slot(i).load(Ordering::SeqCst) != 0)
+    }
+
+    /// Claims a reader slot for process `pid` sleeping on doorbell `bell`; the slot's index
+    /// is the reader's pin bit.
+    pub(crate) fn claim_reader(&self, pid: u32, bell: u64) -> Option<usize> {
+        let i = (0..MAX_READERS).find(|&i| {
+            self.reader_slot(i)
+                .compare_exchange(0, pid, Ordering::SeqCst, Ordering::SeqCst)
+                .is_ok()
+        })?;
+        self.map
+            .u64_at(OFF_BELLS + 8 * i)
+            .store(bell, Ordering::SeqCst);
+        Some(i)
+    }
+
+    /// Gives a reader slot back.
+    pub(crate) fn release_reader(&self, i: usize) {
+        self.set_waiting(i, false);
+        self.reader_slot(i).store(0, Ordering::SeqCst);
+    }
+
+    /// Marks reader `i` as about to sleep (or awake again). A reader sets this, then checks
+    /// the head once more before sleeping; the writer moves the head, then reads this: one of
+    /// the two always sees the other.
+    pub(crate) fn set_waiting(&self, i: usize, waiting: bool) {
+        self.map
+            .u32_at(OFF_WAITING + 4 * i)
+            .store(u32::from(waiting), Ordering::SeqCst);
+    }
+
+    fn is_waiting(&self, i: usize) -> bool {
+        self.map.u32_at(OFF_WAITING + 4 * i).load(Ordering::SeqCst) != 0
+    }
+
+    /// The readers whose process has died, freeing their slots.
+    pub(crate) fn reap_dead_readers(&self) -> u64 {
+        let mut dead = 0u64;
+        for i in 0..MAX_READERS {
+            let pid = self.reader_slot(i).load(Ordering::SeqCst);
+            if pid != 0 && !pid_alive(pid) {
+                dead |= 1 << i;
+            }
+        }
+        dead
+    }
+
+    fn slot_off(index: u64) -> usize {
+        RING_HEADER + (index % SLOTS) as usize * SLOT_BYTES
+    }
+
+    /// Writes entry number `index` (the ring's head; the publisher's lock ensures one writer)
+    /// with `inline` bytes in the slot, then wakes waiting readers.
+    pub(crate) fn write(&self, index: u64, header: &EntryHeader, inline: &[u8]) {
+        debug_assert!(inline.len() <= INLINE_MAX);
+        let off = Self::slot_off(index);
+        let word = self.map.u64_at(off);
+        word.store(0, Ordering::Relaxed);
+        fence(Ordering::Release);
+        self.map.write_bytes(off + 8, &header.encode());
+        self.map.write_bytes(off + SLOT_HEADER, inline);
+        word.store(index + 1, Ordering::Release);
+        self.map.u64_at(OFF_HEAD).store(index + 1, Ordering::SeqCst);
+        let Some(bell) = &self.bell else { return };
+        for i in 0..MAX_READERS {
+            if !self.is_waiting(i) {
+                continue;
+            }
+            let id = self.map.u64_at(OFF_BELLS + 8 * i).load(Ordering::SeqCst);
+            let Ok(addr) = doorbell(id) else { continue };
+            // A full socket buffer means the reader has wake-ups pending already; a refused
+            // one, that the reader is gone.
+            if let Err(e) = bell.send_to_addr(&[1], &addr) {
+                if e.kind() == std::io::ErrorKind::ConnectionRefused {
+                    self.set_waiting(i, false);
+                }
+            }
+        }
+    }
+
+    /// Reads entry `index`, which must be below [`head`](Self::head).
+    pub(crate) fn read(&self, index: u64) -> Read {
+        let head = self.head();
+        if head > index + SLOTS {
+            return Read::Lapped(head - SLOTS + 1);
+        }
+        let off = Self::slot_off(index);
+        let word = self.map.u64_at(off);
+        let lapped = || Read::Lapped(self.head().saturating_sub(SLOTS - 1).max(index + 1));
+        if word.load(Ordering::Acquire) != index + 1 {
+            return lapped();
+        }
+        let mut h = [0u8; SLOT_HEADER - 8];
+        self.map.read_bytes(off + 8, &mut h);
+        let header = EntryHeader::decode(&h);
+        let mut inline = Vec::new();
+        if header.body == Body::Inline {
+            inline = vec![0u8; header.len.min(INLINE_MAX)];
+            self.map.read_bytes(off + SLOT_HEADER, &mut inline);
+        }
+        fence(Ordering::Acquire);
+        if word.load(Ordering::Relaxed) != index + 1
+            || (header.len > INLINE_MAX && header.body == Body::Inline)
+        {
+            return lapped();
+        }
+        Read::Entry(header, inline)
+    }
+}
+
+/// The file name of pool `pool` of size class `class` of ring `ring`.
+pub(crate) fn pool_name(ring: &str, class: u8, pool: u8) -> String {
+    format!("{ring}-{class}-{pool}")
+}
+
+/// One pool file: [`CHUNKS_PER_POOL`] chunks of `1 << class` bytes.
+pub(crate) struct Pool {
+    map: Mapping,
+    class: u8,
+}
+
+impl Pool {
+    pub(crate) fn create(ring: &str, class: u8, pool: u8) -> Result<Pool> {
+        let map = Mapping::create(
+            &pool_name(ring, class, pool),
+            POOL_HEADER + (CHUNKS_PER_POOL << class),
+        )?;
+        Ok(Pool { map, class })
+    }
+
+    pub(crate) fn open(ring: &str, class: u8, pool: u8) -> Result<Pool> {
+        let map = Mapping::open(&pool_name(ring, class, pool))?;
+        if map.len < POOL_HEADER + (CHUNKS_PER_POOL << class) {
+            return Err(Error::Transport(format!(
+                "{} is shorter than its size class",
+                map.path.display()
+            )));
+        }
+        Ok(Pool { map, class })
+    }
+
+    /// log2 of the chunk size.
+    pub(crate) fn class(&self) -> u8 {
+        self.class
+    }
+
+    pub(crate) fn chunk_bytes(&self) -> usize {
+        1 << self.class
+    }
+
+    pub(crate) fn pins(&self, chunk: usize) -> &AtomicU64 {
+        self.map.u64_at(chunk * POOL_META)
+    }
+
+    pub(crate) fn gen(&self, chunk: usize) -> &AtomicU64 {
+        self.map.u64_at(chunk * POOL_META + 8)
+    }
+
+    /// Takes a chunk no reader holds, for the publisher to fill; returns its new generation.
+    pub(crate) fn take(&self, chunk: usize) -> Option<u64> {
+        self.pins(chunk)
+            .compare_exchange(0, WRITER, Ordering::SeqCst, Ordering::SeqCst)
+            .ok()?;
+        Some(self.gen(chunk).fetch_add(1, Ordering::SeqCst) + 1)
+    }
+
+    /// Lets readers pin a chunk the publisher has filled.
+    pub(crate) fn hand_over(&self, chunk: usize) {
+        self.pins(chunk).fetch_and(!WRITER, Ordering::SeqCst);
+    }
+
+    /// A reader's pin on `chunk` at generation `gen` with its bit `bit`: false (and no pin)
+    /// when the publisher has taken the chunk back since.
+    pub(crate) fn pin(&self, chunk: usize, gen: u64, bit: usize) -> bool {
+        let mask = 1u64 << bit;
+        let before = self.pins(chunk).fetch_or(mask, Ordering::SeqCst);
+        if before & WRITER != 0 || self.gen(chunk).load(Ordering::SeqCst) != gen {
+            if before & mask == 0 {
+                self.pins(chunk).fetch_and(!mask, Ordering::SeqCst);
+            }
+            return false;
+        }
+        true
+    }
+
+    pub(crate) fn unpin(&self, chunk: usize, bit: usize) {
+        self.pins(chunk).fetch_and(!(1u64 << bit), Ordering::SeqCst);
+    }
+
+    /// Clears the pins of readers that died holding them.
+    pub(crate) fn clear_bits(&self, dead: u64) {
+        for chunk in 0..CHUNKS_PER_POOL {
+            self.pins(chunk).fetch_and(!dead, Ordering::SeqCst);
+        }
+    }
+
+    fn chunk_off(&self, chunk: usize) -> usize {
+        POOL_HEADER + (chunk << self.class)
+    }
+
+    /// # Safety
+    /// The caller holds the chunk (writer bit or a checked pin) while the slice lives.
+    pub(crate) unsafe fn chunk(&self, chunk: usize, len: usize) -> &[u8] {
+        self.map
+            .slice(self.chunk_off(chunk), len.min(self.chunk_bytes()))
+    }
+
+    /// # Safety
+    /// The caller holds the writer bit of the chunk while the slice lives.
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn chunk_mut(&self, chunk: usize, len: usize) -> &mut [u8] {
+        self.map
+            .slice_mut(self.chunk_off(chunk), len.min(self.chunk_bytes()))
+    }
+}
+
+/// The size class (log2 of the chunk size) for `len` bytes: at least 64 KiB.
+pub(crate) fn class_for(len: usize) -> u8 {
+    len.max(64 * 1024).next_power_of_two().trailing_zeros() as u8
+}
+
+/// Removes the ring and pool files of processes that no longer exist (a node killed by a
+/// signal cannot remove its own). Returns how many were removed.
+pub(crate) fn remove_orphans() -> usize {
+    let Ok(dir) = std::fs::read_dir(shm_dir()) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for entry in dir.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(pid) = owner_pid(name) else { continue };
+        if !pid_alive(pid) && std::fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// File names are `mecha10-<pid>-<bus>-<n>[-<class>-<pool>]`.
+pub(crate) fn owner_pid(name: &str) -> Option<u32> {
+    name.strip_prefix("mecha10-")?
+        .split('-')
+        .next()?
+        .parse()
+        .ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unique(tag: &str) -> String {
+        use std::sync::atomic::AtomicUsize;
+        static N: AtomicUsize = AtomicUsize::new(0);
+        format!(
+            "mecha10-{}-t{tag}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        )
+    }
+
+    fn entry(seq: u64, len: usize) -> EntryHeader {
+        EntryHeader {
+            seq,
+            timestamp_ns: 7,
+            encoding: 2,
+            len,
+            body: Body::Inline,
+        }
+    }
+
+    #[test]
+    fn entries_written_are_read_back_in_order() {
+        let name = unique("order");
+        let w = Ring::create(&name, 42, "speaker").unwrap();
+        let r = Ring::open(&name).unwrap();
+        assert_eq!((r.origin(), r.publisher().as_str()), (42, "speaker"));
+        for i in 0..10u64 {
+            let body = i.to_le_bytes();
+            w.write(i, &entry(i, 8), &body);
+        }
+        assert_eq!(r.head(), 10);
+        for i in 0..10u64 {
+            match r.read(i) {
+                Read::Entry(h, bytes) => {
+                    assert_eq!(h.seq, i);
+                    assert_eq!(bytes, i.to_le_bytes());
+                }
+                Read::Lapped(_) => panic!("lapped at {i}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_lapped_reader_is_told_where_to_resume() {
+        let name = unique("lap");
+        let w = Ring::create(&name, 1, "p").unwrap();
+        for i in 0..SLOTS * 2 + 5 {
+            w.write(i, &entry(i, 1), &[1]);
+        }
+        match w.read(3) {
+            Read::Lapped(resume) => {
+                assert_eq!(resume, SLOTS * 2 + 5 - SLOTS + 1);
+                assert!(matches!(w.read(resume), Read::Entry(h, _) if h.seq == resume));
+            }
+            Read::Entry(..) => panic!("entry 3 was overwritten long ago"),
+        }
+    }
+
+    #[test]
+    fn chunk_headers_round_trip() {
+        let h = EntryHeader {
+            seq: 9,
+            timestamp_ns: 10,
+            encoding: 1,
+            len: 5_000_000,
+            body: Body::Chunk {
+                class: 23,
+                pool: 1,
+                chunk: 3,
+                gen: 77,
+            },
+        };
+        assert_eq!(EntryHeader::decode(&h.encode()), h);
+    }
+
+    #[test]
+    fn a_pinned_chunk_is_not_taken_and_a_retaken_chunk_cannot_be_pinned() {
+        let ring = unique("pool");
+        let pool = Pool::create(&ring, class_for(1), 0).unwrap();
+        let reader = Pool::open(&ring, class_for(1), 0).unwrap();
+        let gen = pool.take(0).unwrap();
+        // Being filled: a reader cannot pin it.
+        assert!(!reader.pin(0, gen, 0));
+        pool.hand_over(0);
+        assert!(reader.pin(0, gen, 0));
+        assert!(pool.take(0).is_none(), "pinned chunks are not reused");
+        reader.unpin(0, 0);
+        let newer = pool.take(0).unwrap();
+        pool.hand_over(0);
+        assert!(!reader.pin(0, gen, 1), "an old entry's generation is stale");
+        assert!(reader.pin(0, newer, 1));
+        pool.clear_bits(1 << 1);
+        assert!(pool.take(0).is_some());
+    }
+
+    #[test]
+    fn the_writer_rings_only_waiting_readers() {
+        let name = unique("bell");
+        let w = Ring::create(&name, 1, "p").unwrap();
+        let r = Ring::open(&name).unwrap();
+        let bell = 0x5eed_0000_0000_0000 | u64::from(std::process::id());
+        let slot = r.claim_reader(std::process::id(), bell).unwrap();
+        let sock = std::os::unix::net::UnixDatagram::bind_addr(&doorbell(bell).unwrap()).unwrap();
+        sock.set_nonblocking(true).unwrap();
+        let mut buf = [0u8; 8];
+        w.write(0, &entry(0, 1), &[5]);
+        assert!(sock.recv(&mut buf).is_err(), "an awake reader is not rung");
+        r.set_waiting(slot, true);
+        w.write(1, &entry(1, 1), &[6]);
+        assert_eq!(sock.recv(&mut buf).unwrap(), 1);
+        r.release_reader(slot);
+        assert!(!r.has_readers());
+    }
+
+    #[test]
+    fn files_are_removed_with_their_owner_and_orphans_of_dead_processes_too() {
+        let name = unique("gone");
+        let ring = Ring::create(&name, 1, "p").unwrap();
+        assert!(shm_dir().join(&name).exists());
+        drop(ring);
+        assert!(!shm_dir().join(&name).exists());
+        // A pid far above any pid_max stands for a dead process.
+        let orphan = shm_dir().join("mecha10-2147483000-1-1");
+        std::fs::write(&orphan, b"x").unwrap();
+        assert_eq!(owner_pid("mecha10-2147483000-1-1"), Some(2147483000));
+        remove_orphans();
+        assert!(!orphan.exists());
+        assert_eq!(owner_pid("other-file"), None);
+    }
+}
