@@ -62,6 +62,10 @@ pub fn run() -> Result<Value> {
         "same_thread": same_thread.block_on(in_process_latency())?,
         "cross_thread": rt.block_on(in_process_latency())?,
     });
+    let wake_floor = json!({
+        "blocking_thread": wake_floor(WakeReceiver::Thread)?,
+        "tokio_task_2_workers": wake_floor(WakeReceiver::Tokio)?,
+    });
     let p50 = |t: &str, s: usize| {
         latency[t][size_name(s)]["p50_us"]
             .as_f64()
@@ -81,7 +85,61 @@ pub fn run() -> Result<Value> {
         "in_process_8B": in_process,
         "in_process_method": "publish on an in-process bus to a subscriber task waiting in recv(); same_thread: a current-thread runtime (the receiver runs when the publisher yields), cross_thread: a 2-worker runtime (the receiver is woken on the other worker)",
         "ratios": ratios,
+        "wake_floor_8B": wake_floor,
+        "wake_floor_method": "one datagram over a Unix socket from a thread to a receiver that sleeps until it arrives, every 1 ms; the receiver is a plain thread blocked in recv, or a task on a 2-worker tokio runtime (as a node process runs) awaiting it: the least a wake-up across threads costs on this machine",
     }))
+}
+
+#[derive(Clone, Copy)]
+enum WakeReceiver {
+    Thread,
+    Tokio,
+}
+
+/// One-way wake-up latency across threads through a Unix datagram socket: the floor under
+/// any transport that wakes a sleeping subscriber.
+fn wake_floor(receiver: WakeReceiver) -> Result<Value> {
+    use std::os::unix::net::UnixDatagram;
+    const SAMPLES: usize = 1000;
+    let (tx, rx) = UnixDatagram::pair()?;
+    let sender = std::thread::spawn(move || -> Result<()> {
+        std::thread::sleep(Duration::from_millis(100));
+        for _ in 0..SAMPLES + 20 {
+            tx.send(&wall_clock_ns().to_le_bytes())?;
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        Ok(())
+    });
+    let mut samples = Vec::with_capacity(SAMPLES + 20);
+    let mut buf = [0u8; 8];
+    match receiver {
+        WakeReceiver::Thread => {
+            while samples.len() < SAMPLES + 20 {
+                rx.recv(&mut buf)?;
+                samples.push(wall_clock_ns().saturating_sub(u64::from_le_bytes(buf)));
+            }
+        }
+        WakeReceiver::Tokio => {
+            let rt = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(2)
+                .enable_all()
+                .build()?;
+            samples = rt.block_on(async move {
+                rx.set_nonblocking(true)?;
+                let rx = tokio::net::UnixDatagram::from_std(rx)?;
+                let mut samples = Vec::with_capacity(SAMPLES + 20);
+                while samples.len() < SAMPLES + 20 {
+                    rx.recv(&mut buf).await?;
+                    samples.push(wall_clock_ns().saturating_sub(u64::from_le_bytes(buf)));
+                }
+                Ok::<_, anyhow::Error>(samples)
+            })?;
+        }
+    }
+    sender
+        .join()
+        .map_err(|_| anyhow::anyhow!("sender panicked"))??;
+    Ok(summarize(samples.split_off(20)))
 }
 
 fn size_name(size: usize) -> String {
