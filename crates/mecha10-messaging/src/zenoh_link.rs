@@ -243,13 +243,14 @@ impl ZenohLink {
                 match Envelope::decode_header(topic, &header, payload) {
                     Ok((envelope, wire)) => {
                         #[cfg(target_os = "linux")]
-                        if wire.flags & Wire::NOT_IN_RING == 0
-                            && ring_reader
-                                .as_ref()
-                                .is_some_and(|r| r.reads_origin(wire.origin))
-                        {
-                            // Already delivered from the publisher's ring.
-                            return;
+                        if let Some(reader) = &ring_reader {
+                            if wire.flags & Wire::NOT_IN_RING == 0 && wire.origin != 0 {
+                                if reader.reads_origin(wire.origin) {
+                                    // Delivered from the publisher's ring.
+                                    return;
+                                }
+                                reader.note_zenoh_copy(wire.origin, envelope.seq);
+                            }
                         }
                         let _ = wire;
                         queue.push(envelope);

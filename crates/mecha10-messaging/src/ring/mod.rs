@@ -462,10 +462,15 @@ pub(crate) struct RingReader {
     bell_id: u64,
     attachments: Mutex<HashMap<String, Attached>>,
     origins: RwLock<HashSet<u64>>,
+    /// The newest `seq` delivered through zenoh from each publisher whose ring was not read
+    /// yet: when the ring is attached, its entries up to there are duplicates.
+    zenoh_seen: Mutex<HashMap<u64, u64>>,
 }
 
 struct Attached {
     ring: Arc<Ring>,
+    /// Entries up to this `seq` already came through zenoh.
+    delivered_up_to: Option<u64>,
     claim: Arc<ReaderClaim>,
     next: u64,
     topic: TopicPath,
@@ -503,6 +508,7 @@ impl RingReader {
                 bell_id,
                 attachments: Mutex::new(HashMap::new()),
                 origins: RwLock::new(HashSet::new()),
+                zenoh_seen: Mutex::new(HashMap::new()),
             }),
             Err(e) => {
                 tracing::warn!(%pattern, "no shared-memory doorbell, receiving through zenoh: {e}");
@@ -515,6 +521,14 @@ impl RingReader {
     /// are then duplicates).
     pub(crate) fn reads_origin(&self, origin: u64) -> bool {
         self.origins.read().contains(&origin)
+    }
+
+    /// Notes that a message of `origin` that also went into its ring was delivered through
+    /// zenoh, before this subscription read that ring.
+    pub(crate) fn note_zenoh_copy(&self, origin: u64, seq: u64) {
+        let mut seen = self.zenoh_seen.lock();
+        let newest = seen.entry(origin).or_insert(seq);
+        *newest = (*newest).max(seq);
     }
 
     fn attach(&self, file: &str, topic: &TopicPath) {
@@ -542,10 +556,12 @@ impl RingReader {
             pinned: AtomicUsize::new(0),
         });
         self.origins.write().insert(ring.origin());
+        let delivered_up_to = self.zenoh_seen.lock().remove(&ring.origin());
         attachments.insert(
             file.to_string(),
             Attached {
                 next: ring.head(),
+                delivered_up_to,
                 publisher: Arc::from(ring.publisher()),
                 ring,
                 claim,
@@ -647,6 +663,12 @@ impl Attached {
                 }
                 Read::Entry(header, inline) => {
                     self.next += 1;
+                    if self
+                        .delivered_up_to
+                        .is_some_and(|up_to| header.seq <= up_to)
+                    {
+                        continue;
+                    }
                     let payload = self.payload(&header, inline);
                     match (payload, Encoding::from_code(header.encoding)) {
                         (Some(payload), Ok(encoding)) => {
