@@ -772,6 +772,31 @@ mod tests {
     }
 
     #[test]
+    fn readers_of_dead_processes_are_found_and_their_pins_cleared() {
+        let name = unique("reap");
+        let ring = Ring::create(&name, 1, "p").unwrap();
+        let pool = Pool::create(&name, class_for(1), 0).unwrap();
+        let alive = ring.claim_reader(std::process::id(), 1).unwrap();
+        // A pid far above any pid_max stands for a reader that was killed.
+        let dead = ring.claim_reader(2_147_483_000, 2).unwrap();
+        let gen = pool.take(0).unwrap();
+        pool.hand_over(0);
+        assert!(pool.pin(0, gen, alive));
+        assert!(pool.pin(0, gen, dead));
+        let reaped = ring.reap_dead_readers();
+        assert_eq!(reaped, 1 << dead);
+        pool.clear_bits(reaped);
+        ring.release_reader(dead);
+        assert!(
+            pool.take(0).is_none(),
+            "the live reader still holds the chunk"
+        );
+        pool.unpin(0, alive);
+        assert!(pool.take(0).is_some());
+        assert_eq!(ring.reap_dead_readers(), 0);
+    }
+
+    #[test]
     fn files_are_removed_with_their_owner_and_orphans_of_dead_processes_too() {
         let name = unique("gone");
         let ring = Ring::create(&name, 1, "p").unwrap();
