@@ -237,16 +237,25 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
                 .publisher(&TopicPath::new("/bench/latency")?, "bench")
                 .await?;
             tokio::time::sleep(Duration::from_millis(500)).await;
+            // The publisher's two steps of every measured message, timed apart.
+            let (mut fills, mut publishes) = (Vec::new(), Vec::new());
             for i in 0..WARMUP + count {
                 let t0 = if i < WARMUP { 0 } else { wall_clock_ns() };
+                let started = Instant::now();
                 let mut buf = publisher.buffer(size);
                 stamp(&mut buf, t0, i as u8);
+                let filled = Instant::now();
                 publisher.publish_buffer(buf).await?;
+                if i >= WARMUP {
+                    fills.push((filled - started).as_nanos() as u64);
+                    publishes.push(filled.elapsed().as_nanos() as u64);
+                }
                 tokio::time::sleep(interval).await;
             }
             let mut result = tokio::task::spawn_blocking(move || read_result(child, out)).await??;
-            // What part of the latency is the producer's own work: taking a fresh buffer and
-            // filling it, with no publishing.
+            result["producer_alloc_and_fill_in_run"] = summarize(fills);
+            result["publish_buffer_call"] = summarize(publishes);
+            // The same work back to back, with warm caches, and no publishing.
             let mut fill = Vec::with_capacity(50);
             for i in 0..50u8 {
                 let t0 = std::time::Instant::now();
