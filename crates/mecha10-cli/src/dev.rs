@@ -121,11 +121,22 @@ fn print_plan(project: &Project, plan: &RunPlan, flavor: Flavor) {
         project.logs_dir().display()
     );
     for node in &plan.nodes {
-        let config = node
+        let mut config = node
             .config
             .as_ref()
             .map(|c| format!("{} ({})", c.file.display(), c.section))
             .unwrap_or_else(|| "defaults".to_string());
+        // The bridge's world comes from the project's simulation file, not a node config.
+        let simulation = project
+            .root
+            .join(mecha10_nodes::simulation_bridge::SIMULATION_CONFIG);
+        if node.node.to_string() == "@mecha10/simulation-bridge" && simulation.is_file() {
+            config = format!(
+                "{config}; simulation: {} ({})",
+                mecha10_nodes::simulation_bridge::SIMULATION_CONFIG,
+                plan.environment
+            );
+        }
         eprintln!("  {:<24} config: {config}", node.node.to_string());
     }
 }

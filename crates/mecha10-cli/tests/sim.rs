@@ -368,6 +368,11 @@ fn simulation_mode_moves_the_rover_across_processes() {
     let project = TestProject::init("robot");
     let out = project.run(&["dev", "--mode", "simulation", "--for", "10"]);
     assert_success(&out, "mecha10 dev --mode simulation");
+    assert!(
+        text(&out).contains("simulation: configs/simulation/config.json (dev)"),
+        "the plan names the simulation file the bridge reads:\n{}",
+        text(&out)
+    );
     let log = project.log("simulation-bridge");
     let poses = logged_poses(&log);
     eprintln!("bridge poses: {poses:?}");
