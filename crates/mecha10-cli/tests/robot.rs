@@ -117,6 +117,11 @@ fn standalone_robot_binary_lists_informs_and_runs() {
         logs.contains("heard: Hello from speaker #"),
         "one process, one bus: the listener hears the speaker\n{logs}"
     );
+    assert!(
+        logs.lines()
+            .any(|l| l.contains("node{name=listener}") && l.contains("heard: Hello")),
+        "each line names its node\n{logs}"
+    );
     let usage = run(&["frobnicate"]);
     assert_eq!(usage.status.code(), Some(2));
 }

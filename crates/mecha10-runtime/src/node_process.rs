@@ -43,7 +43,9 @@ pub fn init_logging() {
     let result = if supervised {
         builder.with_ansi(false).without_time().try_init()
     } else {
-        builder.try_init()
+        // Colours on a terminal only: not in a pipe, a file or journald.
+        let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+        builder.with_ansi(terminal).try_init()
     };
     // Already initialised (a test harness, an embedding program): keep theirs.
     let _ = result;

@@ -246,7 +246,10 @@ async fn keep_in_process(
             clock: Clock::wall(),
             shutdown: stop.clone(),
         };
-        let outcome = tokio::spawn((entry.run)(launch)).await;
+        // Every node shares this process's log: its lines carry the node's name.
+        let span = tracing::info_span!("node", name = %plan.name());
+        let outcome =
+            tokio::spawn(tracing::Instrument::instrument((entry.run)(launch), span)).await;
         if *stop.borrow() {
             return;
         }
