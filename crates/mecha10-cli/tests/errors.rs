@@ -166,6 +166,23 @@ fn unknown_field_in_mecha10_json_gets_a_did_you_mean() {
 }
 
 #[test]
+fn a_malformed_network_endpoint_is_named_in_mecha10_json() {
+    let p = TestProject::init("robot");
+    p.edit_project(|v| {
+        v["network"] = serde_json::json!({"connect": ["tcp/192.168.1.20:7447", "192.168.1.20"]});
+    });
+    assert_fails_with(
+        &dev(&p),
+        1,
+        &[
+            "mecha10.json:",
+            "network.connect[1]: `192.168.1.20` names no transport",
+            "tcp/192.168.1.20:7447",
+        ],
+    );
+}
+
+#[test]
 fn unknown_environment_is_an_error() {
     let p = TestProject::init("robot");
     let out = p.run_env(&["dev", "--for", "1"], &[("MECHA10_ENVIRONMENT", "prod")]);

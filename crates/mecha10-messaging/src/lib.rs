@@ -41,7 +41,7 @@ mod zenoh_link;
 pub use bus::{Bus, Publisher, PublisherStats, Subscription};
 pub use envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
 pub use error::{Error, Result};
-pub use network::{env, NetworkConfig, NetworkMode};
+pub use network::{check_endpoint, env, NetworkConfig, NetworkMode};
 pub use queue::QueueOptions;
 pub use topic::{TopicPath, TopicPattern};
 

@@ -39,6 +39,49 @@ impl Default for NetworkConfig {
     }
 }
 
+/// Checks one endpoint of `connect` or `listen`: `tcp/<host>:<port>`, the only transport this
+/// build carries, with zenoh's optional `?metadata` or `#config` after it. Says what is wrong.
+///
+/// ```
+/// use mecha10_messaging::check_endpoint;
+///
+/// assert!(check_endpoint("tcp/192.168.1.20:7447").is_ok());
+/// assert!(check_endpoint("tcp/[::1]:7447").is_ok());
+/// assert!(check_endpoint("192.168.1.20:7447").unwrap_err().contains("tcp/"));
+/// assert!(check_endpoint("tcp/robot.local").unwrap_err().contains("port"));
+/// ```
+pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
+    let Some((protocol, rest)) = endpoint.split_once('/') else {
+        return Err(format!(
+            "`{endpoint}` names no transport: endpoints look like `tcp/<host>:<port>`"
+        ));
+    };
+    if protocol != "tcp" {
+        return Err(format!(
+            "transport `{protocol}` is not built in; this build speaks `tcp` only"
+        ));
+    }
+    let address = rest.split(['?', '#']).next().unwrap_or_default();
+    let Some((host, port)) = address.rsplit_once(':') else {
+        return Err(format!(
+            "`{endpoint}` has no port: write `tcp/{address}:7447`"
+        ));
+    };
+    let host_ok = match host.strip_prefix('[') {
+        Some(v6) => v6.strip_suffix(']').is_some_and(|h| !h.is_empty()),
+        None => !host.is_empty() && !host.contains(['[', ']', '/', ' ']),
+    };
+    if !host_ok {
+        return Err(format!("`{endpoint}` has no valid host before `:{port}`"));
+    }
+    if port.parse::<u16>().is_err() {
+        return Err(format!(
+            "`{port}` is not a port (0 to 65535) in `{endpoint}`"
+        ));
+    }
+    Ok(())
+}
+
 /// The role of a process in the zenoh network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]

@@ -171,6 +171,18 @@ impl Project {
                 .into());
             }
         }
+        let network = &self.config.network;
+        for (field, list) in [("connect", &network.connect), ("listen", &network.listen)] {
+            for (i, endpoint) in list.iter().enumerate() {
+                if let Err(why) = mecha10_messaging::check_endpoint(endpoint) {
+                    let path = JsonPath::root().key("network").key(field).index(i);
+                    let hint = "endpoints look like `tcp/192.168.1.20:7447`".to_string();
+                    return Err(
+                        mecha10_jsonc::Error::at(&self.document, &path, why, Some(hint)).into(),
+                    );
+                }
+            }
+        }
         for (i, custom) in self.config.nodes.custom.iter().enumerate() {
             let path = JsonPath::root()
                 .key("nodes")
