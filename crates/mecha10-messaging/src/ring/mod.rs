@@ -38,16 +38,20 @@ const LOCAL_BIT: usize = 62;
 /// so that a subscriber that sits on its queue cannot starve the publisher's pool.
 const MAX_PINS_PER_READER: usize = 4;
 
-/// What "the same machine" means for shared memory: the same kernel (boot id) and the same
-/// `/dev/shm` (containers with their own have a different device or inode).
+/// What "the same machine" means for shared memory: the same kernel (boot id), the same
+/// `/dev/shm` (containers with their own have a different device or inode), and the same
+/// network namespace, which scopes the abstract sockets readers sleep on.
 pub(crate) fn host_id() -> Option<String> {
     use std::os::unix::fs::MetadataExt;
     let boot = std::fs::read_to_string("/proc/sys/kernel/random/boot_id").ok()?;
     let shm = std::fs::metadata(segment::shm_dir()).ok()?;
+    let net = std::fs::metadata("/proc/self/ns/net").ok()?;
     let mut h = std::collections::hash_map::DefaultHasher::new();
     h.write(boot.trim().as_bytes());
     h.write_u64(shm.dev());
     h.write_u64(shm.ino());
+    h.write_u64(net.dev());
+    h.write_u64(net.ino());
     Some(format!("{:016x}", h.finish()))
 }
 
