@@ -183,6 +183,23 @@ fn a_malformed_network_endpoint_is_named_in_mecha10_json() {
 }
 
 #[test]
+fn a_malformed_endpoint_in_the_environment_stops_a_node_with_a_config_error() {
+    let p = TestProject::init("robot");
+    let out = p.run_env(
+        &["node", "run", "@mecha10/speaker"],
+        &[("MECHA10_ZENOH_CONNECT", "127.0.0.1:7447")],
+    );
+    assert_fails_with(
+        &out,
+        78,
+        &[
+            "node speaker: network connect: `127.0.0.1:7447` names no transport",
+            "MECHA10_ZENOH_CONNECT",
+        ],
+    );
+}
+
+#[test]
 fn unknown_environment_is_an_error() {
     let p = TestProject::init("robot");
     let out = p.run_env(&["dev", "--for", "1"], &[("MECHA10_ENVIRONMENT", "prod")]);

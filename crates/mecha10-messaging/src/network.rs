@@ -117,6 +117,17 @@ pub mod env {
 }
 
 impl NetworkConfig {
+    /// Checks every endpoint of `connect` and `listen` ([`check_endpoint`]); the error names
+    /// the list and the endpoint.
+    pub fn check(&self) -> Result<(), String> {
+        for (field, list) in [("connect", &self.connect), ("listen", &self.listen)] {
+            for endpoint in list {
+                check_endpoint(endpoint).map_err(|why| format!("network {field}: {why}"))?;
+            }
+        }
+        Ok(())
+    }
+
     /// A node process's configuration: defaults, with what a supervisor set in the
     /// environment on top.
     pub fn from_env() -> Self {
@@ -152,5 +163,34 @@ impl NetworkConfig {
             }
         }
         self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn endpoints_are_checked_with_the_list_they_are_in() {
+        let mut network = NetworkConfig {
+            connect: vec![
+                "tcp/127.0.0.1:7447".into(),
+                "tcp/[::1]:7447?iface=lo".into(),
+            ],
+            listen: vec!["tcp/0.0.0.0:0".into()],
+            ..Default::default()
+        };
+        assert_eq!(network.check(), Ok(()));
+        network.listen.push("udp/0.0.0.0:7447".into());
+        let why = network.check().unwrap_err();
+        assert!(why.starts_with("network listen: transport `udp`"), "{why}");
+        network.listen.clear();
+        network.connect.push("tcp/host:port".into());
+        assert!(network
+            .check()
+            .unwrap_err()
+            .contains("`port` is not a port"));
+        network.connect = vec!["tcp/:7447".into()];
+        assert!(network.check().unwrap_err().contains("no valid host"));
     }
 }

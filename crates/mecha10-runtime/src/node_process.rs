@@ -104,6 +104,15 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
         .map(|p| p.config.network.clone())
         .unwrap_or_default()
         .with_env_overrides();
+    if let Err(why) = network.check() {
+        eprintln!(
+            "mecha10: node {}: {why} (from {} / {} or mecha10.json)",
+            node.name,
+            mecha10_messaging::env::CONNECT,
+            mecha10_messaging::env::LISTEN
+        );
+        return ExitCode::from(EXIT_CONFIG);
+    }
     let bus = match Bus::connect(&network).await {
         Ok(bus) => bus,
         Err(e) => {
