@@ -4,42 +4,10 @@
 
 use std::time::Duration;
 
-use mecha10_messaging::{
-    Bus, NetworkConfig, NetworkMode, Publisher, QueueOptions, Subscription, TopicPath,
-};
+mod common;
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("free port")
-}
-
-/// A router bus and `peers` more buses connected to it, the last `without_shm` of them with
-/// shared memory off (as a process on another machine would be).
-async fn network(peers: usize, without_shm: usize) -> Vec<Bus> {
-    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let mut buses = vec![Bus::connect(&NetworkConfig {
-        mode: NetworkMode::Router,
-        listen: vec![endpoint.clone()],
-        ..Default::default()
-    })
-    .await
-    .expect("router")];
-    for i in 0..peers {
-        buses.push(
-            Bus::connect(&NetworkConfig {
-                mode: NetworkMode::Peer,
-                connect: vec![endpoint.clone()],
-                shared_memory: i + without_shm < peers,
-                ..Default::default()
-            })
-            .await
-            .expect("peer"),
-        );
-    }
-    buses
-}
+use common::network;
+use mecha10_messaging::{Publisher, QueueOptions, Subscription, TopicPath};
 
 /// Publishes pings until every subscriber has seen one, then empties their queues.
 async fn wait_for_routes(publisher: &Publisher, subs: &[&Subscription]) {

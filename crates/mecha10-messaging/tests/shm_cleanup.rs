@@ -5,14 +5,10 @@
 
 use std::time::Duration;
 
-use mecha10_messaging::{Bus, NetworkConfig, NetworkMode, TopicPath};
+mod common;
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("free port")
-}
+use common::free_port;
+use mecha10_messaging::{Bus, NetworkConfig, NetworkMode, TopicPath};
 
 fn shm_segments() -> usize {
     std::fs::read_dir("/dev/shm")

@@ -2,32 +2,14 @@
 
 use std::time::Duration;
 
-use mecha10_messaging::{Bus, Encoding, NetworkConfig, NetworkMode, QueueOptions, TopicPath};
+mod common;
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("free port")
-}
+use mecha10_messaging::{Bus, Encoding, QueueOptions, TopicPath};
 
 async fn joined_pair() -> (Bus, Bus) {
-    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let router = Bus::connect(&NetworkConfig {
-        mode: NetworkMode::Router,
-        listen: vec![endpoint.clone()],
-        ..Default::default()
-    })
-    .await
-    .expect("router");
-    let peer = Bus::connect(&NetworkConfig {
-        mode: NetworkMode::Peer,
-        connect: vec![endpoint],
-        ..Default::default()
-    })
-    .await
-    .expect("peer");
-    (router, peer)
+    let mut buses = common::network(1, 0).await;
+    let peer = buses.pop().expect("peer");
+    (buses.pop().expect("router"), peer)
 }
 
 /// Declarations travel asynchronously; publish until the subscriber sees the first message.
