@@ -418,10 +418,10 @@ impl RemotePublisher {
         let (in_ring, origin) = match &self.ring {
             Some(ring) => {
                 let carried = ring.send(e);
-                if carried && ring.has_readers() {
+                if carried == crate::ring::Carried::ToReaders {
                     self.via_ring.fetch_add(1, Ordering::Relaxed);
                 }
-                (carried, ring.origin())
+                (carried != crate::ring::Carried::No, ring.origin())
             }
             None => (false, 0),
         };

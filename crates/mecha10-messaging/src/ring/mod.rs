@@ -218,6 +218,18 @@ impl Shared {
     }
 }
 
+/// What [`RingPublisher::send`] did with a message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Carried {
+    /// Written to the ring, which readers of this machine read.
+    ToReaders,
+    /// Nobody on this machine reads the ring, so there was nothing to write.
+    NoReaders,
+    /// Not carried (a large payload and a full pool): the caller sends it through zenoh for
+    /// everyone, ring readers included.
+    No,
+}
+
 /// A publisher's ring and chunk pools.
 pub(crate) struct RingPublisher {
     ring: Ring,
@@ -398,11 +410,10 @@ impl RingPublisher {
         None
     }
 
-    /// Writes `envelope` into the ring. Returns false when it could not be carried (a large
-    /// payload and a full pool): the caller then sends it through zenoh for everyone.
-    pub(crate) fn send(&self, envelope: &Envelope) -> bool {
+    /// Writes `envelope` into the ring for its readers, if it has any.
+    pub(crate) fn send(&self, envelope: &Envelope) -> Carried {
         if !self.ring.has_readers() {
-            return true;
+            return Carried::NoReaders;
         }
         let len = envelope.payload.len();
         let mut header = EntryHeader {
@@ -426,7 +437,7 @@ impl RingPublisher {
             };
         } else if len > INLINE_MAX {
             let Some(mut buf) = self.buffer(len) else {
-                return false;
+                return Carried::No;
             };
             buf.bytes_mut().copy_from_slice(&envelope.payload.bytes());
             header.body = Body::Chunk {
@@ -449,7 +460,7 @@ impl RingPublisher {
         }
         drop(state);
         drop(copied);
-        true
+        Carried::ToReaders
     }
 }
 
