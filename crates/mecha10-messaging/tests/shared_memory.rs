@@ -6,31 +6,8 @@ use std::time::Duration;
 
 mod common;
 
-use common::network;
+use common::{network, wait_for_routes};
 use mecha10_messaging::{Publisher, QueueOptions, Subscription, TopicPath};
-
-/// Publishes pings until every subscriber has seen one, then empties their queues.
-async fn wait_for_routes(publisher: &Publisher, subs: &[&Subscription]) {
-    let mut seen = vec![false; subs.len()];
-    for _ in 0..200 {
-        publisher.publish_json(&"ping").await.expect("ping");
-        tokio::time::sleep(Duration::from_millis(25)).await;
-        for (s, sub) in subs.iter().enumerate() {
-            if sub.try_recv().is_some() {
-                seen[s] = true;
-            }
-        }
-        if seen.iter().all(|s| *s) {
-            // Announcements settle a little after the first message gets through.
-            tokio::time::sleep(Duration::from_millis(200)).await;
-            for sub in subs {
-                while sub.try_recv().is_some() {}
-            }
-            return;
-        }
-    }
-    panic!("subscribers reached: {seen:?}");
-}
 
 async fn next(sub: &Subscription) -> mecha10_messaging::Envelope {
     tokio::time::timeout(Duration::from_secs(5), sub.recv())

@@ -12,24 +12,6 @@ async fn joined_pair() -> (Bus, Bus) {
     (buses.pop().expect("router"), peer)
 }
 
-/// Declarations travel asynchronously; publish until the subscriber sees the first message.
-async fn wait_for_route(
-    publisher: &mecha10_messaging::Publisher,
-    sub: &mecha10_messaging::Subscription,
-) {
-    for _ in 0..100 {
-        publisher.publish_json(&"ping").await.expect("ping");
-        if tokio::time::timeout(Duration::from_millis(50), sub.recv())
-            .await
-            .is_ok()
-        {
-            while sub.try_recv().is_some() {}
-            return;
-        }
-    }
-    panic!("no route between the two buses after 5 s");
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn messages_cross_zenoh_in_order_without_local_duplicates() {
     let (a, b) = joined_pair().await;
@@ -43,7 +25,7 @@ async fn messages_cross_zenoh_in_order_without_local_duplicates() {
         .await
         .expect("local sub");
     let publisher = a.publisher(&topic, "tester").await.expect("pub");
-    wait_for_route(&publisher, &sub).await;
+    common::wait_for_routes(&publisher, &[&sub]).await;
     while local.try_recv().is_some() {}
     let first_seq = publisher.sent();
     for i in 0..200u32 {
@@ -76,7 +58,7 @@ async fn large_raw_buffer_arrives_intact() {
         .await
         .expect("sub");
     let publisher = a.publisher(&topic, "camera").await.expect("pub");
-    wait_for_route(&publisher, &sub).await;
+    common::wait_for_routes(&publisher, &[&sub]).await;
     let mut buf = publisher.buffer(4 * 1024 * 1024);
     for (i, byte) in buf.iter_mut().enumerate() {
         *byte = (i % 251) as u8;

@@ -2,7 +2,9 @@
 //! as node processes are.
 #![allow(dead_code)]
 
-use mecha10_messaging::{Bus, NetworkConfig, NetworkMode};
+use std::time::Duration;
+
+use mecha10_messaging::{Bus, NetworkConfig, NetworkMode, Publisher, Subscription};
 
 /// A loopback TCP port nobody listens on.
 pub fn free_port() -> u16 {
@@ -36,4 +38,27 @@ pub async fn network(peers: usize, without_shm: usize) -> Vec<Bus> {
         );
     }
     buses
+}
+
+/// Publishes pings until every subscriber has seen one, then empties their queues.
+pub async fn wait_for_routes(publisher: &Publisher, subs: &[&Subscription]) {
+    let mut seen = vec![false; subs.len()];
+    for _ in 0..200 {
+        publisher.publish_json(&"ping").await.expect("ping");
+        tokio::time::sleep(Duration::from_millis(25)).await;
+        for (s, sub) in subs.iter().enumerate() {
+            if sub.try_recv().is_some() {
+                seen[s] = true;
+            }
+        }
+        if seen.iter().all(|s| *s) {
+            // Announcements settle a little after the first message gets through.
+            tokio::time::sleep(Duration::from_millis(200)).await;
+            for sub in subs {
+                while sub.try_recv().is_some() {}
+            }
+            return;
+        }
+    }
+    panic!("subscribers reached: {seen:?}");
 }
