@@ -343,13 +343,32 @@ impl<'de> de::Deserializer<'de> for ValueDeserializer<'de, '_> {
         result.map_err(|e| e.or_at(path, Place::Value))
     }
 
+    /// A struct is written as an object, never as an array of its fields in order (which
+    /// serde would otherwise accept, silently binding values by position).
+    fn deserialize_struct<V: Visitor<'de>>(
+        self,
+        name: &'static str,
+        _fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, DeError> {
+        match self.value {
+            Value::Object(members) => visit_object(members, self.path, visitor)
+                .map_err(|e| e.or_at(self.path, Place::Value)),
+            other => Err(DeError::new(Problem::InvalidType {
+                found: words::found_of(other),
+                expected: format!("struct {name}"),
+            })
+            .or_at(self.path, Place::Value)),
+        }
+    }
+
     fn deserialize_ignored_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, DeError> {
         visitor.visit_unit()
     }
 
     forward_to_deserialize_any! {
         bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
-        bytes byte_buf unit unit_struct seq tuple tuple_struct map struct identifier
+        bytes byte_buf unit unit_struct seq tuple tuple_struct map identifier
     }
 }
 

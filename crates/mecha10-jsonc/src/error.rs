@@ -195,6 +195,16 @@ impl Error {
         Error::unlocated(kind, file.into(), hint)
     }
 
+    /// The same error, its file named relative to `root` when it lies under it (a file
+    /// read by its absolute path is shown as the user knows it, `behaviors/x.json`).
+    #[must_use]
+    pub fn relative_to(mut self, root: &std::path::Path) -> Error {
+        if let Ok(relative) = std::path::Path::new(&self.inner.file).strip_prefix(root) {
+            self.inner.file = relative.display().to_string();
+        }
+        self
+    }
+
     /// This error with `hint` in place of any hint it had.
     #[must_use]
     pub fn with_hint(mut self, hint: impl Into<String>) -> Error {

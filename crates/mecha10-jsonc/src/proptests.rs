@@ -226,7 +226,7 @@ proptest! {
         // duplicate keys, which we refuse on purpose.
         if let Ok(expected) = serde_json::from_str::<Value>(&text) {
             match ours {
-                Ok(doc) => prop_assert_eq!(doc.value(), &expected, "{:?}", text),
+                Ok(doc) => prop_assert!(same_value(doc.value(), &expected), "{:?}: {:?} vs {:?}", text, doc.value(), expected),
                 Err(e) => prop_assert!(matches!(e.kind(), ErrorKind::DuplicateKey { .. }), "{:#}\n{:?}", e, text),
             }
         }
@@ -266,5 +266,27 @@ proptest! {
             Ok(expected) => prop_assert_eq!(ours.ok(), Some(expected)),
             Err(_) => prop_assert!(ours.is_err(), "{}", text),
         }
+    }
+}
+
+/// Equal values, floats within one unit in the last place: serde_json's default float parser
+/// is not correctly rounded (`12.5e-30` gives 1.2500000000000001e-29), ours (std's) is.
+fn same_value(ours: &Value, theirs: &Value) -> bool {
+    match (ours, theirs) {
+        (Value::Number(a), Value::Number(b)) if a.is_f64() || b.is_f64() => {
+            match (a.as_f64(), b.as_f64()) {
+                (Some(x), Some(y)) => x == y || x.to_bits().abs_diff(y.to_bits()) <= 1,
+                _ => false,
+            }
+        }
+        (Value::Array(a), Value::Array(b)) => {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| same_value(x, y))
+        }
+        (Value::Object(a), Value::Object(b)) => {
+            a.len() == b.len()
+                && a.iter()
+                    .all(|(k, v)| b.get(k).is_some_and(|w| same_value(v, w)))
+        }
+        _ => ours == theirs,
     }
 }

@@ -85,7 +85,12 @@ fn quoted(s: &str) -> String {
     Value::String(shown).to_string()
 }
 
+/// A float as a person writes it: from a million up and below 0.0001 in exponent form
+/// (`1e9`, `1e-300`, as Rust prints them, not serde_json's `1e+20`), others as JSON does.
 fn float_words(f: f64) -> String {
+    if f.is_finite() && f != 0.0 && (f.abs() >= 1e6 || f.abs() < 1e-4) {
+        return format!("{f:e}");
+    }
     serde_json::Number::from_f64(f).map_or_else(|| f.to_string(), |n| n.to_string())
 }
 
