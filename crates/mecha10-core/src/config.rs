@@ -188,6 +188,27 @@ pub fn config_candidates(node: &NodeRef, environment: Environment) -> [PathBuf; 
     ]
 }
 
+/// Whether the file `relative` under `root` exists: `Ok(false)` when nothing is there, an
+/// error naming the path when something is there that cannot be read as a file (a directory,
+/// a symlink loop or one to nothing, a path through a file, no permission), so that a
+/// mistake is never taken for "no file: defaults".
+pub fn file_exists(root: &Path, relative: &Path) -> Result<bool, Error> {
+    let full = root.join(relative);
+    let fail = |why: String| Error::ConfigLookup(format!("{}: {why}", relative.display()));
+    match std::fs::metadata(&full) {
+        Ok(meta) if meta.is_file() => Ok(true),
+        Ok(meta) if meta.is_dir() => Err(fail("is a directory, where a file was expected".into())),
+        Ok(_) => Err(fail("is not a regular file".into())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            match std::fs::symlink_metadata(&full) {
+                Ok(_) => Err(fail("is a symbolic link to nothing".into())),
+                Err(_) => Ok(false),
+            }
+        }
+        Err(e) => Err(fail(format!("cannot be read: {e}"))),
+    }
+}
+
 /// Finds and parses the config of `node` for `environment` under `project_root`. `Ok(None)`
 /// when there is none (the node runs on its defaults).
 pub fn resolve_node_config(
@@ -196,7 +217,7 @@ pub fn resolve_node_config(
     environment: Environment,
 ) -> Result<Option<ResolvedConfig>, Error> {
     let [aware, flat] = config_candidates(node, environment);
-    if project_root.join(&aware).is_file() {
+    if file_exists(project_root, &aware)? {
         let document = read_document(project_root, &aware)?;
         check_environment_sections(&document)?;
         return Ok(Some(ResolvedConfig {
@@ -206,7 +227,7 @@ pub fn resolve_node_config(
             environment,
         }));
     }
-    if project_root.join(&flat).is_file() {
+    if file_exists(project_root, &flat)? {
         let document = read_document(project_root, &flat)?;
         return Ok(Some(ResolvedConfig {
             file: flat,
@@ -275,7 +296,23 @@ pub(crate) fn decode_config<T: DeserializeOwned>(
     if let Some(source) = &launch.config_source {
         return source.decode();
     }
-    let value = match &launch.config {
+    decode_value(node, &launch.config)
+}
+
+/// Decodes a node's config as the node will when it starts: the file's active section, or
+/// the node's defaults (an empty object) when it has no file. For checks before starting.
+pub fn decode_node_config<T: DeserializeOwned>(
+    node: &str,
+    config: Option<&ResolvedConfig>,
+) -> Result<T, Error> {
+    match config {
+        Some(source) => source.decode(),
+        None => decode_value(node, &serde_json::Value::Null),
+    }
+}
+
+fn decode_value<T: DeserializeOwned>(node: &str, value: &serde_json::Value) -> Result<T, Error> {
+    let value = match value {
         serde_json::Value::Null => serde_json::Value::Object(Default::default()),
         v => v.clone(),
     };
@@ -295,6 +332,56 @@ pub(crate) fn decode_field<T: DeserializeOwned>(
     }
     let document = document_of_value("<config>".to_string(), &launch.config)?;
     Ok(document.deserialize_at(&JsonPath::root().key(field))?)
+}
+
+/// `error` with a config mistake found while the node ran in its chain (an
+/// [`Error::InvalidField`] from `init`, an [`Error::UnknownTopicName`] from a topic the code
+/// asked for) replaced by the located config error it stands for, in the config file `source`
+/// or, without one, in the config `value` printed. Other errors are returned unchanged.
+pub fn locate_field_error(
+    node: &str,
+    source: Option<&ResolvedConfig>,
+    value: &serde_json::Value,
+    error: anyhow::Error,
+) -> anyhow::Error {
+    let found = error.chain().find_map(|cause| match cause.downcast_ref() {
+        Some(Error::InvalidField { field, message }) => Some((field.clone(), message.clone())),
+        Some(e @ Error::UnknownTopicName { direction, .. }) => {
+            Some((format!("topics.{direction}"), e.to_string()))
+        }
+        _ => None,
+    });
+    let Some((field, message)) = found else {
+        return error;
+    };
+    let (document, section) = match source {
+        Some(source) => (source.document.clone(), source.section.clone()),
+        None => match document_of_value(format!("<config of {node}>"), value) {
+            Ok(document) => (Arc::new(document), JsonPath::root()),
+            Err(e) => return e.into(),
+        },
+    };
+    let mut path = section;
+    for part in field.split('.') {
+        path = match part.parse::<usize>() {
+            Ok(index) => path.index(index),
+            Err(_) => path.key(part),
+        };
+    }
+    // A field the file does not set (a default) is blamed on the nearest part it does set,
+    // and named in the message.
+    let message = match document.get(&path) {
+        Some(_) => message,
+        None => format!("`{field}` (its default value): {message}"),
+    };
+    while document.get(&path).is_none() {
+        match path.parent() {
+            Some(parent) => path = parent,
+            None => break,
+        }
+    }
+    let located = mecha10_jsonc::Error::at(&document, &path, message, None);
+    Error::Config(located).into()
 }
 
 /// A config given as a value (not read from a file) goes through the same located decoding,

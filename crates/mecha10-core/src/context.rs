@@ -1,5 +1,7 @@
 //! [`Context`]: a node's only door to the world.
 
+mod drops;
+
 use std::collections::HashMap;
 use std::marker::PhantomData;
 use std::sync::Arc;
@@ -13,6 +15,8 @@ use tokio::sync::watch;
 
 use crate::clock::Clock;
 use crate::error::Error;
+pub use drops::SubscriptionDrops;
+use drops::{DropMonitor, Tracked, DEFAULT_WARNING_INTERVAL};
 
 type Result<T, E = Error> = std::result::Result<T, E>;
 use crate::topics::TopicsConfig;
@@ -29,7 +33,8 @@ struct ContextInner {
     bus: Bus,
     clock: Clock,
     topics: TopicsConfig,
-    inputs: HashMap<String, Subscription>,
+    inputs: HashMap<String, Input>,
+    drops: DropMonitor,
     publishers: RwLock<HashMap<TopicPath, Arc<Publisher>>>,
     watches: RwLock<HashMap<TopicPath, Watch>>,
     shutdown: watch::Receiver<bool>,
@@ -65,6 +70,13 @@ pub struct ContextBuilder {
     topics: TopicsConfig,
     queue: QueueOptions,
     shutdown: Option<watch::Receiver<bool>>,
+    drop_warning_interval: Duration,
+}
+
+/// A subscribed semantic input and the reporting of its drops.
+struct Input {
+    subscription: Subscription,
+    drops: Arc<Tracked>,
 }
 
 impl ContextBuilder {
@@ -92,6 +104,14 @@ impl ContextBuilder {
         self
     }
 
+    /// How often, at most, a warning about one subscription's lost messages is logged
+    /// (wall time; 5 s if not given). A warning is logged only when more were lost since
+    /// the last one.
+    pub fn drop_warning_interval(mut self, interval: Duration) -> Self {
+        self.drop_warning_interval = interval;
+        self
+    }
+
     /// A signal that turns `true` when the node should stop.
     pub fn shutdown(mut self, shutdown: watch::Receiver<bool>) -> Self {
         self.shutdown = Some(shutdown);
@@ -102,12 +122,18 @@ impl ContextBuilder {
     /// returns the context.
     pub async fn build(self) -> Result<Context> {
         let bus = self.bus.unwrap_or_else(Bus::in_process);
+        let drops = DropMonitor::new(&self.node, self.drop_warning_interval);
         let mut inputs = HashMap::new();
         // Flat named entries may be read too, so they are subscribed like `subscribes`; a
         // node that only publishes on one leaves a bounded queue that drops what it never reads.
         for (name, path) in self.topics.subscribes.iter().chain(&self.topics.named) {
             if !inputs.contains_key(name) {
-                inputs.insert(name.clone(), bus.subscribe(path.clone(), self.queue).await?);
+                let subscription = bus.subscribe(path.clone(), self.queue).await?;
+                let input = Input {
+                    drops: drops.track(&subscription),
+                    subscription,
+                };
+                inputs.insert(name.clone(), input);
             }
         }
         let (owner, shutdown) = match self.shutdown {
@@ -124,6 +150,7 @@ impl ContextBuilder {
                 clock: self.clock,
                 topics: self.topics,
                 inputs,
+                drops,
                 publishers: RwLock::new(HashMap::new()),
                 watches: RwLock::new(HashMap::new()),
                 shutdown,
@@ -143,6 +170,7 @@ impl Context {
             topics: TopicsConfig::default(),
             queue: QueueOptions::default(),
             shutdown: None,
+            drop_warning_interval: DEFAULT_WARNING_INTERVAL,
         }
     }
 
@@ -231,8 +259,10 @@ impl Context {
     /// The next waiting message on the subscribed semantic name `semantic`, if any, decoded as
     /// `T`. Never waits.
     pub fn try_recv<T: DeserializeOwned>(&self, semantic: &str) -> Result<Option<T>> {
-        let sub = self.input(semantic)?;
-        match sub.try_recv() {
+        let input = self.input(semantic)?;
+        let received = input.subscription.try_recv();
+        input.drops.report();
+        match received {
             Some(envelope) => Ok(Some(envelope.decode()?)),
             None => Ok(None),
         }
@@ -241,18 +271,30 @@ impl Context {
     /// Waits for the next message on the subscribed semantic name `semantic`; `None` when the
     /// node is shutting down.
     pub async fn recv<T: DeserializeOwned>(&self, semantic: &str) -> Result<Option<T>> {
-        let sub = self.input(semantic)?;
+        let input = self.input(semantic)?;
         let mut shutdown = self.inner.shutdown.clone();
-        tokio::select! {
-            envelope = sub.recv() => match envelope {
-                Some(e) => Ok(Some(e.decode()?)),
-                None => Ok(None),
-            },
-            _ = shutdown.wait_for(|stop| *stop) => Ok(None),
+        let received = tokio::select! {
+            envelope = input.subscription.recv() => envelope,
+            _ = shutdown.wait_for(|stop| *stop) => None,
+        };
+        input.drops.report();
+        match received {
+            Some(e) => Ok(Some(e.decode()?)),
+            None => Ok(None),
         }
     }
 
-    fn input(&self, semantic: &str) -> Result<&Subscription> {
+    /// What each of the node's subscriptions has lost because the node fell behind: its
+    /// semantic inputs and the receivers of [`subscribe`](Context::subscribe) that still
+    /// exist. (A [`Watch`] is not listed: keeping only the newest message is its purpose.)
+    ///
+    /// The same losses are logged as warnings from the receive paths, at most once per
+    /// [`drop_warning_interval`](ContextBuilder::drop_warning_interval) per subscription.
+    pub fn dropped(&self) -> Vec<SubscriptionDrops> {
+        self.inner.drops.totals()
+    }
+
+    fn input(&self, semantic: &str) -> Result<&Input> {
         self.inner
             .inputs
             .get(semantic)
@@ -278,6 +320,7 @@ impl Context {
         let topic = TopicPath::new(path)?;
         let subscription = self.inner.bus.subscribe(topic, queue).await?;
         Ok(Receiver {
+            drops: self.inner.drops.track(&subscription),
             subscription,
             shutdown: self.inner.shutdown.clone(),
             _type: PhantomData,
@@ -336,6 +379,7 @@ impl Context {
 /// A typed stream of messages from one topic.
 pub struct Receiver<T> {
     subscription: Subscription,
+    drops: Arc<Tracked>,
     shutdown: watch::Receiver<bool>,
     _type: PhantomData<fn() -> T>,
 }
@@ -344,27 +388,26 @@ impl<T: DeserializeOwned> Receiver<T> {
     /// Waits for the next message; `None` when the node is shutting down. A message that does
     /// not decode as `T` is an error, and the next call goes on with the one after it.
     pub async fn recv(&mut self) -> Option<Result<T>> {
-        tokio::select! {
-            envelope = self.subscription.recv() => {
-                envelope.map(|e| e.decode::<T>().map_err(Error::from))
-            }
-            _ = self.shutdown.wait_for(|stop| *stop) => None,
-        }
+        self.recv_envelope()
+            .await
+            .map(|e| e.decode::<T>().map_err(Error::from))
     }
 
     /// The next waiting message, if any.
     pub fn try_recv(&mut self) -> Option<Result<T>> {
-        self.subscription
-            .try_recv()
-            .map(|e| e.decode::<T>().map_err(Error::from))
+        let received = self.subscription.try_recv();
+        self.drops.report();
+        received.map(|e| e.decode::<T>().map_err(Error::from))
     }
 
     /// Waits for the next envelope, undecoded.
     pub async fn recv_envelope(&mut self) -> Option<Envelope> {
-        tokio::select! {
+        let received = tokio::select! {
             envelope = self.subscription.recv() => envelope,
             _ = self.shutdown.wait_for(|stop| *stop) => None,
-        }
+        };
+        self.drops.report();
+        received
     }
 
     /// Messages dropped because this receiver fell behind.

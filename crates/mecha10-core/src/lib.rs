@@ -37,6 +37,7 @@
 //! framework's own nodes are in [`messages`].
 #![warn(missing_docs, unreachable_pub)]
 
+pub mod bounded;
 mod clock;
 pub mod config;
 mod context;
@@ -48,8 +49,8 @@ mod status;
 mod topics;
 
 pub use clock::Clock;
-pub use context::{Context, ContextBuilder, Receiver, Watch};
-pub use error::{config_error, Error, Result};
+pub use context::{Context, ContextBuilder, Receiver, SubscriptionDrops, Watch};
+pub use error::{config_error, invalid_field, Error, Result};
 pub use node::{run_node, Node, NodeEntry, NodeFuture, NodeImpl, NodeLaunch};
 pub use status::NodeStatus;
 pub use topics::TopicsConfig;

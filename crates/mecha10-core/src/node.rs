@@ -134,10 +134,13 @@ pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
         .shutdown(launch.shutdown.clone())
         .build()
         .await?;
-    let node = N::init(config).await?;
+    let located = |e| {
+        crate::config::locate_field_error(N::NAME, launch.config_source.as_ref(), &launch.config, e)
+    };
+    let node = N::init(config).await.map_err(located)?;
     let mut shutdown = launch.shutdown.clone();
     tokio::select! {
-        result = node.run(ctx) => result,
+        result = node.run(ctx) => result.map_err(located),
         // Most nodes loop forever without looking at the shutdown signal; dropping their
         // future at an await point is how they stop.
         _ = shutdown.wait_for(|stop| *stop) => Ok(()),
