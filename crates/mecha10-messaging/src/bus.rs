@@ -324,6 +324,32 @@ impl Subscription {
         self.drain_rings();
         self.queue.dropped()
     }
+
+    /// How many messages the subscription's queue holds at most.
+    pub fn capacity(&self) -> usize {
+        self.queue.capacity()
+    }
+
+    /// A handle on this subscription's drop count that other code can read without the
+    /// subscription (a node's status, a monitor), and that outlives it.
+    pub fn drop_counter(&self) -> DropCounter {
+        DropCounter(self.queue.drop_count())
+    }
+}
+
+/// A live view of one subscription's drop count: see [`Subscription::drop_counter`].
+///
+/// Drops in the subscription's queue are counted as they happen; messages lost in a
+/// publisher's shared-memory ring (a reader lapped by its writer) are counted when the
+/// subscriber next reads, since only then does it look at the ring.
+#[derive(Debug, Clone)]
+pub struct DropCounter(Arc<AtomicU64>);
+
+impl DropCounter {
+    /// Messages dropped so far.
+    pub fn get(&self) -> u64 {
+        self.0.load(Ordering::Relaxed)
+    }
 }
 
 impl Drop for Subscription {
@@ -433,7 +459,11 @@ mod tests {
             publisher.publish_json(&i).await.unwrap();
         }
         assert_eq!(sub.dropped(), 96);
+        let counter = sub.drop_counter();
+        assert_eq!((counter.get(), sub.capacity()), (96, 4));
         assert_eq!(sub.recv().await.unwrap().decode::<i32>().unwrap(), 96);
+        drop(sub);
+        assert_eq!(counter.get(), 96, "the count outlives the subscription");
     }
 
     #[tokio::test]

@@ -38,10 +38,13 @@ mod topic;
 #[cfg(feature = "zenoh")]
 mod zenoh_link;
 
-pub use bus::{Bus, Publisher, PublisherStats, Subscription};
+pub use bus::{Bus, DropCounter, Publisher, PublisherStats, Subscription};
 pub use envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
 pub use error::{Error, Result};
-pub use network::{check_endpoint, env, NetworkConfig, NetworkMode};
+pub use network::{
+    check_endpoint, check_listen_endpoint, env, NetworkConfig, NetworkMode,
+    SHARED_MEMORY_POOL_BYTES,
+};
 pub use queue::QueueOptions;
 pub use topic::{TopicPath, TopicPattern};
 

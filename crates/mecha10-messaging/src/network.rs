@@ -82,6 +82,28 @@ pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// Checks an endpoint to `listen` on: [`check_endpoint`], and its host must resolve to an
+/// address here, since a process can only open a port on an address of its own machine.
+/// (An endpoint to `connect` to is not resolved: the robot may be off the network now.)
+pub fn check_listen_endpoint(endpoint: &str) -> Result<(), String> {
+    use std::net::ToSocketAddrs as _;
+    check_endpoint(endpoint)?;
+    let address = endpoint
+        .split_once('/')
+        .map(|(_, rest)| rest.split(['?', '#']).next().unwrap_or_default())
+        .unwrap_or_default();
+    match address.to_socket_addrs().map(|mut a| a.next()) {
+        Ok(Some(_)) => Ok(()),
+        Ok(None) => Err(format!("the host of `{endpoint}` resolves to no address")),
+        Err(e) => Err(format!(
+            "cannot listen on `{endpoint}`: its host does not resolve ({e})"
+        )),
+    }
+}
+
+/// The smallest and largest `shared_memory_pool_bytes`: 1 MiB to 4 GiB.
+pub const SHARED_MEMORY_POOL_BYTES: std::ops::RangeInclusive<usize> = (1 << 20)..=(1 << 32);
+
 /// The role of a process in the zenoh network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -117,15 +139,31 @@ pub mod env {
 }
 
 impl NetworkConfig {
-    /// Checks every endpoint of `connect` and `listen` ([`check_endpoint`]); the error names
-    /// the list and the endpoint.
+    /// Checks every endpoint of `connect` ([`check_endpoint`]) and `listen`
+    /// ([`check_listen_endpoint`]) and the pool size ([`SHARED_MEMORY_POOL_BYTES`]); the
+    /// error names the field and the value.
     pub fn check(&self) -> Result<(), String> {
-        for (field, list) in [("connect", &self.connect), ("listen", &self.listen)] {
-            for endpoint in list {
-                check_endpoint(endpoint).map_err(|why| format!("network {field}: {why}"))?;
-            }
+        for endpoint in &self.connect {
+            check_endpoint(endpoint).map_err(|why| format!("network connect: {why}"))?;
         }
-        Ok(())
+        for endpoint in &self.listen {
+            check_listen_endpoint(endpoint).map_err(|why| format!("network listen: {why}"))?;
+        }
+        self.check_pool()
+            .map_err(|why| format!("network shared_memory_pool_bytes: {why}"))
+    }
+
+    /// Checks `shared_memory_pool_bytes` against [`SHARED_MEMORY_POOL_BYTES`].
+    pub fn check_pool(&self) -> Result<(), String> {
+        if SHARED_MEMORY_POOL_BYTES.contains(&self.shared_memory_pool_bytes) {
+            return Ok(());
+        }
+        Err(format!(
+            "expected a number of bytes from {} (1 MiB) to {} (4 GiB), found {}",
+            SHARED_MEMORY_POOL_BYTES.start(),
+            SHARED_MEMORY_POOL_BYTES.end(),
+            self.shared_memory_pool_bytes
+        ))
     }
 
     /// A node process's configuration: defaults, with what a supervisor set in the

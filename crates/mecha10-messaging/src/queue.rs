@@ -33,7 +33,8 @@ impl QueueOptions {
 pub(crate) struct BoundedQueue<T> {
     items: Mutex<VecDeque<T>>,
     capacity: usize,
-    dropped: AtomicU64,
+    /// Shared so that a [`DropCounter`](crate::DropCounter) can read it from anywhere.
+    dropped: Arc<AtomicU64>,
     closed: AtomicBool,
     ready: Notify,
 }
@@ -44,7 +45,7 @@ impl<T> BoundedQueue<T> {
         Arc::new(Self {
             items: Mutex::new(VecDeque::with_capacity(capacity.min(1024))),
             capacity,
-            dropped: AtomicU64::new(0),
+            dropped: Arc::new(AtomicU64::new(0)),
             closed: AtomicBool::new(false),
             ready: Notify::new(),
         })
@@ -128,6 +129,14 @@ impl<T> BoundedQueue<T> {
 
     pub(crate) fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn drop_count(&self) -> Arc<AtomicU64> {
+        self.dropped.clone()
+    }
+
+    pub(crate) fn capacity(&self) -> usize {
+        self.capacity
     }
 
     pub(crate) fn len(&self) -> usize {

@@ -97,6 +97,9 @@ async fn large_payloads_stay_intact_while_held_and_arrive_without_a_copy() {
         .expect("sub");
     let publisher = buses[0].publisher(&topic, "camera").await.expect("pub");
     wait_for_routes(&publisher, &[&sub]).await;
+    // Counted from here: while routes form, a ping may rightly go through zenoh (zenoh reports
+    // the subscriber before its Mecha10 announcement says that it reads rings).
+    let before = publisher.stats();
     const FRAME: usize = 1024 * 1024 + 17;
     let mut held = Vec::new();
     for i in 0..24u8 {
@@ -118,7 +121,16 @@ async fn large_payloads_stay_intact_while_held_and_arrive_without_a_copy() {
     }
     assert!(held[0].payload.is_shared_memory(), "zero-copy receive");
     assert_eq!(sub.dropped(), 0);
-    assert_eq!(publisher.stats().network, 0);
+    let after = publisher.stats();
+    assert_eq!(
+        after.shared_memory - before.shared_memory,
+        24,
+        "every frame took the ring: {after:?}"
+    );
+    assert_eq!(
+        after.network, before.network,
+        "no frame took zenoh: {after:?}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
