@@ -5,6 +5,7 @@
 
 use std::time::Duration;
 
+use mecha10_core::bounded::ranges;
 use mecha10_core::messages::{topics, Twist};
 use mecha10_core::messaging::TopicPath;
 use mecha10_core::NodeStatus;
@@ -300,15 +301,14 @@ impl ConfigAt<'_> {
         zero_ok: bool,
         errors: &mut Vec<Error>,
     ) -> Option<Duration> {
-        match Duration::try_from_secs_f64(secs) {
-            Ok(d) if !d.is_zero() || zero_ok => Some(d),
-            _ => {
-                let bound = if zero_ok { "0 or more" } else { "more than 0" };
-                self.invalid(
-                    key,
-                    format!("expected a number of seconds, {bound}, found a number {secs}"),
-                    errors,
-                );
+        let range = match zero_ok {
+            true => &ranges::DURATION,
+            false => &ranges::INTERVAL,
+        };
+        match range.check(secs) {
+            Ok(secs) => Some(Duration::from_secs_f64(secs)),
+            Err(message) => {
+                self.invalid(key, message, errors);
                 None
             }
         }

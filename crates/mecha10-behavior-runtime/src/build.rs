@@ -425,7 +425,8 @@ pub(crate) fn behavior_names(dir: &Path) -> Vec<String> {
         .flatten()
         .filter_map(|entry| {
             let path = entry.ok()?.path();
-            (path.extension()? == "json").then(|| path.file_stem()?.to_str().map(str::to_owned))?
+            (path.extension()? == "json" && path.is_file())
+                .then(|| path.file_stem()?.to_str().map(str::to_owned))?
         })
         .collect();
     names.sort();

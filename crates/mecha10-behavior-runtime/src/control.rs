@@ -119,6 +119,10 @@ pub struct BehaviorStatus {
     pub error: Option<String>,
     /// Every node's last status.
     pub tree: Option<TreeSnapshot>,
+    /// Messages the executor's subscriptions lost because it fell behind, in all (each loss
+    /// is also logged).
+    #[serde(default)]
+    pub dropped: u64,
 }
 
 #[cfg(test)]
@@ -166,10 +170,11 @@ mod tests {
             tick: 7,
             error: None,
             tree: None,
+            dropped: 3,
         };
         assert_eq!(
             serde_json::to_value(&status).unwrap(),
-            json!({"behavior": "explore", "state": "running", "status": "running", "tick": 7, "error": null, "tree": null})
+            json!({"behavior": "explore", "state": "running", "status": "running", "tick": 7, "error": null, "tree": null, "dropped": 3})
         );
     }
 }

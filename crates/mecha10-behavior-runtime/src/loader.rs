@@ -113,8 +113,20 @@ impl BehaviorLoader {
     /// file is an error with the names that do exist and the closest of them.
     pub fn load_tree_by_name(&self, name: &str) -> Result<BehaviorTree, LoadError> {
         let path = self.behavior_path(name);
-        if path.is_file() {
-            return self.load_tree_from_file(&path);
+        match mecha10_core::config::file_exists(Path::new(""), &path) {
+            Ok(true) => return self.load_tree_from_file(&path),
+            Ok(false) => {}
+            Err(e) => {
+                let file = path.display().to_string();
+                let message = e.to_string();
+                let message = message
+                    .strip_prefix(&format!("{file}: "))
+                    .unwrap_or(&message)
+                    .to_string();
+                return Err(LoadError::Invalid(vec![mecha10_jsonc::Error::in_file(
+                    file, message, None,
+                )]));
+            }
         }
         let names = self.behavior_names();
         let wanted = name.strip_suffix(".json").unwrap_or(name);

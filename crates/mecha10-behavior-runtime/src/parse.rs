@@ -3,6 +3,7 @@
 //! Action configs are not looked at here (the registry owns them, see `build`); everything
 //! else in the format is: node types, fields, children, policies, decorator parameters.
 
+use mecha10_core::bounded::ranges;
 use mecha10_jsonc::{suggest, Document, Error, JsonPath};
 use serde_json::{Map, Value};
 
@@ -565,15 +566,24 @@ impl Parser<'_> {
             );
             return None;
         };
-        let secs = v.as_f64().filter(|s| {
-            std::time::Duration::try_from_secs_f64(*s).is_ok() && (*s > 0.0 || zero_ok)
-        });
-        if secs.is_none() {
-            let bound = if zero_ok { "0 or more" } else { "more than 0" };
-            let found = describe(v);
-            let message = format!("expected a number of seconds, {bound}, found {found}");
-            self.error(&path.clone().key(key), message, None);
+        let range = match zero_ok {
+            true => &ranges::DURATION,
+            false => &ranges::INTERVAL,
+        };
+        let checked = match v.as_f64() {
+            Some(secs) => range.check(secs),
+            None => Err(format!(
+                "expected {}, found {}",
+                range.expected(),
+                describe(v)
+            )),
+        };
+        match checked {
+            Ok(secs) => Some(secs),
+            Err(message) => {
+                self.error(&path.clone().key(key), message, None);
+                None
+            }
         }
-        secs
     }
 }

@@ -112,7 +112,7 @@ pub enum NodeKind {
     },
     /// Fails, halting the child, once the child has run `timeout_secs`.
     Timeout {
-        /// Seconds, more than 0.
+        /// Seconds, 0.001 to 604800 (`ranges::INTERVAL`).
         timeout_secs: f64,
         /// The decorated node.
         child: Box<NodeSpec>,
@@ -129,14 +129,14 @@ pub enum NodeKind {
     },
     /// After the child finishes, fails without ticking it for `cooldown_secs`.
     Cooldown {
-        /// Seconds, 0 or more.
+        /// Seconds, 0 to 604800 (`ranges::DURATION`).
         cooldown_secs: f64,
         /// The decorated node.
         child: Box<NodeSpec>,
     },
     /// Returns Running for `delay_secs` before ticking the child.
     Delay {
-        /// Seconds, 0 or more.
+        /// Seconds, 0 to 604800 (`ranges::DURATION`).
         delay_secs: f64,
         /// The decorated node.
         child: Box<NodeSpec>,

@@ -340,6 +340,13 @@ impl<'s> Validator<'s> {
                         }
                     }
                 }
+                "maximum" => {
+                    if let (Some(x), Some(max)) = (value.as_f64(), arg.as_f64()) {
+                        if x > max {
+                            fail(format!("{x} is above maximum {max}"));
+                        }
+                    }
+                }
                 "minLength" => {
                     if let Some(s) = value.as_str() {
                         if (s.chars().count() as u64) < arg.as_u64().unwrap() {
