@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use mecha10_core::bounded::ranges;
 use mecha10_jsonc::{Document, JsonPath};
 use serde::Deserialize;
 
@@ -161,25 +162,37 @@ fn apply(env: &mut Environment, patch: EnvironmentPatch) {
 fn validate(env: &Environment, check: &Checker<'_>) -> Result<()> {
     let dims = JsonPath::root().key("dimensions");
     for (i, side) in env.dimensions.arena_size.iter().enumerate() {
-        check.within(&dims.clone().key("arena_size").index(i), *side, 0.5, 1000.0)?;
+        check.range(
+            &dims.clone().key("arena_size").index(i),
+            *side,
+            &ranges::ARENA_SIZE,
+        )?;
     }
-    check.positive(
+    check.range(
         &dims.clone().key("arena_height"),
         env.dimensions.arena_height,
+        &ranges::DISTANCE,
     )?;
-    check.positive(&dims.key("wall_thickness"), env.dimensions.wall_thickness)?;
-    check.non_negative(
+    check.range(
+        &dims.key("wall_thickness"),
+        env.dimensions.wall_thickness,
+        &ranges::DISTANCE,
+    )?;
+    check.range(
         &JsonPath::root().key("appearance").key("floor_tile"),
         env.appearance.floor_tile,
+        &ranges::DISTANCE.or_zero(),
     )?;
     let light = JsonPath::root().key("lighting");
-    check.non_negative(
+    check.range(
         &light.clone().key("directional").key("energy"),
         env.lighting.directional.energy,
+        &ranges::COEFFICIENT,
     )?;
-    check.non_negative(
+    check.range(
         &light.key("ambient").key("energy"),
         env.lighting.ambient.energy,
+        &ranges::COEFFICIENT,
     )?;
     let spawns = JsonPath::root().key("spawn_points");
     if env.spawn_points.is_empty() {
@@ -200,7 +213,11 @@ fn validate(env: &Environment, check: &Checker<'_>) -> Result<()> {
     let objects = JsonPath::root().key("objects");
     for (i, object) in env.objects.iter().enumerate() {
         for (k, s) in object.scale.iter().enumerate() {
-            check.positive(&objects.clone().index(i).key("scale").index(k), *s)?;
+            check.range(
+                &objects.clone().index(i).key("scale").index(k),
+                *s,
+                &ranges::DISTANCE,
+            )?;
         }
     }
     Ok(())

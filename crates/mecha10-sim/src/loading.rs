@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use mecha10_core::bounded::Range;
 use mecha10_jsonc::{Document, Error, JsonPath};
 
 use crate::error::{Result, SimError};
@@ -67,40 +68,25 @@ impl Checker<'_> {
         Error::at(self.builtin, &path, message, None).into()
     }
 
-    /// `value` must be finite and greater than zero.
-    pub(crate) fn positive(&self, path: &JsonPath, value: f64) -> Result<()> {
-        if value.is_finite() && value > 0.0 {
-            Ok(())
-        } else {
-            Err(self.fail(
-                std::slice::from_ref(path),
-                format!("must be greater than 0, found {value}"),
-            ))
-        }
+    /// `value` must lie in `range` (one of [`mecha10_core::bounded::ranges`], so every
+    /// number a model or an environment takes has a documented range).
+    pub(crate) fn range(&self, path: &JsonPath, value: f64, range: &Range) -> Result<()> {
+        range
+            .check(value)
+            .map(|_| ())
+            .map_err(|why| self.fail(std::slice::from_ref(path), why))
     }
 
-    /// `value` must be finite and at least zero.
-    pub(crate) fn non_negative(&self, path: &JsonPath, value: f64) -> Result<()> {
-        if value.is_finite() && value >= 0.0 {
-            Ok(())
-        } else {
-            Err(self.fail(
-                std::slice::from_ref(path),
-                format!("must not be negative, found {value}"),
-            ))
-        }
-    }
-
-    /// `value` must lie in `lo..=hi`.
-    pub(crate) fn within(&self, path: &JsonPath, value: f64, lo: f64, hi: f64) -> Result<()> {
-        if value.is_finite() && (lo..=hi).contains(&value) {
-            Ok(())
-        } else {
-            Err(self.fail(
-                std::slice::from_ref(path),
-                format!("must be between {lo} and {hi}, found {value}"),
-            ))
-        }
+    /// `value` must lie in `lo..=hi` of `noun` (an angle, a count: limits of one field).
+    pub(crate) fn within(
+        &self,
+        path: &JsonPath,
+        value: f64,
+        noun: &'static str,
+        lo: f64,
+        hi: f64,
+    ) -> Result<()> {
+        self.range(path, value, &Range::new(noun, lo, hi))
     }
 }
 

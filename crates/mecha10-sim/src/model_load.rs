@@ -7,6 +7,7 @@
 
 use std::path::Path;
 
+use mecha10_core::bounded::ranges;
 use mecha10_jsonc::{Document, Error, JsonPath};
 use serde::Deserialize;
 
@@ -309,46 +310,85 @@ fn apply_camera(camera: &mut Camera, patch: CameraPatch) {
 const MAX_RESOLUTION: u32 = 8192;
 
 fn validate(model: &RobotModel, check: &Checker<'_>, camera_paths: &[JsonPath]) -> Result<()> {
+    const DEGREES: &str = "an angle in degrees";
+    const COUNT: &str = "a count";
     let root = JsonPath::root();
     let phys = root.clone().key("physical_properties");
-    check.positive(&phys.clone().key("mass"), model.physical_properties.mass)?;
+    check.range(
+        &phys.clone().key("mass"),
+        model.physical_properties.mass,
+        &ranges::MASS,
+    )?;
     for (i, d) in model.physical_properties.dimensions.iter().enumerate() {
-        check.positive(&phys.clone().key("dimensions").index(i), *d)?;
+        check.range(
+            &phys.clone().key("dimensions").index(i),
+            *d,
+            &ranges::ROBOT_SIZE,
+        )?;
     }
-    check.non_negative(
+    check.range(
         &phys.clone().key("friction"),
         model.physical_properties.friction,
+        &ranges::COEFFICIENT,
     )?;
     let loco = root.clone().key("locomotion");
     let l = &model.locomotion;
-    for (field, value) in [
-        ("max_linear_speed", l.max_linear_speed),
-        ("max_angular_speed", l.max_angular_speed),
-        ("max_linear_acceleration", l.max_linear_acceleration),
-        ("max_angular_acceleration", l.max_angular_acceleration),
-        ("wheel_radius", l.wheel_radius),
-        ("wheel_base", l.wheel_base),
+    for (field, value, range) in [
+        ("max_linear_speed", l.max_linear_speed, &ranges::SPEED_LIMIT),
+        (
+            "max_angular_speed",
+            l.max_angular_speed,
+            &ranges::SPEED_LIMIT,
+        ),
+        (
+            "max_linear_acceleration",
+            l.max_linear_acceleration,
+            &ranges::ACCELERATION_LIMIT,
+        ),
+        (
+            "max_angular_acceleration",
+            l.max_angular_acceleration,
+            &ranges::ACCELERATION_LIMIT,
+        ),
+        ("wheel_radius", l.wheel_radius, &ranges::ROBOT_SIZE),
+        ("wheel_base", l.wheel_base, &ranges::ROBOT_SIZE),
     ] {
-        check.positive(&loco.clone().key(field), value)?;
+        check.range(&loco.clone().key(field), value, range)?;
     }
     let sensors = root.key("sensors");
     for (i, camera) in model.sensors.cameras.iter().enumerate() {
         let path = &camera_paths[i];
         let props = path.clone().key("properties");
-        check.within(&props.clone().key("fov"), camera.properties.fov, 1.0, 179.0)?;
+        check.within(
+            &props.clone().key("fov"),
+            camera.properties.fov,
+            DEGREES,
+            1.0,
+            179.0,
+        )?;
         for (k, side) in camera.properties.resolution.iter().enumerate() {
             check.within(
                 &props.clone().key("resolution").index(k),
                 f64::from(*side),
+                "a number of pixels",
                 1.0,
                 f64::from(MAX_RESOLUTION),
             )?;
         }
-        check.positive(&props.clone().key("rate_hz"), camera.properties.rate_hz)?;
-        check.positive(&props.clone().key("far"), camera.properties.far)?;
+        check.range(
+            &props.clone().key("rate_hz"),
+            camera.properties.rate_hz,
+            &ranges::RATE,
+        )?;
+        check.range(
+            &props.clone().key("far"),
+            camera.properties.far,
+            &ranges::DISTANCE,
+        )?;
         check.within(
             &props.clone().key("pitch"),
             camera.properties.pitch,
+            DEGREES,
             -80.0,
             80.0,
         )?;
@@ -364,17 +404,41 @@ fn validate(model: &RobotModel, check: &Checker<'_>, camera_paths: &[JsonPath]) 
     }
     let obstacle = sensors.clone().key("obstacle").key("properties");
     let o = &model.sensors.obstacle.properties;
-    check.positive(&obstacle.clone().key("range"), o.range)?;
-    check.within(&obstacle.clone().key("cone"), o.cone, 0.0, 179.0)?;
-    check.within(&obstacle.clone().key("rays"), f64::from(o.rays), 1.0, 64.0)?;
-    check.positive(&obstacle.clone().key("rate_hz"), o.rate_hz)?;
-    check.non_negative(&obstacle.clone().key("noise_stddev"), o.noise_stddev)?;
+    check.range(&obstacle.clone().key("range"), o.range, &ranges::DISTANCE)?;
+    check.within(&obstacle.clone().key("cone"), o.cone, DEGREES, 0.0, 179.0)?;
+    check.within(
+        &obstacle.clone().key("rays"),
+        f64::from(o.rays),
+        COUNT,
+        1.0,
+        64.0,
+    )?;
+    check.range(&obstacle.clone().key("rate_hz"), o.rate_hz, &ranges::RATE)?;
+    check.range(
+        &obstacle.clone().key("noise_stddev"),
+        o.noise_stddev,
+        &ranges::COEFFICIENT,
+    )?;
     let lidar = sensors.clone().key("lidar").key("properties");
     let p = &model.sensors.lidar.properties;
-    check.within(&lidar.clone().key("rays"), f64::from(p.rays), 1.0, 8192.0)?;
-    check.within(&lidar.clone().key("fov"), p.fov, 1.0, 360.0)?;
-    check.non_negative(&lidar.clone().key("range_min"), p.range_min)?;
-    check.positive(&lidar.clone().key("range_max"), p.range_max)?;
+    check.within(
+        &lidar.clone().key("rays"),
+        f64::from(p.rays),
+        COUNT,
+        1.0,
+        8192.0,
+    )?;
+    check.within(&lidar.clone().key("fov"), p.fov, DEGREES, 1.0, 360.0)?;
+    check.range(
+        &lidar.clone().key("range_min"),
+        p.range_min,
+        &ranges::DISTANCE.or_zero(),
+    )?;
+    check.range(
+        &lidar.clone().key("range_max"),
+        p.range_max,
+        &ranges::DISTANCE,
+    )?;
     if p.range_min >= p.range_max {
         return Err(check.fail(
             &[
@@ -387,13 +451,25 @@ fn validate(model: &RobotModel, check: &Checker<'_>, camera_paths: &[JsonPath]) 
             ),
         ));
     }
-    check.positive(&lidar.clone().key("rate_hz"), p.rate_hz)?;
-    check.non_negative(&lidar.clone().key("noise_stddev"), p.noise_stddev)?;
+    check.range(&lidar.clone().key("rate_hz"), p.rate_hz, &ranges::RATE)?;
+    check.range(
+        &lidar.clone().key("noise_stddev"),
+        p.noise_stddev,
+        &ranges::COEFFICIENT,
+    )?;
     let imu = sensors.key("imu").key("properties");
     let m = &model.sensors.imu.properties;
-    check.positive(&imu.clone().key("rate_hz"), m.rate_hz)?;
-    check.non_negative(&imu.clone().key("gyro_noise_stddev"), m.gyro_noise_stddev)?;
-    check.non_negative(&imu.key("accel_noise_stddev"), m.accel_noise_stddev)?;
+    check.range(&imu.clone().key("rate_hz"), m.rate_hz, &ranges::RATE)?;
+    check.range(
+        &imu.clone().key("gyro_noise_stddev"),
+        m.gyro_noise_stddev,
+        &ranges::COEFFICIENT,
+    )?;
+    check.range(
+        &imu.key("accel_noise_stddev"),
+        m.accel_noise_stddev,
+        &ranges::COEFFICIENT,
+    )?;
     Ok(())
 }
 

@@ -1,5 +1,6 @@
 //! [`SimulationSettings`]: one environment's section of `configs/simulation/config.json`.
 
+use mecha10_core::bounded::{PhysicsHz, Speed};
 use serde::{Deserialize, Serialize};
 
 use crate::world::WorldConfig;
@@ -31,18 +32,19 @@ pub struct SimulationSettings {
     /// A local `environment.json` merged over the environment, relative to the project.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub environment_config: Option<String>,
-    /// Physics steps per simulated second.
+    /// Physics steps per simulated second, 10 to 10 000; default 100.
     #[serde(default = "default_physics_hz")]
-    pub physics_rate_hz: f64,
+    pub physics_rate_hz: PhysicsHz,
     /// Noise seed.
     #[serde(default)]
     pub seed: u64,
     /// Index of the spawn point to start at.
     #[serde(default)]
     pub spawn_point: usize,
-    /// Simulated seconds per wall-clock second when running live; 0 runs as fast as it can.
+    /// Simulated seconds per wall-clock second when running live, 0.01 to 1000; 0 runs as
+    /// fast as it can.
     #[serde(default = "default_speed")]
-    pub speed: f64,
+    pub speed: Speed,
     /// Settings for the Godot simulator the README describes: accepted so existing files
     /// load, and not used, because the simulator is built in.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -72,12 +74,12 @@ fn default_environment() -> String {
     "@mecha10/simulation-environments/basic_arena".to_owned()
 }
 
-fn default_physics_hz() -> f64 {
-    100.0
+fn default_physics_hz() -> PhysicsHz {
+    PhysicsHz::literal(100.0)
 }
 
-fn default_speed() -> f64 {
-    1.0
+fn default_speed() -> Speed {
+    Speed::literal(1.0)
 }
 
 impl Default for SimulationSettings {
@@ -100,7 +102,7 @@ impl SimulationSettings {
     /// The world settings these name.
     pub fn world_config(&self) -> WorldConfig {
         WorldConfig {
-            physics_hz: self.physics_rate_hz,
+            physics_hz: self.physics_rate_hz.get(),
             seed: self.seed,
             spawn_point: self.spawn_point,
             ..WorldConfig::default()

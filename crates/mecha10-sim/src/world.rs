@@ -173,12 +173,9 @@ struct Rates {
 impl World {
     /// Builds the world: walls and objects as fixed colliders, the robot at its spawn point.
     pub fn new(model: RobotModel, environment: Environment, config: WorldConfig) -> Result<World> {
-        if !(config.physics_hz.is_finite() && config.physics_hz > 0.0) {
-            return Err(SimError::InvalidConfig(format!(
-                "the physics rate must be a positive number of hertz, found {}",
-                config.physics_hz
-            )));
-        }
+        mecha10_core::bounded::ranges::PHYSICS_RATE
+            .check(config.physics_hz)
+            .map_err(|why| SimError::InvalidConfig(format!("the physics rate: {why}")))?;
         let start = match config.start_pose {
             Some(pose) => pose,
             None => environment

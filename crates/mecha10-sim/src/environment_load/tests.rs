@@ -108,7 +108,7 @@ fn spawn_point_outside_the_arena_is_refused_where_it_is_written() {
     );
     let message = error(r#"{"dimensions": {"arena_size": [10, -1]}}"#);
     assert!(
-        message.contains("dimensions.arena_size[1]: must be between"),
+        message.contains("dimensions.arena_size[1]: expected a length in metres from 0.5 to 1000, found the number -1"),
         "{message}"
     );
     let message = error(r#"{"spawn_points": []}"#);

@@ -111,7 +111,7 @@ fn out_of_range_value_points_at_the_local_file() {
     let text = "{\"physical_properties\": {\"mass\": -5}}";
     assert_eq!(
         error(text),
-        "simulation/models/rover/model.json:1:34: physical_properties.mass: must be greater than 0, found -5"
+        "simulation/models/rover/model.json:1:34: physical_properties.mass: expected a mass in kg from 0.01 to 10000, found the number -5"
     );
 }
 
