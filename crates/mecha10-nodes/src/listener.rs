@@ -24,6 +24,8 @@ impl Default for ListenerConfig {
 #[node(name = "listener")]
 pub struct Listener;
 
+impl crate::registry::Preflight for Listener {}
+
 #[async_trait]
 impl NodeImpl for Listener {
     type Config = ListenerConfig;

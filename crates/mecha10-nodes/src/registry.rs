@@ -1,7 +1,9 @@
 //! The table of framework nodes: what `@mecha10/<name>` can be.
 
-use mecha10_core::config::ResolvedConfig;
-use mecha10_core::{Node, NodeEntry, NodeImpl};
+use std::path::Path;
+
+use mecha10_core::config::{decode_node_config, Environment, ResolvedConfig};
+use mecha10_core::{Node, NodeEntry, NodeImpl, TopicsConfig};
 use serde::Serialize;
 
 /// A framework node as the CLI and the supervisor see it.
@@ -15,9 +17,24 @@ pub struct FrameworkNode {
     pub entry: fn() -> NodeEntry,
     /// The environment-aware config file `mecha10 add` writes (`{"dev": .., "production": ..}`).
     pub default_config: fn() -> serde_json::Value,
-    /// Decodes a config file the way the node will, so `mecha10 dev` reports a bad config
-    /// before starting anything.
-    pub check_config: fn(&ResolvedConfig) -> Result<(), mecha10_core::Error>,
+    /// Checks what the node will read when it starts, the way it will read it: its config
+    /// (the file's section for the environment, or its defaults when `None`), and the files
+    /// that config names (a behavior tree, the simulation). `mecha10 dev`, `run` and `build`
+    /// call it with the project's root, so a mistake is reported before anything starts.
+    pub check_config: fn(&Path, Environment, Option<&ResolvedConfig>) -> anyhow::Result<()>,
+}
+
+/// What a framework node reads besides its config, checked by [`FrameworkNode::check_config`]
+/// with the same code the node's `init` runs.
+pub(crate) trait Preflight: NodeImpl + Node {
+    /// Checks the files `config` names, under the project `root`.
+    fn preflight(
+        _root: &Path,
+        _environment: Environment,
+        _config: &Self::Config,
+    ) -> anyhow::Result<()> {
+        Ok(())
+    }
 }
 
 impl FrameworkNode {
@@ -31,8 +48,64 @@ fn entry<N: NodeImpl + Node>() -> NodeEntry {
     NodeEntry::of::<N>()
 }
 
-fn check<N: NodeImpl>(config: &ResolvedConfig) -> Result<(), mecha10_core::Error> {
-    config.decode::<N::Config>().map(|_| ())
+fn check<N: Preflight>(
+    root: &Path,
+    environment: Environment,
+    config: Option<&ResolvedConfig>,
+) -> anyhow::Result<()> {
+    let decoded: N::Config = decode_node_config(N::NAME, config)?;
+    if let Some(config) = config {
+        check_topic_names::<N>(config)?;
+    }
+    N::preflight(root, environment, &decoded).map_err(|e| {
+        let value = config.map(ResolvedConfig::value).unwrap_or_default();
+        mecha10_core::config::locate_field_error(N::NAME, config, &value, e)
+    })
+}
+
+/// A `topics` field that leaves out a semantic name the node's code uses (every name of its
+/// default topics) is a mistake in the file, found here rather than when the node first
+/// publishes or receives.
+fn check_topic_names<N: NodeImpl + Node>(config: &ResolvedConfig) -> anyhow::Result<()> {
+    let path = config.section.clone().key("topics");
+    if config
+        .document
+        .get(&path)
+        .is_none_or(serde_json::Value::is_null)
+    {
+        return Ok(());
+    }
+    let given: TopicsConfig = config.document.deserialize_at(&path)?;
+    let wanted = N::default_topics();
+    let lists = [
+        ("publishes", "publishes on", &wanted.publishes),
+        ("subscribes", "subscribes to", &wanted.subscribes),
+    ];
+    for (direction, verb, names) in lists {
+        for (name, default) in names {
+            let present = match direction {
+                "publishes" => given.publish_path(name).is_some(),
+                _ => given.subscribe_path(name).is_some(),
+            };
+            if present {
+                continue;
+            }
+            let at = match config.document.get(&path.clone().key(direction)) {
+                Some(_) => path.clone().key(direction),
+                None => path.clone(),
+            };
+            return Err(mecha10_jsonc::Error::at(
+                &config.document,
+                &at,
+                format!("no `{name}` topic: `{}` {verb} it", N::NAME),
+                Some(format!(
+                    "add {{ \"{name}\": \"{default}\" }} to `topics.{direction}`"
+                )),
+            )
+            .into());
+        }
+    }
+    Ok(())
 }
 
 /// `{"dev": config, "production": config}` from one default.
@@ -74,7 +147,7 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<speaker::Speaker>,
             default_config: || {
                 let production = speaker::SpeakerConfig {
-                    interval_secs: 5.0,
+                    interval_secs: mecha10_core::bounded::Interval::literal(5.0),
                     ..Default::default()
                 };
                 serde_json::json!({

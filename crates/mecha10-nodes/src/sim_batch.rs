@@ -31,13 +31,15 @@ use std::time::{Duration, Instant};
 use mecha10_behavior_runtime::{
     register_builtin_actions, BehaviorLoader, BehaviorTree, NodeRegistry,
 };
-use mecha10_core::config::{resolve_node_config, Environment, NodeRef};
+use mecha10_core::bounded::{ranges, Range};
+use mecha10_core::config::{decode_node_config, resolve_node_config, Environment, NodeRef};
 use mecha10_core::messaging::Bus;
 use mecha10_core::{Clock, Context, NodeImpl, NodeStatus};
 use mecha10_jsonc::Document;
 use mecha10_sim::{Recorder, Report, World};
 use serde_json::Value;
 
+use crate::behavior_executor::BehaviorExecutorConfig;
 use crate::simulation_bridge::{Bridge, SimulationBridge, SimulationBridgeConfig, SimulationSetup};
 
 /// The executor's tick rate when its config does not say, Hz.
@@ -78,7 +80,7 @@ impl Default for BatchOptions {
             seed: None,
             tick_rate_hz: DEFAULT_TICK_RATE_HZ,
             camera: true,
-            command_timeout_secs: SimulationBridgeConfig::default().command_timeout_secs,
+            command_timeout_secs: SimulationBridgeConfig::default().command_timeout_secs.get(),
         }
     }
 }
@@ -133,27 +135,30 @@ impl BatchRun {
 }
 
 /// The behavior executor's `tick_rate_hz` and `behaviors_dir` (relative to `root`) from
-/// `configs/nodes/@mecha10/behavior-executor/config.json`, or 10 Hz and `behaviors`.
+/// `configs/nodes/@mecha10/behavior-executor/config.json`, read by the executor's own rules
+/// (a mistake is the error the node would give), or 10 Hz and `behaviors` without a file.
+///
+/// Every environment's section is read, so that `sim run` rejects what `dev` and `build`
+/// reject.
 pub fn executor_settings(root: &Path, environment: Environment) -> anyhow::Result<(f64, PathBuf)> {
     let node = NodeRef::parse("@mecha10/behavior-executor").map_err(anyhow::Error::msg)?;
-    let Some(config) = resolve_node_config(root, &node, environment)? else {
-        return Ok((DEFAULT_TICK_RATE_HZ, PathBuf::from("behaviors")));
-    };
-    let value = config.value();
-    let rate = value
-        .get("tick_rate_hz")
-        .and_then(Value::as_f64)
-        .unwrap_or(DEFAULT_TICK_RATE_HZ);
-    anyhow::ensure!(
-        rate.is_finite() && rate > 0.0,
-        "{}: `tick_rate_hz` must be a positive number, got {rate}",
-        config.file.display()
-    );
-    let dir = value
-        .get("behaviors_dir")
-        .and_then(Value::as_str)
-        .unwrap_or("behaviors");
-    Ok((rate, PathBuf::from(dir)))
+    let mut active = (DEFAULT_TICK_RATE_HZ, PathBuf::from("behaviors"));
+    for env in Environment::ALL {
+        if let Some(file) = resolve_node_config(root, &node, env)? {
+            let config: BehaviorExecutorConfig = decode_node_config(&node.name, Some(&file))?;
+            if env == environment {
+                active = (config.tick_rate_hz.get(), config.behaviors_dir);
+            }
+        }
+    }
+    Ok(active)
+}
+
+/// `value` if it lies in `range`, else an error naming `what`.
+fn in_range(what: &str, range: &Range, value: f64) -> anyhow::Result<f64> {
+    range
+        .check(value)
+        .map_err(|why| anyhow::anyhow!("{what}: {why}"))
 }
 
 /// A loader with the built-in actions, looking for behaviors in `dir`.
@@ -228,21 +233,16 @@ pub async fn run_batch(
     mut tree: BehaviorTree,
     options: &BatchOptions,
 ) -> anyhow::Result<BatchRun> {
-    anyhow::ensure!(
-        options.duration_secs.is_finite() && options.duration_secs > 0.0,
-        "the duration must be a positive number of seconds, got {}",
-        options.duration_secs
-    );
-    anyhow::ensure!(
-        options.tick_rate_hz.is_finite() && options.tick_rate_hz > 0.0,
-        "the tick rate must be a positive number of hertz, got {}",
-        options.tick_rate_hz
-    );
+    in_range("the duration", &ranges::INTERVAL, options.duration_secs)?;
+    in_range("the tick rate", &ranges::RATE, options.tick_rate_hz)?;
+    in_range(
+        "the command timeout",
+        &ranges::DURATION,
+        options.command_timeout_secs,
+    )?;
     if let Speed::Factor(f) = options.speed {
-        anyhow::ensure!(
-            f.is_finite() && f > 0.0,
-            "the speed must be a positive factor, got {f}"
-        );
+        in_range("the speed", &ranges::SPEED, f)?;
+        anyhow::ensure!(f > 0.0, "the speed: 0 is written `max`");
     }
     let clock = Clock::simulated();
     let ctx = Context::builder("sim-batch")
@@ -306,10 +306,7 @@ pub async fn run_live(
     tick_rate_hz: f64,
     duration: Option<Duration>,
 ) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        tick_rate_hz.is_finite() && tick_rate_hz > 0.0,
-        "the tick rate must be a positive number of hertz, got {tick_rate_hz}"
-    );
+    in_range("the tick rate", &ranges::RATE, tick_rate_hz)?;
     let bus = Bus::in_process();
     let clock = Clock::wall();
     let bridge_ctx = Context::builder("simulation-bridge")

@@ -1,5 +1,6 @@
 //! `@mecha10/speaker`: says `"<message_prefix> #<n>"` every `interval_secs`.
 
+use mecha10_core::bounded::Interval;
 use mecha10_core::messages::{topics, Chatter};
 use mecha10_core::prelude::*;
 
@@ -7,8 +8,8 @@ use mecha10_core::prelude::*;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SpeakerConfig {
-    /// Seconds between messages; default 2.
-    pub interval_secs: f64,
+    /// Seconds between messages, 0.001 to 604800; default 2.
+    pub interval_secs: Interval,
     /// Text before the count; default `Hello from speaker`.
     pub message_prefix: String,
     /// `publishes: [{ "output": ... }]`; default `/chatter`.
@@ -18,7 +19,7 @@ pub struct SpeakerConfig {
 impl Default for SpeakerConfig {
     fn default() -> Self {
         Self {
-            interval_secs: 2.0,
+            interval_secs: Interval::literal(2.0),
             message_prefix: "Hello from speaker".to_string(),
             topics: TopicsConfig::new(&[("output", topics::CHATTER)], &[]),
         }
@@ -32,22 +33,18 @@ pub struct Speaker {
     config: SpeakerConfig,
 }
 
+impl crate::registry::Preflight for Speaker {}
+
 #[async_trait]
 impl NodeImpl for Speaker {
     type Config = SpeakerConfig;
 
     async fn init(config: Self::Config) -> Result<Self> {
-        if !(config.interval_secs.is_finite() && config.interval_secs > 0.0) {
-            anyhow::bail!(
-                "speaker: `interval_secs` must be a positive number of seconds, got {}",
-                config.interval_secs
-            );
-        }
         Ok(Self { config })
     }
 
     async fn run(self, ctx: Context) -> Result<()> {
-        let interval = Duration::from_secs_f64(self.config.interval_secs);
+        let interval = self.config.interval_secs.duration();
         let mut next = ctx.now();
         for count in 1u64.. {
             let message = format!("{} #{count}", self.config.message_prefix);
@@ -90,7 +87,7 @@ mod tests {
             .await
             .unwrap();
         let speaker = Speaker::init(SpeakerConfig {
-            interval_secs: 2.0,
+            interval_secs: Interval::literal(2.0),
             message_prefix: "Hi".into(),
             ..Default::default()
         })
@@ -134,14 +131,21 @@ mod tests {
         task.abort();
     }
 
-    #[tokio::test]
-    async fn rejects_a_non_positive_interval() {
-        let err = Speaker::init(SpeakerConfig {
-            interval_secs: 0.0,
-            ..Default::default()
-        })
-        .await
-        .unwrap_err();
-        assert!(err.to_string().contains("interval_secs"));
+    #[test]
+    fn out_of_range_intervals_are_located_config_errors() {
+        for bad in ["0", "-1", "1e20", "1e-300"] {
+            let text = format!(r#"{{"dev": {{"interval_secs": {bad}}}, "production": {{}}}}"#);
+            let doc = mecha10_jsonc::Document::parse("speaker.json", text).unwrap();
+            let err = doc
+                .deserialize_at::<SpeakerConfig>(&mecha10_jsonc::JsonPath::root().key("dev"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.starts_with(
+                    "speaker.json:1:27: dev.interval_secs: expected a number of seconds"
+                ),
+                "{err}"
+            );
+        }
     }
 }

@@ -21,12 +21,15 @@ mod stats;
 #[cfg(test)]
 mod tests;
 
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use mecha10_behavior_runtime::{
     register_builtin_actions, BehaviorControl, BehaviorLoader, BehaviorStatus, BehaviorTree,
     ExecutorState, LoadError, NodeRegistry,
 };
+use mecha10_core::bounded::Hz;
+use mecha10_core::config::Environment;
 use mecha10_core::prelude::*;
 
 use files::FileStamps;
@@ -52,9 +55,9 @@ pub struct BehaviorExecutorConfig {
     /// directory); default `behaviors`.
     #[serde(default = "default_behaviors_dir")]
     pub behaviors_dir: PathBuf,
-    /// Ticks per second, > 0; default 10.
+    /// Ticks per second, 0.001 to 1000; default 10.
     #[serde(default = "default_tick_rate_hz")]
-    pub tick_rate_hz: f64,
+    pub tick_rate_hz: Hz,
     /// Stop after this many ticks; `null` (the default) never stops.
     #[serde(default)]
     pub max_ticks: Option<u64>,
@@ -71,8 +74,8 @@ fn default_behaviors_dir() -> PathBuf {
     PathBuf::from("behaviors")
 }
 
-fn default_tick_rate_hz() -> f64 {
-    10.0
+fn default_tick_rate_hz() -> Hz {
+    Hz::literal(10.0)
 }
 
 fn default_log_stats() -> bool {
@@ -104,11 +107,11 @@ impl BehaviorExecutorConfig {
 /// statistics in `dev`, at 20 Hz without in `production`.
 pub fn default_config_file() -> serde_json::Value {
     let dev = BehaviorExecutorConfig {
-        tick_rate_hz: 5.0,
+        tick_rate_hz: Hz::literal(5.0),
         ..BehaviorExecutorConfig::new("idle_wander")
     };
     let production = BehaviorExecutorConfig {
-        tick_rate_hz: 20.0,
+        tick_rate_hz: Hz::literal(20.0),
         log_stats: false,
         ..dev.clone()
     };
@@ -131,8 +134,12 @@ pub struct BehaviorExecutor {
 
 /// A load error at start, as a config error: the node process prints it with its snippet
 /// and exits with the config exit code (no restart: restarting cannot fix a file).
-fn load_error_at_start(behavior: &str, error: LoadError) -> anyhow::Error {
-    let mut errors = error.into_errors();
+fn load_error_at_start(root: &Path, behavior: &str, error: LoadError) -> anyhow::Error {
+    let mut errors: Vec<_> = error
+        .into_errors()
+        .into_iter()
+        .map(|e| e.relative_to(root))
+        .collect();
     if errors.len() > 1 {
         tracing::error!("behavior `{behavior}` has {} errors:", errors.len());
         for e in &errors {
@@ -145,29 +152,63 @@ fn load_error_at_start(behavior: &str, error: LoadError) -> anyhow::Error {
     mecha10_core::Error::Config(errors.swap_remove(0)).into()
 }
 
+/// The loader for `config`'s behaviors directory (under `root`) and the tree it names: what
+/// `init` needs, and what `mecha10 build` and `dev` check before starting the node.
+fn load(root: &Path, config: &BehaviorExecutorConfig) -> Result<(BehaviorLoader, BehaviorTree)> {
+    if config.behavior_name.trim().is_empty() {
+        return Err(mecha10_core::invalid_field(
+            "behavior_name",
+            format!(
+                "expected the name of a behavior of `{}` (a file name without `.json`), found an empty string",
+                config.behaviors_dir.display()
+            ),
+        )
+        .into());
+    }
+    let mut registry = NodeRegistry::new();
+    register_builtin_actions(&mut registry);
+    let loader = BehaviorLoader::new(registry).behaviors_dir(root.join(&config.behaviors_dir));
+    // A name with no file is the config's mistake: say so at `behavior_name`, with the
+    // names there are, relative to the project as the user wrote them.
+    let file = loader.behavior_path(&config.behavior_name);
+    if std::fs::symlink_metadata(&file).is_err() {
+        let names = loader.behavior_names();
+        let wanted = config.behavior_name.trim_end_matches(".json");
+        let guess = mecha10_jsonc::suggest(wanted, names.iter().map(String::as_str))
+            .map(|g| format!("; did you mean `{g}`?"))
+            .unwrap_or_default();
+        let there = match names.is_empty() {
+            true => "it holds no behavior files".to_owned(),
+            false => format!("behaviors there: {}", names.join(", ")),
+        };
+        return Err(mecha10_core::invalid_field(
+            "behavior_name",
+            format!(
+                "no behavior `{}` in `{}`{guess} ({there})",
+                config.behavior_name,
+                config.behaviors_dir.display()
+            ),
+        )
+        .into());
+    }
+    let tree = loader
+        .load_tree_by_name(&config.behavior_name)
+        .map_err(|e| load_error_at_start(root, &config.behavior_name, e))?;
+    Ok((loader, tree))
+}
+
+impl crate::registry::Preflight for BehaviorExecutor {
+    fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
+        load(root, config).map(|_| ())
+    }
+}
+
 #[async_trait]
 impl NodeImpl for BehaviorExecutor {
     type Config = BehaviorExecutorConfig;
 
     async fn init(config: Self::Config) -> Result<Self> {
-        if config.behavior_name.trim().is_empty() {
-            anyhow::bail!(
-                "behavior-executor: `behavior_name` must name a behavior of `{}`",
-                config.behaviors_dir.display()
-            );
-        }
-        if !(config.tick_rate_hz.is_finite() && config.tick_rate_hz > 0.0) {
-            anyhow::bail!(
-                "behavior-executor: `tick_rate_hz` must be a positive number, got {}",
-                config.tick_rate_hz
-            );
-        }
-        let mut registry = NodeRegistry::new();
-        register_builtin_actions(&mut registry);
-        let loader = BehaviorLoader::new(registry).behaviors_dir(&config.behaviors_dir);
-        let tree = loader
-            .load_tree_by_name(&config.behavior_name)
-            .map_err(|e| load_error_at_start(&config.behavior_name, e))?;
+        let (loader, tree) = load(Path::new(""), &config)?;
         Ok(Self {
             config,
             loader,
@@ -254,8 +295,10 @@ enum AfterTick {
 
 impl Executor {
     fn new(node: BehaviorExecutor, ctx: &Context) -> Self {
-        let period = Duration::from_secs_f64(1.0 / node.config.tick_rate_hz);
-        let batch = (node.config.tick_rate_hz / MAX_STATUS_HZ).ceil().max(1.0) as u64;
+        let period = node.config.tick_rate_hz.period();
+        let batch = (node.config.tick_rate_hz.get() / MAX_STATUS_HZ)
+            .ceil()
+            .max(1.0) as u64;
         let status_topic = node
             .config
             .topics
@@ -491,7 +534,7 @@ impl Executor {
         }
     }
 
-    fn status(&self) -> BehaviorStatus {
+    fn status(&self, ctx: &Context) -> BehaviorStatus {
         BehaviorStatus {
             behavior: self.behavior.clone(),
             state: self.state,
@@ -499,6 +542,7 @@ impl Executor {
             tick: self.ticks,
             error: self.error.clone(),
             tree: Some(self.tree.snapshot()),
+            dropped: ctx.dropped().iter().map(|d| d.dropped).sum(),
         }
     }
 
@@ -508,7 +552,7 @@ impl Executor {
         let Some(topic) = &self.status_topic else {
             return;
         };
-        if let Err(e) = ctx.publish_to(topic, &self.status()).await {
+        if let Err(e) = ctx.publish_to(topic, &self.status(ctx)).await {
             tracing::warn!("cannot publish the behavior status on {topic}: {e}");
         }
     }

@@ -74,7 +74,7 @@ impl Harness {
         }
         let mut config = BehaviorExecutorConfig::new(behavior);
         config.behaviors_dir = dir.path().to_owned();
-        config.tick_rate_hz = 5.0;
+        config.tick_rate_hz = Hz::literal(5.0);
         config.log_stats = false;
         edit(&mut config);
         let bus = Bus::in_process();
@@ -399,7 +399,7 @@ async fn status_is_batched_above_ten_hertz() {
         &[("cruise", &cruise("cruise", 0.5, 0.0))],
         "cruise",
         false,
-        |c| c.tick_rate_hz = 40.0,
+        |c| c.tick_rate_hz = Hz::literal(40.0),
     )
     .await;
     assert_eq!(h.next_status().await.tick, 0);
@@ -423,7 +423,11 @@ fn config_defaults_follow_the_spec_and_behavior_name_is_required() {
         serde_json::from_value(json!({"behavior_name": "idle_wander"})).unwrap();
     assert_eq!(config.behaviors_dir, PathBuf::from("behaviors"));
     assert_eq!(
-        (config.tick_rate_hz, config.max_ticks, config.log_stats),
+        (
+            config.tick_rate_hz.get(),
+            config.max_ticks,
+            config.log_stats
+        ),
         (10.0, None, true)
     );
     assert_eq!(
@@ -464,10 +468,32 @@ async fn a_bad_behavior_at_start_is_a_config_error_with_its_place() {
     assert!(rendered.contains("bad.json:3:"), "{rendered}");
     assert!(rendered.contains("root.type"), "{rendered}");
 
-    let mut config = BehaviorExecutorConfig::new("bad");
-    config.tick_rate_hz = 0.0;
+    let mut config = BehaviorExecutorConfig::new("");
+    config.behaviors_dir = dir.path().to_owned();
     let err = BehaviorExecutor::init(config).await.unwrap_err();
-    assert!(err.to_string().contains("tick_rate_hz"), "{err}");
+    assert!(
+        matches!(
+            err.downcast_ref::<mecha10_core::Error>(),
+            Some(mecha10_core::Error::InvalidField { field, .. }) if field == "behavior_name"
+        ),
+        "{err:#}"
+    );
+}
+
+#[test]
+fn out_of_range_tick_rates_are_located_errors() {
+    for rate in ["0", "-5", "1e300", "1e-300", "\"fast\""] {
+        let text = format!(r#"{{"behavior_name": "x", "tick_rate_hz": {rate}}}"#);
+        let doc = mecha10_jsonc::Document::parse("executor.json", text).unwrap();
+        let err = doc
+            .deserialize_at::<BehaviorExecutorConfig>(&mecha10_jsonc::JsonPath::root())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("executor.json:1:40: tick_rate_hz: expected"),
+            "{err}"
+        );
+    }
 }
 
 #[test]

@@ -15,8 +15,11 @@ mod setup;
 #[cfg(test)]
 mod tests;
 
+use std::path::Path;
 use std::time::Duration;
 
+use mecha10_core::bounded::{Seconds, Speed};
+use mecha10_core::config::Environment;
 use mecha10_core::prelude::*;
 
 pub(crate) use self::bridge::Bridge;
@@ -31,17 +34,17 @@ const MAX_LAG: Duration = Duration::from_millis(250);
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationBridgeConfig {
-    /// Simulated seconds per wall-clock second; `0` runs as fast as it can. Default: the
-    /// simulation settings' `speed` (1, real time).
+    /// Simulated seconds per wall-clock second, 0.01 to 1000; `0` runs as fast as it can.
+    /// Default: the simulation settings' `speed` (1, real time).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub real_time_factor: Option<f64>,
+    pub real_time_factor: Option<Speed>,
     /// Whether to render and publish `/camera/rgb`; default true.
     pub camera: bool,
     /// Simulated seconds without a new `/motor/cmd_vel` after which the rover is stopped;
     /// default 0.5.
-    pub command_timeout_secs: f64,
+    pub command_timeout_secs: Seconds,
     /// Simulated seconds between `pose x=.. y=..` log lines; default 2, `0` for none.
-    pub log_pose_secs: f64,
+    pub log_pose_secs: Seconds,
 }
 
 impl Default for SimulationBridgeConfig {
@@ -49,8 +52,8 @@ impl Default for SimulationBridgeConfig {
         SimulationBridgeConfig {
             real_time_factor: None,
             camera: true,
-            command_timeout_secs: 0.5,
-            log_pose_secs: 2.0,
+            command_timeout_secs: Seconds::literal(0.5),
+            log_pose_secs: Seconds::literal(2.0),
         }
     }
 }
@@ -65,33 +68,11 @@ pub struct SimulationBridge {
 
 impl SimulationBridge {
     /// A bridge for an already loaded simulation (`init` loads the project's from the
-    /// current directory).
+    /// current directory). Every number was checked against its range when it was read.
     pub fn with_setup(
         config: SimulationBridgeConfig,
         setup: SimulationSetup,
     ) -> anyhow::Result<SimulationBridge> {
-        let positive_or_zero = |v: f64| v.is_finite() && v >= 0.0;
-        if let Some(f) = config.real_time_factor {
-            anyhow::ensure!(
-                positive_or_zero(f),
-                "simulation-bridge: `real_time_factor` must be 0 or a positive number, got {f}"
-            );
-        }
-        anyhow::ensure!(
-            positive_or_zero(config.command_timeout_secs),
-            "simulation-bridge: `command_timeout_secs` must be 0 or more seconds, got {}",
-            config.command_timeout_secs
-        );
-        anyhow::ensure!(
-            positive_or_zero(config.log_pose_secs),
-            "simulation-bridge: `log_pose_secs` must be 0 or more seconds, got {}",
-            config.log_pose_secs
-        );
-        anyhow::ensure!(
-            positive_or_zero(setup.settings.speed),
-            "{SIMULATION_CONFIG}: `speed` must be 0 or a positive number, got {}",
-            setup.settings.speed
-        );
         Ok(SimulationBridge { config, setup })
     }
 
@@ -100,6 +81,14 @@ impl SimulationBridge {
         self.config
             .real_time_factor
             .unwrap_or(self.setup.settings.speed)
+            .get()
+    }
+}
+
+impl crate::registry::Preflight for SimulationBridge {
+    fn preflight(root: &Path, environment: Environment, _config: &Self::Config) -> Result<()> {
+        SimulationSetup::load(root, environment)?.world(None)?;
+        Ok(())
     }
 }
 
@@ -136,7 +125,7 @@ impl NodeImpl for SimulationBridge {
             &ctx,
             world,
             self.config.camera,
-            self.config.command_timeout_secs,
+            self.config.command_timeout_secs.get(),
         )
         .await?;
         bridge.publish_all().await?;
@@ -148,7 +137,7 @@ impl NodeImpl for SimulationBridge {
         loop {
             let info = bridge.step().await?;
             steps += 1;
-            if self.config.log_pose_secs > 0.0 && info.time + 1e-9 >= next_log {
+            if self.config.log_pose_secs.get() > 0.0 && info.time + 1e-9 >= next_log {
                 let pose = bridge.world().pose();
                 tracing::info!(
                     "pose x={:.3} y={:.3} theta={:.3} collisions={} t={:.1}",
@@ -158,7 +147,7 @@ impl NodeImpl for SimulationBridge {
                     bridge.world().collisions(),
                     info.time
                 );
-                next_log += self.config.log_pose_secs;
+                next_log += self.config.log_pose_secs.get();
             }
             if factor > 0.0 {
                 let deadline =

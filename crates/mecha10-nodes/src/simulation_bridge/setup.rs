@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use mecha10_core::config::{read_document, Environment};
+use mecha10_core::config::{file_exists, read_document, Environment};
 use mecha10_jsonc::{Document, JsonPath};
 use mecha10_sim::{RobotModel, SimError, SimulationSettings, World, WorldConfig};
 use serde::Deserialize;
@@ -43,44 +43,49 @@ pub struct SimulationSetup {
 
 impl SimulationSetup {
     /// Reads the simulation of the project in `root` for `environment`. Mistakes in any file
-    /// are [`mecha10_jsonc::Error`]s naming file, line:column and field.
+    /// are [`mecha10_jsonc::Error`]s naming file, line:column and field; a model, environment
+    /// or override file that cannot be had is blamed on the field that names it.
     pub fn load(root: &Path, environment: Environment) -> anyhow::Result<SimulationSetup> {
-        let project = read_project_simulation(root)?;
-        let (settings, given) = read_settings(root, environment)?;
-        let model_name = given
-            .model
+        let files = SimulationFiles::read(root, environment)?;
+        let (settings, project) = (&files.settings, &files.project);
+        let model_name = files
+            .given("model")
             .then(|| settings.model.clone())
-            .or(project.model)
+            .or(project.model.clone())
             .unwrap_or_else(|| settings.model.clone());
-        let environment_name = given
-            .environment
+        let environment_name = files
+            .given("environment")
             .then(|| settings.environment.clone())
-            .or(project.environment)
+            .or(project.environment.clone())
             .unwrap_or_else(|| settings.environment.clone());
         let model_file = settings
             .model_config
             .clone()
             .map(PathBuf::from)
-            .or(project.model_config);
+            .or(project.model_config.clone());
         let environment_file = settings
             .environment_config
             .clone()
             .map(PathBuf::from)
-            .or(project.environment_config);
+            .or(project.environment_config.clone());
         let model = match &model_file {
-            Some(file) => RobotModel::with_overrides(&model_name, &read(root, file)?),
+            Some(file) => {
+                let local = read(root, file).map_err(|e| files.blame("model_config", e))?;
+                RobotModel::with_overrides(&model_name, &local)
+            }
             None => RobotModel::builtin(&model_name),
         }
-        .map_err(sim_error)?;
+        .map_err(|e| files.blame("model", sim_error(e)))?;
         let arena = match &environment_file {
             Some(file) => {
-                mecha10_sim::Environment::with_overrides(&environment_name, &read(root, file)?)
+                let local = read(root, file).map_err(|e| files.blame("environment_config", e))?;
+                mecha10_sim::Environment::with_overrides(&environment_name, &local)
             }
             None => mecha10_sim::Environment::builtin(&environment_name),
         }
-        .map_err(sim_error)?;
+        .map_err(|e| files.blame("environment", sim_error(e)))?;
         Ok(SimulationSetup {
-            settings,
+            settings: files.settings,
             model,
             environment: arena,
             root: root.to_path_buf(),
@@ -107,46 +112,68 @@ impl SimulationSetup {
     }
 }
 
-/// Which fields the settings section gave explicitly (the others are defaults).
-struct Given {
-    model: bool,
-    environment: bool,
+/// The two files that say what is simulated, as read: `configs/simulation/config.json`'s
+/// section and `mecha10.json`'s `simulation`, each kept for errors that point into it.
+struct SimulationFiles {
+    settings: SimulationSettings,
+    settings_doc: Option<(Document, JsonPath)>,
+    project: ProjectSimulation,
+    project_doc: Option<(Document, JsonPath)>,
 }
 
-fn read_project_simulation(root: &Path) -> anyhow::Result<ProjectSimulation> {
-    let file = Path::new("mecha10.json");
-    if !root.join(file).is_file() {
-        return Ok(ProjectSimulation::default());
-    }
-    let doc = read(root, file)?;
-    let path = JsonPath::root().key("simulation");
-    if doc.get(&path).is_none() {
-        return Ok(ProjectSimulation::default());
-    }
-    Ok(doc.deserialize_at(&path)?)
-}
-
-fn read_settings(
-    root: &Path,
-    environment: Environment,
-) -> anyhow::Result<(SimulationSettings, Given)> {
-    let file = Path::new(SIMULATION_CONFIG);
-    if !root.join(file).is_file() {
-        let given = Given {
-            model: false,
-            environment: false,
+impl SimulationFiles {
+    fn read(root: &Path, environment: Environment) -> anyhow::Result<SimulationFiles> {
+        let mut files = SimulationFiles {
+            settings: SimulationSettings::default(),
+            settings_doc: None,
+            project: ProjectSimulation::default(),
+            project_doc: None,
         };
-        return Ok((SimulationSettings::default(), given));
+        let project_file = Path::new("mecha10.json");
+        if file_exists(root, project_file).map_err(core_error)? {
+            let doc = read(root, project_file)?;
+            let path = JsonPath::root().key("simulation");
+            if doc.get(&path).is_some() {
+                files.project = doc.deserialize_at(&path)?;
+                files.project_doc = Some((doc, path));
+            }
+        }
+        let settings_file = Path::new(SIMULATION_CONFIG);
+        if file_exists(root, settings_file).map_err(core_error)? {
+            let doc = read(root, settings_file)?;
+            mecha10_core::config::check_environment_sections(&doc).map_err(core_error)?;
+            let section = JsonPath::root().key(environment.as_str());
+            files.settings = doc.deserialize_at(&section)?;
+            files.settings_doc = Some((doc, section));
+        }
+        Ok(files)
     }
-    let doc: Document = read(root, file)?;
-    mecha10_core::config::check_environment_sections(&doc).map_err(core_error)?;
-    let section = JsonPath::root().key(environment.as_str());
-    let settings: SimulationSettings = doc.deserialize_at(&section)?;
-    let given = Given {
-        model: doc.get(&section.clone().key("model")).is_some(),
-        environment: doc.get(&section.key("environment")).is_some(),
-    };
-    Ok((settings, given))
+
+    /// Whether the settings section sets `field` (else its default, or `mecha10.json`'s).
+    fn given(&self, field: &str) -> bool {
+        self.settings_doc
+            .as_ref()
+            .is_some_and(|(doc, section)| doc.get(&section.clone().key(field)).is_some())
+    }
+
+    /// `error` placed at the `field` that led to it, in whichever file set it, unless it is
+    /// located already (a mistake inside the model's own file).
+    fn blame(&self, field: &str, error: anyhow::Error) -> anyhow::Error {
+        if mecha10_core::config_error(&error).is_some() {
+            return error;
+        }
+        let origin = [&self.settings_doc, &self.project_doc]
+            .into_iter()
+            .flatten()
+            .map(|(doc, section)| (doc, section.clone().key(field)))
+            .find(|(doc, path)| doc.get(path).is_some());
+        match origin {
+            Some((doc, path)) => {
+                mecha10_jsonc::Error::at(doc, &path, format!("{error:#}"), None).into()
+            }
+            None => error,
+        }
+    }
 }
 
 /// Reads `relative` under `root`; a syntax error stays a [`mecha10_jsonc::Error`].

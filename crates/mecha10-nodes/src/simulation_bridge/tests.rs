@@ -198,10 +198,18 @@ async fn node_steps_on_its_clock_and_publishes_raw_camera_frames() {
 fn config_rejects_unknown_fields_and_bad_numbers() {
     let err = serde_json::from_str::<SimulationBridgeConfig>(r#"{"rate": 5}"#).unwrap_err();
     assert!(err.to_string().contains("unknown field `rate`"), "{err}");
-    let bad = SimulationBridgeConfig {
-        real_time_factor: Some(-1.0),
-        ..Default::default()
-    };
-    let err = SimulationBridge::with_setup(bad, SimulationSetup::builtin().unwrap()).unwrap_err();
-    assert!(err.to_string().contains("real_time_factor"), "{err}");
+    for (field, bad) in [
+        ("real_time_factor", "-1"),
+        ("real_time_factor", "1e-300"),
+        ("command_timeout_secs", "1e20"),
+        ("log_pose_secs", "-0.5"),
+    ] {
+        let text = format!(r#"{{"{field}": {bad}}}"#);
+        let doc = mecha10_jsonc::Document::parse("bridge.json", text).unwrap();
+        let err = doc
+            .deserialize_at::<SimulationBridgeConfig>(&mecha10_jsonc::JsonPath::root())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(&format!("{field}: expected")), "{err}");
+    }
 }
