@@ -21,6 +21,18 @@ pub enum Error {
         /// What to do about it.
         hint: Option<String>,
     },
+    /// A framework node's config, or a file it names, is wrong: found by the same checks the
+    /// node runs when it starts.
+    #[error("{}", node_check_message(node, *environment, error))]
+    NodeCheck {
+        /// The node, as `mecha10.json` names it.
+        node: String,
+        /// The environment checked.
+        environment: mecha10_core::config::Environment,
+        /// What the check found; a located config error where there is one.
+        #[source]
+        error: anyhow::Error,
+    },
     /// Building the project's node crates failed.
     #[error("build failed: {0}")]
     Build(String),
@@ -35,14 +47,34 @@ pub enum Error {
     },
 }
 
+fn node_check_message(
+    node: &str,
+    environment: mecha10_core::config::Environment,
+    error: &anyhow::Error,
+) -> String {
+    match mecha10_core::config_error(error) {
+        // The located error names its file and field; which node it is about is in the file
+        // name, and the environment in the field's path.
+        Some(located) => located.to_string(),
+        None => format!("{node} ({environment}): {error:#}"),
+    }
+}
+
 impl Error {
+    /// The located config error this error is or carries, if any.
+    pub fn located(&self) -> Option<&mecha10_jsonc::Error> {
+        match self {
+            Error::File(f) | Error::Core(mecha10_core::Error::Config(f)) => Some(f),
+            Error::NodeCheck { error, .. } => mecha10_core::config_error(error),
+            _ => None,
+        }
+    }
+
     /// The hint to print after the error, if any.
     pub fn hint(&self) -> Option<&str> {
         match self {
             Error::Plan { hint, .. } => hint.as_deref(),
-            Error::File(e) => e.hint(),
-            Error::Core(mecha10_core::Error::Config(e)) => e.hint(),
-            _ => None,
+            _ => self.located().and_then(mecha10_jsonc::Error::hint),
         }
     }
 

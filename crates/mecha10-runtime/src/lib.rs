@@ -5,8 +5,9 @@
 //!   environment, checked before anything starts.
 //! - [`supervise`]: every node as its own OS process with its output in `logs/<node>.log`,
 //!   crashed nodes restarted with exponential backoff, everything stopped cleanly at the end;
-//!   it reports [`SupervisorEvent`]s and takes [`SupervisorCommand`]s, so a console printer and
-//!   an interactive dashboard drive it alike.
+//!   it reports [`SupervisorEvent`]s on an [`event_channel`] (bounded for nodes' output, which
+//!   is dropped with a count rather than ever making a node wait) and takes
+//!   [`SupervisorCommand`]s, so a console printer and an interactive dashboard drive it alike.
 //! - [`build_node_host`]: the generated binary that runs the project's custom nodes.
 //! - [`node_process_main`]: the inside of a node process.
 //!
@@ -40,12 +41,13 @@ pub use mecha10_core::NodeEntry;
 pub use node_process::{
     env, init_logging, node_process_main, render, stop_signal, EXIT_CONFIG, STOP_GRACE,
 };
-pub use plan::{plan_mode, NodeKind, NodePlan, RunPlan};
+pub use plan::{check_project, plan_mode, NodeKind, NodePlan, ProjectCheck, RunPlan};
 pub use project::{
     log_name, CustomNode, Lifecycle, Mode, NodesSection, Project, ProjectConfig, SimulationSection,
     PROJECT_FILE,
 };
 pub use standalone::robot_main;
 pub use supervisor::{
-    supervise, Launchers, Summary, SupervisorCommand, SupervisorEvent, SupervisorOptions,
+    event_channel, supervise, EventReceiver, EventSender, Launchers, Summary, SupervisorCommand,
+    SupervisorEvent, SupervisorOptions,
 };

@@ -193,13 +193,11 @@ fn load_config(root: &std::path::Path, node: &NodeRef) -> Result<Loaded, String>
 
 /// Renders an error the way the CLI prints it: `mecha10: ...` plus snippet and hint.
 pub fn render(e: &crate::Error) -> String {
-    match e {
-        crate::Error::File(f) | crate::Error::Core(mecha10_core::Error::Config(f)) => {
-            format!("mecha10: {}", f.render())
-        }
-        other => match other.hint() {
-            Some(h) => format!("mecha10: {other}\n  = hint: {h}"),
-            None => format!("mecha10: {other}"),
+    match e.located() {
+        Some(f) => format!("mecha10: {}", f.render()),
+        None => match e.hint() {
+            Some(h) => format!("mecha10: {e}\n  = hint: {h}"),
+            None => format!("mecha10: {e}"),
         },
     }
 }

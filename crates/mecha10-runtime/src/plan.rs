@@ -61,7 +61,8 @@ impl RunPlan {
 }
 
 /// Resolves `mode` (the project's default when `None`) for `environment`, checking that every
-/// node exists and that every config file parses and decodes.
+/// node exists and that each framework node's config, in every environment, and the files it
+/// names check out as the node itself will check them when it starts.
 pub fn plan_mode(
     project: &Project,
     mode: Option<&str>,
@@ -127,8 +128,18 @@ pub fn plan_mode(
             },
         };
         let config = resolve_node_config(&project.root, &node, environment)?;
-        if let (NodeKind::Framework(f), Some(c)) = (&kind, &config) {
-            (f.check_config)(c)?;
+        if let NodeKind::Framework(f) = &kind {
+            // Every environment, so that a mistake in `production` shows in `dev` too,
+            // not first on the robot.
+            for env in Environment::ALL {
+                match env == environment {
+                    true => check_node(project, f, &node, env, config.as_ref())?,
+                    false => {
+                        let other = resolve_node_config(&project.root, &node, env)?;
+                        check_node(project, f, &node, env, other.as_ref())?;
+                    }
+                }
+            }
         }
         nodes.push(NodePlan { node, kind, config });
     }
@@ -138,6 +149,80 @@ pub fn plan_mode(
         nodes,
         skipped,
     })
+}
+
+/// The framework node's own checks ([`FrameworkNode::check_config`]) for one environment.
+fn check_node(
+    project: &Project,
+    framework: &FrameworkNode,
+    node: &NodeRef,
+    environment: Environment,
+    config: Option<&ResolvedConfig>,
+) -> Result<()> {
+    (framework.check_config)(&project.root, environment, config).map_err(|error| Error::NodeCheck {
+        node: node.to_string(),
+        environment,
+        error,
+    })
+}
+
+/// What [`check_project`] checked.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ProjectCheck {
+    /// Modes planned, each in every environment.
+    pub modes: usize,
+    /// Framework nodes whose config and files were checked, in and out of modes.
+    pub nodes: usize,
+    /// Whether the simulation (`configs/simulation/config.json`, the model and environment it
+    /// names, or the built-in ones) was checked.
+    pub simulation: bool,
+}
+
+/// Checks everything `mecha10 dev`, `run` and `sim run` read, in every environment: every
+/// mode's plan; every framework node that has a config file, in a mode or not (a config
+/// waiting for its mode is still read by `sim run` or by the next edit of `mecha10.json`);
+/// and the simulation, always (built in when the project has no files for it). The same
+/// checks the nodes run when they start: what passes here does not fail there on its config.
+pub fn check_project(project: &Project) -> Result<ProjectCheck> {
+    let mut check = ProjectCheck::default();
+    let mut checked = std::collections::BTreeSet::new();
+    for mode in project.config.lifecycle.modes.keys() {
+        for environment in Environment::ALL {
+            let plan = plan_mode(project, Some(mode), environment)?;
+            checked.extend(plan.nodes.into_iter().map(|n| n.node));
+        }
+        check.modes += 1;
+    }
+    for framework in framework_nodes() {
+        let node = NodeRef {
+            scope: NodeScope::Framework,
+            name: framework.name.to_string(),
+        };
+        // `sim run` reads the simulation whatever the modes say; without its files it is the
+        // built-in rover in its arena, which must check out too.
+        let simulated = framework.name == "simulation-bridge";
+        let mut files = Vec::new();
+        for environment in Environment::ALL {
+            files.push((
+                environment,
+                resolve_node_config(&project.root, &node, environment)?,
+            ));
+        }
+        if checked.contains(&node) {
+            check.nodes += 1;
+            continue;
+        }
+        if !(simulated || files.iter().any(|(_, f)| f.is_some())) {
+            continue;
+        }
+        for (environment, file) in &files {
+            check_node(project, framework, &node, *environment, file.as_ref())?;
+        }
+        check.nodes += 1;
+        check.simulation |= simulated;
+    }
+    check.simulation |= checked.iter().any(|n| n.name == "simulation-bridge");
+    Ok(check)
 }
 
 fn framework_hint(name: &str) -> String {

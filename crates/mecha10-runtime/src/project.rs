@@ -133,7 +133,7 @@ impl Project {
             .map_err(|e| Error::NotAProject(format!("{}: {e}", start.display())))?;
         let mut dir = Some(start.as_path());
         while let Some(d) = dir {
-            if d.join(PROJECT_FILE).is_file() {
+            if mecha10_core::config::file_exists(d, Path::new(PROJECT_FILE))? {
                 return Project::load(d);
             }
             dir = d.parent();
@@ -172,9 +172,22 @@ impl Project {
             }
         }
         let network = &self.config.network;
-        for (field, list) in [("connect", &network.connect), ("listen", &network.listen)] {
+        type EndpointCheck = fn(&str) -> std::result::Result<(), String>;
+        let lists: [(&str, &Vec<String>, EndpointCheck); 2] = [
+            (
+                "connect",
+                &network.connect,
+                mecha10_messaging::check_endpoint,
+            ),
+            (
+                "listen",
+                &network.listen,
+                mecha10_messaging::check_listen_endpoint,
+            ),
+        ];
+        for (field, list, check) in lists {
             for (i, endpoint) in list.iter().enumerate() {
-                if let Err(why) = mecha10_messaging::check_endpoint(endpoint) {
+                if let Err(why) = check(endpoint) {
                     let path = JsonPath::root().key("network").key(field).index(i);
                     let hint = "endpoints look like `tcp/192.168.1.20:7447`".to_string();
                     return Err(
@@ -182,6 +195,16 @@ impl Project {
                     );
                 }
             }
+        }
+        if let Err(why) = network.check_pool() {
+            let field = JsonPath::root()
+                .key("network")
+                .key("shared_memory_pool_bytes");
+            let path = match self.document.get(&field) {
+                Some(_) => field,
+                None => JsonPath::root().key("network"),
+            };
+            return Err(mecha10_jsonc::Error::at(&self.document, &path, why, None).into());
         }
         for (i, custom) in self.config.nodes.custom.iter().enumerate() {
             let path = JsonPath::root()

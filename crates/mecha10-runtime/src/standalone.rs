@@ -203,12 +203,9 @@ async fn run_in_process(
     let mut tasks = Vec::new();
     for (plan, entry) in nodes {
         tracing::info!("starting {}", plan.node);
-        tasks.push(tokio::spawn(keep_in_process(
-            plan,
-            entry,
-            bus.clone(),
-            stop_rx.clone(),
-        )));
+        let name = plan.name().to_string();
+        let task = tokio::spawn(keep_in_process(plan, entry, bus.clone(), stop_rx.clone()));
+        tasks.push((name, task));
     }
     let until = async {
         match run_for {
@@ -221,19 +218,41 @@ async fn run_in_process(
         signal = stop_signal() => tracing::info!("received {signal}, stopping"),
     }
     let _ = stop_tx.send(true);
-    for t in tasks {
-        let _ = tokio::time::timeout(crate::node_process::STOP_GRACE, t).await;
+    let mut config_failed = Vec::new();
+    for (name, task) in tasks {
+        if let Ok(Ok(Some(message))) =
+            tokio::time::timeout(crate::node_process::STOP_GRACE, task).await
+        {
+            config_failed.push((name, message));
+        }
     }
     let _ = tokio::time::timeout(Duration::from_millis(500), bus.close()).await;
-    ExitCode::SUCCESS
+    if config_failed.is_empty() {
+        return ExitCode::SUCCESS;
+    }
+    // The others ran to the end, but a robot missing a node is not a successful run.
+    for (name, message) in &config_failed {
+        eprintln!("mecha10: {name} failed on its config and was not restarted:");
+        for line in message.lines() {
+            eprintln!("  {line}");
+        }
+    }
+    let names: Vec<&str> = config_failed.iter().map(|(n, _)| n.as_str()).collect();
+    eprintln!(
+        "mecha10: node(s) failed on their config: {}",
+        names.join(", ")
+    );
+    ExitCode::from(1)
 }
 
+/// Runs one node until told to stop, restarting it when it fails; returns the message of its
+/// config error if that is why it stopped.
 async fn keep_in_process(
     plan: NodePlan,
     entry: NodeEntry,
     bus: Bus,
     mut stop: watch::Receiver<bool>,
-) {
+) -> Option<String> {
     let options = SupervisorOptions::default();
     let mut restarts = 0u32;
     let mut crashes_in_a_row = 0u32;
@@ -251,22 +270,22 @@ async fn keep_in_process(
         let outcome =
             tokio::spawn(tracing::Instrument::instrument((entry.run)(launch), span)).await;
         if *stop.borrow() {
-            return;
+            return None;
         }
         match outcome {
             Ok(Ok(())) => {
                 tracing::info!("{} finished", plan.node);
-                return;
+                return None;
             }
             Ok(Err(e)) => {
                 if let Some(c) = mecha10_core::config_error(&e) {
                     // Restarting cannot fix a config; say so once and leave the node stopped.
+                    let message = c.render();
                     tracing::error!(
-                        "{} has a bad config and is not restarted: {}",
-                        plan.node,
-                        c.render()
+                        "{} has a bad config and is not restarted: {message}",
+                        plan.node
                     );
-                    return;
+                    return Some(message);
                 }
                 tracing::error!("{} failed: {e:#}", plan.node);
             }
@@ -285,7 +304,7 @@ async fn keep_in_process(
         );
         tokio::select! {
             _ = tokio::time::sleep(delay) => {}
-            _ = stop.wait_for(|s| *s) => return,
+            _ = stop.wait_for(|s| *s) => return None,
         }
     }
 }

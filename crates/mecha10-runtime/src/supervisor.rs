@@ -1,9 +1,16 @@
 //! The supervisor: every node of a mode as its own OS process, restarted when it crashes,
 //! stopped cleanly at the end.
 //!
-//! What happens is reported as [`SupervisorEvent`]s on a channel, so a headless console printer
-//! and an interactive dashboard can show the same run; [`SupervisorCommand`]s come back the
-//! other way (switch mode, stop).
+//! What happens is reported as [`SupervisorEvent`]s on an [`event_channel`], so a headless
+//! console printer and an interactive dashboard can show the same run; [`SupervisorCommand`]s
+//! come back the other way (switch mode, stop). Nodes' output is bounded on its way to the
+//! console and to the log files (see `output`): a node that floods is never made to wait, and
+//! what is dropped is counted and reported.
+
+mod events;
+mod output;
+
+pub use events::{event_channel, EventReceiver, EventSender};
 
 use std::collections::BTreeMap;
 use std::ffi::OsString;
@@ -12,7 +19,6 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use mecha10_messaging::{Bus, NetworkConfig, NetworkMode};
-use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 use tokio::process::{Child, Command};
 use tokio::sync::{mpsc, watch};
 
@@ -86,6 +92,45 @@ pub enum SupervisorEvent {
         /// The line, without its newline.
         line: String,
     },
+    /// Output lines of a node were dropped because the receiver did not keep up: at most
+    /// one such event per node a second.
+    OutputDropped {
+        /// The node's short name.
+        node: String,
+        /// Lines dropped since the last report.
+        lines: u64,
+    },
+    /// A node's log file cannot be written: the first lost line of an episode.
+    LogFailing {
+        /// The node's short name.
+        node: String,
+        /// The log file, relative to the project.
+        path: String,
+        /// What the OS said.
+        error: String,
+        /// Lines lost so far.
+        lost: u64,
+    },
+    /// A node's log file can be written again after [`SupervisorEvent::LogFailing`].
+    LogRecovered {
+        /// The node's short name.
+        node: String,
+        /// The log file, relative to the project.
+        path: String,
+        /// Lines lost during the episode, in all.
+        lost: u64,
+    },
+    /// A node's log writer ended while its file still could not be written.
+    LogLost {
+        /// The node's short name.
+        node: String,
+        /// The log file, relative to the project.
+        path: String,
+        /// What the OS said.
+        error: String,
+        /// Lines lost during the episode, in all.
+        lost: u64,
+    },
     /// A node process ended on its own.
     Exited {
         /// The node's short name.
@@ -104,7 +149,14 @@ pub enum SupervisorEvent {
         /// The wait before it.
         delay: Duration,
     },
-    /// A node will not be restarted.
+    /// A node exited with [`EXIT_CONFIG`]: its config is wrong, so it is not restarted.
+    ConfigFailed {
+        /// The node's short name.
+        node: String,
+        /// What the node said about its config (its last message).
+        message: String,
+    },
+    /// A node will not be restarted for another reason (it could not be started).
     GaveUp {
         /// The node's short name.
         node: String,
@@ -138,7 +190,9 @@ pub enum SupervisorCommand {
 pub struct Summary {
     /// Node → restarts.
     pub restarts: BTreeMap<String, u32>,
-    /// Nodes that were given up on, with why.
+    /// Nodes that failed on their config ([`EXIT_CONFIG`]), with what they said.
+    pub config_failed: BTreeMap<String, String>,
+    /// Nodes that were given up on for another reason, with why.
     pub gave_up: BTreeMap<String, String>,
 }
 
@@ -148,13 +202,13 @@ pub async fn supervise(
     plan: RunPlan,
     launchers: Launchers,
     options: SupervisorOptions,
-    events: mpsc::UnboundedSender<SupervisorEvent>,
+    events: EventSender,
     mut commands: mpsc::UnboundedReceiver<SupervisorCommand>,
 ) -> Result<Summary> {
     let logs = project.logs_dir();
     std::fs::create_dir_all(&logs).map_err(Error::io(format!("creating {}", logs.display())))?;
     let (router, endpoint) = start_router(project).await?;
-    let _ = events.send(SupervisorEvent::RouterUp {
+    events.send(SupervisorEvent::RouterUp {
         endpoint: endpoint.clone(),
     });
     let mut base_env = options.env.clone();
@@ -177,7 +231,7 @@ pub async fn supervise(
     let mut keepers: BTreeMap<String, Keeper> = BTreeMap::new();
     let mut finished: BTreeMap<String, KeeperResult> = BTreeMap::new();
     start_missing(&ctx, &plan, &mut keepers);
-    let _ = events.send(SupervisorEvent::ModeActive {
+    events.send(SupervisorEvent::ModeActive {
         mode: plan.mode.clone(),
     });
 
@@ -202,13 +256,13 @@ pub async fn supervise(
                         }
                     }
                     start_missing(&ctx, &next, &mut keepers);
-                    let _ = events.send(SupervisorEvent::ModeActive { mode: next.mode.clone() });
+                    events.send(SupervisorEvent::ModeActive { mode: next.mode.clone() });
                 }
                 Some(SupervisorCommand::Stop) | None => break "asked to stop".to_string(),
             },
         }
     };
-    let _ = events.send(SupervisorEvent::Stopping { reason });
+    events.send(SupervisorEvent::Stopping { reason });
     let stops = keepers
         .into_iter()
         .map(|(name, k)| async move { (name, k.stop().await) });
@@ -219,6 +273,9 @@ pub async fn supervise(
     let mut summary = Summary::default();
     for (name, result) in finished {
         summary.restarts.insert(name.clone(), result.restarts);
+        if let Some(message) = result.config_failed {
+            summary.config_failed.insert(name.clone(), message);
+        }
         if let Some(reason) = result.gave_up {
             summary.gave_up.insert(name, reason);
         }
@@ -287,7 +344,7 @@ struct KeeperContext {
     launchers: Launchers,
     options: SupervisorOptions,
     env: Vec<(String, String)>,
-    events: mpsc::UnboundedSender<SupervisorEvent>,
+    events: EventSender,
 }
 
 struct Keeper {
@@ -305,6 +362,7 @@ impl Keeper {
 #[derive(Debug, Default)]
 struct KeeperResult {
     restarts: u32,
+    config_failed: Option<String>,
     gave_up: Option<String>,
 }
 
@@ -312,19 +370,34 @@ struct KeeperResult {
 async fn keep_node(
     ctx: KeeperContext,
     node: NodePlan,
+    stop: watch::Receiver<bool>,
+) -> KeeperResult {
+    let name = node.name().to_string();
+    let log_path = ctx.project.log_file(&name);
+    let shown_as = output::shown(&ctx.project.root, &log_path);
+    // One log per `mecha10 dev`, written by one writer across restarts, so an episode of
+    // not being able to write it is told once however often the node restarts.
+    let (log, writer) = output::start_log_writer(&name, log_path, shown_as, ctx.events.clone());
+    let result = keep_running(&ctx, &node, stop, &log).await;
+    drop(log);
+    // Unless the disk hangs, the writer ends as soon as it has written what is queued.
+    let _ = tokio::time::timeout(Duration::from_secs(5), writer).await;
+    result
+}
+
+async fn keep_running(
+    ctx: &KeeperContext,
+    node: &NodePlan,
     mut stop: watch::Receiver<bool>,
+    log: &output::LogQueue,
 ) -> KeeperResult {
     let name = node.name().to_string();
     let mut result = KeeperResult::default();
-    let log_path = ctx.project.log_file(&name);
     let mut crashes_in_a_row = 0u32;
-    let send = |e: SupervisorEvent| {
-        let _ = ctx.events.send(e);
-    };
-    // One log per `mecha10 dev`; restarts append to it.
-    let _ = std::fs::write(&log_path, b"");
+    let console = ctx.events.output(&name);
+    let send = |e: SupervisorEvent| ctx.events.send(e);
     loop {
-        let mut child = match spawn(&ctx, &node) {
+        let mut child = match spawn(ctx, node) {
             Ok(c) => c,
             Err(e) => {
                 let reason = format!("cannot start: {e}");
@@ -342,7 +415,11 @@ async fn keep_node(
             pid: child.id().unwrap_or(0),
             restarts: result.restarts,
         });
-        let pumps = pump_output(&mut child, &name, &log_path, &ctx.events, result.restarts).await;
+        if result.restarts > 0 {
+            log.marker(format!("--- restarted (restart {}) ---", result.restarts));
+        }
+        let tail = output::Tail::default();
+        let pumps = start_pumps(&mut child, &console, log, &tail);
         let status = tokio::select! {
             status = child.wait() => status,
             _ = stopped(&mut stop) => {
@@ -362,13 +439,12 @@ async fn keep_node(
             return result;
         }
         if code == Some(EXIT_CONFIG as i32) {
-            let reason =
-                "its config is wrong (see the message above); fix it and start again".to_string();
-            send(SupervisorEvent::GaveUp {
+            let message = tail.message();
+            send(SupervisorEvent::ConfigFailed {
                 node: name.clone(),
-                reason: reason.clone(),
+                message: message.clone(),
             });
-            result.gave_up = Some(reason);
+            result.config_failed = Some(message);
             return result;
         }
         if started.elapsed() >= ctx.options.healthy_after {
@@ -446,89 +522,44 @@ fn spawn(ctx: &KeeperContext, node: &NodePlan) -> std::io::Result<Child> {
 
 type Pumps = Vec<tokio::task::JoinHandle<()>>;
 
-async fn pump_output(
+fn start_pumps(
     child: &mut Child,
-    name: &str,
-    log_path: &std::path::Path,
-    events: &mpsc::UnboundedSender<SupervisorEvent>,
-    restarts: u32,
+    console: &events::OutputSender,
+    log: &output::LogQueue,
+    tail: &output::Tail,
 ) -> Pumps {
-    let (tx, mut rx) = mpsc::unbounded_channel::<String>();
-    let mut handles = Vec::new();
+    let mut pumps = Vec::new();
     if let Some(out) = child.stdout.take() {
-        handles.push(tokio::spawn(read_lines(out, tx.clone())));
+        pumps.push(tokio::spawn(output::pump(
+            out,
+            console.clone(),
+            log.clone(),
+            None,
+        )));
     }
     if let Some(err) = child.stderr.take() {
-        handles.push(tokio::spawn(read_lines(err, tx)));
+        // Node processes report their errors on stderr; its tail is a failure's message.
+        pumps.push(tokio::spawn(output::pump(
+            err,
+            console.clone(),
+            log.clone(),
+            Some(tail.clone()),
+        )));
     }
-    let log_path = log_path.to_path_buf();
-    let name = name.to_string();
-    let events = events.clone();
-    handles.push(tokio::spawn(async move {
-        let file = tokio::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(&log_path)
-            .await;
-        let mut file = match file {
-            Ok(f) => Some(f),
-            Err(e) => {
-                let _ = events.send(SupervisorEvent::Output {
-                    node: name.clone(),
-                    line: format!("(cannot write {}: {e})", log_path.display()),
-                });
-                None
-            }
-        };
-        if restarts > 0 {
-            if let Some(f) = file.as_mut() {
-                let _ = f
-                    .write_all(format!("--- restarted (restart {restarts}) ---\n").as_bytes())
-                    .await;
-            }
-        }
-        while let Some(line) = rx.recv().await {
-            if let Some(f) = file.as_mut() {
-                let _ = f
-                    .write_all(format!("{} {line}\n", time_of_day()).as_bytes())
-                    .await;
-            }
-            let _ = events.send(SupervisorEvent::Output {
-                node: name.clone(),
-                line,
-            });
-        }
-        if let Some(f) = file.as_mut() {
-            let _ = f.flush().await;
-        }
-    }));
-    handles
+    pumps
 }
 
-/// `HH:MM:SS.mmm` UTC, the stamp of each line in a node's log file.
-fn time_of_day() -> String {
-    let ms = mecha10_messaging::wall_clock_ns() / 1_000_000;
-    let (s, ms) = (ms / 1000, ms % 1000);
-    format!(
-        "{:02}:{:02}:{:02}.{ms:03}",
-        (s / 3600) % 24,
-        (s / 60) % 60,
-        s % 60
-    )
-}
-
-async fn read_lines(stream: impl tokio::io::AsyncRead + Unpin, tx: mpsc::UnboundedSender<String>) {
-    let mut lines = BufReader::new(stream).lines();
-    while let Ok(Some(line)) = lines.next_line().await {
-        if tx.send(line).is_err() {
-            break;
-        }
-    }
-}
-
+/// Waits for the pipes to be read to their end; a pipe still open after the node is gone
+/// (a grandchild holding it) is abandoned, so that it cannot keep the run from ending.
 async fn finish_pumps(pumps: Pumps) {
     for p in pumps {
-        let _ = tokio::time::timeout(Duration::from_secs(2), p).await;
+        let abort = p.abort_handle();
+        if tokio::time::timeout(Duration::from_secs(2), p)
+            .await
+            .is_err()
+        {
+            abort.abort();
+        }
     }
 }
 
