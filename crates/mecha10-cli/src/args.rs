@@ -53,9 +53,9 @@ pub(crate) struct RunArgs {
     /// Lifecycle mode to start (default: `lifecycle.default_mode`).
     #[arg(long, short)]
     pub(crate) mode: Option<String>,
-    /// Stop after this many seconds (for scripts and tests).
+    /// Stop after this many seconds, 0.001 to 604800 (for scripts and tests).
     #[arg(long = "for", value_name = "SECONDS")]
-    pub(crate) run_for: Option<f64>,
+    pub(crate) run_for: Option<mecha10_core::bounded::Interval>,
     /// Never start the interactive dashboard, even on a terminal (the dashboard is not built
     /// yet: today `dev` always runs headless, printing every node's output prefixed).
     #[arg(long)]

@@ -2,18 +2,17 @@
 
 use std::io::Write as _;
 use std::path::PathBuf;
-use std::time::Duration;
 
 use anyhow::Context as _;
+use mecha10_core::bounded::Interval;
 use mecha10_core::config::Environment;
 use mecha10_runtime::{
-    build_node_host, plan_mode, supervise, Launchers, Project, RunPlan, SupervisorEvent,
-    SupervisorOptions,
+    build_node_host, check_project, event_channel, plan_mode, supervise, EventReceiver, Launchers,
+    Project, RunPlan, SupervisorEvent, SupervisorOptions,
 };
 use tokio::sync::mpsc;
 
 use crate::args::{BuildArgs, RunArgs};
-use crate::report::UsageError;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Flavor {
@@ -38,15 +37,7 @@ pub(crate) fn load_project(dir: Option<PathBuf>) -> anyhow::Result<Project> {
 }
 
 fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
-    let run_for = match args.run_for {
-        Some(s) if !(s.is_finite() && s > 0.0) => {
-            return Err(
-                UsageError(format!("--for takes a positive number of seconds, got {s}")).into(),
-            )
-        }
-        Some(s) => Some(Duration::from_secs_f64(s)),
-        None => None,
-    };
+    let run_for = args.run_for.map(Interval::duration);
     let project = load_project(args.project)?;
     let environment = Environment::from_env()?;
     let plan = plan_mode(&project, args.mode.as_deref(), environment)?;
@@ -82,11 +73,14 @@ fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
     print_plan(&project, &plan, flavor);
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let summary = runtime.block_on(async move {
-        let (events_tx, events_rx) = mpsc::unbounded_channel();
+        let (events_tx, events_rx) = event_channel();
         // Kept open so the supervisor runs until time, signal or a dashboard's command; the
         // interactive dashboard will send mode switches through it.
         let (_commands_tx, commands_rx) = mpsc::unbounded_channel();
-        let printer = tokio::spawn(print_events(events_rx));
+        // A thread of its own: a terminal that cannot keep up stalls only the printer, and the
+        // channel drops nodes' lines (with a count) rather than grow or hold anything up.
+        let handle = tokio::runtime::Handle::current();
+        let printer = tokio::task::spawn_blocking(move || print_events(&handle, events_rx));
         let summary = supervise(&project, plan, launchers, options, events_tx, commands_rx).await;
         let _ = printer.await;
         summary
@@ -100,9 +94,28 @@ fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
     if !restarts.is_empty() {
         eprintln!("mecha10: {}", restarts.join(", "));
     }
+    // The rest ran to the end, but a node that could not run makes the run a failure: a
+    // script or CI job running `dev --for` must not pass with a node missing.
+    for (node, message) in &summary.config_failed {
+        eprintln!("mecha10: {node} failed on its config and was not restarted:");
+        for line in message.lines() {
+            eprintln!("  {line}");
+        }
+    }
+    let mut failures = Vec::new();
+    if !summary.config_failed.is_empty() {
+        let names: Vec<&str> = summary.config_failed.keys().map(String::as_str).collect();
+        failures.push(format!(
+            "node(s) failed on their config: {}",
+            names.join(", ")
+        ));
+    }
     if !summary.gave_up.is_empty() {
         let names: Vec<&str> = summary.gave_up.keys().map(String::as_str).collect();
-        anyhow::bail!("node(s) gave up: {}", names.join(", "));
+        failures.push(format!("node(s) gave up: {}", names.join(", ")));
+    }
+    if !failures.is_empty() {
+        anyhow::bail!("{}", failures.join("; "));
     }
     Ok(())
 }
@@ -141,9 +154,9 @@ fn print_plan(project: &Project, plan: &RunPlan, flavor: Flavor) {
     }
 }
 
-async fn print_events(mut events: mpsc::UnboundedReceiver<SupervisorEvent>) {
-    let mut out = std::io::stdout();
-    while let Some(event) = events.recv().await {
+fn print_events(runtime: &tokio::runtime::Handle, mut events: EventReceiver) {
+    let mut out = std::io::stdout().lock();
+    while let Some(event) = runtime.block_on(events.recv()) {
         let line = match event {
             SupervisorEvent::RouterUp { endpoint } => format!("[mecha10] bus router on {endpoint}"),
             SupervisorEvent::Started {
@@ -161,6 +174,32 @@ async fn print_events(mut events: mpsc::UnboundedReceiver<SupervisorEvent>) {
                 format!("[mecha10] started {node} (pid {pid}, restart {restarts})")
             }
             SupervisorEvent::Output { node, line } => format!("[{node}] {}", line.trim_start()),
+            SupervisorEvent::OutputDropped { node, lines } => format!(
+                "[mecha10] {node}: {} dropped (console could not keep up)",
+                count(lines, "output line")
+            ),
+            SupervisorEvent::LogFailing {
+                node,
+                path,
+                error,
+                lost,
+            } => format!(
+                "[mecha10] {node}: cannot write {path}: {error}; {} lost so far",
+                count(lost, "line")
+            ),
+            SupervisorEvent::LogRecovered { node, path, lost } => format!(
+                "[mecha10] {node}: writing {path} again; {} lost in all",
+                count(lost, "line")
+            ),
+            SupervisorEvent::LogLost {
+                node,
+                path,
+                error,
+                lost,
+            } => format!(
+                "[mecha10] {node}: {} lost in all; still cannot write {path}: {error}",
+                count(lost, "line")
+            ),
             SupervisorEvent::Exited { node, status, .. } => format!("[mecha10] {node} {status}"),
             SupervisorEvent::Restarting {
                 node,
@@ -170,6 +209,10 @@ async fn print_events(mut events: mpsc::UnboundedReceiver<SupervisorEvent>) {
                 "[mecha10] restarting {node} in {:.1}s (restart {restart})",
                 delay.as_secs_f64()
             ),
+            SupervisorEvent::ConfigFailed { node, .. } => format!(
+                "[mecha10] {node} failed on its config (exit code {}); not restarting it",
+                mecha10_runtime::EXIT_CONFIG
+            ),
             SupervisorEvent::GaveUp { node, reason } => {
                 format!("[mecha10] not restarting {node}: {reason}")
             }
@@ -177,21 +220,35 @@ async fn print_events(mut events: mpsc::UnboundedReceiver<SupervisorEvent>) {
             SupervisorEvent::Stopping { reason } => format!("[mecha10] stopping: {reason}"),
             _ => continue,
         };
+        // Stdout is line-buffered: each line leaves at once.
         let _ = writeln!(out, "{line}");
-        let _ = out.flush();
+    }
+    let _ = out.flush();
+}
+
+/// `1 line`, `2 lines`.
+fn count(n: u64, what: &str) -> String {
+    if n == 1 {
+        format!("1 {what}")
+    } else {
+        format!("{n} {what}s")
     }
 }
 
 pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
     let project = load_project(args.project)?;
-    let mut checked = 0;
-    for environment in Environment::ALL {
-        for mode in project.config.lifecycle.modes.keys() {
-            plan_mode(&project, Some(mode), environment)?;
-            checked += 1;
+    let check = check_project(&project)?;
+    eprintln!(
+        "mecha10: {} mode(s) in {} environments, {} framework node(s){} check out",
+        check.modes,
+        Environment::ALL.len(),
+        check.nodes,
+        if check.simulation {
+            " and the simulation"
+        } else {
+            ""
         }
-    }
-    eprintln!("mecha10: {checked} mode/environment combination(s) check out");
+    );
     crate::behavior::check_project_behaviors(&project)?;
     let custom: Vec<_> = project
         .config

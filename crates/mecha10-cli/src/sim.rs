@@ -1,14 +1,13 @@
 //! `mecha10 sim run`: the project's simulation, live in real time or as a headless batch.
 //! The work is in `mecha10_nodes::sim_batch`; this is the command line around it.
 
-use std::path::{Path, PathBuf};
-use std::time::Duration;
-
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
+use mecha10_core::bounded::Interval;
 use mecha10_core::config::Environment;
 use mecha10_nodes::sim_batch::{self, BatchOptions, Speed};
 use mecha10_nodes::simulation_bridge::{SimulationBridgeConfig, SimulationSetup};
+use std::path::{Path, PathBuf};
 
 use crate::report::UsageError;
 
@@ -39,9 +38,9 @@ pub(crate) struct SimRunArgs {
     /// `behavior_name`).
     #[arg(long, value_name = "NAME")]
     behavior: Option<String>,
-    /// Simulated seconds to run (live: stop after this long).
+    /// Simulated seconds to run, 0.001 to 604800 (live: stop after this long).
     #[arg(long, value_name = "SECS")]
-    duration: Option<f64>,
+    duration: Option<Interval>,
     /// Headless only: `max` (as fast as possible) or simulated seconds per wall-clock second
     /// (1 = real time).
     #[arg(long, value_name = "max|FACTOR", requires = "headless", value_parser = parse_speed)]
@@ -67,11 +66,12 @@ fn parse_speed(text: &str) -> Result<Speed, String> {
     if text == "max" {
         return Ok(Speed::Max);
     }
-    match text.parse::<f64>() {
-        Ok(f) if f.is_finite() && f > 0.0 => Ok(Speed::Factor(f)),
-        _ => Err(format!(
-            "expected `max` or a positive factor such as 1 or 10, got `{text}`"
-        )),
+    match text.parse::<mecha10_core::bounded::Speed>() {
+        Ok(f) => f
+            .factor()
+            .map(Speed::Factor)
+            .ok_or_else(|| "as fast as possible is written `max`, not 0".to_owned()),
+        Err(why) => Err(format!("expected `max` or a factor: {why}")),
     }
 }
 
@@ -82,14 +82,6 @@ pub(crate) fn run(command: SimCommand) -> anyhow::Result<()> {
 }
 
 fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(UsageError(format!(
-                "--duration takes a positive number of seconds, got {d}"
-            ))
-            .into());
-        }
-    }
     let project = crate::dev::load_project(args.project.clone())?;
     let environment = Environment::from_env()?;
     let root = project.root.as_path();
@@ -109,12 +101,12 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
             setup.settings.seed = seed;
         }
         let bridge = SimulationBridgeConfig {
-            real_time_factor: Some(1.0),
+            real_time_factor: Some(mecha10_core::bounded::Speed::literal(1.0)),
             camera: !args.no_camera,
             ..SimulationBridgeConfig::default()
         };
         eprintln!("mecha10: simulating `{behavior}` live at {tick_rate_hz} Hz; Ctrl-C stops");
-        let duration = args.duration.map(Duration::from_secs_f64);
+        let duration = args.duration.map(Interval::duration);
         return runtime.block_on(sim_batch::run_live(
             setup,
             bridge,
@@ -125,7 +117,7 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
     }
     let options = BatchOptions {
         // `requires = "duration"` makes this present.
-        duration_secs: args.duration.unwrap_or_default(),
+        duration_secs: args.duration.map_or(0.0, Interval::get),
         speed: args.speed.unwrap_or(Speed::Max),
         seed: args.seed,
         tick_rate_hz,

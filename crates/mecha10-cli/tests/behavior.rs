@@ -168,7 +168,7 @@ fn dev_runs_my_behavior_in_the_executor_to_success() {
 }
 
 #[test]
-fn dev_reports_a_broken_behavior_with_its_place_and_does_not_restart_the_executor() {
+fn dev_reports_a_broken_behavior_with_its_place_before_starting_the_executor() {
     let project = TestProject::init("robot");
     project.write("behaviors/idle_wander.json", &broken_behavior());
     project.edit_project(|p| {
@@ -177,10 +177,16 @@ fn dev_reports_a_broken_behavior_with_its_place_and_does_not_restart_the_executo
     });
     let out = project.run(&["dev", "--mode", "bt", "--for", "3"]);
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
-    let log = project.log("behavior-executor");
+    let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        log.contains("bad config: behaviors/idle_wander.json:20:17: root.children[1].node"),
-        "{log}"
+        stderr.contains("behaviors/idle_wander.json:20:17: root.children[1].node"),
+        "{}",
+        text(&out)
     );
-    assert!(!log.contains("restarted"), "{log}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        !stdout.contains("started behavior-executor"),
+        "the executor must not start: {}",
+        text(&out)
+    );
 }
