@@ -289,6 +289,25 @@ bounded!(
     ranges::SPEED
 );
 
+bounded!(
+    /// A top speed, m/s or rad/s: [`ranges::SPEED_LIMIT`].
+    SpeedLimit,
+    ranges::SPEED_LIMIT
+);
+
+bounded!(
+    /// A top acceleration, m/s² or rad/s²: [`ranges::ACCELERATION_LIMIT`].
+    AccelerationLimit,
+    ranges::ACCELERATION_LIMIT
+);
+
+bounded!(
+    /// A robot's size, a wheel's radius or the distance between its wheels, in metres:
+    /// [`ranges::ROBOT_SIZE`].
+    RobotSize,
+    ranges::ROBOT_SIZE
+);
+
 impl Seconds {
     /// As a [`Duration`]; never panics, thanks to the range.
     pub fn duration(self) -> Duration {

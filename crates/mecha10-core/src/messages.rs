@@ -28,6 +28,14 @@ pub mod topics {
     pub const BEHAVIOR_CONTROL: &str = "/behavior/control";
     /// What the speaker says and the listener hears.
     pub const CHATTER: &str = "/chatter";
+    /// Velocity commands for teleop's arbitration ([`TeleopCommand`](super::TeleopCommand)).
+    pub const TELEOP_CMD: &str = "/teleop/cmd";
+    /// Teleop's emergency stop ([`EStop`](super::EStop)).
+    pub const TELEOP_ESTOP: &str = "/teleop/estop";
+    /// Which source drives, and the e-stop ([`TeleopStatus`](super::TeleopStatus)).
+    pub const TELEOP_STATUS: &str = "/teleop/status";
+    /// The motor controller's state ([`MotorStatus`](super::MotorStatus)).
+    pub const MOTOR_STATUS: &str = "/motor/status";
 }
 
 /// A velocity command: `linear` m/s forward, `angular` rad/s counter-clockwise.
@@ -231,6 +239,101 @@ impl Image {
         let i = (y as usize * self.width as usize + x as usize) * 3;
         [self.data[i], self.data[i + 1], self.data[i + 2]]
     }
+}
+
+/// A velocity command from one named source, for `@mecha10/teleop` to arbitrate:
+/// `{"source": "keyboard", "linear": 0.2, "angular": 0.0}`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TeleopCommand {
+    /// The source's name, one of teleop's `sources` (`keyboard`, `joystick`, `llm`, `behavior`).
+    pub source: String,
+    /// Forward speed, m/s.
+    pub linear: f64,
+    /// Turn rate, rad/s, positive to the left.
+    pub angular: f64,
+}
+
+/// Engages (`{"engaged": true}`) or releases (`{"engaged": false}`) teleop's emergency stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct EStop {
+    /// Whether the robot must stand still, whatever any source says.
+    pub engaged: bool,
+}
+
+/// What `@mecha10/teleop` is doing.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TeleopStatus {
+    /// Seconds on teleop's clock.
+    pub timestamp: f64,
+    /// The source that drives, `null` when none is live or the e-stop is engaged.
+    pub active: Option<String>,
+    /// Whether the e-stop is engaged.
+    pub estop: bool,
+    /// The velocity teleop last sent to the motor.
+    pub output: Twist,
+    /// Every configured source, highest priority first.
+    pub sources: Vec<TeleopSourceStatus>,
+}
+
+/// One source in a [`TeleopStatus`].
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TeleopSourceStatus {
+    /// The source's name.
+    pub name: String,
+    /// Its priority: the highest live one drives.
+    pub priority: u32,
+    /// Whether it was heard within its timeout.
+    pub live: bool,
+    /// Seconds since it was last heard, `null` if never (or not since an e-stop release).
+    pub last_heard_secs: Option<f64>,
+}
+
+/// What `@mecha10/motor` is doing.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MotorStatus {
+    /// Seconds on the motor node's clock.
+    pub timestamp: f64,
+    /// The driver, e.g. `simulated` or `serial /dev/ttyUSB0`.
+    pub driver: String,
+    /// The last command received on `/motor/cmd_vel` (zero before the first).
+    pub requested: Twist,
+    /// What the driver was told: the request clamped to the speed limits and ramped at the
+    /// acceleration limits, or ramping to zero after the watchdog fired.
+    pub commanded: Twist,
+    /// What the driver measured, `null` until it has reported.
+    pub actual: Option<Twist>,
+    /// The watchdog's state.
+    pub watchdog: Watchdog,
+    /// The limits in force.
+    pub limits: MotorLimits,
+}
+
+/// The state of a motor's command watchdog.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Watchdog {
+    /// No command has come yet; the robot stands still.
+    #[default]
+    Waiting,
+    /// Commands come within the timeout.
+    Ok,
+    /// No command came within the timeout; the robot is being stopped.
+    TimedOut,
+}
+
+/// The limits a motor controller applies, as its config sets them.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct MotorLimits {
+    /// m/s, either way.
+    pub max_linear_vel: f64,
+    /// rad/s, either way.
+    pub max_angular_vel: f64,
+    /// m/s².
+    pub max_linear_accel: f64,
+    /// rad/s².
+    pub max_angular_accel: f64,
+    /// Seconds without a command before the watchdog stops the robot.
+    pub cmd_timeout_secs: f64,
 }
 
 #[cfg(test)]

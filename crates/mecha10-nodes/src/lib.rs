@@ -4,6 +4,7 @@
 //! |---|---|
 //! | `@mecha10/behavior-executor` | ticks a behavior tree of `behaviors/`, with hot reload |
 //! | `@mecha10/speaker` | publishes `"<message_prefix> #<n>"` every `interval_secs` |
+//! | `@mecha10/teleop` | arbitrates velocity sources by priority onto `/motor/cmd_vel`, with an e-stop |
 //! | `@mecha10/listener` | logs every message it hears |
 //! | `@mecha10/simulation-bridge` | runs the built-in simulator and bridges it to the bus |
 //!
@@ -19,5 +20,6 @@ mod registry;
 pub mod sim_batch;
 pub mod simulation_bridge;
 pub mod speaker;
+pub mod teleop;
 
 pub use registry::{framework_node, framework_nodes, FrameworkNode};

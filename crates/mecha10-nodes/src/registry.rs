@@ -157,6 +157,13 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             },
             check_config: check::<speaker::Speaker>,
         },
+        FrameworkNode {
+            name: "teleop",
+            description: "arbitrates velocity sources (keyboard, joystick, llm, behavior) by priority onto /motor/cmd_vel, with an e-stop",
+            entry: entry::<crate::teleop::Teleop>,
+            default_config: || both_environments(crate::teleop::TeleopConfig::default()),
+            check_config: check::<crate::teleop::Teleop>,
+        },
     ]
 }
 

@@ -1,0 +1,296 @@
+use std::time::Duration;
+
+use mecha10_core::messages::{topics, EStop, TeleopCommand, TeleopStatus, Twist};
+use mecha10_core::messaging::Bus;
+use mecha10_core::{Clock, Context, NodeImpl, Receiver};
+
+use super::mux::Mux;
+use super::*;
+
+fn twist(linear: f64) -> Twist {
+    Twist {
+        linear,
+        angular: 0.0,
+    }
+}
+
+fn secs(s: f64) -> Duration {
+    Duration::from_secs_f64(s)
+}
+
+#[test]
+fn a_higher_priority_source_wins() {
+    let mut mux = Mux::new(TeleopConfig::default().sources);
+    let behavior = mux.index_of("behavior").unwrap();
+    let keyboard = mux.index_of("keyboard").unwrap();
+    mux.command(behavior, secs(0.0), twist(0.1));
+    assert_eq!(mux.decide(secs(0.0)).output, twist(0.1));
+    mux.command(keyboard, secs(0.1), twist(0.3));
+    let decision = mux.decide(secs(0.2));
+    assert_eq!(
+        (decision.output, decision.active),
+        (twist(0.3), Some(keyboard))
+    );
+    // The lower one speaking again does not take over.
+    mux.command(behavior, secs(0.3), twist(0.1));
+    assert_eq!(mux.decide(secs(0.3)).output, twist(0.3));
+}
+
+#[test]
+fn a_silent_source_times_out_and_a_lower_one_takes_over() {
+    let mut mux = Mux::new(TeleopConfig::default().sources);
+    let joystick = mux.index_of("joystick").unwrap();
+    let llm = mux.index_of("llm").unwrap();
+    mux.command(llm, secs(0.0), twist(0.1));
+    mux.command(joystick, secs(0.0), twist(0.4));
+    assert_eq!(mux.decide(secs(0.499)).output, twist(0.4));
+    assert_eq!(mux.next_expiry(secs(0.1)), Some(secs(0.5)));
+    // The joystick's timeout is 0.5 s, the llm's 1 s.
+    assert_eq!(mux.decide(secs(0.5)).active, Some(llm));
+    assert_eq!(mux.decide(secs(0.5)).output, twist(0.1));
+    let idle = mux.decide(secs(1.0));
+    assert_eq!((idle.output, idle.active), (Twist::ZERO, None));
+}
+
+#[test]
+fn estop_wins_over_everything_and_a_release_needs_a_fresh_command() {
+    let mut mux = Mux::new(TeleopConfig::default().sources);
+    let keyboard = mux.index_of("keyboard").unwrap();
+    mux.command(keyboard, secs(0.0), twist(0.5));
+    mux.set_estop(true);
+    mux.command(keyboard, secs(0.1), twist(0.5));
+    let held = mux.decide(secs(0.1));
+    assert_eq!(
+        (held.output, held.estop, held.active),
+        (Twist::ZERO, true, None)
+    );
+    mux.set_estop(false);
+    assert_eq!(
+        mux.decide(secs(0.2)).output,
+        Twist::ZERO,
+        "no stale command"
+    );
+    mux.command(keyboard, secs(0.3), twist(0.2));
+    assert_eq!(mux.decide(secs(0.3)).output, twist(0.2));
+}
+
+#[test]
+fn config_mistakes_name_the_field() {
+    let mut config = TeleopConfig::default();
+    config.sources[1].priority = 100;
+    let error = config.check().unwrap_err().to_string();
+    assert_eq!(
+        error,
+        "sources.1.priority: priority 100 is taken by another source; each source needs its own"
+    );
+    let mut config = TeleopConfig::default();
+    config.sources[2].name = "keyboard".into();
+    assert!(config
+        .check()
+        .unwrap_err()
+        .to_string()
+        .starts_with("sources.2.name"));
+    let mut config = TeleopConfig::default();
+    config.sources[0].topic = Some("keys".into());
+    assert!(config
+        .check()
+        .unwrap_err()
+        .to_string()
+        .starts_with("sources.0.topic"));
+    let config = TeleopConfig {
+        sources: vec![],
+        ..Default::default()
+    };
+    assert!(config.check().is_err());
+}
+
+#[test]
+fn wire_formats_are_pinned() {
+    let command: TeleopCommand =
+        serde_json::from_str(r#"{"source": "keyboard", "linear": 0.2, "angular": -0.1}"#).unwrap();
+    assert_eq!(command.source, "keyboard");
+    let estop: EStop = serde_json::from_str(r#"{"engaged": true}"#).unwrap();
+    assert!(estop.engaged);
+    let mut mux = Mux::new(vec![SourceConfig::new("keyboard", 1, 0.5)]);
+    mux.command(0, secs(1.0), twist(0.2));
+    let status = serde_json::to_value(mux.status(secs(1.25), twist(0.2))).unwrap();
+    assert_eq!(
+        status,
+        serde_json::json!({
+            "timestamp": 1.25,
+            "active": "keyboard",
+            "estop": false,
+            "output": {"linear": 0.2, "angular": 0.0},
+            "sources": [{"name": "keyboard", "priority": 1, "live": true, "last_heard_secs": 0.25}]
+        })
+    );
+}
+
+struct Rig {
+    clock: Clock,
+    ctl: Context,
+    cmd_vel: Receiver<Twist>,
+    status: Receiver<TeleopStatus>,
+    task: tokio::task::JoinHandle<anyhow::Result<()>>,
+}
+
+async fn rig(config: TeleopConfig) -> Rig {
+    let bus = Bus::in_process();
+    let clock = Clock::simulated();
+    let ctl = Context::builder("controller")
+        .bus(bus.clone())
+        .build()
+        .await
+        .unwrap();
+    let cmd_vel = ctl.subscribe::<Twist>(topics::CMD_VEL).await.unwrap();
+    let status = ctl
+        .subscribe::<TeleopStatus>(topics::TELEOP_STATUS)
+        .await
+        .unwrap();
+    let ctx = Context::builder("teleop")
+        .bus(bus)
+        .clock(clock.clone())
+        .topics(Teleop::default_topics())
+        .build()
+        .await
+        .unwrap();
+    let teleop = Teleop::init(config).await.unwrap();
+    let task = tokio::spawn(teleop.run(ctx));
+    let mut rig = Rig {
+        clock,
+        ctl,
+        cmd_vel,
+        status,
+        task,
+    };
+    // The first status says the node is up and subscribed.
+    rig.status_where(|_| true).await;
+    rig
+}
+
+impl Rig {
+    async fn say(&self, source: &str, linear: f64) {
+        let command = TeleopCommand {
+            source: source.into(),
+            linear,
+            angular: 0.0,
+        };
+        self.ctl
+            .publish_to(topics::TELEOP_CMD, &command)
+            .await
+            .unwrap();
+    }
+
+    async fn estop(&self, engaged: bool) {
+        self.ctl
+            .publish_to(topics::TELEOP_ESTOP, &EStop { engaged })
+            .await
+            .unwrap();
+    }
+
+    /// The next velocity sent, waiting for it (the node runs on its own task).
+    async fn next_cmd_vel(&mut self) -> Twist {
+        wait(self.cmd_vel.recv()).await.unwrap().unwrap()
+    }
+
+    async fn status_where(&mut self, wanted: impl Fn(&TeleopStatus) -> bool) -> TeleopStatus {
+        loop {
+            let status = wait(self.status.recv()).await.unwrap().unwrap();
+            if wanted(&status) {
+                return status;
+            }
+        }
+    }
+
+    fn drain_cmd_vel(&mut self) -> Vec<Twist> {
+        std::iter::from_fn(|| self.cmd_vel.try_recv().map(Result::unwrap)).collect()
+    }
+}
+
+/// `future`, or a test failure after a wall-clock guard: a stuck test fails rather than hangs.
+async fn wait<T>(future: impl std::future::Future<Output = T>) -> T {
+    tokio::time::timeout(Duration::from_secs(10), future)
+        .await
+        .expect("the node answered")
+}
+
+#[tokio::test]
+async fn through_the_bus_the_keyboard_beats_the_behavior_and_then_times_out() {
+    let mut rig = rig(TeleopConfig::default()).await;
+    rig.say("behavior", 0.1).await;
+    assert_eq!(rig.next_cmd_vel().await, twist(0.1));
+    rig.say("keyboard", 0.3).await;
+    assert_eq!(rig.next_cmd_vel().await, twist(0.3));
+    let status = rig
+        .status_where(|s| s.active.as_deref() == Some("keyboard"))
+        .await;
+    assert!(status
+        .sources
+        .iter()
+        .all(|s| s.live == (s.name == "keyboard" || s.name == "behavior")));
+
+    // The behavior keeps talking; the keyboard goes silent for longer than its 0.5 s.
+    rig.clock.advance(secs(0.3));
+    // Whether teleop reads this at 0.3 s or after the next step, the behavior is live at 0.55 s.
+    rig.say("behavior", 0.1).await;
+    rig.clock.advance(secs(0.25));
+    let status = rig
+        .status_where(|s| s.active.as_deref() == Some("behavior"))
+        .await;
+    assert_eq!(status.output, twist(0.1));
+    assert_eq!(rig.drain_cmd_vel().last(), Some(&twist(0.1)));
+
+    // All silent: zero once, then quiet.
+    rig.clock.advance(secs(1.0));
+    rig.status_where(|s| s.active.is_none()).await;
+    assert_eq!(rig.drain_cmd_vel(), vec![Twist::ZERO]);
+    rig.clock.advance(secs(5.0));
+    rig.status_where(|s| s.timestamp >= 6.5).await;
+    assert_eq!(rig.drain_cmd_vel(), vec![]);
+    rig.task.abort();
+}
+
+#[tokio::test]
+async fn through_the_bus_estop_holds_zero_until_released() {
+    let mut rig = rig(TeleopConfig::default()).await;
+    rig.say("keyboard", 0.5).await;
+    assert_eq!(rig.next_cmd_vel().await, twist(0.5));
+    rig.estop(true).await;
+    assert_eq!(rig.next_cmd_vel().await, Twist::ZERO);
+    rig.say("keyboard", 0.5).await;
+    rig.say("joystick", 0.5).await;
+    rig.status_where(|s| s.estop && s.sources.iter().filter(|x| x.live).count() == 2)
+        .await;
+    // Zero is repeated at `rate_hz` while the e-stop holds, never the sources' commands.
+    for _ in 0..3 {
+        rig.clock.advance(secs(0.05));
+        assert_eq!(rig.next_cmd_vel().await, Twist::ZERO);
+    }
+    rig.estop(false).await;
+    let released = rig.status_where(|s| !s.estop).await;
+    assert_eq!(released.active, None);
+    rig.say("joystick", 0.2).await;
+    let status = rig
+        .status_where(|s| s.active.as_deref() == Some("joystick"))
+        .await;
+    assert_eq!(status.output, twist(0.2));
+    assert_eq!(rig.drain_cmd_vel().last(), Some(&twist(0.2)));
+    rig.task.abort();
+}
+
+#[tokio::test]
+async fn a_source_topic_carries_plain_twists() {
+    let mut config = TeleopConfig::default();
+    config.sources[3].topic = Some("/teleop/behavior".into());
+    let mut rig = rig(config).await;
+    rig.ctl
+        .publish_to("/teleop/behavior", &twist(0.25))
+        .await
+        .unwrap();
+    assert_eq!(rig.next_cmd_vel().await, twist(0.25));
+    let status = rig
+        .status_where(|s| s.active.as_deref() == Some("behavior"))
+        .await;
+    assert_eq!(status.output, twist(0.25));
+    rig.task.abort();
+}
