@@ -42,6 +42,7 @@ mod clock;
 pub mod config;
 mod context;
 mod error;
+mod image;
 pub mod messages;
 mod node;
 pub mod prelude;

@@ -6,6 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::image::{Image, ImageDecodeError, ImageEncoding, IMAGE_HEADER_BYTES};
+
 /// Default topic paths.
 pub mod topics {
     /// Velocity commands for the base ([`Twist`](super::Twist)).
@@ -120,125 +122,6 @@ pub struct Chatter {
     pub message: String,
     /// How many messages the speaker had sent before this one, plus one.
     pub count: u64,
-}
-
-/// An 8-bit RGB image, row-major, no padding.
-///
-/// On the bus an image is raw bytes (see [`Image::to_bytes`]), never a JSON number array.
-#[derive(Clone, PartialEq, Eq, Default)]
-pub struct Image {
-    /// Pixels per row.
-    pub width: u32,
-    /// Rows.
-    pub height: u32,
-    /// Capture time, nanoseconds on the publisher's clock.
-    pub timestamp_ns: u64,
-    /// `width * height * 3` bytes: R, G, B per pixel.
-    pub data: Vec<u8>,
-}
-
-impl std::fmt::Debug for Image {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "Image({}x{}, {} bytes)",
-            self.width,
-            self.height,
-            self.data.len()
-        )
-    }
-}
-
-const IMAGE_MAGIC: &[u8; 4] = b"M10I";
-const IMAGE_HEADER: usize = 4 + 4 + 4 + 8 + 4;
-
-/// Why a byte string is not an [`Image`].
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum ImageDecodeError {
-    /// Too short, or not starting with the image marker.
-    #[error("not an image frame (missing or short `M10I` header)")]
-    NotAnImage,
-    /// An encoding this build does not know.
-    #[error("unknown image encoding code {0}")]
-    UnknownEncoding(u32),
-    /// The pixel data does not fit the declared size.
-    #[error("image of {width}x{height} needs {expected} bytes of pixels, found {found}")]
-    WrongSize {
-        /// Declared width.
-        width: u32,
-        /// Declared height.
-        height: u32,
-        /// Bytes the size implies.
-        expected: usize,
-        /// Bytes present.
-        found: usize,
-    },
-}
-
-impl Image {
-    /// A black image.
-    pub fn new(width: u32, height: u32) -> Image {
-        Image {
-            width,
-            height,
-            timestamp_ns: 0,
-            data: vec![0; width as usize * height as usize * 3],
-        }
-    }
-
-    /// The frame layout on the bus: `M10I`, width u32, height u32, timestamp u64,
-    /// encoding u32 (`1` = rgb8), all little-endian, then the pixels.
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(IMAGE_HEADER + self.data.len());
-        out.extend_from_slice(IMAGE_MAGIC);
-        out.extend_from_slice(&self.width.to_le_bytes());
-        out.extend_from_slice(&self.height.to_le_bytes());
-        out.extend_from_slice(&self.timestamp_ns.to_le_bytes());
-        out.extend_from_slice(&1u32.to_le_bytes());
-        out.extend_from_slice(&self.data);
-        out
-    }
-
-    /// Reads a frame written by [`Image::to_bytes`].
-    pub fn from_bytes(bytes: &[u8]) -> Result<Image, ImageDecodeError> {
-        if bytes.len() < IMAGE_HEADER || &bytes[..4] != IMAGE_MAGIC {
-            return Err(ImageDecodeError::NotAnImage);
-        }
-        let u32_at = |at: usize| {
-            u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
-        };
-        let width = u32_at(4);
-        let height = u32_at(8);
-        let mut ts = [0u8; 8];
-        ts.copy_from_slice(&bytes[12..20]);
-        let encoding = u32_at(20);
-        if encoding != 1 {
-            return Err(ImageDecodeError::UnknownEncoding(encoding));
-        }
-        let expected = width as usize * height as usize * 3;
-        let data = &bytes[IMAGE_HEADER..];
-        if data.len() != expected {
-            return Err(ImageDecodeError::WrongSize {
-                width,
-                height,
-                expected,
-                found: data.len(),
-            });
-        }
-        Ok(Image {
-            width,
-            height,
-            timestamp_ns: u64::from_le_bytes(ts),
-            data: data.to_vec(),
-        })
-    }
-
-    /// The pixel at column `x`, row `y`.
-    pub fn pixel(&self, x: u32, y: u32) -> [u8; 3] {
-        let i = (y as usize * self.width as usize + x as usize) * 3;
-        [self.data[i], self.data[i + 1], self.data[i + 2]]
-    }
 }
 
 /// A velocity command from one named source, for `@mecha10/teleop` to arbitrate:
@@ -365,17 +248,5 @@ mod tests {
             json,
             serde_json::json!({"timestamp":1.0,"x":2.0,"y":3.0,"theta":0.5,"linear_vel":0.1,"angular_vel":0.2})
         );
-    }
-
-    #[test]
-    fn image_round_trips_and_rejects_bad_frames() {
-        let mut img = Image::new(3, 2);
-        img.data[0] = 255;
-        img.timestamp_ns = 9;
-        let bytes = img.to_bytes();
-        assert_eq!(&bytes[..4], b"M10I");
-        assert_eq!(Image::from_bytes(&bytes).unwrap(), img);
-        assert!(Image::from_bytes(&bytes[..10]).is_err());
-        assert!(Image::from_bytes(&bytes[..bytes.len() - 1]).is_err());
     }
 }

@@ -6,7 +6,7 @@
 //! environment's directional light and ambient light. A level camera's horizon is the image's
 //! middle row; pitch shifts the horizon (a vertical shear, exact for small angles).
 
-use mecha10_core::messages::Image;
+use mecha10_core::messages::{Image, ImageEncoding};
 
 use crate::color::Color;
 use crate::environment::Environment;
@@ -106,6 +106,7 @@ impl Renderer {
         let (w, h) = (view.width as usize, view.height as usize);
         image.width = view.width;
         image.height = view.height;
+        image.encoding = ImageEncoding::Rgb8;
         image.data.resize(w * h * 3, 0);
         if w == 0 || h == 0 {
             return;

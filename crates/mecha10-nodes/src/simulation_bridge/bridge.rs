@@ -9,9 +9,6 @@ use mecha10_core::messaging::Publisher;
 use mecha10_core::{Context, Watch};
 use mecha10_sim::{StepInfo, World};
 
-/// Bytes before the pixels in an image frame (see [`Image::to_bytes`]).
-const IMAGE_HEADER: usize = 24;
-
 /// The publishers of the simulator's outputs.
 struct Outputs {
     odom: Arc<Publisher>,
@@ -157,21 +154,10 @@ impl Bridge {
             o.state.publish_json(&self.world.state()).await?;
         }
         if due.camera && self.camera && self.world.render_camera_into(&mut self.image) {
-            let mut frame = o.camera.buffer(IMAGE_HEADER + self.image.data.len());
-            write_frame(&self.image, &mut frame);
+            let mut frame = o.camera.buffer(self.image.frame_len());
+            self.image.write_frame(&mut frame);
             o.camera.publish_buffer(frame).await?;
         }
         Ok(())
     }
-}
-
-/// Writes `image` in [`Image::to_bytes`]'s layout into `out` (exactly that long), without
-/// building the frame in a vector first.
-fn write_frame(image: &Image, out: &mut [u8]) {
-    out[..4].copy_from_slice(b"M10I");
-    out[4..8].copy_from_slice(&image.width.to_le_bytes());
-    out[8..12].copy_from_slice(&image.height.to_le_bytes());
-    out[12..20].copy_from_slice(&image.timestamp_ns.to_le_bytes());
-    out[20..24].copy_from_slice(&1u32.to_le_bytes());
-    out[IMAGE_HEADER..].copy_from_slice(&image.data);
 }

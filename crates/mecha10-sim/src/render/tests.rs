@@ -51,7 +51,9 @@ fn a_wall_of_a_colour_fills_the_expected_rows_with_sky_above_and_floor_below() {
             } else {
                 [0, 255, 0]
             };
-            let px = image.pixel(col, row as u32);
+            let px = image
+                .pixel(col, row as u32)
+                .expect("a pixel of the raw image");
             // The sky darkens toward the top of the image.
             if row < top {
                 assert!(
@@ -76,29 +78,37 @@ fn a_box_ahead_covers_its_columns_and_rows_and_hides_the_wall() {
     let (top, bottom) = rows(2.25, 0.0, 1.0);
     for col in [99, 160, 220] {
         assert_eq!(
-            image.pixel(col, top as u32),
+            image
+                .pixel(col, top as u32)
+                .expect("a pixel of the raw image"),
             [255, 255, 255],
             "top of column {col}"
         );
         assert_eq!(
-            image.pixel(col, bottom as u32),
+            image
+                .pixel(col, bottom as u32)
+                .expect("a pixel of the raw image"),
             [255, 255, 255],
             "bottom of column {col}"
         );
         assert_eq!(
-            image.pixel(col, top as u32 - 1),
+            image
+                .pixel(col, top as u32 - 1)
+                .expect("a pixel of the raw image"),
             [255, 0, 0],
             "the wall shows above the box"
         );
         assert_eq!(
-            image.pixel(col, bottom as u32 + 1),
+            image
+                .pixel(col, bottom as u32 + 1)
+                .expect("a pixel of the raw image"),
             [0, 255, 0],
             "floor below the box"
         );
     }
     for col in [97, 222] {
         assert_eq!(
-            image.pixel(col, 120),
+            image.pixel(col, 120).expect("a pixel of the raw image"),
             [255, 0, 0],
             "beside the box is the wall, column {col}"
         );
@@ -113,8 +123,9 @@ fn default_lighting_renders_a_plausible_view() {
     ]}"##;
     let mut w = world_with(env);
     let image = w.render_camera().unwrap();
-    let distinct: std::collections::BTreeSet<[u8; 3]> =
-        (0..240).map(|r| image.pixel(100, r)).collect();
+    let distinct: std::collections::BTreeSet<[u8; 3]> = (0..240)
+        .map(|r| image.pixel(100, r).expect("a pixel of the raw image"))
+        .collect();
     assert!(
         distinct.len() >= 4,
         "sky, wall, object and floor: {distinct:?}"
@@ -131,7 +142,11 @@ fn lambert_light_brightens_faces_that_face_the_light() {
     let env = r##"{"lighting": {"ambient": {"energy": 0.0}, "directional": {"energy": 1.0, "direction": [1, 0, 0]}},
         "appearance": {"wall_color": "#808080"}}"##;
     let mut w = world_with(env);
-    let ahead = w.render_camera().unwrap().pixel(160, 100);
+    let ahead = w
+        .render_camera()
+        .unwrap()
+        .pixel(160, 100)
+        .expect("a pixel of the raw image");
     assert_eq!(ahead, [128, 128, 128]);
     // Turned around, the camera sees the wall at x = -5, whose face looks along +x: unlit.
     for _ in 0..300 {
@@ -146,7 +161,11 @@ fn lambert_light_brightens_faces_that_face_the_light() {
             angular: 0.2,
         });
     }
-    let behind = w.render_camera().unwrap().pixel(160, 100);
+    let behind = w
+        .render_camera()
+        .unwrap()
+        .pixel(160, 100)
+        .expect("a pixel of the raw image");
     assert_eq!(behind, [0, 0, 0], "heading {}", w.pose().theta);
 }
 
@@ -175,6 +194,10 @@ fn a_low_box_shows_its_top_and_the_resolution_follows_the_model() {
     let row = |z: f64, d: f64| 24.0 - focal * (z - 0.5) / d;
     let (from, to) = (row(0.2, 2.25), row(0.0, 1.25));
     for r in (from.ceil() as u32)..(to.floor() as u32) {
-        assert_eq!(image.pixel(32, r), [255, 255, 255], "row {r}");
+        assert_eq!(
+            image.pixel(32, r).expect("a pixel of the raw image"),
+            [255, 255, 255],
+            "row {r}"
+        );
     }
 }
