@@ -20,7 +20,7 @@ pub(crate) enum Command {
     /// mode as its own process, restart crashed ones, stop all on Ctrl-C.
     Dev(RunArgs),
     /// Run the robot: like `dev` but with release builds and no development extras.
-    Run(RunArgs),
+    Run(RobotArgs),
     /// Build the project's custom nodes and check mecha10.json, every mode, every framework
     /// node's config and every behavior file (custom nodes check their own configs when they
     /// start).
@@ -63,6 +63,16 @@ pub(crate) struct RunArgs {
     /// The project directory (default: the nearest directory with a mecha10.json).
     #[arg(long, value_name = "DIR")]
     pub(crate) project: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct RobotArgs {
+    #[command(flatten)]
+    pub(crate) run: RunArgs,
+    /// Build custom nodes without optimisations (faster to build, slower to run), as
+    /// `mecha10 build --debug` does.
+    #[arg(long)]
+    pub(crate) debug: bool,
 }
 
 #[derive(Debug, Args)]

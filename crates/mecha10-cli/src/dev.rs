@@ -12,7 +12,7 @@ use mecha10_runtime::{
 };
 use tokio::sync::mpsc;
 
-use crate::args::{BuildArgs, RunArgs};
+use crate::args::{BuildArgs, RobotArgs, RunArgs};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Flavor {
@@ -21,11 +21,11 @@ enum Flavor {
 }
 
 pub(crate) fn run_dev(args: RunArgs) -> anyhow::Result<()> {
-    run_mode(args, Flavor::Dev)
+    run_mode(args, Flavor::Dev, false)
 }
 
-pub(crate) fn run_robot(args: RunArgs) -> anyhow::Result<()> {
-    run_mode(args, Flavor::Robot)
+pub(crate) fn run_robot(args: RobotArgs) -> anyhow::Result<()> {
+    run_mode(args.run, Flavor::Robot, !args.debug)
 }
 
 pub(crate) fn load_project(dir: Option<PathBuf>) -> anyhow::Result<Project> {
@@ -36,7 +36,7 @@ pub(crate) fn load_project(dir: Option<PathBuf>) -> anyhow::Result<Project> {
     Ok(Project::discover(&start)?)
 }
 
-fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
+fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> {
     let run_for = args.run_for.map(Interval::duration);
     let project = load_project(args.project)?;
     let environment = Environment::from_env()?;
@@ -56,7 +56,7 @@ fn run_mode(args: RunArgs, flavor: Flavor) -> anyhow::Result<()> {
         None
     } else {
         eprintln!("mecha10: building {} custom node(s)...", custom.len());
-        Some(build_node_host(&project, &custom, flavor == Flavor::Robot)?)
+        Some(build_node_host(&project, &custom, release)?)
     };
     let launchers = Launchers {
         framework: (mecha10_exe, vec!["node".into(), "run".into()]),

@@ -64,7 +64,9 @@ fn node_failing_on_its_config_at_start_fails_dev_for() {
 #[test]
 fn node_failing_on_its_config_at_start_fails_run() {
     let project = project_with_a_bad_calibration("robot");
-    let out = project.run(&["run", "--for", "6"]);
+    // `--debug` reuses the debug build `dev` made: a release build of zenoh would cost CI
+    // ten minutes, and the profile does not change how the supervisor treats exit code 78.
+    let out = project.run(&["run", "--debug", "--for", "6"]);
     assert_failed_on_config(&out, "mecha10 run --for");
 }
 
