@@ -36,6 +36,12 @@ pub(crate) enum Command {
     /// Run the project's simulation: live in real time, or as a headless batch.
     #[command(subcommand)]
     Sim(crate::sim::SimCommand),
+    /// Create the project's Python environment for AI nodes: `.venv` with the packages of
+    /// `requirements.txt` (onnx, onnxruntime).
+    Setup(crate::setup::SetupArgs),
+    /// List, download, import and quantize the ML models in `models/<name>/`.
+    #[command(subcommand)]
+    Models(crate::models::ModelsCommand),
 }
 
 #[derive(Debug, Args)]

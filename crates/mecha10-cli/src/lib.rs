@@ -10,7 +10,9 @@ mod behavior;
 mod dev;
 mod init;
 mod logs;
+mod models;
 mod report;
+mod setup;
 mod sim;
 
 use std::process::ExitCode;
@@ -53,6 +55,8 @@ pub fn run(cli: Cli) -> ExitCode {
         }
         Command::Node(args::NodeCommand::List) => dev::list_nodes(),
         Command::Sim(c) => sim::run(c),
+        Command::Setup(a) => setup::run(a),
+        Command::Models(c) => models::run(c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,249 @@
+//! Downloading a model file: to a temporary file beside its target, hashed as it arrives, with
+//! a progress line on a terminal.
+
+use std::io::{IsTerminal as _, Read as _, Write as _};
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use sha2::{Digest, Sha256};
+
+use super::onnx_file::hex;
+
+/// What arrived.
+#[derive(Debug)]
+pub(crate) struct Downloaded {
+    pub(crate) sha256: String,
+    pub(crate) size: u64,
+}
+
+/// Why a download failed.
+#[derive(Debug)]
+pub(crate) enum DownloadError {
+    /// The network or the server refused: the user can fetch the file another way.
+    Network(String),
+    /// Writing the file here failed.
+    Local(anyhow::Error),
+}
+
+/// Downloads `url` into `to` (which is created or truncated).
+pub(crate) fn download(url: &str, to: &Path) -> Result<Downloaded, DownloadError> {
+    // ring rather than aws-lc-rs, whose C build costs minutes; ring lacks only the
+    // post-quantum key exchange, which downloading a public file checked by its hash can spare.
+    #[allow(deprecated)]
+    let provider = Arc::new(rustls::crypto::ring::default_provider());
+    let tls = ureq::tls::TlsConfig::builder()
+        .unversioned_rustls_crypto_provider(provider)
+        .root_certs(root_certs())
+        .build();
+    let agent: ureq::Agent = ureq::Agent::config_builder()
+        .tls_config(tls)
+        .timeout_connect(Some(Duration::from_secs(30)))
+        // A stalled server is given up on; a slow but moving download is not.
+        .timeout_recv_body(None)
+        .timeout_recv_response(Some(Duration::from_secs(60)))
+        .user_agent(concat!("mecha10/", env!("CARGO_PKG_VERSION")))
+        .build()
+        .into();
+    let mut response = agent
+        .get(url)
+        .call()
+        .map_err(|e| DownloadError::Network(describe(&e)))?;
+    let expected_len = response.body().content_length();
+    let mut reader = response.body_mut().as_reader();
+    let mut file = std::fs::File::create(to).map_err(|e| {
+        DownloadError::Local(anyhow::anyhow!("cannot create {}: {e}", to.display()))
+    })?;
+    let mut hasher = Sha256::new();
+    let mut progress = Progress::new(expected_len);
+    let mut buf = vec![0u8; 1 << 16];
+    let mut size = 0u64;
+    loop {
+        let n = match reader.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => {
+                progress.finish();
+                return Err(DownloadError::Network(format!(
+                    "the download broke off after {} ({})",
+                    bytes(size),
+                    io_reason(&e)
+                )));
+            }
+        };
+        file.write_all(&buf[..n]).map_err(|e| {
+            DownloadError::Local(anyhow::anyhow!("cannot write {}: {e}", to.display()))
+        })?;
+        hasher.update(&buf[..n]);
+        size += n as u64;
+        progress.update(size);
+    }
+    progress.finish();
+    file.sync_all()
+        .map_err(|e| DownloadError::Local(anyhow::anyhow!("cannot write {}: {e}", to.display())))?;
+    if let Some(expected) = expected_len {
+        if size != expected {
+            return Err(DownloadError::Network(format!(
+                "the server announced {expected} bytes but sent {size}"
+            )));
+        }
+    }
+    Ok(Downloaded {
+        sha256: hex(&hasher.finalize()),
+        size,
+    })
+}
+
+/// Where TLS roots come from, as OpenSSL-based tools (curl, pip) take them: the file in
+/// `SSL_CERT_FILE`, else the system bundle, else the Mozilla roots built in. A company proxy's
+/// own CA, added to the system bundle, is then trusted here as it is by the rest of the machine.
+fn root_certs() -> ureq::tls::RootCerts {
+    let candidates = std::env::var_os("SSL_CERT_FILE")
+        .map(std::path::PathBuf::from)
+        .into_iter()
+        .chain(SYSTEM_BUNDLES.iter().map(std::path::PathBuf::from));
+    for path in candidates {
+        let Ok(pem) = std::fs::read(&path) else {
+            continue;
+        };
+        let certs: Vec<ureq::tls::Certificate<'static>> = ureq::tls::parse_pem(&pem)
+            .filter_map(|item| match item {
+                Ok(ureq::tls::PemItem::Certificate(c)) => Some(c),
+                _ => None,
+            })
+            .collect();
+        if !certs.is_empty() {
+            return ureq::tls::RootCerts::from(certs);
+        }
+    }
+    ureq::tls::RootCerts::WebPki
+}
+
+const SYSTEM_BUNDLES: &[&str] = &[
+    "/etc/ssl/certs/ca-certificates.crt",
+    "/etc/pki/tls/certs/ca-bundle.crt",
+    "/etc/ssl/cert.pem",
+];
+
+/// One line saying why a request failed.
+fn describe(e: &ureq::Error) -> String {
+    match e {
+        ureq::Error::StatusCode(code) => {
+            format!("the server answered HTTP {code}{}", status_text(*code))
+        }
+        ureq::Error::HostNotFound => {
+            "the host name could not be resolved (no network, or no DNS?)".into()
+        }
+        ureq::Error::Io(io) => io_reason(io),
+        ureq::Error::Timeout(t) => format!("timed out ({t})"),
+        ureq::Error::ConnectionFailed => "the connection failed".into(),
+        ureq::Error::BadUri(uri) => format!("`{uri}` is not a URL ureq can fetch"),
+        other => other.to_string(),
+    }
+}
+
+fn status_text(code: u16) -> &'static str {
+    match code {
+        401 | 403 => " (access denied)",
+        404 => " (not found)",
+        429 => " (too many requests; try again later)",
+        500..=599 => " (a server error)",
+        _ => "",
+    }
+}
+
+fn io_reason(e: &std::io::Error) -> String {
+    use std::io::ErrorKind;
+    match e.kind() {
+        ErrorKind::ConnectionRefused => "the connection was refused".into(),
+        ErrorKind::ConnectionReset => "the connection was reset".into(),
+        ErrorKind::UnexpectedEof => "the connection closed before the file was complete".into(),
+        ErrorKind::TimedOut => "timed out".into(),
+        _ if e.to_string().contains("lookup address") => {
+            format!("the host name could not be resolved ({e})")
+        }
+        _ => e.to_string(),
+    }
+}
+
+/// Bytes as people read them.
+pub(crate) fn bytes(n: u64) -> String {
+    const MB: f64 = 1024.0 * 1024.0;
+    if n >= 1024 * 1024 {
+        format!("{:.1} MiB", n as f64 / MB)
+    } else if n >= 1024 {
+        format!("{:.1} KiB", n as f64 / 1024.0)
+    } else {
+        format!("{n} bytes")
+    }
+}
+
+/// A progress line on stderr when it is a terminal, redrawn at most ten times a second;
+/// elsewhere (logs, CI, tests) a line at each quarter of a download of known size.
+struct Progress {
+    total: Option<u64>,
+    terminal: bool,
+    started: Instant,
+    last_draw: Option<Instant>,
+    quarters_shown: u64,
+}
+
+impl Progress {
+    fn new(total: Option<u64>) -> Progress {
+        Progress {
+            total,
+            terminal: std::io::stderr().is_terminal(),
+            started: Instant::now(),
+            last_draw: None,
+            quarters_shown: 0,
+        }
+    }
+
+    fn update(&mut self, done: u64) {
+        if self.terminal {
+            let now = Instant::now();
+            if self
+                .last_draw
+                .is_some_and(|t| now - t < Duration::from_millis(100))
+            {
+                return;
+            }
+            self.last_draw = Some(now);
+            eprint!("\r\x1b[2K  {}", self.line(done));
+            let _ = std::io::stderr().flush();
+        } else if let Some(total) = self.total.filter(|&t| t > 0) {
+            let quarters = done.saturating_mul(4) / total;
+            if quarters > self.quarters_shown && quarters < 4 {
+                self.quarters_shown = quarters;
+                eprintln!("  {}", self.line(done));
+            }
+        }
+    }
+
+    fn line(&self, done: u64) -> String {
+        let secs = self.started.elapsed().as_secs_f64().max(0.001);
+        let rate = format!("{}/s", bytes((done as f64 / secs) as u64));
+        match self.total.filter(|&t| t > 0) {
+            Some(total) => {
+                let fraction = (done as f64 / total as f64).min(1.0);
+                let filled = (fraction * 30.0) as usize;
+                format!(
+                    "[{}{}] {:>3}% {} of {} {rate}",
+                    "#".repeat(filled),
+                    "-".repeat(30 - filled),
+                    (fraction * 100.0) as u32,
+                    bytes(done),
+                    bytes(total)
+                )
+            }
+            None => format!("{} {rate}", bytes(done)),
+        }
+    }
+
+    fn finish(&mut self) {
+        if self.terminal && self.last_draw.is_some() {
+            eprintln!();
+        }
+    }
+}
