@@ -6,6 +6,7 @@
 //! | `@mecha10/speaker` | publishes `"<message_prefix> #<n>"` every `interval_secs` |
 //! | `@mecha10/teleop` | arbitrates velocity sources by priority onto `/motor/cmd_vel`, with an e-stop |
 //! | `@mecha10/listener` | logs every message it hears |
+//! | `@mecha10/motor` | drives a differential base from `/motor/cmd_vel` (limits, watchdog); `/odom`, `/motor/status` |
 //! | `@mecha10/simulation-bridge` | runs the built-in simulator and bridges it to the bus |
 //!
 //! ```
@@ -16,6 +17,7 @@
 
 pub mod behavior_executor;
 pub mod listener;
+pub mod motor;
 mod registry;
 pub mod sim_batch;
 pub mod simulation_bridge;

@@ -133,6 +133,13 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             check_config: check::<listener::Listener>,
         },
         FrameworkNode {
+            name: "motor",
+            description: "drives a differential base (simulated or serial) from /motor/cmd_vel with speed and acceleration limits and a watchdog; /odom, /motor/status out",
+            entry: entry::<crate::motor::Motor>,
+            default_config: || both_environments(crate::motor::MotorConfig::default()),
+            check_config: check::<crate::motor::Motor>,
+        },
+        FrameworkNode {
             name: "simulation-bridge",
             description: "runs the built-in simulator: /motor/cmd_vel in; /odom, /scan, /camera/rgb, ... out",
             entry: entry::<simulation_bridge::SimulationBridge>,

@@ -41,7 +41,7 @@ pub(crate) struct Mux {
 impl Mux {
     /// A mux over `sources`, any order; ties in priority were refused by the config check.
     pub(crate) fn new(mut sources: Vec<SourceConfig>) -> Mux {
-        sources.sort_by(|a, b| b.priority.cmp(&a.priority));
+        sources.sort_by_key(|s| std::cmp::Reverse(s.priority));
         Mux {
             sources: sources
                 .into_iter()
