@@ -37,6 +37,7 @@
 
 mod de;
 mod document;
+mod edit;
 mod error;
 mod parser;
 mod path;

@@ -290,3 +290,77 @@ fn same_value(ours: &Value, theirs: &Value) -> bool {
         _ => ours == theirs,
     }
 }
+
+/// Adds `new` to every array and a fresh member to every object of `value`, one at a time,
+/// through the text edits, and checks each result against the same change made to the value.
+fn check_edits(text: &str, value: &Value, new: &Value) -> Result<(), TestCaseError> {
+    let doc =
+        Document::parse("gen.json", text).map_err(|e| TestCaseError::fail(format!("{e:#}")))?;
+    let mut all = Vec::new();
+    paths(value, JsonPath::root(), &mut all);
+    for (path, sub) in all {
+        let (edited, expected_sub) = match &sub {
+            Value::Array(items) => {
+                let mut items = items.clone();
+                items.push(new.clone());
+                (doc.with_array_element(&path, new), Value::Array(items))
+            }
+            Value::Object(members) => {
+                let key = (0..)
+                    .map(|i| format!("k{i}"))
+                    .find(|k| !members.contains_key(k))
+                    .unwrap_or_default();
+                let mut members = members.clone();
+                members.insert(key.clone(), new.clone());
+                (doc.with_member(&path, &key, new), Value::Object(members))
+            }
+            _ => continue,
+        };
+        let edited = edited.map_err(|e| TestCaseError::fail(format!("{e:#}\n{text}")))?;
+        let again = Document::parse("gen.json", edited.as_str())
+            .map_err(|e| TestCaseError::fail(format!("{e:#}\n{edited}")))?;
+        let mut expected = value.clone();
+        if let Some(slot) = pointer_mut(&mut expected, &path) {
+            *slot = expected_sub;
+        }
+        prop_assert_eq!(
+            again.value(),
+            &expected,
+            "{} at {} gave\n{}",
+            text,
+            path,
+            edited
+        );
+    }
+    Ok(())
+}
+
+fn pointer_mut<'a>(value: &'a mut Value, path: &JsonPath) -> Option<&'a mut Value> {
+    path.segments()
+        .iter()
+        .try_fold(value, |v, segment| match segment {
+            crate::Segment::Key(k) => v.as_object_mut()?.get_mut(k),
+            crate::Segment::Index(i) => v.as_array_mut()?.get_mut(*i),
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+    #[test]
+    fn edits_add_exactly_the_new_value_whatever_the_layout(
+        value in arb_value(),
+        new in arb_value(),
+        choices in prop::collection::vec(any::<u8>(), 0..512),
+        pretty in any::<bool>(),
+    ) {
+        let mut text = String::new();
+        if pretty {
+            text = serde_json::to_string_pretty(&value).unwrap_or_default();
+        } else {
+            let mut choices = choices.into_iter().cycle();
+            write_with_trivia(&value, &mut choices, &mut text);
+        }
+        check_edits(&text, &value, &new)?;
+    }
+}
