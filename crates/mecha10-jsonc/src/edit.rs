@@ -106,7 +106,7 @@ impl Document {
                     let indent = format!("{outer}{unit}");
                     format!("\n{indent}{}\n{outer}", item(&indent, unit))
                 } else {
-                    item(&outer, unit)
+                    item(outer, unit)
                 };
                 if inner.trim().is_empty() {
                     return self.reparsed(splice(text, open + 1..close, &new));
@@ -143,9 +143,9 @@ impl Document {
                         .trim_end_matches([' ', '\t'])
                         .len()
                         .max(after_comma);
-                    edits.push((at, format!("\n{indent}{}", item(&indent, unit))));
+                    edits.push((at, format!("\n{indent}{}", item(indent, unit))));
                 } else {
-                    edits.push((after_comma, format!(" {}", item(&outer, unit))));
+                    edits.push((after_comma, format!(" {}", item(outer, unit))));
                 }
                 if let Some(at) = comma_at {
                     edits.push((at, ",".to_string()));
@@ -153,7 +153,7 @@ impl Document {
             }
         }
         let mut out = text.to_string();
-        edits.sort_by(|a, b| b.0.cmp(&a.0));
+        edits.sort_by_key(|e| std::cmp::Reverse(e.0));
         for (at, insert) in edits {
             out.insert_str(at, &insert);
         }
