@@ -64,7 +64,10 @@ fn plan(
     request: &LoadRequest<'_>,
     shape: [usize; 4],
 ) -> std::result::Result<Arc<TypedSimplePlan>, Stage> {
+    // Intermediate `value_info` shapes keep the export's symbols (`batch`, `height`) that
+    // fixing the input does not reach, and then fail to unify with it; tract infers them.
     let model = tract_onnx::onnx()
+        .with_ignore_value_info(true)
         .model_for_path(request.path)
         .map_err(|e| Stage::Parse(format!("{e:#}")))?;
     if model.inputs.len() != 1 {

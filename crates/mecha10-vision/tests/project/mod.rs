@@ -91,13 +91,16 @@ pub fn test_image(width: u32, height: u32) -> Vec<u8> {
     let mut rgb = Vec::with_capacity(width as usize * height as usize * 3);
     for y in 0..height {
         for x in 0..width {
-            let (cx, cy) = (
-                x as f32 - width as f32 / 2.0,
-                y as f32 - height as f32 / 3.0,
-            );
-            let blob = (cx * cx + cy * cy).sqrt() < width as f32 / 5.0;
-            let (r, g, b) = if blob {
+            let inside = |cx: f32, cy: f32, r: f32| {
+                let (dx, dy) = (x as f32 - cx * width as f32, y as f32 - cy * height as f32);
+                (dx * dx + dy * dy).sqrt() < r * width as f32
+            };
+            let (r, g, b) = if inside(0.5, 0.33, 0.2) {
                 (224, 172, 140)
+            } else if inside(0.2, 0.7, 0.1) {
+                (160, 110, 80)
+            } else if inside(0.8, 0.75, 0.08) {
+                (240, 200, 180)
             } else {
                 (
                     (x * 255 / width) as u8,
