@@ -494,3 +494,69 @@ async fn commands_through_the_bus_are_clamped_and_ramped() {
     assert!((1.4..1.55).contains(&odom.x), "{odom:?}");
     rig.task.abort();
 }
+
+fn resolved(text: &str) -> mecha10_core::config::ResolvedConfig {
+    mecha10_core::config::ResolvedConfig {
+        file: "configs/nodes/@mecha10/motor/config.json".into(),
+        document: std::sync::Arc::new(
+            mecha10_jsonc::Document::parse("configs/nodes/@mecha10/motor/config.json", text)
+                .unwrap(),
+        ),
+        section: mecha10_jsonc::JsonPath::root().key("production"),
+        environment: Environment::Production,
+    }
+}
+
+#[test]
+fn the_build_check_passes_a_robot_port_it_does_not_have_and_locates_bad_values() {
+    let check = crate::framework_node("motor").unwrap().check_config;
+    let root = Path::new(".");
+    let robot = resolved(
+        r#"{"dev": {}, "production": {"driver": {"serial": {"port": "/dev/ttyMECHA10-none"}}}}"#,
+    );
+    check(root, Environment::Production, Some(&robot)).unwrap();
+    let bad = resolved(
+        "{\"dev\": {},\n \"production\": {\"driver\": {\"serial\": {\"port\": \"/dev/x\", \"baud\": 7}}}}",
+    );
+    let error = check(root, Environment::Production, Some(&bad))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.starts_with(
+            "configs/nodes/@mecha10/motor/config.json:2:65: production.driver.serial.baud: expected a rate"
+        ),
+        "{error}"
+    );
+    let negative = resolved(r#"{"dev": {}, "production": {"max_angular_vel": -2}}"#);
+    let error = check(root, Environment::Production, Some(&negative))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("production.max_angular_vel: expected a speed"),
+        "{error}"
+    );
+}
+
+#[tokio::test]
+async fn a_missing_port_stops_the_node_with_an_error_in_the_file() {
+    let source = resolved(
+        "{\"dev\": {},\n \"production\": {\"driver\": {\"serial\": {\"port\": \"/dev/ttyMECHA10-none\"}}}}",
+    );
+    let (_stop, shutdown) = tokio::sync::watch::channel(false);
+    let launch = mecha10_core::NodeLaunch {
+        config: source.value(),
+        config_source: Some(source),
+        bus: Bus::in_process(),
+        clock: Clock::simulated(),
+        shutdown,
+    };
+    let error = mecha10_core::run_node::<Motor>(launch).await.unwrap_err();
+    assert!(mecha10_core::config_error(&error).is_some(), "{error:#}");
+    let message = error.to_string();
+    assert!(
+        message.starts_with(
+            "configs/nodes/@mecha10/motor/config.json:2:47: production.driver.serial.port: cannot open `/dev/ttyMECHA10-none`: "
+        ),
+        "{message}"
+    );
+}

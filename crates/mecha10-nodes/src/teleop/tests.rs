@@ -294,3 +294,28 @@ async fn a_source_topic_carries_plain_twists() {
     assert_eq!(status.output, twist(0.25));
     rig.task.abort();
 }
+
+#[test]
+fn the_build_check_locates_a_shared_priority_in_the_file() {
+    let text = "{\"dev\": {\"sources\": [\n  {\"name\": \"keyboard\", \"priority\": 5},\n  {\"name\": \"joystick\", \"priority\": 5}\n]}, \"production\": {}}";
+    let config = mecha10_core::config::ResolvedConfig {
+        file: "teleop.json".into(),
+        document: std::sync::Arc::new(mecha10_jsonc::Document::parse("teleop.json", text).unwrap()),
+        section: mecha10_jsonc::JsonPath::root().key("dev"),
+        environment: mecha10_core::config::Environment::Dev,
+    };
+    let check = crate::framework_node("teleop").unwrap().check_config;
+    let error = check(std::path::Path::new("."), config.environment, Some(&config))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.starts_with("teleop.json:3:36: dev.sources[1].priority: priority 5 is taken"),
+        "{error}"
+    );
+    check(
+        std::path::Path::new("."),
+        mecha10_core::config::Environment::Dev,
+        None,
+    )
+    .unwrap();
+}
