@@ -590,3 +590,90 @@ fn every_models_command_has_help() {
     let out = p.run(&["models", "pull"]);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
 }
+
+/// The Python venv the vision crate's tests share (`target/test-venv`, with onnx and
+/// onnxruntime), made by its `ensure_venv.py` under a lock, so that it is installed once.
+fn shared_test_venv() -> PathBuf {
+    let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let target = match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(dir) if !dir.is_empty() => manifest_dir.join("../..").join(dir),
+        _ => manifest_dir.join("../../target"),
+    };
+    let root = target.join("test-venv");
+    let script = manifest_dir.join("../mecha10-vision/tests/python/ensure_venv.py");
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&root)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run python3 {}: {e}", script.display()));
+    assert!(
+        out.status.success(),
+        "could not make the shared Python test venv at {} (is PyPI reachable?):\n{}",
+        root.display(),
+        text(&out)
+    );
+    root
+}
+
+#[cfg(unix)]
+#[test]
+fn quantize_writes_an_int8_model_that_onnxruntime_runs() {
+    let venv = shared_test_venv();
+    let p = TestProject::init("robot");
+    std::os::unix::fs::symlink(&venv, p.path(".venv")).expect("link .venv");
+    p.write("labels.txt", "a\nb\nc\n");
+    let import = p.run(&[
+        "models",
+        "import",
+        "mine",
+        fixture().to_str().unwrap(),
+        "--labels",
+        "labels.txt",
+        "--task",
+        "classification",
+        "--input-size",
+        "4,4",
+    ]);
+    assert_success(&import, "models import mine");
+    let out = p.run(&["models", "quantize", "mine"]);
+    assert_success(&out, "models quantize mine");
+    assert!(
+        stdout(&out).contains("Wrote models/mine/model-int8.onnx"),
+        "{}",
+        text(&out)
+    );
+    assert!(!p.path("models/mine/.model-int8.onnx.part").exists());
+
+    // The int8 graph multiplies in integers and still gives the float model's answer,
+    // 2 * mean(channel i) + i / 10, to within int8 rounding.
+    let check = r#"
+import sys, numpy as np, onnx, onnxruntime as ort
+model = onnx.load(sys.argv[1])
+ops = [n.op_type for n in model.graph.node]
+assert "MatMulInteger" in ops, ops
+x = np.stack([np.full((4, 4), v, np.float32) for v in (0.25, 0.5, 1.0)])[None]
+y = ort.InferenceSession(sys.argv[1]).run(None, {"input": x})[0]
+assert np.allclose(y, [[0.5, 1.1, 2.2]], atol=0.05), y
+print("ok")
+"#;
+    let ran = std::process::Command::new(venv.join("bin/python"))
+        .args(["-c", check])
+        .arg(p.path("models/mine/model-int8.onnx"))
+        .output()
+        .expect("run the venv's python");
+    assert_success(&ran, "checking model-int8.onnx with onnxruntime");
+
+    // A model that onnxruntime cannot read shows Python's own error.
+    p.write("models/broken/labels.txt", "a\n");
+    std::fs::write(p.path("models/broken/model.onnx"), b"\x08\x08\x3a\x00").unwrap();
+    let out = p.run(&["models", "quantize", "broken"]);
+    assert_fails_with(
+        &out,
+        1,
+        &[
+            "cannot quantize `broken`: onnxruntime's quantize_dynamic failed",
+            "Error",
+        ],
+    );
+    assert!(!p.path("models/broken/model-int8.onnx").exists());
+}

@@ -67,7 +67,7 @@ pub(crate) fn quantize(root: &Path, name: &str) -> anyhow::Result<()> {
         .with_context(|| format!("cannot move {} to {}", part.display(), int8.display()))?;
     let size = |p: &Path| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
     println!(
-        "Wrote {} ({}, from {} of float weights). Nodes use it with \"model\": {{\"name\": \"{name}\", \"use_int8\": true}}.",
+        "Wrote {} ({}; the float model is {}). Nodes use it with \"model\": {{\"name\": \"{name}\", \"use_int8\": true}}.",
         shown(root, &int8),
         super::download::bytes(size(&int8)),
         super::download::bytes(size(&model)),
