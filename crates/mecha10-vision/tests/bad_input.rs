@@ -210,7 +210,7 @@ fn a_corrupt_onnx_file_is_an_error_on_both_backends() {
     project.write("models/bad/model.onnx", noise(4096));
     project.write("models/bad/labels.txt", "a\nb\nc\nd\n");
     project.write("models/bad/config.json", CLASSIFIER_MANIFEST);
-    for backend in BACKENDS {
+    for &backend in BACKENDS {
         let model = named("bad", backend)
             .resolve(project.root(), Task::Classification)
             .unwrap();
@@ -245,7 +245,7 @@ fn a_label_count_that_does_not_match_the_outputs_is_refused() {
         "models/det/config.json",
         r#"{ "task": "detection", "input_size": [64, 64], "output": "yolov8" }"#,
     );
-    for backend in BACKENDS {
+    for &backend in BACKENDS {
         let model = custom("nets/c.onnx", "nets/three.txt", [16, 16], backend)
             .resolve(project.root(), Task::Classification)
             .unwrap();
@@ -273,7 +273,7 @@ fn an_input_size_the_model_cannot_take_is_refused() {
     let project = TestProject::new();
     project.copy(&small_models().join("fixed64.onnx"), "nets/fixed.onnx");
     project.write("nets/labels.txt", "a\nb\nc\nd\n");
-    for backend in BACKENDS {
+    for &backend in BACKENDS {
         let model = custom("nets/fixed.onnx", "nets/labels.txt", [32, 32], backend)
             .resolve(project.root(), Task::Classification)
             .unwrap();

@@ -1,5 +1,6 @@
 //! Real graphs from PyPI packages (rapidocr's MobileNetV3 classifier, nudenet's YOLOv8n) and
 //! the small models: the two backends agree, and our YOLOv8 decoding matches numpy's.
+#![cfg(feature = "onnxruntime")]
 
 mod project;
 mod python;
@@ -96,7 +97,7 @@ fn the_real_mobilenet_v3_classifier_runs_as_a_custom_model_on_both_backends() {
     project.write("models/cls/labels.txt", "0\n180\n");
     let rgb = test_image(320, 80);
     let mut answers = Vec::new();
-    for backend in BACKENDS {
+    for &backend in BACKENDS {
         let config = ModelConfig {
             model_path: Some("models/cls/cls.onnx".into()),
             labels_path: Some("models/cls/labels.txt".into()),

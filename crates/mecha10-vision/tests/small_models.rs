@@ -33,7 +33,7 @@ fn a_custom_classifier_is_a_linear_function_of_the_mean_colour() {
     project.write("custom/labels.txt", "red\ngreen\nblue\ndark\n");
     let mean = [0.5, 0.2, 0.0];
     let std = [0.5, 0.25, 2.0];
-    for backend in BACKENDS {
+    for &backend in BACKENDS {
         for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
             let config = ModelConfig {
                 model_path: Some("custom/c.onnx".into()),
@@ -97,7 +97,7 @@ fn a_named_probabilities_model_is_not_softmaxed_again() {
         &["red", "green", "blue", "dark"],
         r#"{ "task": "classification", "input_size": [16, 16], "output": "probabilities" }"#,
     );
-    for backend in BACKENDS {
+    for &backend in BACKENDS {
         let config = ModelConfig {
             model: Some(ModelRef {
                 name: "tiny".into(),
@@ -146,7 +146,7 @@ fn the_detector_thresholds_suppresses_and_maps_boxes_through_the_letterbox() {
         ("ball", 1, 0.6, [92.0, 44.0, 16.0, 8.0]),
         // anchor 4 (best 0.2) is under the threshold
     ];
-    for backend in BACKENDS {
+    for &backend in BACKENDS {
         let config = ModelConfig {
             model: Some(ModelRef {
                 name: "tiny-yolo".into(),

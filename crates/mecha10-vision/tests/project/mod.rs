@@ -83,8 +83,12 @@ impl TestProject {
     }
 }
 
-/// Both backends.
-pub const BACKENDS: [BackendKind; 2] = [BackendKind::Tract, BackendKind::Onnxruntime];
+/// The backends this build has.
+#[cfg(feature = "onnxruntime")]
+pub const BACKENDS: &[BackendKind] = &[BackendKind::Tract, BackendKind::Onnxruntime];
+/// The backends this build has.
+#[cfg(not(feature = "onnxruntime"))]
+pub const BACKENDS: &[BackendKind] = &[BackendKind::Tract];
 
 /// A deterministic RGB8 image with edges and gradients.
 pub fn test_image(width: u32, height: u32) -> Vec<u8> {
