@@ -128,12 +128,7 @@ impl Document {
                         .map_or(text.len(), |i| after_comma + i);
                     // After what ends the last item's line (a comment), unless the container
                     // closes on that line or a block comment runs past it.
-                    let rest = &text[after_comma..line_end];
-                    let open_block = match (rest.find("//"), rest.find("/*")) {
-                        (Some(line), Some(block)) if line < block => false,
-                        (_, Some(block)) => !rest[block + 2..].contains("*/"),
-                        _ => false,
-                    };
+                    let open_block = block_comment_runs_past(text, after_comma, line_end);
                     let at = if close < line_end || open_block {
                         after_comma
                     } else {
@@ -174,28 +169,48 @@ fn splice(text: &str, range: std::ops::Range<usize>, with: &str) -> String {
     out
 }
 
-/// `value` as JSON: on one line when it is a scalar or short, else pretty, its lines after
-/// the first indented by `indent`.
+/// `value` as JSON, laid out as a person would: scalars and short arrays of scalars on one
+/// line (`["a", "b"]`), objects and other arrays one item per line, indented from `indent`
+/// in steps of `unit`.
 fn render(value: &Value, indent: &str, unit: &str) -> String {
-    let compact = value.to_string();
-    if compact.len() <= 60 || !(value.is_object() || value.is_array()) {
-        return compact;
-    }
-    let pretty = serde_json::to_string_pretty(value).unwrap_or(compact);
-    pretty
-        .lines()
-        .enumerate()
-        .map(|(i, line)| {
-            let depth = line.len() - line.trim_start().len();
-            let body = line.trim_start();
-            let inner = unit.repeat(depth / 2);
-            if i == 0 {
-                body.to_string()
-            } else {
-                format!("\n{indent}{inner}{body}")
+    let inner = format!("{indent}{unit}");
+    match value {
+        Value::Array(items) if items.is_empty() => "[]".to_string(),
+        Value::Object(members) if members.is_empty() => "{}".to_string(),
+        Value::Array(items) => {
+            let flat = items.iter().all(|v| !(v.is_array() || v.is_object()));
+            let one_line = format!(
+                "[{}]",
+                items
+                    .iter()
+                    .map(Value::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            if flat && one_line.len() <= 72 {
+                return one_line;
             }
-        })
-        .collect()
+            let lines: Vec<String> = items
+                .iter()
+                .map(|v| format!("{inner}{}", render(v, &inner, unit)))
+                .collect();
+            format!("[\n{}\n{indent}]", lines.join(",\n"))
+        }
+        Value::Object(members) => {
+            let lines: Vec<String> = members
+                .iter()
+                .map(|(k, v)| {
+                    format!(
+                        "{inner}{}: {}",
+                        Value::from(k.as_str()),
+                        render(v, &inner, unit)
+                    )
+                })
+                .collect();
+            format!("{{\n{}\n{indent}}}", lines.join(",\n"))
+        }
+        scalar => scalar.to_string(),
+    }
 }
 
 fn kind(value: &Value) -> &'static str {
@@ -231,6 +246,22 @@ fn skip_trivia(text: &str, mut from: usize) -> usize {
             _ => return from,
         }
     }
+}
+
+/// Whether, reading trivia from `from`, a block comment opens before `line_end` and closes
+/// after it.
+fn block_comment_runs_past(text: &str, mut from: usize, line_end: usize) -> bool {
+    while from < line_end {
+        match text.as_bytes().get(from..from + 2) {
+            Some(b"//") => return false,
+            Some(b"/*") => match text[from + 2..].find("*/") {
+                Some(i) if from + 2 + i + 2 <= line_end => from += 2 + i + 2,
+                _ => return true,
+            },
+            _ => from += 1,
+        }
+    }
+    false
 }
 
 /// The spaces and tabs that start the line holding `offset`.
