@@ -36,6 +36,8 @@ pub(crate) enum Command {
     /// Run the project's simulation: live in real time, or as a headless batch.
     #[command(subcommand)]
     Sim(crate::sim::SimCommand),
+    /// Add a framework node: list it in mecha10.json and its mode, write its config file.
+    Add(crate::add::AddArgs),
     /// Create the project's Python environment for AI nodes: `.venv` with the packages of
     /// `requirements.txt` (onnx, onnxruntime).
     Setup(crate::setup::SetupArgs),

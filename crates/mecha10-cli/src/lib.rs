@@ -5,6 +5,7 @@
 //! `2` a usage error.
 #![warn(missing_docs, unreachable_pub)]
 
+mod add;
 mod args;
 mod behavior;
 mod dev;
@@ -55,6 +56,7 @@ pub fn run(cli: Cli) -> ExitCode {
         }
         Command::Node(args::NodeCommand::List) => dev::list_nodes(),
         Command::Sim(c) => sim::run(c),
+        Command::Add(a) => add::run(a),
         Command::Setup(a) => setup::run(a),
         Command::Models(c) => models::run(c),
     };

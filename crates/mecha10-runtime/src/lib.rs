@@ -29,6 +29,7 @@ mod host;
 mod node_process;
 mod plan;
 mod project;
+mod project_edit;
 mod standalone;
 mod supervisor;
 
@@ -46,6 +47,7 @@ pub use project::{
     log_name, CustomNode, Lifecycle, Mode, NodesSection, Project, ProjectConfig, SimulationSection,
     PROJECT_FILE,
 };
+pub use project_edit::{write_atomically, FileEdit};
 pub use standalone::robot_main;
 pub use supervisor::{
     event_channel, supervise, EventReceiver, EventSender, Launchers, Summary, SupervisorCommand,

@@ -147,6 +147,11 @@ impl Project {
     /// Loads the project whose `mecha10.json` is in `root`.
     pub fn load(root: &Path) -> Result<Project> {
         let document = mecha10_core::config::read_document(root, Path::new(PROJECT_FILE))?;
+        Project::from_document(root, document)
+    }
+
+    /// The project in `root` whose `mecha10.json` reads as `document`.
+    pub(crate) fn from_document(root: &Path, document: Document) -> Result<Project> {
         let config: ProjectConfig = document.deserialize()?;
         let project = Project {
             root: root.to_path_buf(),

@@ -1,0 +1,134 @@
+//! `mecha10 add <node>`: a framework node into the project, in one command.
+//!
+//! It lists the node in `mecha10.json` (`nodes.framework`, and the modes it should run in),
+//! and writes its environment-aware config file from the node's own defaults. The project
+//! file is edited in place through [`mecha10_runtime::Project`], the reader `dev` and `build`
+//! use, so comments and layout stay as the user wrote them.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use clap::Args;
+use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode};
+
+use crate::report::UsageError;
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("what").required(true).args(["node", "list"])))]
+pub(crate) struct AddArgs {
+    /// The framework node, e.g. `camera` or `@mecha10/camera` (`--list` shows them all).
+    pub(crate) node: Option<String>,
+    /// A lifecycle mode to run the node in; repeat for several. Default: the default mode
+    /// (`lifecycle.default_mode`), the one `mecha10 dev` starts.
+    #[arg(long, short, value_name = "MODE", conflicts_with = "no_mode")]
+    pub(crate) mode: Vec<String>,
+    /// Add the node to no mode: only list it and write its config.
+    #[arg(long)]
+    pub(crate) no_mode: bool,
+    /// List every framework node with what it does.
+    #[arg(long)]
+    pub(crate) list: bool,
+    /// The project directory (default: the nearest directory with a mecha10.json).
+    #[arg(long, value_name = "DIR")]
+    pub(crate) project: Option<PathBuf>,
+}
+
+pub(crate) fn run(args: AddArgs) -> anyhow::Result<()> {
+    let Some(name) = args.node.as_deref().filter(|_| !args.list) else {
+        print_list();
+        return Ok(());
+    };
+    let node = find(name)?;
+    let project = crate::dev::load_project(args.project)?;
+    let modes = if args.no_mode {
+        Vec::new()
+    } else if args.mode.is_empty() {
+        project
+            .default_mode()
+            .map(str::to_string)
+            .into_iter()
+            .collect()
+    } else {
+        args.mode.clone()
+    };
+    let qualified = node.qualified_name();
+    let edit = project.with_framework_node(&qualified, &modes)?;
+    let config = write_config(&project.root, node)?;
+    if let Some(text) = &edit.text {
+        project.write_project_file(text)?;
+    }
+    let changed = edit.text.is_some() || config.written;
+    for line in &edit.changed {
+        println!("mecha10.json: {line}");
+    }
+    match config.written {
+        true => println!("wrote {}", config.path.display()),
+        false => println!("kept {} (already there)", config.path.display()),
+    }
+    if !changed {
+        println!("{qualified} was added already: nothing changed");
+        return Ok(());
+    }
+    if modes.is_empty() && !args.no_mode {
+        println!(
+            "note: the project has no default mode; add it to one with `mecha10 add {} --mode <MODE>`",
+            node.name
+        );
+    }
+    println!("next: `mecha10 build` checks it; `mecha10 dev` runs it");
+    Ok(())
+}
+
+fn print_list() {
+    let width = framework_nodes()
+        .iter()
+        .map(|n| n.name.len())
+        .max()
+        .unwrap_or(0);
+    for node in framework_nodes() {
+        println!("{:width$}  {}", node.name, node.description);
+    }
+}
+
+fn find(name: &str) -> anyhow::Result<&'static FrameworkNode> {
+    let bare = name.strip_prefix("@mecha10/").unwrap_or(name);
+    if let Some(node) = framework_node(bare) {
+        return Ok(node);
+    }
+    let names = framework_nodes().iter().map(|n| n.name);
+    let hint = match mecha10_jsonc::suggest(bare, names.clone()) {
+        Some(close) => format!("did you mean `{close}`? "),
+        None => String::new(),
+    };
+    Err(UsageError(format!(
+        "unknown framework node `{name}`\n  = hint: {hint}the framework nodes are: {} (`mecha10 add --list` says what each does)",
+        names.collect::<Vec<_>>().join(", ")
+    ))
+    .into())
+}
+
+struct ConfigFile {
+    path: PathBuf,
+    written: bool,
+}
+
+/// Writes the node's default config file unless the project has one: the user's own is never
+/// replaced.
+fn write_config(root: &Path, node: &FrameworkNode) -> anyhow::Result<ConfigFile> {
+    let path = Path::new("configs/nodes/@mecha10")
+        .join(node.name)
+        .join("config.json");
+    if mecha10_core::config::file_exists(root, &path)? {
+        return Ok(ConfigFile {
+            path,
+            written: false,
+        });
+    }
+    let text = serde_json::to_string_pretty(&(node.default_config)())
+        .context("cannot write the default config")?;
+    mecha10_runtime::write_atomically(&root.join(&path), &format!("{text}\n"))?;
+    Ok(ConfigFile {
+        path,
+        written: true,
+    })
+}
