@@ -44,16 +44,26 @@ impl Bridge {
         camera: bool,
         command_timeout: f64,
     ) -> anyhow::Result<Bridge> {
-        let outputs = Outputs {
-            odom: ctx.publisher_for(topics::ODOM).await?,
-            obstacle: ctx.publisher_for(topics::OBSTACLE).await?,
-            scan: ctx.publisher_for(topics::SCAN).await?,
-            imu: ctx.publisher_for(topics::IMU).await?,
-            state: ctx.publisher_for(topics::SIM_STATE).await?,
-            camera: ctx.publisher_for(topics::CAMERA_RGB).await?,
+        // A context without the bridge's topic names (the headless batch runner's) gets the
+        // default paths.
+        let table = ctx.topics();
+        let output = |name: &str, default: &'static str| {
+            let path = table.publish_path(name).map(|p| p.to_string());
+            async move { ctx.publisher_for(path.as_deref().unwrap_or(default)).await }
         };
+        let outputs = Outputs {
+            odom: output("odom", topics::ODOM).await?,
+            obstacle: output("obstacle", topics::OBSTACLE).await?,
+            scan: output("scan", topics::SCAN).await?,
+            imu: output("imu", topics::IMU).await?,
+            state: output("state", topics::SIM_STATE).await?,
+            camera: output("camera", topics::CAMERA_RGB).await?,
+        };
+        let cmd_vel = table.subscribe_path("cmd_vel").map(|p| p.to_string());
         Ok(Bridge {
-            cmd_vel: ctx.watch(topics::CMD_VEL).await?,
+            cmd_vel: ctx
+                .watch(cmd_vel.as_deref().unwrap_or(topics::CMD_VEL))
+                .await?,
             world,
             outputs,
             last_seen: None,

@@ -20,6 +20,7 @@ use std::time::Duration;
 
 use mecha10_core::bounded::{Seconds, Speed};
 use mecha10_core::config::Environment;
+use mecha10_core::messages::topics;
 use mecha10_core::prelude::*;
 
 pub(crate) use self::bridge::Bridge;
@@ -45,6 +46,25 @@ pub struct SimulationBridgeConfig {
     pub command_timeout_secs: Seconds,
     /// Simulated seconds between `pose x=.. y=..` log lines; default 2, `0` for none.
     pub log_pose_secs: Seconds,
+    /// Where the outputs go and the commands come from; default
+    /// [`SimulationBridge::default_topics`](NodeImpl::default_topics).
+    pub topics: TopicsConfig,
+}
+
+/// The bridge's topics by name: `publishes` odom, obstacle, scan, imu, state, camera;
+/// `subscribes` cmd_vel.
+fn bridge_topics() -> TopicsConfig {
+    TopicsConfig::new(
+        &[
+            ("odom", topics::ODOM),
+            ("obstacle", topics::OBSTACLE),
+            ("scan", topics::SCAN),
+            ("imu", topics::IMU),
+            ("state", topics::SIM_STATE),
+            ("camera", topics::CAMERA_RGB),
+        ],
+        &[("cmd_vel", topics::CMD_VEL)],
+    )
 }
 
 impl Default for SimulationBridgeConfig {
@@ -54,6 +74,7 @@ impl Default for SimulationBridgeConfig {
             camera: true,
             command_timeout_secs: Seconds::literal(0.5),
             log_pose_secs: Seconds::literal(2.0),
+            topics: bridge_topics(),
         }
     }
 }
@@ -103,6 +124,10 @@ impl NodeImpl for SimulationBridge {
         let environment = mecha10_core::config::Environment::from_env()?;
         let setup = SimulationSetup::load(&root, environment)?;
         SimulationBridge::with_setup(config, setup)
+    }
+
+    fn default_topics() -> TopicsConfig {
+        bridge_topics()
     }
 
     async fn run(self, ctx: Context) -> Result<()> {
