@@ -177,4 +177,36 @@ impl Error {
             Error::Inference { .. } | Error::Frame { .. } => None,
         }
     }
+
+    /// This error as a config error located in the node's config `document`, at
+    /// [`Error::field`] under `node` (the JSON path of the node's settings for the active
+    /// environment, say `dev`). Per-frame errors point at `node` itself.
+    ///
+    /// ```
+    /// use mecha10_jsonc::{Document, JsonPath};
+    /// use mecha10_vision::{ModelConfig, Task};
+    ///
+    /// let text = "{\n  \"dev\": {\n    \"model\": { \"name\": \"mobilenet-v2\" }\n  }\n}";
+    /// let document = Document::parse("config.json", text).unwrap();
+    /// let node = JsonPath::root().key("dev");
+    /// let config: ModelConfig = document.deserialize_at(&node).unwrap();
+    /// let error = config.resolve(std::path::Path::new("/nonexistent"), Task::Classification);
+    /// let located = error.unwrap_err().locate(&document, &node);
+    /// assert!(located.to_string().starts_with(
+    ///     "config.json:3:14: dev.model: models/mobilenet-v2/model.onnx: not found; run `mecha10 models pull"
+    /// ), "{located}");
+    /// ```
+    pub fn locate(
+        &self,
+        document: &mecha10_jsonc::Document,
+        node: &mecha10_jsonc::JsonPath,
+    ) -> mecha10_jsonc::Error {
+        let path = match self.field() {
+            Some(field) if document.get(&node.clone().key(field)).is_some() => {
+                node.clone().key(field)
+            }
+            _ => node.clone(),
+        };
+        mecha10_jsonc::Error::at(document, &path, self.to_string(), None)
+    }
 }

@@ -63,3 +63,15 @@ pub use crate::manifest::{
     LABELS_FILE, MANIFEST_FILE, MODELS_DIR, MODEL_FILE, MODEL_INT8_FILE,
 };
 pub use crate::preprocess::{Frame, FrameTransform, Preprocessor, LETTERBOX_GRAY};
+
+#[cfg(test)]
+mod tests {
+    /// Nodes move their classifier and detector into their task.
+    #[test]
+    fn classifier_and_detector_are_send() {
+        fn send<T: Send>() {}
+        send::<super::Classifier>();
+        send::<super::Detector>();
+        send::<super::Error>();
+    }
+}
