@@ -247,18 +247,22 @@ pub(crate) fn run(args: SetupArgs) -> anyhow::Result<()> {
 fn check(root: &Path) -> anyhow::Result<()> {
     let mut problems = Vec::new();
     println!("Setup of {}:", root.display());
-    match find_python() {
-        Ok(p) => println!(
-            "  python:        {} (Python {}, {})",
-            p.command.display(),
-            p.version_text(),
-            p.executable
-        ),
+    // The base Python only makes the venv: without it a working venv is still set up.
+    let base_found = match find_python() {
+        Ok(p) => {
+            println!(
+                "  python:        {} (Python {}, {})",
+                p.command.display(),
+                p.version_text(),
+                p.executable
+            );
+            true
+        }
         Err(e) => {
             println!("  python:        {}", first_line(&e));
-            problems.push("no usable Python");
+            false
         }
-    }
+    };
     let venv = venv_python(root);
     let venv_ok = match probe(&venv) {
         Ok(p) => {
@@ -287,6 +291,9 @@ fn check(root: &Path) -> anyhow::Result<()> {
             false
         }
     };
+    if !venv_ok && !base_found {
+        problems.insert(0, "no usable Python");
+    }
     match requirements_hash(root) {
         Ok(hash) => match recorded_hash(root) {
             Some(recorded) if recorded == hash && venv_ok => {

@@ -92,6 +92,21 @@ fn setup_creates_the_venv_installs_requirements_and_then_changes_nothing() {
     assert!(report.contains("onnxruntime is not importable"), "{report}");
     assert!(report.contains("Set up."), "{report}");
 
+    // The base Python only makes the venv: a working venv is set up without it.
+    let no_base = p.run_env(
+        &["setup", "--check-only"],
+        &[("MECHA10_PYTHON", "/nonexistent")],
+    );
+    assert_success(
+        &no_base,
+        "mecha10 setup --check-only without the base Python",
+    );
+    assert!(
+        stdout(&no_base).contains("/nonexistent: not found"),
+        "{}",
+        text(&no_base)
+    );
+
     // A changed requirements file is noticed, and only reported by --check-only.
     p.write("requirements.txt", "six\n# a comment\n");
     let stale = p.run(&["setup", "--check-only"]);
