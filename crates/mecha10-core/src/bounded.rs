@@ -144,6 +144,8 @@ pub mod ranges {
         Range::new("an acceleration in m/s² or rad/s²", 0.001, 1e6);
     /// A friction coefficient, a light's energy or a noise's standard deviation.
     pub const COEFFICIENT: Range = Range::new("a number", 0.0, 100.0);
+    /// A share of one, such as a confidence or an overlap.
+    pub const FRACTION: Range = Range::new("a fraction", 0.0, 1.0);
 
     /// Every range with its name, for the documentation's table.
     pub const ALL: &[(&str, Range)] = &[
@@ -159,6 +161,7 @@ pub mod ranges {
         ("SPEED_LIMIT", SPEED_LIMIT),
         ("ACCELERATION_LIMIT", ACCELERATION_LIMIT),
         ("COEFFICIENT", COEFFICIENT),
+        ("FRACTION", FRACTION),
     ];
 }
 
@@ -306,6 +309,12 @@ bounded!(
     /// [`ranges::ROBOT_SIZE`].
     RobotSize,
     ranges::ROBOT_SIZE
+);
+
+bounded!(
+    /// A share of one, 0 to 1, such as a confidence threshold: [`ranges::FRACTION`].
+    Fraction,
+    ranges::FRACTION
 );
 
 impl Seconds {

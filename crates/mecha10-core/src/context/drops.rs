@@ -95,6 +95,11 @@ impl Tracked {
     /// Logs a warning if the count grew since the last one and that was at least the
     /// interval ago. Called on every receive, so the common case is one atomic load.
     pub(crate) fn report(&self) {
+        // A queue that keeps only the newest message (`QueueOptions::latest`) drops the
+        // others by design: its count is in the status, but it is not a loss to warn of.
+        if self.capacity <= 1 {
+            return;
+        }
         let total = self.counter.get();
         let mut last = self.last.lock();
         if total <= last.count {
@@ -237,6 +242,25 @@ mod tests {
                 capacity: 4,
                 dropped: 14
             }]
+        );
+    }
+
+    #[tokio::test(flavor = "current_thread")]
+    async fn a_latest_only_queue_is_counted_but_not_warned_of() {
+        let (warnings, _guard) = Warnings::capture();
+        let bus = Bus::in_process();
+        let ctx = listener(&bus, Duration::ZERO).await;
+        let mut newest = ctx
+            .subscribe_with::<u32>("/chatter", QueueOptions::latest())
+            .await
+            .unwrap();
+        publish(&bus, 10).await;
+        assert_eq!(newest.try_recv().map(Result::unwrap), Some(9));
+        assert_eq!(newest.dropped(), 9);
+        let logged = warnings.take();
+        assert!(
+            logged.iter().all(|w| !w.contains("queue holds 1)")),
+            "{logged:?}"
         );
     }
 
