@@ -18,6 +18,9 @@ use crate::manifest::{
 ///
 /// `input_size` and `preprocessing` may also be given with a named model, overriding its
 /// manifest field by field. `backend` picks the inference engine in both forms.
+///
+/// A node's config struct can hold it as `#[serde(flatten)] model: ModelConfig` and keep
+/// `#[serde(deny_unknown_fields)]` on itself: a typo at either level is still refused.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelConfig {
@@ -397,4 +400,61 @@ fn read_labels(root: &Path, shown: &Path, field: &'static str, hint: &str) -> Re
         });
     }
     Ok(labels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A node's config as the vision nodes write it: its own fields, plus the model's.
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct NodeConfig {
+        top_k: u32,
+        #[serde(flatten)]
+        model: ModelConfig,
+    }
+
+    #[test]
+    fn a_node_config_can_flatten_the_model_fields_and_still_refuse_typos() {
+        let node: NodeConfig = serde_json::from_str(
+            r#"{ "top_k": 3, "model": { "name": "mobilenet-v2", "use_int8": true },
+                 "backend": "onnxruntime" }"#,
+        )
+        .unwrap();
+        assert_eq!(node.top_k, 3);
+        assert_eq!(node.model.backend, BackendKind::Onnxruntime);
+        assert_eq!(
+            node.model.model,
+            Some(ModelRef {
+                name: "mobilenet-v2".into(),
+                use_int8: true
+            })
+        );
+        let custom: NodeConfig = serde_json::from_str(
+            r#"{ "top_k": 1, "model_path": "m.onnx", "labels_path": "l.txt", "input_size": [224, 224],
+                 "preprocessing": { "mean": [0.5, 0.5, 0.5], "channel_order": "BGR", "resize": "letterbox" } }"#,
+        )
+        .unwrap();
+        assert_eq!(custom.model.input_size, Some([224, 224]));
+        let typo = serde_json::from_str::<NodeConfig>(r#"{ "top_k": 1, "model_pth": "m.onnx" }"#);
+        assert!(typo
+            .unwrap_err()
+            .to_string()
+            .contains("unknown field `model_pth`"));
+        let nested = serde_json::from_str::<NodeConfig>(
+            r#"{ "top_k": 1, "model": { "name": "m", "int8": true } }"#,
+        );
+        assert!(nested
+            .unwrap_err()
+            .to_string()
+            .contains("unknown field `int8`"));
+    }
+
+    #[test]
+    fn backend_defaults_to_tract() {
+        let config: ModelConfig = serde_json::from_str(r#"{ "model": { "name": "m" } }"#).unwrap();
+        assert_eq!(config.backend, BackendKind::Tract);
+        assert!(serde_json::from_str::<ModelConfig>(r#"{ "backend": "cuda" }"#).is_err());
+    }
 }
