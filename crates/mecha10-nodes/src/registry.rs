@@ -134,9 +134,9 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
         },
         FrameworkNode {
             name: "motor",
-            description: "drives a differential base (simulated or serial) from /motor/cmd_vel with speed and acceleration limits and a watchdog; /odom, /motor/status out",
+            description: "drives a differential base (simulated or serial) from /motor/cmd_vel, with limits and a watchdog; /odom, /motor/status out",
             entry: entry::<crate::motor::Motor>,
-            default_config: || both_environments(crate::motor::MotorConfig::default()),
+            default_config: crate::motor::default_config_file,
             check_config: check::<crate::motor::Motor>,
         },
         FrameworkNode {

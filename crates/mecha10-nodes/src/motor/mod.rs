@@ -158,6 +158,23 @@ impl MotorConfig {
     }
 }
 
+/// The config file `mecha10 add motor` writes: the simulated drive in `dev`, a board on
+/// `/dev/ttyUSB0` in `production` (the robot).
+pub fn default_config_file() -> serde_json::Value {
+    let production = MotorConfig {
+        driver: DriverConfig::Serial(SerialConfig {
+            port: "/dev/ttyUSB0".into(),
+            baud: default_baud(),
+            ticks_per_metre: default_ticks_per_metre(),
+        }),
+        ..MotorConfig::default()
+    };
+    json!({
+        "dev": serde_json::to_value(MotorConfig::default()).unwrap_or_default(),
+        "production": serde_json::to_value(production).unwrap_or_default(),
+    })
+}
+
 /// Drives a differential base from `/motor/cmd_vel`, with limits and a watchdog.
 #[derive(Node)]
 #[node(name = "motor")]

@@ -115,6 +115,14 @@ impl SerialDriver {
     }
 }
 
+impl Drop for SerialDriver {
+    /// A node stopped by its supervisor is dropped at an await point, never reaching its own
+    /// stop: the board is told to stop here, best effort (it may be gone already).
+    fn drop(&mut self) {
+        let _ = self.send(&velocity_line(WheelSpeeds::default()));
+    }
+}
+
 impl MotorDriver for SerialDriver {
     fn describe(&self) -> String {
         format!("serial {}", self.name)

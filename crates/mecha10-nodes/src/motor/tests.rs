@@ -266,6 +266,8 @@ fn the_serial_driver_speaks_the_protocol_over_a_pty() {
     );
     driver.stop(ms(40)).unwrap();
     assert_eq!(pty.read(6), b"V 0 0\n");
+    drop(driver);
+    assert_eq!(pty.read(6), b"V 0 0\n", "a dropped driver stops the board");
 }
 
 #[tokio::test]
@@ -559,4 +561,19 @@ async fn a_missing_port_stops_the_node_with_an_error_in_the_file() {
         ),
         "{message}"
     );
+}
+
+#[test]
+fn the_generated_file_passes_the_build_check_in_both_environments() {
+    let text = serde_json::to_string_pretty(&default_config_file()).unwrap();
+    let check = crate::framework_node("motor").unwrap().check_config;
+    for environment in [Environment::Dev, Environment::Production] {
+        let mut config = resolved(&text);
+        config.section = mecha10_jsonc::JsonPath::root().key(environment.as_str());
+        config.environment = environment;
+        check(Path::new("."), environment, Some(&config)).unwrap();
+    }
+    let production: MotorConfig =
+        serde_json::from_value(default_config_file()["production"].clone()).unwrap();
+    assert!(matches!(production.driver, DriverConfig::Serial(ref s) if s.port == "/dev/ttyUSB0"));
 }

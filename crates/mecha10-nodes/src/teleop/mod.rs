@@ -6,7 +6,7 @@
 //! source's own `topic` when its config gives one. The source with the highest priority that
 //! was heard within its timeout drives `cmd_vel` (`/motor/cmd_vel`):
 //!
-//! - while a source drives, each of its commands is forwarded at once, and the latest is
+//! - while a source drives, a new command of it is forwarded at once, and the latest is
 //!   repeated every `1 / rate_hz` so a motor watchdog stays fed between commands;
 //! - when no source is live any more, zero is sent once, then nothing until a source speaks,
 //!   so that another controller may drive the motor while teleop is idle;
