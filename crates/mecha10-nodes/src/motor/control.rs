@@ -31,6 +31,8 @@ pub(crate) struct Step {
     pub(crate) stop: bool,
     /// The watchdog's state changed at this step.
     pub(crate) watchdog_changed: bool,
+    /// The watchdog fired while the wheels were commanded to move.
+    pub(crate) stopped_motion: bool,
 }
 
 impl Controller {
@@ -99,6 +101,7 @@ impl Controller {
         let watchdog_changed = watchdog != self.watchdog;
         self.watchdog = watchdog;
         let stop = watchdog_changed && watchdog == Watchdog::TimedOut;
+        let stopped_motion = stop && self.commanded != Twist::ZERO;
         if watchdog == Watchdog::Ok {
             let target = self.clamp(self.requested);
             let ramp = |from: f64, to: f64, accel: f64| {
@@ -124,6 +127,7 @@ impl Controller {
             commanded: self.commanded,
             stop,
             watchdog_changed,
+            stopped_motion,
         }
     }
 

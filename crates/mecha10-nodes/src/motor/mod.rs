@@ -254,7 +254,10 @@ impl NodeImpl for Motor {
                 controller.feedback(now, travel);
                 let step = controller.step(now);
                 if step.stop {
-                    tracing::warn!("no command for {} s: stopping", limits.cmd_timeout_secs);
+                    // Silence after a zero command is a controller at rest, not a fault.
+                    if step.stopped_motion {
+                        tracing::warn!("no command for {} s: stopping", limits.cmd_timeout_secs);
+                    }
                     self.driver.stop(now)?;
                 } else {
                     let speeds = WheelSpeeds::from_twist(step.commanded, wheel_base);

@@ -69,7 +69,7 @@ fn the_watchdog_stops_at_the_timeout_without_a_ramp() {
     }
     assert_eq!(c.watchdog_deadline(), Some(ms(500)));
     let step = c.step(ms(500));
-    assert!(step.stop && step.watchdog_changed);
+    assert!(step.stop && step.watchdog_changed && step.stopped_motion);
     assert_eq!(step.commanded, Twist::ZERO);
     assert_eq!(c.watchdog_deadline(), None, "fired");
     assert_eq!(c.status(ms(500), "x".into()).watchdog, Watchdog::TimedOut);
