@@ -207,27 +207,36 @@ fn a_model_name_cannot_leave_the_models_directory() {
 #[test]
 fn a_corrupt_onnx_file_is_an_error_on_both_backends() {
     let project = TestProject::new();
-    project.write("models/bad/model.onnx", noise(4096));
-    project.write("models/bad/labels.txt", "a\nb\nc\nd\n");
-    project.write("models/bad/config.json", CLASSIFIER_MANIFEST);
-    for &backend in BACKENDS {
-        let model = named("bad", backend)
-            .resolve(project.root(), Task::Classification)
-            .unwrap();
-        let error = Classifier::load(model, &project.options()).unwrap_err();
-        let shown = error.to_string();
-        assert!(
-            matches!(error, Error::CorruptModel { .. }),
-            "{backend:?}: {shown}"
-        );
-        assert!(
-            shown.starts_with("models/bad/model.onnx: not a valid ONNX model: ")
-                && shown.ends_with(
-                    "run `mecha10 models pull bad`, or `mecha10 models import bad FILE`"
-                ),
-            "{backend:?}: {shown}"
-        );
-        assert_eq!(error.field(), Some("model"));
+    let real = std::fs::read(small_models().join("classifier.onnx")).unwrap();
+    let files = [
+        ("noise", noise(4096)),
+        ("empty", Vec::new()),
+        ("truncated", real[..real.len() / 2].to_vec()),
+    ];
+    for (name, bytes) in files {
+        project.write(&format!("models/{name}/model.onnx"), bytes);
+        project.write(&format!("models/{name}/labels.txt"), "a\nb\nc\nd\n");
+        project.write(&format!("models/{name}/config.json"), CLASSIFIER_MANIFEST);
+        for &backend in BACKENDS {
+            let model = named(name, backend)
+                .resolve(project.root(), Task::Classification)
+                .unwrap();
+            let error = Classifier::load(model, &project.options()).unwrap_err();
+            let shown = error.to_string();
+            eprintln!("{name} on {backend:?}: {shown}");
+            assert!(
+                matches!(error, Error::CorruptModel { .. }),
+                "{name} on {backend:?}: {shown}"
+            );
+            let prefix = format!("models/{name}/model.onnx: not a valid ONNX model: ");
+            let suffix =
+                format!("run `mecha10 models pull {name}`, or `mecha10 models import {name} FILE`");
+            assert!(
+                shown.starts_with(&prefix) && shown.ends_with(&suffix),
+                "{name} on {backend:?}: {shown}"
+            );
+            assert_eq!(error.field(), Some("model"));
+        }
     }
 }
 

@@ -140,6 +140,9 @@ impl OrtBackend {
         }))
         .unwrap_or_else(|panic| Err(panic_message(&*panic)))
         .map_err(corrupt)?;
+        if session.inputs().is_empty() {
+            return Err(corrupt("the graph has no inputs".to_string()));
+        }
         if session.inputs().len() != 1 {
             return Err(Error::InputSize {
                 field: request.input_size_field,

@@ -70,6 +70,10 @@ fn plan(
         .with_ignore_value_info(true)
         .model_for_path(request.path)
         .map_err(|e| Stage::Parse(format!("{e:#}")))?;
+    if model.inputs.is_empty() {
+        // An empty or truncated file decodes as a graph of nothing.
+        return Err(Stage::Parse("the graph has no inputs".to_string()));
+    }
     if model.inputs.len() != 1 {
         return Err(Stage::Shape(Error::InputSize {
             field: request.input_size_field,
