@@ -81,8 +81,33 @@ fn serve(replies: Vec<Reply>) -> String {
     format!("http://127.0.0.1:{port}")
 }
 
+/// The manifest as JSON, after checking that the vision nodes' parser reads it as written.
 fn manifest(p: &TestProject, name: &str) -> serde_json::Value {
-    serde_json::from_str(&p.read(&format!("models/{name}/config.json"))).expect("manifest json")
+    let text = p.read(&format!("models/{name}/config.json"));
+    let json: serde_json::Value = serde_json::from_str(&text).expect("manifest json");
+    let read = mecha10_vision::ModelManifest::parse("config.json", &text).unwrap_or_else(|e| {
+        panic!("the vision crate cannot read models/{name}/config.json: {e}\n{text}")
+    });
+    let source = read.source.as_ref().expect("a source");
+    assert_eq!(source.sha256.as_deref(), json["source"]["sha256"].as_str());
+    assert_eq!(source.url.as_deref(), json["source"]["url"].as_str());
+    // The vision crate holds mean and std as f32: compare those as numbers, the rest exactly.
+    let mut again = serde_json::to_value(&read).expect("encode");
+    let mut written = json.clone();
+    for key in ["mean", "std"] {
+        let theirs = again["preprocessing"][key].take();
+        let ours = written["preprocessing"][key].take();
+        let close = (0..3).all(|i| {
+            (theirs[i].as_f64().unwrap_or(f64::NAN) - ours[i].as_f64().unwrap_or(f64::NAN)).abs()
+                < 1e-6
+        });
+        assert!(close, "{key}: the vision crate reads {theirs} for {ours}");
+    }
+    assert_eq!(
+        again, written,
+        "the vision crate reads models/{name}/config.json differently"
+    );
+    json
 }
 
 /// Exactly one `mecha10:` line, the first of stderr.
