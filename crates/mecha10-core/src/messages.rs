@@ -30,6 +30,14 @@ pub mod topics {
     pub const BEHAVIOR_CONTROL: &str = "/behavior/control";
     /// What the speaker says and the listener hears.
     pub const CHATTER: &str = "/chatter";
+    /// What the image classifier sees in each frame.
+    pub const VISION_CLASSIFICATION: &str = "/vision/classification";
+    /// The image classifier's counts.
+    pub const VISION_CLASSIFIER_STATUS: &str = "/vision/classifier/status";
+    /// The objects the object detector finds in each frame.
+    pub const VISION_DETECTIONS: &str = "/vision/object/detections";
+    /// The object detector's counts.
+    pub const VISION_DETECTOR_STATUS: &str = "/vision/detector/status";
     /// Velocity commands for teleop's arbitration ([`TeleopCommand`](super::TeleopCommand)).
     pub const TELEOP_CMD: &str = "/teleop/cmd";
     /// Teleop's emergency stop ([`EStop`](super::EStop)).

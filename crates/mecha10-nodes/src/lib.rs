@@ -8,6 +8,8 @@
 //! | `@mecha10/listener` | logs every message it hears |
 //! | `@mecha10/motor` | drives a differential base from `/motor/cmd_vel` (limits, watchdog); `/odom`, `/motor/status` |
 //! | `@mecha10/simulation-bridge` | runs the built-in simulator and bridges it to the bus |
+//! | `@mecha10/image-classifier` | labels camera frames with an ONNX classifier |
+//! | `@mecha10/object-detector` | finds objects in camera frames with a YOLOv8 ONNX model |
 //!
 //! ```
 //! let speaker = mecha10_nodes::framework_node("speaker").expect("shipped");
@@ -23,5 +25,6 @@ pub mod sim_batch;
 pub mod simulation_bridge;
 pub mod speaker;
 pub mod teleop;
+pub mod vision;
 
 pub use registry::{framework_node, framework_nodes, FrameworkNode};

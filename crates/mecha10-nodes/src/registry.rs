@@ -126,6 +126,13 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             check_config: check::<crate::behavior_executor::BehaviorExecutor>,
         },
         FrameworkNode {
+            name: "image-classifier",
+            description: "labels /camera/rgb frames with an ONNX classifier (models/<name>/); /vision/classification out",
+            entry: entry::<crate::vision::ImageClassifier>,
+            default_config: crate::vision::classifier_config_file,
+            check_config: check::<crate::vision::ImageClassifier>,
+        },
+        FrameworkNode {
             name: "listener",
             description: "logs every message on its input topic (default /chatter)",
             entry: entry::<listener::Listener>,
@@ -138,6 +145,13 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::motor::Motor>,
             default_config: crate::motor::default_config_file,
             check_config: check::<crate::motor::Motor>,
+        },
+        FrameworkNode {
+            name: "object-detector",
+            description: "finds objects in /camera/rgb frames with a YOLOv8 ONNX model (models/<name>/); /vision/object/detections out",
+            entry: entry::<crate::vision::ObjectDetector>,
+            default_config: crate::vision::detector_config_file,
+            check_config: check::<crate::vision::ObjectDetector>,
         },
         FrameworkNode {
             name: "simulation-bridge",

@@ -1,0 +1,178 @@
+//! `@mecha10/image-classifier`: one label per frame, with the runners-up.
+
+use std::path::{Path, PathBuf};
+
+use mecha10_core::bounded::Hz;
+use mecha10_core::config::Environment;
+use mecha10_core::invalid_field;
+use mecha10_core::messages::topics;
+use mecha10_core::prelude::*;
+use mecha10_vision::{BackendKind, ClassScore, Classifier, Frame, ModelRef, Preprocessing, Task};
+
+use super::{
+    check_model, config_error, model_fields_of, named, off_the_runtime, project_root, FrameIntake,
+    VisionStatus,
+};
+
+/// Config of the image classifier (`configs/nodes/@mecha10/image-classifier/config.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImageClassifierConfig {
+    /// Frames classified per second at most; default 5. Frames in between are dropped.
+    pub processing_rate_hz: Hz,
+    /// A model from `models/<name>/`; default `mobilenet-v2`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelRef>,
+    /// A custom `.onnx` file, relative to the project (instead of `model`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_path: Option<PathBuf>,
+    /// A custom labels file, one label a line, in class order.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub labels_path: Option<PathBuf>,
+    /// `[width, height]` of the model's input; a named model's manifest gives it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_size: Option<[u32; 2]>,
+    /// Mean, std, channel order and resize mode; a named model's manifest gives them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preprocessing: Option<Preprocessing>,
+    /// `tract` (default, pure Rust) or `onnxruntime` (the library `mecha10 setup` installs).
+    pub backend: BackendKind,
+    /// Threads for one inference on onnxruntime, 1 to 256; default: its own choice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threads: Option<u32>,
+    /// How many of the best classes each message lists, 1 to 100; default 5.
+    pub top_k: u32,
+    /// `subscribes: [{ "input": "/camera/rgb" }]`, `publishes: [{ "output":
+    /// "/vision/classification" }, { "status": "/vision/classifier/status" }]`.
+    pub topics: TopicsConfig,
+}
+
+impl Default for ImageClassifierConfig {
+    fn default() -> Self {
+        ImageClassifierConfig {
+            processing_rate_hz: Hz::literal(5.0),
+            model: named("mobilenet-v2"),
+            model_path: None,
+            labels_path: None,
+            input_size: None,
+            preprocessing: None,
+            backend: BackendKind::Tract,
+            threads: None,
+            top_k: 5,
+            topics: TopicsConfig::new(
+                &[
+                    ("output", topics::VISION_CLASSIFICATION),
+                    ("status", topics::VISION_CLASSIFIER_STATUS),
+                ],
+                &[("input", topics::CAMERA_RGB)],
+            ),
+        }
+    }
+}
+
+impl ImageClassifierConfig {
+    fn check_top_k(&self) -> Result<usize> {
+        match self.top_k {
+            k @ 1..=100 => Ok(k as usize),
+            k => Err(invalid_field("top_k", format!("{k} classes: use 1 to 100")).into()),
+        }
+    }
+}
+
+/// The classification of one frame, on `/vision/classification`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassificationMessage {
+    /// The most likely class's label.
+    pub label: String,
+    /// Its index in the model's output.
+    pub class_index: usize,
+    /// Its probability, 0 to 1.
+    pub confidence: f32,
+    /// The best `top_k` classes, most likely first (the first is the one above).
+    pub top_k: Vec<ClassScore>,
+    /// The frame's own capture time, nanoseconds on its publisher's clock.
+    pub frame_timestamp_ns: u64,
+    /// The model file that classified it.
+    pub model: String,
+}
+
+/// Classifies camera frames; see the [module](super) documentation.
+#[derive(Debug, Node)]
+#[node(name = "image-classifier")]
+pub struct ImageClassifier {
+    config: ImageClassifierConfig,
+    classifier: Classifier,
+}
+
+impl crate::registry::Preflight for ImageClassifier {
+    fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
+        config.check_top_k()?;
+        check_model(root, &model_fields_of!(config), Task::Classification)
+    }
+}
+
+#[async_trait]
+impl NodeImpl for ImageClassifier {
+    type Config = ImageClassifierConfig;
+
+    async fn init(config: Self::Config) -> Result<Self> {
+        config.check_top_k()?;
+        let root = project_root();
+        let fields = model_fields_of!(config);
+        let options = fields.backend_options(&root)?;
+        let model = fields
+            .model_config()
+            .resolve(&root, Task::Classification)
+            .map_err(config_error)?;
+        // Opening and optimising a graph takes a while; off the runtime's threads.
+        let classifier = tokio::task::spawn_blocking(move || Classifier::load(model, &options))
+            .await?
+            .map_err(config_error)?;
+        Ok(ImageClassifier { config, classifier })
+    }
+
+    async fn run(self, ctx: Context) -> Result<()> {
+        let top_k = self.config.check_top_k()?;
+        let model = self.classifier.model().model_shown.display().to_string();
+        let status = VisionStatus {
+            model: model.clone(),
+            backend: self.classifier.backend_name().to_string(),
+            ..VisionStatus::default()
+        };
+        let mut intake = FrameIntake::open(&ctx, self.config.processing_rate_hz, status).await?;
+        let mut classifier = self.classifier;
+        while let Some(image) = intake.next(&ctx).await {
+            // Wall time on purpose: this measures work done, not time in the robot's world.
+            let started = std::time::Instant::now();
+            let (back, result) = off_the_runtime(classifier, move |c| {
+                let frame = Frame::new(&image.data, image.width, image.height)?;
+                c.classify(frame, top_k)
+                    .map(|found| (found, image.timestamp_ns))
+            })
+            .await?;
+            classifier = back;
+            intake.status.inference_ms = started.elapsed().as_secs_f64() * 1e3;
+            match result {
+                Ok((found, frame_timestamp_ns)) => {
+                    intake.status.processed += 1;
+                    let message = ClassificationMessage {
+                        label: found.label,
+                        class_index: found.class_index,
+                        confidence: found.confidence,
+                        top_k: found.top_k,
+                        frame_timestamp_ns,
+                        model: model.clone(),
+                    };
+                    ctx.publish("output", &message).await?;
+                }
+                Err(e) => intake.reject(e.to_string()),
+            }
+            intake.publish_status(&ctx).await?;
+        }
+        Ok(())
+    }
+
+    fn default_topics() -> TopicsConfig {
+        ImageClassifierConfig::default().topics
+    }
+}

@@ -1,0 +1,173 @@
+//! `@mecha10/object-detector`: YOLOv8 boxes per frame, in the frame's pixels.
+
+use std::path::{Path, PathBuf};
+
+use mecha10_core::bounded::Fraction;
+use mecha10_core::bounded::Hz;
+use mecha10_core::config::Environment;
+use mecha10_core::messages::topics;
+use mecha10_core::prelude::*;
+use mecha10_vision::{
+    BackendKind, Detection, DetectionThresholds, Detector, Frame, ModelRef, Preprocessing, Task,
+};
+
+use super::{
+    check_model, config_error, model_fields_of, named, off_the_runtime, project_root, FrameIntake,
+    VisionStatus,
+};
+
+/// Config of the object detector (`configs/nodes/@mecha10/object-detector/config.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObjectDetectorConfig {
+    /// Frames searched per second at most; default 5. Frames in between are dropped.
+    pub processing_rate_hz: Hz,
+    /// A YOLOv8 model from `models/<name>/`; default `yolov8n`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelRef>,
+    /// A custom YOLOv8 `.onnx` file, relative to the project (instead of `model`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_path: Option<PathBuf>,
+    /// A custom labels file, one label a line, in class order.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub labels_path: Option<PathBuf>,
+    /// `[width, height]` of the model's input; a named model's manifest gives it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_size: Option<[u32; 2]>,
+    /// Mean, std, channel order and resize mode (letterbox unless said otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preprocessing: Option<Preprocessing>,
+    /// `tract` (default, pure Rust) or `onnxruntime` (the library `mecha10 setup` installs).
+    pub backend: BackendKind,
+    /// Threads for one inference on onnxruntime, 1 to 256; default: its own choice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threads: Option<u32>,
+    /// Boxes whose best class score is not above this are dropped; 0 to 1, default 0.5.
+    pub confidence_threshold: Fraction,
+    /// Of two boxes of one class that overlap by more than this (intersection over union),
+    /// the less confident is dropped; 0 to 1, default 0.45.
+    pub iou_threshold: Fraction,
+    /// `subscribes: [{ "input": "/camera/rgb" }]`, `publishes: [{ "output":
+    /// "/vision/object/detections" }, { "status": "/vision/detector/status" }]`.
+    pub topics: TopicsConfig,
+}
+
+impl Default for ObjectDetectorConfig {
+    fn default() -> Self {
+        ObjectDetectorConfig {
+            processing_rate_hz: Hz::literal(5.0),
+            model: named("yolov8n"),
+            model_path: None,
+            labels_path: None,
+            input_size: None,
+            preprocessing: None,
+            backend: BackendKind::Tract,
+            threads: None,
+            confidence_threshold: Fraction::literal(0.5),
+            iou_threshold: Fraction::literal(0.45),
+            topics: TopicsConfig::new(
+                &[
+                    ("output", topics::VISION_DETECTIONS),
+                    ("status", topics::VISION_DETECTOR_STATUS),
+                ],
+                &[("input", topics::CAMERA_RGB)],
+            ),
+        }
+    }
+}
+
+/// The objects found in one frame, on `/vision/object/detections`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DetectionsMessage {
+    /// Most confident first; boxes in the frame's pixels (`x`, `y` the top-left corner).
+    pub detections: Vec<Detection>,
+    /// The frame's width, pixels.
+    pub frame_width: u32,
+    /// The frame's height, pixels.
+    pub frame_height: u32,
+    /// The frame's own capture time, nanoseconds on its publisher's clock.
+    pub frame_timestamp_ns: u64,
+    /// The model file that found them.
+    pub model: String,
+}
+
+/// Finds objects in camera frames; see the [module](super) documentation.
+#[derive(Debug, Node)]
+#[node(name = "object-detector")]
+pub struct ObjectDetector {
+    config: ObjectDetectorConfig,
+    detector: Detector,
+}
+
+impl crate::registry::Preflight for ObjectDetector {
+    fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
+        check_model(root, &model_fields_of!(config), Task::Detection)
+    }
+}
+
+#[async_trait]
+impl NodeImpl for ObjectDetector {
+    type Config = ObjectDetectorConfig;
+
+    async fn init(config: Self::Config) -> Result<Self> {
+        let root = project_root();
+        let fields = model_fields_of!(config);
+        let options = fields.backend_options(&root)?;
+        let model = fields
+            .model_config()
+            .resolve(&root, Task::Detection)
+            .map_err(config_error)?;
+        let thresholds = DetectionThresholds {
+            confidence: config.confidence_threshold.get() as f32,
+            iou: config.iou_threshold.get() as f32,
+        };
+        // Opening and optimising a graph takes a while; off the runtime's threads.
+        let detector =
+            tokio::task::spawn_blocking(move || Detector::load(model, thresholds, &options))
+                .await?
+                .map_err(config_error)?;
+        Ok(ObjectDetector { config, detector })
+    }
+
+    async fn run(self, ctx: Context) -> Result<()> {
+        let model = self.detector.model().model_shown.display().to_string();
+        let status = VisionStatus {
+            model: model.clone(),
+            backend: self.detector.backend_name().to_string(),
+            ..VisionStatus::default()
+        };
+        let mut intake = FrameIntake::open(&ctx, self.config.processing_rate_hz, status).await?;
+        let mut detector = self.detector;
+        while let Some(image) = intake.next(&ctx).await {
+            // Wall time on purpose: this measures work done, not time in the robot's world.
+            let started = std::time::Instant::now();
+            let (back, result) = off_the_runtime(detector, move |d| {
+                let frame = Frame::new(&image.data, image.width, image.height)?;
+                d.detect(frame).map(|found| DetectionsMessage {
+                    detections: found,
+                    frame_width: image.width,
+                    frame_height: image.height,
+                    frame_timestamp_ns: image.timestamp_ns,
+                    model: String::new(),
+                })
+            })
+            .await?;
+            detector = back;
+            intake.status.inference_ms = started.elapsed().as_secs_f64() * 1e3;
+            match result {
+                Ok(mut message) => {
+                    intake.status.processed += 1;
+                    message.model.clone_from(&model);
+                    ctx.publish("output", &message).await?;
+                }
+                Err(e) => intake.reject(e.to_string()),
+            }
+            intake.publish_status(&ctx).await?;
+        }
+        Ok(())
+    }
+
+    fn default_topics() -> TopicsConfig {
+        ObjectDetectorConfig::default().topics
+    }
+}
