@@ -139,7 +139,10 @@ fn assert_no_model(p: &TestProject, name: &str) {
 fn pull_from_a_mirror_writes_model_labels_and_manifest() {
     let p = TestProject::init("robot");
     let bytes = fixture_bytes();
-    let url = format!("{}/yolov8n.onnx", serve(vec![Reply::Ok(bytes.clone())]));
+    let url = format!(
+        "{}/yolov8n.onnx",
+        serve(vec![Reply::Ok(bytes.clone()), Reply::Ok(bytes.clone())])
+    );
     let out = p.run(&["models", "pull", "yolov8n", "--url", &url]);
     assert_success(&out, "models pull");
     assert!(stdout(&out).contains("Pulled yolov8n"), "{}", text(&out));
@@ -175,6 +178,17 @@ fn pull_from_a_mirror_writes_model_labels_and_manifest() {
     let again = p.run(&["models", "pull", "yolov8n", "--url", &url]);
     assert_success(&again, "second models pull");
     assert!(stdout(&again).contains("already there"), "{}", text(&again));
+
+    // A model directory missing a file is filled again.
+    std::fs::remove_file(p.path("models/yolov8n/labels.txt")).unwrap();
+    let refill = p.run(&["models", "pull", "yolov8n", "--url", &url]);
+    assert_success(&refill, "models pull after labels.txt was removed");
+    assert!(
+        stdout(&refill).contains("Pulled yolov8n"),
+        "{}",
+        text(&refill)
+    );
+    assert_eq!(p.read("models/yolov8n/labels.txt").lines().count(), 80);
 }
 
 #[test]

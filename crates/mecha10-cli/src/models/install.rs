@@ -31,7 +31,10 @@ pub(crate) fn pull(root: &Path, args: &PullArgs) -> anyhow::Result<()> {
         ))
     })?;
     let model = dir.join(MODEL_FILE);
-    if model.is_file() && !args.force {
+    let complete = [MODEL_FILE, LABELS_FILE, super::manifest::MANIFEST_FILE]
+        .iter()
+        .all(|f| dir.join(f).is_file());
+    if complete && !args.force {
         let (sha, _) = sha256_file(&model)?;
         println!(
             "{} is already there (sha256 {sha}); nothing to do. Pass --force to download it again.",

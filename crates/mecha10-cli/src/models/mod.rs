@@ -72,7 +72,7 @@ pub(crate) struct PullArgs {
     /// catalog model whose publisher gives no hash.
     #[arg(long, value_name = "HEX", value_parser = parse_sha256)]
     pub(crate) sha256: Option<String>,
-    /// Download again even if `models/<name>/model.onnx` is there.
+    /// Download again even if `models/<name>/` already has the model, its labels and manifest.
     #[arg(long)]
     pub(crate) force: bool,
     #[command(flatten)]
