@@ -375,8 +375,8 @@ fn check_file(
     }
 }
 
-/// Reads a labels file: one label a line, surrounding blanks trimmed, trailing empty lines
-/// dropped.
+/// Reads a labels file: one label a line (`\n` or `\r\n`, a leading BOM ignored),
+/// surrounding blanks trimmed, trailing empty lines dropped.
 fn read_labels(root: &Path, shown: &Path, field: &'static str, hint: &str) -> Result<Vec<String>> {
     check_file(root, shown, ModelFile::Labels, field, hint)?;
     let text = std::fs::read_to_string(root.join(shown)).map_err(|source| Error::Unreadable {
@@ -386,6 +386,7 @@ fn read_labels(root: &Path, shown: &Path, field: &'static str, hint: &str) -> Re
         source,
         hint: hint.to_string(),
     })?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut labels: Vec<String> = text.lines().map(|l| l.trim().to_string()).collect();
     while labels.last().is_some_and(String::is_empty) {
         labels.pop();

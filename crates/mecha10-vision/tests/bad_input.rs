@@ -193,6 +193,17 @@ fn a_custom_model_reports_at_its_own_fields() {
 }
 
 #[test]
+fn labels_from_windows_editors_are_read_as_meant() {
+    let project = TestProject::new();
+    project.write("nets/c.onnx", "x");
+    project.write("nets/labels.txt", "\u{feff}cat\r\n dog \r\n\r\n\r\n");
+    let model = custom("nets/c.onnx", "nets/labels.txt", [8, 8], BackendKind::Tract)
+        .resolve(project.root(), Task::Classification)
+        .unwrap();
+    assert_eq!(model.labels, ["cat", "dog"]);
+}
+
+#[test]
 fn a_model_name_cannot_leave_the_models_directory() {
     let project = TestProject::new();
     let error = named("../../etc", BackendKind::Tract)
