@@ -1,4 +1,8 @@
 //! `@mecha10/listener`: logs every message it hears.
+//!
+//! It reads its `input` topic, and every other topic its config `subscribes` to: messages on
+//! `input` are logged as `heard: ...`, the others as `heard on <topic>: ...`. A message with a
+//! `message` field is logged as that text, any other as its JSON.
 
 use mecha10_core::messages::topics;
 use mecha10_core::prelude::*;
@@ -35,17 +39,28 @@ impl NodeImpl for Listener {
     }
 
     async fn run(self, ctx: Context) -> Result<()> {
-        let topic = ctx
-            .topics()
-            .subscribe_path("input")
-            .map(|t| t.to_string())
-            .unwrap_or_default();
-        tracing::info!("listening on {topic}");
-        while let Some(message) = ctx.recv::<serde_json::Value>("input").await? {
-            match message.get("message").and_then(|m| m.as_str()) {
-                Some(text) => tracing::info!("heard: {text}"),
-                None => tracing::info!("heard: {message}"),
-            }
+        let mut readers = Vec::new();
+        for (name, path) in ctx.topics().subscribes.clone() {
+            let mut receiver = ctx.subscribe::<serde_json::Value>(path.as_str()).await?;
+            tracing::info!("listening on {path}");
+            let prefix = match name.as_str() {
+                "input" => "heard".to_string(),
+                _ => format!("heard on {path}"),
+            };
+            readers.push(tokio::spawn(async move {
+                while let Some(message) = receiver.recv().await {
+                    match message {
+                        Ok(message) => match message.get("message").and_then(|m| m.as_str()) {
+                            Some(text) => tracing::info!("{prefix}: {text}"),
+                            None => tracing::info!("{prefix}: {message}"),
+                        },
+                        Err(e) => tracing::warn!("{prefix} something that is not JSON: {e}"),
+                    }
+                }
+            }));
+        }
+        for reader in readers {
+            reader.await?;
         }
         Ok(())
     }
