@@ -630,34 +630,10 @@ fn every_models_command_has_help() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
 }
 
-/// The Python venv the vision crate's tests share (`target/test-venv`, with onnx and
-/// onnxruntime), made by its `ensure_venv.py` under a lock, so that it is installed once.
-fn shared_test_venv() -> PathBuf {
-    let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let target = match std::env::var_os("CARGO_TARGET_DIR") {
-        Some(dir) if !dir.is_empty() => manifest_dir.join("../..").join(dir),
-        _ => manifest_dir.join("../../target"),
-    };
-    let root = target.join("test-venv");
-    let script = manifest_dir.join("../mecha10-vision/tests/python/ensure_venv.py");
-    let out = std::process::Command::new("python3")
-        .arg(&script)
-        .arg(&root)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run python3 {}: {e}", script.display()));
-    assert!(
-        out.status.success(),
-        "could not make the shared Python test venv at {} (is PyPI reachable?):\n{}",
-        root.display(),
-        text(&out)
-    );
-    root
-}
-
 #[cfg(unix)]
 #[test]
 fn quantize_writes_an_int8_model_that_onnxruntime_runs() {
-    let venv = shared_test_venv();
+    let venv = support::shared_test_venv();
     let p = TestProject::init("robot");
     std::os::unix::fs::symlink(&venv, p.path(".venv")).expect("link .venv");
     p.write("labels.txt", "a\nb\nc\n");

@@ -22,6 +22,31 @@ pub fn shared_target_dir() -> PathBuf {
     Path::new(env!("CARGO_TARGET_TMPDIR")).join("projects-target")
 }
 
+/// The Python venv the tests share with mecha10-vision's (`target/test-venv`: onnx,
+/// onnxruntime, numpy), made once by its `ensure_venv.py` under a lock. Fails the test with
+/// pip's output when it cannot be made (no python3, PyPI unreachable).
+pub fn shared_test_venv() -> PathBuf {
+    let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let target = match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(dir) if !dir.is_empty() => manifest_dir.join("../..").join(dir),
+        _ => manifest_dir.join("../../target"),
+    };
+    let root = target.join("test-venv");
+    let script = manifest_dir.join("../mecha10-vision/tests/python/ensure_venv.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(&root)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run python3 {}: {e}", script.display()));
+    assert!(
+        out.status.success(),
+        "could not make the shared Python test venv at {} (is PyPI reachable?):\n{}",
+        root.display(),
+        text(&out)
+    );
+    root
+}
+
 /// A `mecha10` command with the test environment.
 pub fn mecha10(cwd: &Path) -> Command {
     let mut c = Command::new(mecha10_bin());
