@@ -7,7 +7,6 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context as _;
 use clap::Args;
 use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode};
 
@@ -124,9 +123,8 @@ fn write_config(root: &Path, node: &FrameworkNode) -> anyhow::Result<ConfigFile>
             written: false,
         });
     }
-    let text = serde_json::to_string_pretty(&(node.default_config)())
-        .context("cannot write the default config")?;
-    mecha10_runtime::write_atomically(&root.join(&path), &format!("{text}\n"))?;
+    let text = mecha10_jsonc::to_string_pretty(&(node.default_config)());
+    mecha10_runtime::write_atomically(&root.join(&path), &text)?;
     Ok(ConfigFile {
         path,
         written: true,

@@ -28,6 +28,8 @@ const TEMPLATE: &[(&str, &str)] = template![
     "configs/nodes/@mecha10/speaker/config.json",
     "configs/nodes/@mecha10/listener/config.json",
     "configs/nodes/@mecha10/behavior-executor/config.json",
+    "configs/nodes/@mecha10/teleop/config.json",
+    "configs/nodes/@mecha10/motor/config.json",
     "configs/simulation/config.json",
     "nodes/.gitkeep",
     "drivers/.gitkeep",

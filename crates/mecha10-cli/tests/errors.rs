@@ -119,7 +119,7 @@ fn unknown_mode_suggests_the_close_one() {
     assert_fails_with(
         &p.run(&["dev", "--mode", "zzz", "--for", "1"]),
         1,
-        &["unknown mode `zzz`", "the modes are: dev, simulation"],
+        &["unknown mode `zzz`", "the modes are: dev, simulation, teleop"],
     );
 }
 

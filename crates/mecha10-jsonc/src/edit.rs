@@ -169,27 +169,30 @@ fn splice(text: &str, range: std::ops::Range<usize>, with: &str) -> String {
     out
 }
 
-/// `value` as JSON, laid out as a person would: scalars and short arrays of scalars on one
-/// line (`["a", "b"]`), objects and other arrays one item per line, indented from `indent`
-/// in steps of `unit`.
+/// `value` as JSON text laid out as a person would write it: scalars, short arrays of
+/// scalars (`["a", "b"]`) and short objects of scalars (`{ "output": "/chatter" }`) on one
+/// line, everything else one item per line, indented two spaces a level, with a final newline.
+///
+/// ```
+/// let value = serde_json::json!({"dev": {"rate_hz": 5.0, "topics": {"publishes": [{"output": "/x"}]}}});
+/// assert_eq!(
+///     mecha10_jsonc::to_string_pretty(&value),
+///     "{\n  \"dev\": {\n    \"rate_hz\": 5.0,\n    \"topics\": {\n      \"publishes\": [{ \"output\": \"/x\" }]\n    }\n  }\n}\n"
+/// );
+/// ```
+pub fn to_string_pretty(value: &Value) -> String {
+    format!("{}\n", render(value, "", "  "))
+}
+
+/// `value` as [`to_string_pretty`] lays it out, its lines after the first indented from
+/// `indent` in steps of `unit`.
 fn render(value: &Value, indent: &str, unit: &str) -> String {
+    if let Some(line) = one_line(value) {
+        return line;
+    }
     let inner = format!("{indent}{unit}");
     match value {
-        Value::Array(items) if items.is_empty() => "[]".to_string(),
-        Value::Object(members) if members.is_empty() => "{}".to_string(),
         Value::Array(items) => {
-            let flat = items.iter().all(|v| !(v.is_array() || v.is_object()));
-            let one_line = format!(
-                "[{}]",
-                items
-                    .iter()
-                    .map(Value::to_string)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-            if flat && one_line.len() <= 72 {
-                return one_line;
-            }
             let lines: Vec<String> = items
                 .iter()
                 .map(|v| format!("{inner}{}", render(v, &inner, unit)))
@@ -200,17 +203,47 @@ fn render(value: &Value, indent: &str, unit: &str) -> String {
             let lines: Vec<String> = members
                 .iter()
                 .map(|(k, v)| {
-                    format!(
-                        "{inner}{}: {}",
-                        Value::from(k.as_str()),
-                        render(v, &inner, unit)
-                    )
+                    let key = Value::from(k.as_str());
+                    format!("{inner}{key}: {}", render(v, &inner, unit))
                 })
                 .collect();
             format!("{{\n{}\n{indent}}}", lines.join(",\n"))
         }
         scalar => scalar.to_string(),
     }
+}
+
+/// `value` on one line, if it is a scalar, or short and of scalars (or of one-line objects,
+/// for an array).
+fn one_line(value: &Value) -> Option<String> {
+    const WIDTH: usize = 72;
+    let text = match value {
+        Value::Array(items) if items.is_empty() => "[]".to_string(),
+        Value::Object(members) if members.is_empty() => "{}".to_string(),
+        Value::Array(items) => {
+            let parts = items
+                .iter()
+                .map(|v| match v {
+                    Value::Array(_) => None,
+                    Value::Object(_) => one_line(v),
+                    scalar => Some(scalar.to_string()),
+                })
+                .collect::<Option<Vec<_>>>()?;
+            format!("[{}]", parts.join(", "))
+        }
+        Value::Object(members) => {
+            let parts = members
+                .iter()
+                .map(|(k, v)| match v {
+                    Value::Array(_) | Value::Object(_) => None,
+                    scalar => Some(format!("{}: {scalar}", Value::from(k.as_str()))),
+                })
+                .collect::<Option<Vec<_>>>()?;
+            format!("{{ {} }}", parts.join(", "))
+        }
+        scalar => return Some(scalar.to_string()),
+    };
+    (text.len() <= WIDTH).then_some(text)
 }
 
 fn kind(value: &Value) -> &'static str {

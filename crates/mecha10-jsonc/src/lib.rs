@@ -47,6 +47,7 @@ mod suggest;
 mod proptests;
 
 pub use crate::document::{Document, Span};
+pub use crate::edit::to_string_pretty;
 pub use crate::error::{Error, ErrorKind, Result};
 pub use crate::parser::MAX_DEPTH;
 pub use crate::path::{JsonPath, Segment};
