@@ -1,7 +1,7 @@
 //! `mecha10-bench <suite> [--json]`.
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: mecha10-bench <pubsub|bt|sim|all> [--json]\n\nPrints one JSON object per suite (pretty-printed without --json).";
+const USAGE: &str = "usage: mecha10-bench <pubsub|bt|sim|vision|all> [--json]\n\nPrints one JSON object per suite (pretty-printed without --json).";
 
 /// A suite: runs and returns its one JSON object.
 type Suite = fn() -> anyhow::Result<serde_json::Value>;
@@ -31,10 +31,12 @@ fn main() -> ExitCode {
         "pubsub" => vec![("pubsub", mecha10_bench::pubsub::run)],
         "bt" => vec![("bt", mecha10_bench::bt::run)],
         "sim" => vec![("sim", mecha10_bench::sim::run)],
+        "vision" => vec![("vision", mecha10_bench::vision::run)],
         "all" => vec![
             ("pubsub", mecha10_bench::pubsub::run),
             ("bt", mecha10_bench::bt::run),
             ("sim", mecha10_bench::sim::run),
+            ("vision", mecha10_bench::vision::run),
         ],
         other => {
             eprintln!("mecha10-bench: unknown suite `{other}`\n\n{USAGE}");
