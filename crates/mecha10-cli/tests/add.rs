@@ -56,7 +56,26 @@ fn every_node_added_to_a_fresh_project_builds_and_adding_again_changes_no_byte()
             "added to the default mode: {manifest:#}"
         );
         let build = project.run(&["build"]);
-        assert_success(&build, &format!("mecha10 build after adding {node}"));
+        match node.as_str() {
+            // A vision node's model is not in a fresh project: build says which file is
+            // missing and how to get it.
+            "image-classifier" | "object-detector" => {
+                let model = if node == "image-classifier" {
+                    "mobilenet-v2"
+                } else {
+                    "yolov8n"
+                };
+                assert_fails_with(
+                    &build,
+                    1,
+                    &[
+                        &format!("models/{model}/model.onnx: not found"),
+                        &format!("mecha10 models pull {model}"),
+                    ],
+                );
+            }
+            _ => assert_success(&build, &format!("mecha10 build after adding {node}")),
+        }
 
         let before = (project.read("mecha10.json"), project.read(&config_file));
         let again = project.run(&["add", node]);
