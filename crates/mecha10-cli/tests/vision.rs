@@ -25,6 +25,7 @@ fn make_models(project: &TestProject) {
     let out = std::process::Command::new(venv.join("bin/python"))
         .arg(&script)
         .arg(project.path("models"))
+        .arg(project.path("captures"))
         .output()
         .expect("run make_models.py");
     assert_success(&out, "make_models.py");
@@ -180,5 +181,33 @@ fn a_missing_model_stops_only_its_node_as_a_config_error_and_build_names_the_fil
         !heard(&project.log("listener"), "heard: ").is_empty(),
         "the classifier kept running:\n{}",
         project.log("listener")
+    );
+}
+
+#[test]
+fn camera_frames_in_jpeg_are_classified() {
+    let project = vision_project();
+    project.edit_project(|p| {
+        p["lifecycle"]["modes"]["camera"] = serde_json::json!({
+            "nodes": ["@mecha10/camera", "@mecha10/image-classifier", "@mecha10/listener"]
+        });
+    });
+    let section = r#"{ "source": { "directory": "captures" }, "format": "jpeg", "fps": 10, "resolution": [64, 48] }"#;
+    project.write(
+        "configs/nodes/@mecha10/camera/config.json",
+        &format!("{{ \"dev\": {section}, \"production\": {section} }}"),
+    );
+    let out = project.run(&["dev", "--mode", "camera", "--for", "5"]);
+    assert_success(&out, "mecha10 dev --mode camera");
+    let classified = heard(&project.log("listener"), "heard: ");
+    assert!(
+        classified.len() >= 3,
+        "too few classifications:\n{}\n{}",
+        project.log("listener"),
+        project.log("camera")
+    );
+    assert!(
+        classified.iter().all(|c| c["label"] == "green"),
+        "{classified:?}"
     );
 }

@@ -280,6 +280,57 @@ impl Image {
     }
 }
 
+impl Image {
+    /// An image file (PNG or JPEG, told by its first bytes) as a raw image, its size read
+    /// from the file.
+    pub fn from_file(file: &[u8]) -> Result<Image, ImageDecodeError> {
+        let encoding = match file {
+            [0x89, b'P', b'N', b'G', ..] => ImageEncoding::Png,
+            [0xFF, 0xD8, ..] => ImageEncoding::Jpeg,
+            _ => {
+                return Err(ImageDecodeError::Codec {
+                    encoding: ImageEncoding::Png,
+                    message: "neither a PNG nor a JPEG file".into(),
+                })
+            }
+        };
+        let (width, height, data) = codecs::decode(encoding, file)?;
+        Ok(Image {
+            width,
+            height,
+            timestamp_ns: 0,
+            encoding: ImageEncoding::Rgb8,
+            data,
+        })
+    }
+
+    /// This raw image scaled to `width` by `height` (nearest pixel): cheap, and exact when
+    /// the size is already right. `None` for a compressed image or a zero size.
+    pub fn resized(&self, width: u32, height: u32) -> Option<Image> {
+        if self.encoding != ImageEncoding::Rgb8 || width == 0 || height == 0 {
+            return None;
+        }
+        if (width, height) == (self.width, self.height) {
+            return Some(self.clone());
+        }
+        let mut data = Vec::with_capacity(rgb8_len(width, height));
+        for y in 0..height as u64 {
+            let sy = (y * self.height as u64 / height as u64) as u32;
+            for x in 0..width as u64 {
+                let sx = (x * self.width as u64 / width as u64) as u32;
+                data.extend_from_slice(&self.pixel(sx, sy)?);
+            }
+        }
+        Some(Image {
+            width,
+            height,
+            timestamp_ns: self.timestamp_ns,
+            encoding: ImageEncoding::Rgb8,
+            data,
+        })
+    }
+}
+
 fn rgb8_len(width: u32, height: u32) -> usize {
     width as usize * height as usize * 3
 }
@@ -448,6 +499,22 @@ mod tests {
             .max()
             .unwrap();
         assert!(worst < 40, "jpeg differs by {worst}");
+    }
+
+    #[cfg(feature = "codecs")]
+    #[test]
+    fn image_files_are_read_with_their_own_size_and_resized() {
+        let raw = gradient(6, 4);
+        let png = raw.encode(ImageEncoding::Png, 0).unwrap();
+        let mut back = Image::from_file(&png.data).unwrap();
+        back.timestamp_ns = raw.timestamp_ns;
+        assert_eq!(back, raw);
+        assert!(Image::from_file(b"GIF89a").is_err());
+        let half = raw.resized(3, 2).unwrap();
+        assert_eq!((half.width, half.height, half.data.len()), (3, 2, 18));
+        assert_eq!(half.pixel(1, 1), raw.pixel(2, 2));
+        assert_eq!(raw.resized(6, 4).as_ref(), Some(&raw));
+        assert!(png.resized(3, 2).is_none());
     }
 
     #[cfg(feature = "codecs")]

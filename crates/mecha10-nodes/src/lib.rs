@@ -8,6 +8,7 @@
 //! | `@mecha10/listener` | logs every message it hears |
 //! | `@mecha10/motor` | drives a differential base from `/motor/cmd_vel` (limits, watchdog); `/odom`, `/motor/status` |
 //! | `@mecha10/simulation-bridge` | runs the built-in simulator and bridges it to the bus |
+//! | `@mecha10/camera` | publishes `/camera/rgb` frames: a test pattern or a directory of images |
 //! | `@mecha10/image-classifier` | labels camera frames with an ONNX classifier |
 //! | `@mecha10/object-detector` | finds objects in camera frames with a YOLOv8 ONNX model |
 //!
@@ -18,6 +19,7 @@
 #![warn(missing_docs, unreachable_pub)]
 
 pub mod behavior_executor;
+pub mod camera;
 pub mod listener;
 pub mod motor;
 mod registry;

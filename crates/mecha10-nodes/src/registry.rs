@@ -126,6 +126,13 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             check_config: check::<crate::behavior_executor::BehaviorExecutor>,
         },
         FrameworkNode {
+            name: "camera",
+            description: "publishes /camera/rgb frames (test pattern or a directory of images, raw or JPEG) at a set fps and size",
+            entry: entry::<crate::camera::Camera>,
+            default_config: || both_environments(crate::camera::CameraConfig::default()),
+            check_config: check::<crate::camera::Camera>,
+        },
+        FrameworkNode {
             name: "image-classifier",
             description: "labels /camera/rgb frames with an ONNX classifier (models/<name>/); /vision/classification out",
             entry: entry::<crate::vision::ImageClassifier>,

@@ -1,0 +1,285 @@
+//! `@mecha10/camera`: frames on `/camera/rgb` at a set rate and size.
+//!
+//! Sources: a generated test pattern (colour bars that move one bar a second, so a viewer
+//! sees frames change), or a directory of PNG and JPEG images, played in name order and
+//! looped. Frames go out in the one `M10I` layout the simulation bridge writes, raw RGB or
+//! JPEG (`format`), stamped with the node's clock, so the vision nodes take either source.
+//! A V4L2 device source is not built yet: `{"device": ...}` is refused as a config error.
+
+use std::path::{Path, PathBuf};
+
+use mecha10_core::bounded::Hz;
+use mecha10_core::config::Environment;
+use mecha10_core::invalid_field;
+use mecha10_core::messages::{topics, Image, ImageEncoding};
+use mecha10_core::prelude::*;
+
+/// Where frames come from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum CameraSource {
+    /// Moving colour bars.
+    TestPattern,
+    /// The PNG and JPEG files of a directory (relative to the project), in name order,
+    /// looped; each is scaled to `resolution`.
+    Directory(PathBuf),
+    /// A V4L2 device such as `/dev/video0`: not in this build.
+    Device(PathBuf),
+}
+
+/// How frames are encoded on the bus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CameraFormat {
+    /// RGB8 pixels.
+    #[default]
+    Raw,
+    /// JPEG files, at `jpeg_quality`.
+    Jpeg,
+}
+
+/// Config of the camera (`configs/nodes/@mecha10/camera/config.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraConfig {
+    /// `"test_pattern"` (default) or `{ "directory": "<dir>" }`.
+    pub source: CameraSource,
+    /// Frames per second, 0.001 to 1000; default 10.
+    pub fps: Hz,
+    /// `[width, height]` in pixels, each 1 to 8192; default `[320, 240]`.
+    pub resolution: [u32; 2],
+    /// `raw` (default) or `jpeg`.
+    pub format: CameraFormat,
+    /// JPEG quality, 1 to 100; default 85.
+    pub jpeg_quality: u8,
+    /// `publishes: [{ "output": "/camera/rgb" }]`.
+    pub topics: TopicsConfig,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        CameraConfig {
+            source: CameraSource::TestPattern,
+            fps: Hz::literal(10.0),
+            resolution: [320, 240],
+            format: CameraFormat::Raw,
+            jpeg_quality: 85,
+            topics: TopicsConfig::new(&[("output", topics::CAMERA_RGB)], &[]),
+        }
+    }
+}
+
+impl CameraConfig {
+    fn check(&self) -> Result<()> {
+        let [w, h] = self.resolution;
+        if !(1..=8192).contains(&w) || !(1..=8192).contains(&h) {
+            return Err(invalid_field(
+                "resolution",
+                format!("{w}x{h}: each side must be 1 to 8192 pixels"),
+            )
+            .into());
+        }
+        if !(1..=100).contains(&self.jpeg_quality) {
+            return Err(invalid_field(
+                "jpeg_quality",
+                format!("{}: use 1 to 100", self.jpeg_quality),
+            )
+            .into());
+        }
+        Ok(())
+    }
+}
+
+/// The image files of `dir` (under `root`), in name order; an error naming the directory
+/// when there are none.
+fn image_files(root: &Path, dir: &Path) -> Result<Vec<PathBuf>> {
+    let full = root.join(dir);
+    let entries = std::fs::read_dir(&full)
+        .map_err(|e| invalid_field("source", format!("{}: cannot be read: {e}", dir.display())))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or_default();
+            p.is_file() && ["png", "jpg", "jpeg"].contains(&ext.to_ascii_lowercase().as_str())
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(invalid_field(
+            "source",
+            format!("{}: no .png, .jpg or .jpeg files to play", dir.display()),
+        )
+        .into());
+    }
+    Ok(files)
+}
+
+/// What the node sends, frame after frame.
+#[derive(Debug)]
+enum Frames {
+    Pattern,
+    Images(Vec<Image>),
+}
+
+/// Publishes camera frames; see the [module](self) documentation.
+#[derive(Debug, Node)]
+#[node(name = "camera")]
+pub struct Camera {
+    config: CameraConfig,
+    frames: Frames,
+}
+
+impl crate::registry::Preflight for Camera {
+    fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
+        config.check()?;
+        match &config.source {
+            CameraSource::TestPattern => Ok(()),
+            CameraSource::Directory(dir) => image_files(root, dir).map(drop),
+            CameraSource::Device(device) => Err(no_device(device)),
+        }
+    }
+}
+
+fn no_device(device: &Path) -> anyhow::Error {
+    invalid_field(
+        "source",
+        format!(
+            "{}: V4L2 devices are not supported by this build yet; use \"test_pattern\" or {{ \"directory\": ... }}",
+            device.display()
+        ),
+    )
+    .into()
+}
+
+impl Camera {
+    /// A camera for the project in `root`: the directory source's files are read and
+    /// scaled here, once.
+    pub fn load(config: CameraConfig, root: &Path) -> Result<Camera> {
+        config.check()?;
+        let [w, h] = config.resolution;
+        let frames = match &config.source {
+            CameraSource::TestPattern => Frames::Pattern,
+            CameraSource::Device(device) => return Err(no_device(device)),
+            CameraSource::Directory(dir) => {
+                let mut images = Vec::new();
+                for file in image_files(root, dir)? {
+                    let shown = file
+                        .strip_prefix(root)
+                        .unwrap_or(&file)
+                        .display()
+                        .to_string();
+                    let bytes = std::fs::read(&file).map_err(|e| {
+                        invalid_field("source", format!("{shown}: cannot be read: {e}"))
+                    })?;
+                    let image = Image::from_file(&bytes)
+                        .map_err(|e| invalid_field("source", format!("{shown}: {e}")))?;
+                    let scaled = image.resized(w, h).ok_or_else(|| {
+                        invalid_field("source", format!("{shown}: cannot be scaled"))
+                    })?;
+                    images.push(scaled);
+                }
+                Frames::Images(images)
+            }
+        };
+        Ok(Camera { config, frames })
+    }
+
+    /// Frame `n`, stamped `timestamp_ns`, raw.
+    fn frame(&self, n: u64, timestamp_ns: u64) -> Image {
+        let mut image = match &self.frames {
+            Frames::Images(images) => images[(n % images.len() as u64) as usize].clone(),
+            Frames::Pattern => test_pattern(self.config.resolution, n, self.config.fps.get()),
+        };
+        image.timestamp_ns = timestamp_ns;
+        image
+    }
+}
+
+/// Eight colour bars, shifted one bar to the left every second of frames.
+fn test_pattern([width, height]: [u32; 2], n: u64, fps: f64) -> Image {
+    const BARS: [[u8; 3]; 8] = [
+        [255, 255, 255],
+        [255, 255, 0],
+        [0, 255, 255],
+        [0, 255, 0],
+        [255, 0, 255],
+        [255, 0, 0],
+        [0, 0, 255],
+        [0, 0, 0],
+    ];
+    let shift = (n as f64 / fps.max(1e-3)) as u64;
+    let mut image = Image::new(width, height);
+    let row: Vec<u8> = (0..width)
+        .flat_map(|x| {
+            let bar = (x as u64 * 8 / width as u64 + shift) % 8;
+            BARS[bar as usize]
+        })
+        .collect();
+    for line in image.data.chunks_mut(row.len()) {
+        line.copy_from_slice(&row);
+    }
+    image
+}
+
+#[async_trait]
+impl NodeImpl for Camera {
+    type Config = CameraConfig;
+
+    async fn init(config: Self::Config) -> Result<Self> {
+        let root = std::env::var_os("MECHA10_PROJECT_ROOT")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("."));
+        Camera::load(config, &root)
+    }
+
+    async fn run(self, ctx: Context) -> Result<()> {
+        let path = ctx
+            .topics()
+            .publish_path("output")
+            .map(|p| p.to_string())
+            .unwrap_or_else(|| topics::CAMERA_RGB.to_string());
+        let publisher = ctx.publisher_for(&path).await?;
+        let period = self.config.fps.period();
+        let [w, h] = self.config.resolution;
+        tracing::info!(
+            "publishing {w}x{h} {} frames on {path} at {} fps",
+            match self.config.format {
+                CameraFormat::Raw => "raw",
+                CameraFormat::Jpeg => "jpeg",
+            },
+            self.config.fps.get()
+        );
+        let clock = ctx.clock().clone();
+        let mut due = clock.now();
+        for n in 0u64.. {
+            tokio::select! {
+                _ = clock.sleep_until(due) => {}
+                _ = ctx.shutdown_requested() => break,
+            }
+            let frame = self.frame(n, due.as_nanos() as u64);
+            let frame = match self.config.format {
+                CameraFormat::Raw => frame,
+                CameraFormat::Jpeg => {
+                    frame.encode(ImageEncoding::Jpeg, self.config.jpeg_quality)?
+                }
+            };
+            let mut buffer = publisher.buffer(frame.frame_len());
+            frame.write_frame(&mut buffer);
+            publisher.publish_buffer(buffer).await?;
+            due += period;
+            // Behind by more than a frame (a slow encoder, a stalled machine): skip what was
+            // missed rather than send a burst.
+            if clock.now() > due + period {
+                due = clock.now();
+            }
+        }
+        Ok(())
+    }
+
+    fn default_topics() -> TopicsConfig {
+        CameraConfig::default().topics
+    }
+}
+
+#[cfg(test)]
+mod tests;
