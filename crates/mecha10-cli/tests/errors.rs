@@ -119,7 +119,10 @@ fn unknown_mode_suggests_the_close_one() {
     assert_fails_with(
         &p.run(&["dev", "--mode", "zzz", "--for", "1"]),
         1,
-        &["unknown mode `zzz`", "the modes are: dev, simulation, teleop"],
+        &[
+            "unknown mode `zzz`",
+            "the modes are: dev, simulation, teleop",
+        ],
     );
 }
 
