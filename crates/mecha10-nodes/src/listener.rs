@@ -6,6 +6,7 @@
 
 use mecha10_core::messages::topics;
 use mecha10_core::prelude::*;
+use tracing::Instrument as _;
 
 /// Config of the listener.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -47,17 +48,21 @@ impl NodeImpl for Listener {
                 "input" => "heard".to_string(),
                 _ => format!("heard on {path}"),
             };
-            readers.push(tokio::spawn(async move {
-                while let Some(message) = receiver.recv().await {
-                    match message {
-                        Ok(message) => match message.get("message").and_then(|m| m.as_str()) {
-                            Some(text) => tracing::info!("{prefix}: {text}"),
-                            None => tracing::info!("{prefix}: {message}"),
-                        },
-                        Err(e) => tracing::warn!("{prefix} something that is not JSON: {e}"),
+            // In the node's span, so the robot binary's log names the node on these lines.
+            readers.push(tokio::spawn(
+                async move {
+                    while let Some(message) = receiver.recv().await {
+                        match message {
+                            Ok(message) => match message.get("message").and_then(|m| m.as_str()) {
+                                Some(text) => tracing::info!("{prefix}: {text}"),
+                                None => tracing::info!("{prefix}: {message}"),
+                            },
+                            Err(e) => tracing::warn!("{prefix} something that is not JSON: {e}"),
+                        }
                     }
                 }
-            }));
+                .in_current_span(),
+            ));
         }
         for reader in readers {
             reader.await?;
