@@ -184,19 +184,19 @@ impl Camera {
         Ok(Camera { config, frames })
     }
 
-    /// Frame `n`, stamped `timestamp_ns`, raw.
-    fn frame(&self, n: u64, timestamp_ns: u64) -> Image {
-        let mut image = match &self.frames {
-            Frames::Images(images) => images[(n % images.len() as u64) as usize].clone(),
-            Frames::Pattern => test_pattern(self.config.resolution, n, self.config.fps.get()),
-        };
-        image.timestamp_ns = timestamp_ns;
-        image
+    /// Frame `n`, stamped `timestamp_ns`, raw, written into `out` (its buffer is reused
+    /// from frame to frame).
+    fn frame_into(&self, n: u64, timestamp_ns: u64, out: &mut Image) {
+        match &self.frames {
+            Frames::Images(images) => out.clone_from(&images[(n % images.len() as u64) as usize]),
+            Frames::Pattern => test_pattern(self.config.resolution, n, self.config.fps.get(), out),
+        }
+        out.timestamp_ns = timestamp_ns;
     }
 }
 
 /// Eight colour bars, shifted one bar to the left every second of frames.
-fn test_pattern([width, height]: [u32; 2], n: u64, fps: f64) -> Image {
+fn test_pattern([width, height]: [u32; 2], n: u64, fps: f64, image: &mut Image) {
     const BARS: [[u8; 3]; 8] = [
         [255, 255, 255],
         [255, 255, 0],
@@ -208,7 +208,10 @@ fn test_pattern([width, height]: [u32; 2], n: u64, fps: f64) -> Image {
         [0, 0, 0],
     ];
     let shift = (n as f64 / fps.max(1e-3)) as u64;
-    let mut image = Image::new(width, height);
+    image.width = width;
+    image.height = height;
+    image.encoding = ImageEncoding::Rgb8;
+    image.data.resize(width as usize * height as usize * 3, 0);
     let row: Vec<u8> = (0..width)
         .flat_map(|x| {
             let bar = (x as u64 * 8 / width as u64 + shift) % 8;
@@ -218,7 +221,6 @@ fn test_pattern([width, height]: [u32; 2], n: u64, fps: f64) -> Image {
     for line in image.data.chunks_mut(row.len()) {
         line.copy_from_slice(&row);
     }
-    image
 }
 
 #[async_trait]
@@ -226,10 +228,7 @@ impl NodeImpl for Camera {
     type Config = CameraConfig;
 
     async fn init(config: Self::Config) -> Result<Self> {
-        let root = std::env::var_os("MECHA10_PROJECT_ROOT")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from("."));
-        Camera::load(config, &root)
+        Camera::load(config, &crate::project_root())
     }
 
     async fn run(self, ctx: Context) -> Result<()> {
@@ -251,16 +250,19 @@ impl NodeImpl for Camera {
         );
         let clock = ctx.clock().clone();
         let mut due = clock.now();
+        let mut raw = Image::default();
         for n in 0u64.. {
             tokio::select! {
                 _ = clock.sleep_until(due) => {}
                 _ = ctx.shutdown_requested() => break,
             }
-            let frame = self.frame(n, due.as_nanos() as u64);
+            self.frame_into(n, due.as_nanos() as u64, &mut raw);
+            let jpeg;
             let frame = match self.config.format {
-                CameraFormat::Raw => frame,
+                CameraFormat::Raw => &raw,
                 CameraFormat::Jpeg => {
-                    frame.encode(ImageEncoding::Jpeg, self.config.jpeg_quality)?
+                    jpeg = raw.encode(ImageEncoding::Jpeg, self.config.jpeg_quality)?;
+                    &jpeg
                 }
             };
             let mut buffer = publisher.buffer(frame.frame_len());

@@ -30,3 +30,12 @@ pub mod teleop;
 pub mod vision;
 
 pub use registry::{framework_node, framework_nodes, FrameworkNode};
+
+/// The project a node process runs in: `MECHA10_PROJECT_ROOT` (the supervisor sets it),
+/// else the current directory. Nodes that read project files (the simulation, models,
+/// images) resolve them from here.
+pub(crate) fn project_root() -> std::path::PathBuf {
+    std::env::var_os("MECHA10_PROJECT_ROOT")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::PathBuf::from("."))
+}

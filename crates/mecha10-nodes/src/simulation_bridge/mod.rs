@@ -118,9 +118,7 @@ impl NodeImpl for SimulationBridge {
     type Config = SimulationBridgeConfig;
 
     async fn init(config: Self::Config) -> Result<Self> {
-        let root = std::env::var_os("MECHA10_PROJECT_ROOT")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from("."));
+        let root = crate::project_root();
         let environment = mecha10_core::config::Environment::from_env()?;
         let setup = SimulationSetup::load(&root, environment)?;
         SimulationBridge::with_setup(config, setup)

@@ -10,8 +10,7 @@ use mecha10_core::prelude::*;
 use mecha10_vision::{BackendKind, ClassScore, Classifier, Frame, ModelRef, Preprocessing, Task};
 
 use super::{
-    check_model, config_error, model_fields_of, named, off_the_runtime, project_root, FrameIntake,
-    VisionStatus,
+    check_model, config_error, model_fields_of, named, off_the_runtime, FrameIntake, VisionStatus,
 };
 
 /// Config of the image classifier (`configs/nodes/@mecha10/image-classifier/config.json`).
@@ -117,7 +116,7 @@ impl NodeImpl for ImageClassifier {
 
     async fn init(config: Self::Config) -> Result<Self> {
         config.check_top_k()?;
-        let root = project_root();
+        let root = crate::project_root();
         let fields = model_fields_of!(config);
         let options = fields.backend_options(&root)?;
         let model = fields

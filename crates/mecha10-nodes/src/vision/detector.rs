@@ -12,8 +12,7 @@ use mecha10_vision::{
 };
 
 use super::{
-    check_model, config_error, model_fields_of, named, off_the_runtime, project_root, FrameIntake,
-    VisionStatus,
+    check_model, config_error, model_fields_of, named, off_the_runtime, FrameIntake, VisionStatus,
 };
 
 /// Config of the object detector (`configs/nodes/@mecha10/object-detector/config.json`).
@@ -110,7 +109,7 @@ impl NodeImpl for ObjectDetector {
     type Config = ObjectDetectorConfig;
 
     async fn init(config: Self::Config) -> Result<Self> {
-        let root = project_root();
+        let root = crate::project_root();
         let fields = model_fields_of!(config);
         let options = fields.backend_options(&root)?;
         let model = fields

@@ -135,13 +135,6 @@ fn config_error(e: mecha10_vision::Error) -> anyhow::Error {
     }
 }
 
-/// The project the node runs in: `MECHA10_PROJECT_ROOT`, else the current directory.
-fn project_root() -> PathBuf {
-    std::env::var_os("MECHA10_PROJECT_ROOT")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("."))
-}
-
 /// Checks that the model's files are there and readable, as `build` and `dev` do before
 /// anything starts. Opening the graph is left to the node's start: it takes seconds.
 fn check_model(root: &Path, fields: &ModelFields, task: mecha10_vision::Task) -> Result<()> {
