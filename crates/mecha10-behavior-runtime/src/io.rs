@@ -84,6 +84,16 @@ impl Io {
         (self.sensors.len() - 1) as u32
     }
 
+    /// The velocity topics of the command slots, in slot order.
+    pub(crate) fn command_paths(&self) -> impl Iterator<Item = &str> {
+        self.commands.iter().map(|c| c.path.as_str())
+    }
+
+    /// The sensor topics of the sensor slots, in slot order.
+    pub(crate) fn sensor_paths(&self) -> impl Iterator<Item = &str> {
+        self.sensors.iter().map(|s| s.path.as_str())
+    }
+
     /// Commands `twist` on the topic of `slot` at the end of this tick.
     #[inline]
     pub(crate) fn command(&mut self, slot: u32, twist: Twist) {

@@ -173,6 +173,20 @@ impl BehaviorTree {
         &self.name
     }
 
+    /// The topics the tree's built-in actions command (velocity topics of `move`, `wander`
+    /// and `stop`), each once, in the order the tree first uses them: what its executor
+    /// publishes on besides its own status. Custom actions' topics are their own business
+    /// and not included.
+    pub fn commanded_topics(&self) -> Vec<&str> {
+        self.io.command_paths().collect()
+    }
+
+    /// The sensor topics the tree's built-in actions read (`sensor_check`), each once, in
+    /// the order the tree first uses them.
+    pub fn sensed_topics(&self) -> Vec<&str> {
+        self.io.sensor_paths().collect()
+    }
+
     /// How many nodes the tree has, subtrees expanded.
     pub fn node_count(&self) -> usize {
         self.slots.len()

@@ -196,3 +196,19 @@ async fn an_error_from_a_custom_action_names_it_and_its_place_and_motion_still_f
         "what was commanded before the error is published"
     );
 }
+
+#[tokio::test]
+async fn a_tree_names_the_topics_it_commands_and_senses_each_once() {
+    let h = Harness::new().await;
+    let tree = h.load(json!({"type": "sequence", "children": [
+        move_node(0.5, 0.0, 1.0),
+        node("sensor_check", json!({"topic": "/sensors/obstacle", "field": "distance", "operator": "less_than", "threshold": 0.5})),
+        node("wander", json!({"topic": "/other/cmd_vel", "linear_speed": 0.2, "angular_speed": 0.5})),
+        node("stop", json!({})),
+    ]}));
+    assert_eq!(
+        tree.commanded_topics(),
+        ["/motor/cmd_vel", "/other/cmd_vel"]
+    );
+    assert_eq!(tree.sensed_topics(), ["/sensors/obstacle"]);
+}
