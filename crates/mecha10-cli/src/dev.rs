@@ -237,18 +237,7 @@ fn count(n: u64, what: &str) -> String {
 
 pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
     let project = load_project(args.project)?;
-    let check = check_project(&project)?;
-    eprintln!(
-        "mecha10: {} mode(s) in {} environments, {} framework node(s){} check out",
-        check.modes,
-        Environment::ALL.len(),
-        check.nodes,
-        if check.simulation {
-            " and the simulation"
-        } else {
-            ""
-        }
-    );
+    check_configs(&project)?;
     crate::behavior::check_project_behaviors(&project)?;
     let custom: Vec<_> = project
         .config
@@ -266,6 +255,25 @@ pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
         "mecha10: built {} custom node(s) into {}",
         custom.len(),
         binary.display()
+    );
+    Ok(())
+}
+
+/// What `mecha10 build` and `mecha10 check` check of the configs: mecha10.json, every mode
+/// in every environment, every framework node's config and the simulation. Prints what
+/// checked out.
+pub(crate) fn check_configs(project: &Project) -> anyhow::Result<()> {
+    let check = check_project(project)?;
+    eprintln!(
+        "mecha10: {} mode(s) in {} environments, {} framework node(s){} check out",
+        check.modes,
+        Environment::ALL.len(),
+        check.nodes,
+        if check.simulation {
+            " and the simulation"
+        } else {
+            ""
+        }
     );
     Ok(())
 }

@@ -8,6 +8,7 @@
 mod add;
 mod args;
 mod behavior;
+mod check;
 mod dev;
 mod init;
 mod logs;
@@ -15,6 +16,7 @@ mod models;
 mod report;
 mod setup;
 mod sim;
+mod topology;
 
 use std::process::ExitCode;
 
@@ -49,6 +51,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Dev(a) => dev::run_dev(a),
         Command::Run(a) => dev::run_robot(a),
         Command::Build(a) => dev::build(a),
+        Command::Check(a) => check::run(a),
+        Command::Topology(a) => topology::run(a),
         Command::Logs(a) => logs::run(a),
         Command::Behavior(c) => behavior::run(c),
         Command::Node(args::NodeCommand::Run { node }) => {

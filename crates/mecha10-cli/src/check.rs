@@ -1,0 +1,98 @@
+//! `mecha10 check`: everything `mecha10 build` checks without building, every behavior
+//! file, and the topology of the modes in every environment, in one command for the CI of a
+//! robot project.
+//!
+//! It goes on after a failed part, so one run names every broken file: the configs (the
+//! code path of `build`), the behavior files (that of `behavior validate`), then the
+//! topology (that of `topology`), which is drawn only once the configs check out.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use mecha10_core::config::Environment;
+
+use crate::report::print_error;
+
+/// `mecha10 check`.
+#[derive(Debug, Args)]
+pub(crate) struct CheckArgs {
+    /// Check only this mode's topology (the configs and behavior files of the whole project
+    /// are checked whatever the mode).
+    #[arg(long, short, value_name = "MODE")]
+    pub(crate) mode: Option<String>,
+    /// Fail on topology warnings too, not only on errors.
+    #[arg(long, alias = "deny-warnings")]
+    pub(crate) strict: bool,
+    /// The project directory (default: the nearest directory with a mecha10.json).
+    #[arg(long, value_name = "DIR")]
+    pub(crate) project: Option<PathBuf>,
+}
+
+pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
+    let project = crate::dev::load_project(args.project)?;
+    let mut failed = Vec::new();
+    let configs_ok = match crate::dev::check_configs(&project) {
+        Ok(()) => true,
+        Err(e) => {
+            print_error(&e);
+            failed.push("configs");
+            false
+        }
+    };
+    if let Err(e) = crate::behavior::check_project_behaviors(&project) {
+        print_error(&e);
+        failed.push("behavior files");
+    }
+    let mut warnings: Vec<(String, Vec<Environment>)> = Vec::new();
+    if configs_ok {
+        for environment in Environment::ALL {
+            match crate::topology::load(&project, args.mode.as_deref(), environment) {
+                Ok(topology) => {
+                    for w in &topology.warnings {
+                        let line = crate::topology::warning_line(w);
+                        match warnings.iter_mut().find(|(l, _)| *l == line) {
+                            Some((_, seen)) => seen.push(environment),
+                            None => warnings.push((line, vec![environment])),
+                        }
+                    }
+                }
+                Err(e) => {
+                    print_error(&e);
+                    failed.push("topology");
+                    break;
+                }
+            }
+        }
+    } else {
+        eprintln!("mecha10: topology not checked: the configs must check out first");
+    }
+    for (line, environments) in &warnings {
+        match environments.len() == Environment::ALL.len() {
+            true => eprintln!("mecha10: {line}"),
+            false => eprintln!("mecha10: [{}] {line}", environments[0]),
+        }
+    }
+    let count = warnings.len();
+    let plural = if count == 1 { "" } else { "s" };
+    if !failed.is_empty() {
+        let also = match configs_ok && count > 0 {
+            true => format!(" (and {count} topology warning{plural})"),
+            false => String::new(),
+        };
+        anyhow::bail!("check failed: {}{also}", failed.join(", "));
+    }
+    if args.strict && count > 0 {
+        anyhow::bail!(
+            "check failed: {count} topology warning{plural}, and --strict fails on warnings"
+        );
+    }
+    let modes = match &args.mode {
+        Some(m) => format!("mode `{m}`"),
+        None => format!("{} mode(s)", project.config.lifecycle.modes.len()),
+    };
+    eprintln!(
+        "mecha10: check passed: configs, behavior files and the topology of {modes} in {} environments; {count} warning{plural}",
+        Environment::ALL.len()
+    );
+    Ok(())
+}
