@@ -4,7 +4,14 @@
 //! sees frames change), or a directory of PNG and JPEG images, played in name order and
 //! looped. Frames go out in the one `M10I` layout the simulation bridge writes, raw RGB or
 //! JPEG (`format`), stamped with the node's clock, so the vision nodes take either source.
-//! A V4L2 device source is not built yet: `{"device": ...}` is refused as a config error.
+//!
+//! With the crate's `v4l2` feature, a V4L2 device (`{ "device": "/dev/video0" }`): the node
+//! picks a pixel format the device offers (MJPEG, YUYV or RGB3; MJPEG passes through as the
+//! frame's JPEG when `format` is `jpeg`), asks for `resolution` and `fps`, and publishes the
+//! newest frame at most `fps` times a second, scaled to `resolution` if the driver chose
+//! another size. A missing path, a file that is not a V4L2 capture device, a busy device and
+//! one without a pixel format the node reads are config errors on `source.device`. Without
+//! the feature, that source is a config error that says so.
 
 use std::path::{Path, PathBuf};
 
@@ -12,6 +19,7 @@ use mecha10_core::bounded::Hz;
 use mecha10_core::config::Environment;
 use mecha10_core::invalid_field;
 use mecha10_core::messages::{topics, Image, ImageEncoding};
+use mecha10_core::messaging::Publisher;
 use mecha10_core::prelude::*;
 
 /// Where frames come from.
@@ -23,7 +31,7 @@ pub enum CameraSource {
     /// The PNG and JPEG files of a directory (relative to the project), in name order,
     /// looped; each is scaled to `resolution`.
     Directory(PathBuf),
-    /// A V4L2 device such as `/dev/video0`: not in this build.
+    /// A V4L2 capture device such as `/dev/video0`; needs the crate's `v4l2` feature.
     Device(PathBuf),
 }
 
@@ -42,7 +50,7 @@ pub enum CameraFormat {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraConfig {
-    /// `"test_pattern"` (default) or `{ "directory": "<dir>" }`.
+    /// `"test_pattern"` (default), `{ "directory": "<dir>" }` or `{ "device": "/dev/videoN" }`.
     pub source: CameraSource,
     /// Frames per second, 0.001 to 1000; default 10.
     pub fps: Hz,
@@ -119,6 +127,9 @@ fn image_files(root: &Path, dir: &Path) -> Result<Vec<PathBuf>> {
 enum Frames {
     Pattern,
     Images(Vec<Image>),
+    /// Read by the device's own loop, [`v4l2::Capture::publish`].
+    #[cfg(feature = "v4l2")]
+    Device(v4l2::Capture),
 }
 
 /// Publishes camera frames; see the [module](self) documentation.
@@ -130,21 +141,48 @@ pub struct Camera {
 }
 
 impl crate::registry::Preflight for Camera {
-    fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
+    fn preflight(root: &Path, environment: Environment, config: &Self::Config) -> Result<()> {
         config.check()?;
         match &config.source {
             CameraSource::TestPattern => Ok(()),
             CameraSource::Directory(dir) => image_files(root, dir).map(drop),
-            CameraSource::Device(device) => Err(no_device(device)),
+            CameraSource::Device(device) => check_device(device, environment, config),
         }
     }
 }
 
+/// The device checks that need no stream. Every environment's config is checked, on
+/// whichever machine checks it, and a laptop building for a robot has no robot camera: only
+/// the config of the environment this process runs in (`MECHA10_ENVIRONMENT`) has its device
+/// opened here; the others' devices are checked when their node starts.
+#[cfg(feature = "v4l2")]
+fn check_device(device: &Path, environment: Environment, config: &CameraConfig) -> Result<()> {
+    if device.as_os_str().is_empty() {
+        return Err(invalid_field(
+            "source.device",
+            "is empty; expected a V4L2 capture device such as /dev/video0",
+        )
+        .into());
+    }
+    if Environment::from_env().ok() != Some(environment) {
+        return Ok(());
+    }
+    v4l2::probe(device, config).map(drop)
+}
+
+#[cfg(not(feature = "v4l2"))]
+fn check_device(device: &Path, _environment: Environment, _config: &CameraConfig) -> Result<()> {
+    Err(no_device(device))
+}
+
+#[cfg(not(feature = "v4l2"))]
 fn no_device(device: &Path) -> anyhow::Error {
     invalid_field(
-        "source",
+        "source.device",
         format!(
-            "{}: V4L2 devices are not supported by this build yet; use \"test_pattern\" or {{ \"directory\": ... }}",
+            "{}: this build has no V4L2 support; build with mecha10-nodes' `v4l2` feature \
+             (`--features v4l2` on mecha10-nodes, `--features mecha10-nodes/v4l2` on a crate \
+             that depends on it), or use \"test_pattern\" or {{ \"directory\": ... }}",
             device.display()
         ),
     )
@@ -159,6 +197,9 @@ impl Camera {
         let [w, h] = config.resolution;
         let frames = match &config.source {
             CameraSource::TestPattern => Frames::Pattern,
+            #[cfg(feature = "v4l2")]
+            CameraSource::Device(device) => Frames::Device(v4l2::Capture::open(device, &config)?),
+            #[cfg(not(feature = "v4l2"))]
             CameraSource::Device(device) => return Err(no_device(device)),
             CameraSource::Directory(dir) => {
                 let mut images = Vec::new();
@@ -190,6 +231,9 @@ impl Camera {
         match &self.frames {
             Frames::Images(images) => out.clone_from(&images[(n % images.len() as u64) as usize]),
             Frames::Pattern => test_pattern(self.config.resolution, n, self.config.fps.get(), out),
+            // Not generated: `run` hands the device to its own loop before asking for frames.
+            #[cfg(feature = "v4l2")]
+            Frames::Device(_) => {}
         }
         out.timestamp_ns = timestamp_ns;
     }
@@ -248,6 +292,10 @@ impl NodeImpl for Camera {
             },
             self.config.fps.get()
         );
+        #[cfg(feature = "v4l2")]
+        if let Frames::Device(capture) = self.frames {
+            return capture.publish(&ctx, &publisher, &self.config).await;
+        }
         let clock = ctx.clock().clone();
         let mut due = clock.now();
         let mut raw = Image::default();
@@ -257,17 +305,7 @@ impl NodeImpl for Camera {
                 _ = ctx.shutdown_requested() => break,
             }
             self.frame_into(n, due.as_nanos() as u64, &mut raw);
-            let jpeg;
-            let frame = match self.config.format {
-                CameraFormat::Raw => &raw,
-                CameraFormat::Jpeg => {
-                    jpeg = raw.encode(ImageEncoding::Jpeg, self.config.jpeg_quality)?;
-                    &jpeg
-                }
-            };
-            let mut buffer = publisher.buffer(frame.frame_len());
-            frame.write_frame(&mut buffer);
-            publisher.publish_buffer(buffer).await?;
+            send(&publisher, &raw, &self.config).await?;
             due += period;
             // Behind by more than a frame (a slow encoder, a stalled machine): skip what was
             // missed rather than send a burst.
@@ -283,5 +321,23 @@ impl NodeImpl for Camera {
     }
 }
 
+/// Publishes `frame`, JPEG-encoded first when it is raw and the config asks for JPEG.
+async fn send(publisher: &Publisher, frame: &Image, config: &CameraConfig) -> Result<()> {
+    let jpeg;
+    let frame = match (config.format, frame.encoding) {
+        (CameraFormat::Jpeg, ImageEncoding::Rgb8) => {
+            jpeg = frame.encode(ImageEncoding::Jpeg, config.jpeg_quality)?;
+            &jpeg
+        }
+        _ => frame,
+    };
+    let mut buffer = publisher.buffer(frame.frame_len());
+    frame.write_frame(&mut buffer);
+    publisher.publish_buffer(buffer).await?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests;
+#[cfg(feature = "v4l2")]
+mod v4l2;

@@ -149,9 +149,24 @@ fn an_empty_or_missing_directory_and_a_device_are_config_errors() {
     let missing =
         Camera::load(with(CameraSource::Directory("gone".into())), dir.path()).unwrap_err();
     assert!(message(missing).contains("gone: cannot be read"));
-    let device =
-        Camera::load(with(CameraSource::Device("/dev/video0".into())), dir.path()).unwrap_err();
-    assert!(message(device).contains("/dev/video0: V4L2 devices are not supported"));
+    let device = Camera::load(
+        with(CameraSource::Device("/dev/mecha10-no-such-camera".into())),
+        dir.path(),
+    )
+    .unwrap_err();
+    let device = message(device);
+    if cfg!(feature = "v4l2") {
+        assert!(
+            device.contains("/dev/mecha10-no-such-camera: no such device"),
+            "{device}"
+        );
+    } else {
+        assert!(
+            device.contains("/dev/mecha10-no-such-camera: this build has no V4L2 support")
+                && device.contains("--features v4l2"),
+            "{device}"
+        );
+    }
     let tiny = CameraConfig {
         resolution: [0, 10],
         ..CameraConfig::default()
@@ -173,4 +188,51 @@ fn the_config_file_reads_the_documented_forms() {
     let pattern: CameraConfig =
         serde_json::from_value(serde_json::json!({ "source": "test_pattern" })).unwrap();
     assert_eq!(pattern.source, CameraSource::TestPattern);
+}
+
+fn resolved(text: &str, environment: Environment) -> mecha10_core::config::ResolvedConfig {
+    let file = "configs/nodes/@mecha10/camera/config.json";
+    mecha10_core::config::ResolvedConfig {
+        file: file.into(),
+        document: std::sync::Arc::new(mecha10_jsonc::Document::parse(file, text).unwrap()),
+        section: mecha10_jsonc::JsonPath::root().key(environment.as_str()),
+        environment,
+    }
+}
+
+#[test]
+fn the_build_check_opens_the_device_of_this_machines_environment_only() {
+    let check = crate::framework_node("camera").unwrap().check_config;
+    let here = Environment::from_env().unwrap_or_default();
+    let there = match here {
+        Environment::Dev => Environment::Production,
+        _ => Environment::Dev,
+    };
+    // The camera in `env`, the test pattern in the other environment.
+    let text = |env: Environment| {
+        let other = if env == here { there } else { here };
+        format!(
+            "{{\"{}\": {{}},\n \"{}\": {{\"source\": {{\"device\": \"/dev/mecha10-no-such-camera\"}}}}}}",
+            other.as_str(),
+            env.as_str()
+        )
+    };
+    let config = resolved(&text(here), here);
+    let error = check(Path::new("."), here, Some(&config))
+        .unwrap_err()
+        .to_string();
+    let at = format!(
+        "configs/nodes/@mecha10/camera/config.json:2:{}: {}.source.device: /dev/mecha10-no-such-camera: ",
+        here.as_str().len() + 28,
+        here.as_str()
+    );
+    let why = match cfg!(feature = "v4l2") {
+        true => "no such device",
+        false => "this build has no V4L2 support",
+    };
+    assert!(error.starts_with(&format!("{at}{why}")), "{error}");
+    // The other environment's camera is on another machine (a robot this laptop builds for).
+    let elsewhere = resolved(&text(there), there);
+    let checked = check(Path::new("."), there, Some(&elsewhere));
+    assert_eq!(checked.is_ok(), cfg!(feature = "v4l2"), "{checked:?}");
 }
