@@ -25,9 +25,9 @@ pub(crate) enum Command {
     /// node's config and every behavior file (custom nodes check their own configs when they
     /// start).
     Build(BuildArgs),
-    /// Check the whole project without building it: every config, as `build` does, every
-    /// behavior file and the topology of every mode, in both environments. For CI: exits
-    /// with 1 on an error, and on a topology warning with `--strict`.
+    /// Check the whole project without building it: what `build` checks, custom nodes'
+    /// config files and `topics`, and the topology of every mode in both environments. For
+    /// CI: exits with 1 on an error, and on a topology warning with `--strict`.
     Check(crate::check::CheckArgs),
     /// Draw the static pub/sub graph of the modes from the nodes' `topics` and the behavior
     /// trees, and warn about topics that look miswired.
