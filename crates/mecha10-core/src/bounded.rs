@@ -146,6 +146,8 @@ pub mod ranges {
     pub const COEFFICIENT: Range = Range::new("a number", 0.0, 100.0);
     /// A share of one, such as a confidence or an overlap.
     pub const FRACTION: Range = Range::new("a fraction", 0.0, 1.0);
+    /// A language model's sampling temperature, as chat-completions APIs take it.
+    pub const TEMPERATURE: Range = Range::new("a sampling temperature", 0.0, 2.0);
 
     /// Every range with its name, for the documentation's table.
     pub const ALL: &[(&str, Range)] = &[
@@ -162,6 +164,7 @@ pub mod ranges {
         ("ACCELERATION_LIMIT", ACCELERATION_LIMIT),
         ("COEFFICIENT", COEFFICIENT),
         ("FRACTION", FRACTION),
+        ("TEMPERATURE", TEMPERATURE),
     ];
 }
 
@@ -315,6 +318,12 @@ bounded!(
     /// A share of one, 0 to 1, such as a confidence threshold: [`ranges::FRACTION`].
     Fraction,
     ranges::FRACTION
+);
+
+bounded!(
+    /// A language model's sampling temperature, 0 to 2: [`ranges::TEMPERATURE`].
+    Temperature,
+    ranges::TEMPERATURE
 );
 
 impl Seconds {

@@ -11,6 +11,7 @@
 //! | `@mecha10/camera` | publishes `/camera/rgb` frames: a test pattern or a directory of images |
 //! | `@mecha10/image-classifier` | labels camera frames with an ONNX classifier |
 //! | `@mecha10/object-detector` | finds objects in camera frames with a YOLOv8 ONNX model |
+//! | `@mecha10/llm-command` | turns plain-language commands into robot actions with a chat-completions LLM |
 //!
 //! ```
 //! let speaker = mecha10_nodes::framework_node("speaker").expect("shipped");
@@ -20,7 +21,9 @@
 
 pub mod behavior_executor;
 pub mod camera;
+pub mod http;
 pub mod listener;
+pub mod llm_command;
 pub mod motor;
 mod registry;
 pub mod sim_batch;

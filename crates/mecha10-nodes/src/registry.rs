@@ -35,6 +35,13 @@ pub(crate) trait Preflight: NodeImpl + Node {
     ) -> anyhow::Result<()> {
         Ok(())
     }
+
+    /// Semantic names of its default topics that a `topics` field may leave out: the node
+    /// falls back to their defaults (llm-command's file has only `command_in` and
+    /// `response_out`, as the spec writes it).
+    fn optional_topics() -> &'static [&'static str] {
+        &[]
+    }
 }
 
 impl FrameworkNode {
@@ -55,7 +62,7 @@ fn check<N: Preflight>(
 ) -> anyhow::Result<()> {
     let decoded: N::Config = decode_node_config(N::NAME, config)?;
     if let Some(config) = config {
-        check_topic_names::<N>(config)?;
+        check_topic_names::<N>(config, N::optional_topics())?;
     }
     N::preflight(root, environment, &decoded).map_err(|e| {
         let value = config.map(ResolvedConfig::value).unwrap_or_default();
@@ -66,7 +73,10 @@ fn check<N: Preflight>(
 /// A `topics` field that leaves out a semantic name the node's code uses (every name of its
 /// default topics) is a mistake in the file, found here rather than when the node first
 /// publishes or receives.
-fn check_topic_names<N: NodeImpl + Node>(config: &ResolvedConfig) -> anyhow::Result<()> {
+fn check_topic_names<N: NodeImpl + Node>(
+    config: &ResolvedConfig,
+    optional: &[&str],
+) -> anyhow::Result<()> {
     let path = config.section.clone().key("topics");
     if config
         .document
@@ -87,7 +97,7 @@ fn check_topic_names<N: NodeImpl + Node>(config: &ResolvedConfig) -> anyhow::Res
                 "publishes" => given.publish_path(name).is_some(),
                 _ => given.subscribe_path(name).is_some(),
             };
-            if present {
+            if present || optional.contains(&name.as_str()) {
                 continue;
             }
             let at = match config.document.get(&path.clone().key(direction)) {
@@ -145,6 +155,13 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<listener::Listener>,
             default_config: || both_environments(listener::ListenerConfig::default()),
             check_config: check::<listener::Listener>,
+        },
+        FrameworkNode {
+            name: "llm-command",
+            description: "turns plain-language commands on /ai/command into moves, stops and behaviors with a chat-completions LLM; /ai/response out",
+            entry: entry::<crate::llm_command::LlmCommand>,
+            default_config: crate::llm_command::default_config_file,
+            check_config: check::<crate::llm_command::LlmCommand>,
         },
         FrameworkNode {
             name: "motor",

@@ -3,7 +3,6 @@
 
 use std::io::{IsTerminal as _, Read as _, Write as _};
 use std::path::Path;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use sha2::{Digest, Sha256};
@@ -28,27 +27,19 @@ pub(crate) enum DownloadError {
 
 /// Downloads `url` into `to` (which is created or truncated).
 pub(crate) fn download(url: &str, to: &Path) -> Result<Downloaded, DownloadError> {
-    // ring rather than aws-lc-rs, whose C build costs minutes; ring lacks only the
-    // post-quantum key exchange, which downloading a public file checked by its hash can spare.
-    #[allow(deprecated)]
-    let provider = Arc::new(rustls::crypto::ring::default_provider());
-    let tls = ureq::tls::TlsConfig::builder()
-        .unversioned_rustls_crypto_provider(provider)
-        .root_certs(root_certs())
-        .build();
-    let agent: ureq::Agent = ureq::Agent::config_builder()
-        .tls_config(tls)
-        .timeout_connect(Some(Duration::from_secs(30)))
-        // A stalled server is given up on; a slow but moving download is not.
-        .timeout_recv_body(None)
-        .timeout_recv_response(Some(Duration::from_secs(60)))
-        .user_agent(concat!("mecha10/", env!("CARGO_PKG_VERSION")))
-        .build()
-        .into();
+    let agent = mecha10_nodes::http::agent(
+        mecha10_nodes::http::Timeouts {
+            connect: Duration::from_secs(30),
+            // A stalled server is given up on; a slow but moving download is not.
+            response: Duration::from_secs(60),
+            total: None,
+        },
+        true,
+    );
     let mut response = agent
         .get(url)
         .call()
-        .map_err(|e| DownloadError::Network(describe(&e)))?;
+        .map_err(|e| DownloadError::Network(mecha10_nodes::http::describe(&e)))?;
     let expected_len = response.body().content_length();
     let mut reader = response.body_mut().as_reader();
     let mut file = std::fs::File::create(to).map_err(|e| {
@@ -68,7 +59,7 @@ pub(crate) fn download(url: &str, to: &Path) -> Result<Downloaded, DownloadError
                 return Err(DownloadError::Network(format!(
                     "the download broke off after {} ({})",
                     bytes(size),
-                    io_reason(&e)
+                    mecha10_nodes::http::io_reason(&e)
                 )));
             }
         };
@@ -93,78 +84,6 @@ pub(crate) fn download(url: &str, to: &Path) -> Result<Downloaded, DownloadError
         sha256: hex(&hasher.finalize()),
         size,
     })
-}
-
-/// Where TLS roots come from, as OpenSSL-based tools (curl, pip) take them: the file in
-/// `SSL_CERT_FILE`, else the system bundle, else the Mozilla roots built in. A company proxy's
-/// own CA, added to the system bundle, is then trusted here as it is by the rest of the machine.
-fn root_certs() -> ureq::tls::RootCerts {
-    let candidates = std::env::var_os("SSL_CERT_FILE")
-        .map(std::path::PathBuf::from)
-        .into_iter()
-        .chain(SYSTEM_BUNDLES.iter().map(std::path::PathBuf::from));
-    for path in candidates {
-        let Ok(pem) = std::fs::read(&path) else {
-            continue;
-        };
-        let certs: Vec<ureq::tls::Certificate<'static>> = ureq::tls::parse_pem(&pem)
-            .filter_map(|item| match item {
-                Ok(ureq::tls::PemItem::Certificate(c)) => Some(c),
-                _ => None,
-            })
-            .collect();
-        if !certs.is_empty() {
-            return ureq::tls::RootCerts::from(certs);
-        }
-    }
-    ureq::tls::RootCerts::WebPki
-}
-
-const SYSTEM_BUNDLES: &[&str] = &[
-    "/etc/ssl/certs/ca-certificates.crt",
-    "/etc/pki/tls/certs/ca-bundle.crt",
-    "/etc/ssl/cert.pem",
-];
-
-/// One line saying why a request failed.
-fn describe(e: &ureq::Error) -> String {
-    match e {
-        ureq::Error::StatusCode(code) => {
-            format!("the server answered HTTP {code}{}", status_text(*code))
-        }
-        ureq::Error::HostNotFound => {
-            "the host name could not be resolved (no network, or no DNS?)".into()
-        }
-        ureq::Error::Io(io) => io_reason(io),
-        ureq::Error::Timeout(t) => format!("timed out ({t})"),
-        ureq::Error::ConnectionFailed => "the connection failed".into(),
-        ureq::Error::BadUri(uri) => format!("`{uri}` is not a URL ureq can fetch"),
-        other => other.to_string(),
-    }
-}
-
-fn status_text(code: u16) -> &'static str {
-    match code {
-        401 | 403 => " (access denied)",
-        404 => " (not found)",
-        429 => " (too many requests; try again later)",
-        500..=599 => " (a server error)",
-        _ => "",
-    }
-}
-
-fn io_reason(e: &std::io::Error) -> String {
-    use std::io::ErrorKind;
-    match e.kind() {
-        ErrorKind::ConnectionRefused => "the connection was refused".into(),
-        ErrorKind::ConnectionReset => "the connection was reset".into(),
-        ErrorKind::UnexpectedEof => "the connection closed before the file was complete".into(),
-        ErrorKind::TimedOut => "timed out".into(),
-        _ if e.to_string().contains("lookup address") => {
-            format!("the host name could not be resolved ({e})")
-        }
-        _ => e.to_string(),
-    }
 }
 
 /// Bytes as people read them.
