@@ -8,7 +8,7 @@
 //! | `@mecha10/listener` | logs every message it hears |
 //! | `@mecha10/motor` | drives a differential base from `/motor/cmd_vel` (limits, watchdog); `/odom`, `/motor/status` |
 //! | `@mecha10/simulation-bridge` | runs the built-in simulator and bridges it to the bus |
-//! | `@mecha10/camera` | publishes `/camera/rgb` frames: a test pattern or a directory of images |
+//! | `@mecha10/camera` | publishes `/camera/rgb` frames: a test pattern, a directory of images or a V4L2 device |
 //! | `@mecha10/image-classifier` | labels camera frames with an ONNX classifier |
 //! | `@mecha10/object-detector` | finds objects in camera frames with a YOLOv8 ONNX model |
 //! | `@mecha10/llm-command` | turns plain-language commands into robot actions with a chat-completions LLM |

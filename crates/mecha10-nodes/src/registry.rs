@@ -137,7 +137,7 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
         },
         FrameworkNode {
             name: "camera",
-            description: "publishes /camera/rgb frames (test pattern or a directory of images, raw or JPEG) at a set fps and size",
+            description: "publishes /camera/rgb frames (a test pattern, a directory of images or a V4L2 device; raw or JPEG) at a set fps and size",
             entry: entry::<crate::camera::Camera>,
             default_config: || both_environments(crate::camera::CameraConfig::default()),
             check_config: check::<crate::camera::Camera>,
