@@ -128,7 +128,9 @@ impl ContextBuilder {
         // node that only publishes on one leaves a bounded queue that drops what it never reads.
         for (name, path) in self.topics.subscribes.iter().chain(&self.topics.named) {
             if !inputs.contains_key(name) {
-                let subscription = bus.subscribe(path.clone(), self.queue).await?;
+                let subscription = bus
+                    .subscribe_as(path.clone(), self.queue, &self.node)
+                    .await?;
                 let input = Input {
                     drops: drops.track(&subscription),
                     subscription,
@@ -318,7 +320,11 @@ impl Context {
         queue: QueueOptions,
     ) -> Result<Receiver<T>> {
         let topic = TopicPath::new(path)?;
-        let subscription = self.inner.bus.subscribe(topic, queue).await?;
+        let subscription = self
+            .inner
+            .bus
+            .subscribe_as(topic, queue, &self.inner.node)
+            .await?;
         Ok(Receiver {
             drops: self.inner.drops.track(&subscription),
             subscription,
@@ -337,7 +343,7 @@ impl Context {
         let subscription = self
             .inner
             .bus
-            .subscribe(topic.clone(), QueueOptions::latest())
+            .subscribe_as(topic.clone(), QueueOptions::latest(), &self.inner.node)
             .await?;
         let created = Watch {
             inner: Arc::new(WatchInner {

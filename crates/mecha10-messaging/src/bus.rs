@@ -98,12 +98,28 @@ impl Bus {
         pattern: impl Into<TopicPattern>,
         options: QueueOptions,
     ) -> Result<Subscription> {
+        self.subscribe_as(pattern, options, "").await
+    }
+
+    /// [`subscribe`](Bus::subscribe) in the name of the node `owner`, which the network's
+    /// announcement of the subscription carries (for `mecha10 topics list`).
+    pub async fn subscribe_as(
+        &self,
+        pattern: impl Into<TopicPattern>,
+        options: QueueOptions,
+        owner: &str,
+    ) -> Result<Subscription> {
         let pattern = pattern.into();
+        #[cfg(not(feature = "zenoh"))]
+        let _ = owner;
         let queue = BoundedQueue::new(options);
         let id = self.inner.router.add(&pattern, queue.clone());
         #[cfg(feature = "zenoh")]
         let remote = match &self.inner.remote {
-            Some(link) => Some(link.declare_subscriber(&pattern, queue.clone()).await?),
+            Some(link) => Some(
+                link.declare_subscriber(&pattern, queue.clone(), owner)
+                    .await?,
+            ),
             None => None,
         };
         Ok(Subscription {
@@ -114,6 +130,20 @@ impl Bus {
             #[cfg(feature = "zenoh")]
             remote,
         })
+    }
+
+    /// Every Mecha10 publisher and subscription the network knows of, in every process it
+    /// reaches, waiting at most `timeout` for their announcements; none on an in-process bus.
+    pub async fn presence(
+        &self,
+        timeout: std::time::Duration,
+    ) -> Result<Vec<crate::presence::Presence>> {
+        #[cfg(feature = "zenoh")]
+        if let Some(link) = &self.inner.remote {
+            return link.presence(timeout).await;
+        }
+        let _ = timeout;
+        Ok(Vec::new())
     }
 
     /// Ends the network session, if any; the bus keeps working in-process.

@@ -31,6 +31,7 @@ mod bus;
 mod envelope;
 mod error;
 mod network;
+mod presence;
 mod queue;
 #[cfg(all(feature = "zenoh", target_os = "linux"))]
 mod ring;
@@ -45,6 +46,7 @@ pub use network::{
     check_endpoint, check_listen_endpoint, env, NetworkConfig, NetworkMode,
     SHARED_MEMORY_POOL_BYTES,
 };
+pub use presence::{Direction, Presence};
 pub use queue::QueueOptions;
 pub use topic::{TopicPath, TopicPattern};
 

@@ -12,6 +12,7 @@ use zenoh::Wait;
 use crate::envelope::{Envelope, Payload, PayloadBuf, Wire};
 use crate::error::{Error, Result};
 use crate::network::NetworkConfig;
+use crate::presence::{Direction, Presence};
 use crate::queue::BoundedQueue;
 use crate::topic::{TopicPath, TopicPattern};
 
@@ -46,6 +47,15 @@ pub(crate) fn hex(s: &str) -> String {
     s.bytes().map(|b| format!("{b:02x}")).collect()
 }
 
+/// A node's name as one key-expression chunk: its hex, or `-` for none.
+fn owner_chunk(owner: &str) -> String {
+    if owner.is_empty() {
+        "-".to_owned()
+    } else {
+        hex(owner)
+    }
+}
+
 pub(crate) fn unhex(s: &str) -> Option<String> {
     if s.len() % 2 != 0 {
         return None;
@@ -58,7 +68,7 @@ pub(crate) fn unhex(s: &str) -> Option<String> {
 }
 
 /// Every Mecha10 subscription on the network, from their liveliness tokens
-/// (`m10/@sub/<host>/<bus>/<reads rings: 0|1>/<pattern hex>/<id>`).
+/// (`m10/@sub/<host>/<bus>/<reads rings: 0|1>/<pattern hex>/<id>/<owner hex or ->`).
 #[derive(Default)]
 struct SubscriberDirectory {
     entries: Mutex<HashMap<String, SubscriberAd>>,
@@ -78,7 +88,7 @@ impl SubscriberDirectory {
         match sample.kind() {
             zenoh::sample::SampleKind::Put => {
                 let parts: Vec<&str> = key.split('/').collect();
-                let [_, _, host, bus, rings, pattern, _] = parts[..] else {
+                let [_, _, host, bus, rings, pattern, _, ..] = parts[..] else {
                     return;
                 };
                 let (Ok(bus), Some(pattern)) = (
@@ -181,9 +191,21 @@ impl ZenohLink {
             },
             None => None,
         };
-        #[cfg(not(target_os = "linux"))]
-        let _ = name;
+        let presence = self
+            .session
+            .liveliness()
+            .declare_token(format!(
+                "m10/@pub/{}/{:x}/{}/{}/{:x}",
+                self.host,
+                self.bus,
+                hex(topic.as_str()),
+                owner_chunk(name),
+                random_u64()
+            ))
+            .await
+            .map_err(transport)?;
         Ok(RemotePublisher {
+            _presence: presence,
             zenoh,
             topic: topic.clone(),
             bus: self.bus,
@@ -203,6 +225,7 @@ impl ZenohLink {
         &self,
         pattern: &TopicPattern,
         queue: Arc<BoundedQueue<Envelope>>,
+        owner: &str,
     ) -> Result<RemoteSubscription> {
         #[cfg(target_os = "linux")]
         let reader = self
@@ -264,12 +287,13 @@ impl ZenohLink {
             .session
             .liveliness()
             .declare_token(format!(
-                "m10/@sub/{}/{:x}/{}/{}/{:x}",
+                "m10/@sub/{}/{:x}/{}/{}/{:x}/{}",
                 self.host,
                 self.bus,
                 u8::from(reads_rings),
                 hex(pattern.as_str()),
-                random_u64()
+                random_u64(),
+                owner_chunk(owner)
             ))
             .await
             .map_err(transport)?;
@@ -279,6 +303,31 @@ impl ZenohLink {
             #[cfg(target_os = "linux")]
             reader,
         })
+    }
+
+    /// Every Mecha10 publisher and subscription the network knows of now, from their
+    /// liveliness tokens; waits at most `timeout` for the answers.
+    pub(crate) async fn presence(&self, timeout: std::time::Duration) -> Result<Vec<Presence>> {
+        let mut found = Vec::new();
+        for (direction, key) in [
+            (Direction::Publishes, "m10/@pub/**"),
+            (Direction::Subscribes, "m10/@sub/**"),
+        ] {
+            let replies = self
+                .session
+                .liveliness()
+                .get(key)
+                .timeout(timeout)
+                .await
+                .map_err(transport)?;
+            while let Ok(reply) = replies.recv_async().await {
+                if let Ok(sample) = reply.result() {
+                    found.extend(Presence::parse(direction, sample.key_expr().as_str()));
+                }
+            }
+        }
+        found.sort();
+        Ok(found)
     }
 
     pub(crate) async fn close(&self) {
@@ -324,6 +373,8 @@ impl RemoteSubscription {
 
 /// A publisher's network side: its zenoh publisher and, on Linux, its ring.
 pub(crate) struct RemotePublisher {
+    /// `m10/@pub/<host>/<bus>/<topic hex>/<owner hex>/<id>`, for `mecha10 topics list`.
+    _presence: zenoh::liveliness::LivelinessToken,
     zenoh: zenoh::pubsub::Publisher<'static>,
     topic: TopicPath,
     bus: u64,

@@ -73,3 +73,67 @@ async fn large_raw_buffer_arrives_intact() {
     assert_eq!(bytes.len(), 4 * 1024 * 1024);
     assert!(bytes.iter().enumerate().all(|(i, b)| *b == (i % 251) as u8));
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_network_says_who_publishes_and_who_subscribes() {
+    use mecha10_messaging::{Direction, TopicPattern};
+    let (a, b) = joined_pair().await;
+    let topic = TopicPath::new("/test/presence").expect("topic");
+    let publisher = a.publisher(&topic, "speaker").await.expect("pub");
+    let sub = b
+        .subscribe_as(topic.clone(), QueueOptions::default(), "listener")
+        .await
+        .expect("sub");
+    let _anonymous = b
+        .subscribe(
+            TopicPattern::new("/test/*").expect("pattern"),
+            QueueOptions::default(),
+        )
+        .await
+        .expect("sub");
+    common::wait_for_routes(&publisher, &[&sub]).await;
+    // The tokens reach the router's side as the routes do; ask from the other bus.
+    let found = within(async {
+        loop {
+            let found = a.presence(Duration::from_secs(2)).await.expect("presence");
+            if found.len() >= 3 {
+                break found;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
+    let summary: Vec<(Direction, &str, Option<&str>)> = found
+        .iter()
+        .filter(|p| p.topic.starts_with("/test/"))
+        .map(|p| (p.direction, p.topic.as_str(), p.node.as_deref()))
+        .collect();
+    assert_eq!(
+        summary,
+        [
+            (Direction::Subscribes, "/test/*", None),
+            (Direction::Publishes, "/test/presence", Some("speaker")),
+            (Direction::Subscribes, "/test/presence", Some("listener")),
+        ]
+    );
+    // Dropped, it is gone.
+    drop(publisher);
+    let gone = within(async {
+        loop {
+            let found = b.presence(Duration::from_secs(2)).await.expect("presence");
+            if !found.iter().any(|p| p.direction == Direction::Publishes) {
+                break found;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
+    assert_eq!(gone.len(), 2, "{gone:?}");
+}
+
+/// `future`, or a failure after 20 s: a stuck wait fails rather than hangs.
+async fn within<T>(future: impl std::future::Future<Output = T>) -> T {
+    tokio::time::timeout(Duration::from_secs(20), future)
+        .await
+        .expect("in time")
+}
