@@ -32,6 +32,14 @@ pub(crate) enum Command {
     /// Draw the static pub/sub graph of the modes from the nodes' `topics` and the behavior
     /// trees, and warn about topics that look miswired.
     Topology(crate::topology::TopologyArgs),
+    /// Look at the topics of a running session or robot: list them, echo, measure, publish.
+    #[command(subcommand)]
+    Topics(crate::introspect::TopicsCommand),
+    /// The nodes of a running session or robot, with their live state.
+    #[command(subcommand)]
+    Nodes(crate::introspect::NodesCommand),
+    /// What the project's running session is doing: mode, bus router, nodes.
+    Status(crate::introspect::StatusArgs),
     /// Show a node's log (`logs/<node>.log`).
     Logs(LogsArgs),
     /// Check behavior trees (`validate`) and print them as outlines (`show`).

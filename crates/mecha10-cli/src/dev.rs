@@ -71,6 +71,17 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
         ..Default::default()
     };
     print_plan(&project, &plan, flavor);
+    let names: Vec<String> = plan.nodes.iter().map(|n| n.name().to_owned()).collect();
+    let recorder = crate::session::Recorder::start(
+        &project.root,
+        match flavor {
+            Flavor::Dev => "dev",
+            Flavor::Robot => "run",
+        },
+        &plan.mode,
+        environment.as_str(),
+        &names,
+    );
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let summary = runtime.block_on(async move {
         let (events_tx, events_rx) = event_channel();
@@ -80,9 +91,12 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
         // A thread of its own: a terminal that cannot keep up stalls only the printer, and the
         // channel drops nodes' lines (with a count) rather than grow or hold anything up.
         let handle = tokio::runtime::Handle::current();
-        let printer = tokio::task::spawn_blocking(move || print_events(&handle, events_rx));
+        let printer =
+            tokio::task::spawn_blocking(move || print_events(&handle, events_rx, recorder));
         let summary = supervise(&project, plan, launchers, options, events_tx, commands_rx).await;
-        let _ = printer.await;
+        if let Ok(recorder) = printer.await {
+            recorder.finish();
+        }
         summary
     })?;
     let restarts: Vec<String> = summary
@@ -154,9 +168,16 @@ fn print_plan(project: &Project, plan: &RunPlan, flavor: Flavor) {
     }
 }
 
-fn print_events(runtime: &tokio::runtime::Handle, mut events: EventReceiver) {
+/// Prints the supervisor's events as lines and keeps the session file; gives the recorder
+/// back at the end, to remove the file.
+fn print_events(
+    runtime: &tokio::runtime::Handle,
+    mut events: EventReceiver,
+    mut recorder: crate::session::Recorder,
+) -> crate::session::Recorder {
     let mut out = std::io::stdout().lock();
     while let Some(event) = runtime.block_on(events.recv()) {
+        recorder.observe(&event);
         let line = match event {
             SupervisorEvent::RouterUp { endpoint } => format!("[mecha10] bus router on {endpoint}"),
             SupervisorEvent::Started {
@@ -224,6 +245,7 @@ fn print_events(runtime: &tokio::runtime::Handle, mut events: EventReceiver) {
         let _ = writeln!(out, "{line}");
     }
     let _ = out.flush();
+    recorder
 }
 
 /// `1 line`, `2 lines`.

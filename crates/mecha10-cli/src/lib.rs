@@ -11,9 +11,11 @@ mod behavior;
 mod check;
 mod dev;
 mod init;
+mod introspect;
 mod logs;
 mod models;
 mod report;
+mod session;
 mod setup;
 mod sim;
 mod topology;
@@ -53,6 +55,9 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Build(a) => dev::build(a),
         Command::Check(a) => check::run(a),
         Command::Topology(a) => topology::run(a),
+        Command::Topics(c) => introspect::run_topics(c),
+        Command::Nodes(c) => introspect::run_nodes(c),
+        Command::Status(a) => introspect::run_status(a),
         Command::Logs(a) => logs::run(a),
         Command::Behavior(c) => behavior::run(c),
         Command::Node(args::NodeCommand::Run { node }) => {

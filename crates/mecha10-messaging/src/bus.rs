@@ -247,12 +247,31 @@ impl Publisher {
 
     /// Whether anyone could receive a publication: a subscriber in this process, a reader of
     /// this publisher's ring, or a subscriber zenoh knows of.
-    fn has_audience(&self) -> bool {
+    pub fn has_audience(&self) -> bool {
         #[cfg(feature = "zenoh")]
         if self.remote.as_ref().is_some_and(|r| r.has_audience()) {
             return true;
         }
         self.bus.inner.router.has_route(&self.topic)
+    }
+
+    /// Waits until someone could receive a publication ([`has_audience`]'s test), at most
+    /// `timeout`; whether someone can. A tool that publishes one message (`mecha10 topics
+    /// pub`) calls it first: right after a publisher is declared, the network may not know
+    /// its subscribers yet.
+    ///
+    /// [`has_audience`]: Publisher::has_audience
+    pub async fn wait_for_audience(&self, timeout: std::time::Duration) -> bool {
+        let deadline = tokio::time::Instant::now() + timeout;
+        loop {
+            if self.has_audience() {
+                return true;
+            }
+            if tokio::time::Instant::now() >= deadline {
+                return false;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+        }
     }
 
     /// How many messages this publisher has sent.

@@ -1,0 +1,336 @@
+//! The running session's file, `.mecha10/session.json`: what `mecha10 dev` and `mecha10 run`
+//! are doing, for `mecha10 status`, `mecha10 nodes list` and the `topics` commands (which
+//! find the bus router there), and later for a dashboard.
+//!
+//! The supervisor's printer keeps it up to date from the same events it prints: written
+//! whole to a temporary file and renamed, so a reader never sees half of one; removed when
+//! the session ends. A session that was killed leaves its file behind; readers tell it by
+//! its process being gone.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use mecha10_runtime::SupervisorEvent;
+use serde::{Deserialize, Serialize};
+
+/// Where the file is, relative to the project.
+pub(crate) const SESSION_FILE: &str = ".mecha10/session.json";
+
+/// What a session file says.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Session {
+    /// The `mecha10 dev` / `mecha10 run` process.
+    pub(crate) pid: u32,
+    /// `dev` or `run`.
+    pub(crate) command: String,
+    /// The bus router's endpoint, once it is up.
+    pub(crate) router: Option<String>,
+    /// The mode running.
+    pub(crate) mode: String,
+    /// `dev` or `production`.
+    pub(crate) environment: String,
+    /// When the session started, ms since the Unix epoch.
+    pub(crate) started_unix_ms: u64,
+    /// Node name → what it is doing.
+    pub(crate) nodes: BTreeMap<String, NodeState>,
+}
+
+/// One node as the supervisor sees it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub(crate) struct NodeState {
+    /// `starting`, `running`, `restarting`, `exited`, `failed`, `config failed` or `gave up`.
+    pub(crate) state: String,
+    /// Its process while it runs.
+    pub(crate) pid: Option<u32>,
+    /// Restarts so far.
+    pub(crate) restarts: u32,
+    /// The last error or warning it printed, or why it stopped.
+    pub(crate) last_error: Option<String>,
+}
+
+/// Keeps the file of one session.
+pub(crate) struct Recorder {
+    path: PathBuf,
+    session: Session,
+    dirty: bool,
+    last_write: Option<Instant>,
+    failed: bool,
+}
+
+/// The shortest time between two writes for a new last error alone (a node that prints
+/// warnings in a loop must not make the printer write a file per line).
+const ERROR_WRITE_INTERVAL: Duration = Duration::from_millis(500);
+
+fn unix_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as u64)
+}
+
+impl Recorder {
+    /// Starts the file of a session of `nodes` in `mode` under `root`.
+    pub(crate) fn start(
+        root: &Path,
+        command: &str,
+        mode: &str,
+        environment: &str,
+        nodes: &[String],
+    ) -> Recorder {
+        let session = Session {
+            pid: std::process::id(),
+            command: command.to_owned(),
+            router: None,
+            mode: mode.to_owned(),
+            environment: environment.to_owned(),
+            started_unix_ms: unix_ms(),
+            nodes: nodes
+                .iter()
+                .map(|n| {
+                    let state = NodeState {
+                        state: "starting".into(),
+                        ..Default::default()
+                    };
+                    (n.clone(), state)
+                })
+                .collect(),
+        };
+        let mut recorder = Recorder {
+            path: root.join(SESSION_FILE),
+            session,
+            dirty: true,
+            last_write: None,
+            failed: false,
+        };
+        recorder.flush();
+        recorder
+    }
+
+    /// Takes in one event; writes the file when the session's state changed.
+    pub(crate) fn observe(&mut self, event: &SupervisorEvent) {
+        let urgent = self.apply(event);
+        if urgent
+            || (self.dirty
+                && self
+                    .last_write
+                    .is_none_or(|t| t.elapsed() >= ERROR_WRITE_INTERVAL))
+        {
+            self.flush();
+        }
+    }
+
+    /// Updates the session; whether the change must be written at once.
+    fn apply(&mut self, event: &SupervisorEvent) -> bool {
+        let node = |session: &mut Session, name: &str| -> NodeState {
+            session.nodes.get(name).cloned().unwrap_or_default()
+        };
+        let (name, state) = match event {
+            SupervisorEvent::RouterUp { endpoint } => {
+                self.session.router = Some(endpoint.clone());
+                self.dirty = true;
+                return true;
+            }
+            SupervisorEvent::ModeActive { mode } => {
+                self.session.mode = mode.clone();
+                self.dirty = true;
+                return true;
+            }
+            SupervisorEvent::Started {
+                node: name,
+                pid,
+                restarts,
+            } => {
+                let mut state = node(&mut self.session, name);
+                state.state = "running".into();
+                state.pid = Some(*pid);
+                state.restarts = *restarts;
+                (name, state)
+            }
+            SupervisorEvent::Exited {
+                node: name,
+                status,
+                success,
+            } => {
+                let mut state = node(&mut self.session, name);
+                state.pid = None;
+                if *success {
+                    state.state = "exited".into();
+                } else {
+                    state.state = "failed".into();
+                    state.last_error = Some(status.clone());
+                }
+                (name, state)
+            }
+            SupervisorEvent::Restarting { node: name, .. } => {
+                let mut state = node(&mut self.session, name);
+                state.state = "restarting".into();
+                (name, state)
+            }
+            SupervisorEvent::ConfigFailed {
+                node: name,
+                message,
+            } => {
+                let mut state = node(&mut self.session, name);
+                state.state = "config failed".into();
+                state.last_error = message.lines().last().map(str::to_owned);
+                (name, state)
+            }
+            SupervisorEvent::GaveUp { node: name, reason } => {
+                let mut state = node(&mut self.session, name);
+                state.state = "gave up".into();
+                state.last_error = Some(reason.clone());
+                (name, state)
+            }
+            SupervisorEvent::Output { node: name, line } => {
+                let text = line.trim_start();
+                if !(text.starts_with("ERROR") || text.starts_with("WARN")) {
+                    return false;
+                }
+                let mut state = node(&mut self.session, name);
+                state.last_error = Some(text.chars().take(300).collect());
+                self.session.nodes.insert(name.clone(), state);
+                self.dirty = true;
+                return false;
+            }
+            _ => return false,
+        };
+        self.session.nodes.insert(name.clone(), state);
+        self.dirty = true;
+        true
+    }
+
+    fn flush(&mut self) {
+        if !self.dirty {
+            return;
+        }
+        self.dirty = false;
+        self.last_write = Some(Instant::now());
+        let text = match serde_json::to_string_pretty(&self.session) {
+            Ok(text) => text,
+            Err(_) => return,
+        };
+        match mecha10_runtime::write_atomically(&self.path, &text) {
+            Ok(()) => self.failed = false,
+            // Said once per episode: `status` and `topics` then cannot find the session, the
+            // run itself goes on.
+            Err(e) if !self.failed => {
+                self.failed = true;
+                eprintln!(
+                    "mecha10: cannot write {SESSION_FILE}: {e} (`mecha10 status` and `mecha10 topics` will not find this session)"
+                );
+            }
+            Err(_) => {}
+        }
+    }
+
+    /// Ends the session: the file goes.
+    pub(crate) fn finish(self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// What a reader finds.
+#[derive(Debug)]
+pub(crate) enum Found {
+    /// A session whose process runs.
+    Live(Session),
+    /// A file left by a session whose process is gone.
+    Stale(Session),
+    /// No file.
+    None,
+}
+
+/// Reads the session file of the project at `root`.
+pub(crate) fn read(root: &Path) -> anyhow::Result<Found> {
+    let path = root.join(SESSION_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Found::None),
+        Err(e) => anyhow::bail!("cannot read {SESSION_FILE}: {e}"),
+    };
+    let session: Session = serde_json::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{SESSION_FILE} is not a session file ({e}); remove it"))?;
+    Ok(if process_runs(session.pid) {
+        Found::Live(session)
+    } else {
+        Found::Stale(session)
+    })
+}
+
+fn process_runs(pid: u32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else {
+        return false;
+    };
+    // SAFETY: signal 0 only asks whether the process exists; nothing is sent.
+    let alive = unsafe { libc::kill(pid, 0) } == 0;
+    alive || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn events_become_the_node_table_and_the_file_goes_at_the_end() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut recorder = Recorder::start(
+            dir.path(),
+            "dev",
+            "dev",
+            "dev",
+            &["speaker".into(), "listener".into()],
+        );
+        recorder.observe(&SupervisorEvent::RouterUp {
+            endpoint: "tcp/127.0.0.1:4000".into(),
+        });
+        recorder.observe(&SupervisorEvent::Started {
+            node: "speaker".into(),
+            pid: 42,
+            restarts: 0,
+        });
+        recorder.observe(&SupervisorEvent::Output {
+            node: "speaker".into(),
+            line: " WARN something odd".into(),
+        });
+        recorder.observe(&SupervisorEvent::ConfigFailed {
+            node: "listener".into(),
+            message: "configs/x.json:1:2: bad\nthe last line".into(),
+        });
+        let Found::Live(session) = read(dir.path()).unwrap() else {
+            panic!("a live session");
+        };
+        assert_eq!(session.router.as_deref(), Some("tcp/127.0.0.1:4000"));
+        let speaker = &session.nodes["speaker"];
+        assert_eq!((speaker.state.as_str(), speaker.pid), ("running", Some(42)));
+        assert_eq!(speaker.last_error.as_deref(), Some("WARN something odd"));
+        let listener = &session.nodes["listener"];
+        assert_eq!(listener.state, "config failed");
+        assert_eq!(listener.last_error.as_deref(), Some("the last line"));
+        recorder.finish();
+        assert!(matches!(read(dir.path()).unwrap(), Found::None));
+    }
+
+    #[test]
+    fn a_file_whose_process_is_gone_is_stale() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id();
+        child.wait().unwrap();
+        let session = Session {
+            pid,
+            command: "dev".into(),
+            router: None,
+            mode: "dev".into(),
+            environment: "dev".into(),
+            started_unix_ms: 0,
+            nodes: BTreeMap::new(),
+        };
+        std::fs::create_dir_all(dir.path().join(".mecha10")).unwrap();
+        std::fs::write(
+            dir.path().join(SESSION_FILE),
+            serde_json::to_string(&session).unwrap(),
+        )
+        .unwrap();
+        assert!(matches!(read(dir.path()).unwrap(), Found::Stale(_)));
+    }
+}
