@@ -100,8 +100,37 @@ pub enum ExecutorState {
     Disabled,
     /// Told to `interrupt`; `resume` continues.
     Interrupted,
-    /// The root returned Success or Failure, or `max_ticks` was reached.
+    /// The root returned Success or Failure with `on_finish: "stop"`, or `max_ticks` was
+    /// reached.
     Finished,
+}
+
+/// How often the root has finished, in [`BehaviorStatus::completions`]: each run that ended
+/// in Success or Failure, since the executor started (with `on_finish: "restart"` a tree
+/// runs again after each).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Completions {
+    /// Runs the root ended with Success.
+    pub success: u64,
+    /// Runs the root ended with Failure.
+    pub failure: u64,
+}
+
+impl Completions {
+    /// Counts a run that ended with `status`; `Running` counts nothing.
+    pub fn record(&mut self, status: NodeStatus) {
+        match status {
+            NodeStatus::Success => self.success += 1,
+            NodeStatus::Failure => self.failure += 1,
+            NodeStatus::Running => {}
+        }
+    }
+
+    /// Runs finished, either way.
+    pub fn total(&self) -> u64 {
+        self.success + self.failure
+    }
 }
 
 /// The executor's report on `/behavior/status`, after every batch of ticks.
@@ -123,6 +152,9 @@ pub struct BehaviorStatus {
     /// is also logged).
     #[serde(default)]
     pub dropped: u64,
+    /// How often the root has finished, successes and failures apart.
+    #[serde(default)]
+    pub completions: Completions,
 }
 
 #[cfg(test)]
@@ -171,10 +203,18 @@ mod tests {
             error: None,
             tree: None,
             dropped: 3,
+            completions: Completions {
+                success: 2,
+                failure: 1,
+            },
         };
         assert_eq!(
             serde_json::to_value(&status).unwrap(),
-            json!({"behavior": "explore", "state": "running", "status": "running", "tick": 7, "error": null, "tree": null, "dropped": 3})
+            json!({"behavior": "explore", "state": "running", "status": "running", "tick": 7, "error": null, "tree": null, "dropped": 3, "completions": {"success": 2, "failure": 1}})
         );
+        // A report from before `completions` existed still reads.
+        let old = json!({"behavior": "explore", "state": "finished", "status": "success", "tick": 7, "error": null, "tree": null});
+        let old: BehaviorStatus = serde_json::from_value(old).unwrap();
+        assert_eq!((old.dropped, old.completions), (0, Completions::default()));
     }
 }

@@ -77,7 +77,7 @@ mod validate;
 mod tests;
 
 pub use crate::behavior::{BehaviorNode, BoxedBehavior};
-pub use crate::control::{BehaviorControl, BehaviorStatus, ExecutorState};
+pub use crate::control::{BehaviorControl, BehaviorStatus, Completions, ExecutorState};
 pub use crate::error::LoadError;
 pub use crate::loader::{parse_behavior, validate_file, BehaviorLoader};
 pub use crate::registry::{register_builtin_actions, NodeRegistry};

@@ -254,6 +254,25 @@ impl BehaviorTree {
         self.status = None;
     }
 
+    /// Readies a finished tree for its next run, as an executor does when the root returned
+    /// Success or Failure (the classic rule: a finished root starts over on the next tick).
+    /// Like [`reset`](BehaviorTree::reset) it forgets every node's progress and resets custom
+    /// actions, but cooldowns keep their clocks: a cooldown limits how often its child runs
+    /// across runs of the tree too. Commands nothing; the tick count goes on.
+    pub fn restart(&mut self) {
+        for slot in &mut self.slots {
+            slot.status = None;
+            slot.latched = false;
+            match &mut slot.node {
+                Node::Custom(b) => b.reset(),
+                Node::Cooldown { .. } => {}
+                other => stop_builtin(other, None),
+            }
+        }
+        self.io.clear_pending();
+        self.status = None;
+    }
+
     /// The last status of every node, in pre-order, for `/behavior/status`.
     pub fn snapshot(&self) -> TreeSnapshot {
         let nodes = self

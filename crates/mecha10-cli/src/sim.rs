@@ -86,8 +86,9 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
     let environment = Environment::from_env()?;
     let root = project.root.as_path();
     let setup = SimulationSetup::load(root, environment)?;
-    let (tick_rate_hz, behaviors_dir) = sim_batch::executor_settings(root, environment)?;
-    let behaviors_dir = root.join(behaviors_dir);
+    let executor = sim_batch::executor_settings(root, environment)?;
+    let tick_rate_hz = executor.tick_rate_hz;
+    let behaviors_dir = root.join(&executor.behaviors_dir);
     let behavior = match &args.behavior {
         Some(name) => name.clone(),
         None => configured_behavior(root, environment)?,
@@ -112,6 +113,7 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
             bridge,
             Some(tree),
             tick_rate_hz,
+            executor.on_finish,
             duration,
         ));
     }
@@ -122,6 +124,7 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
         seed: args.seed,
         tick_rate_hz,
         camera: !args.no_camera,
+        on_finish: executor.on_finish,
         ..BatchOptions::default()
     };
     let run = runtime.block_on(sim_batch::run_batch(&setup, tree, &options))?;

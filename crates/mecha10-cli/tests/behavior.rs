@@ -136,12 +136,13 @@ fn show_prints_the_outline_of_patrol_simple() {
 }
 
 #[test]
-fn dev_runs_my_behavior_in_the_executor_to_success() {
+fn dev_runs_my_behavior_to_success_once_with_on_finish_stop() {
     let project = TestProject::init("robot");
     project.write("behaviors/my_behavior.json", MY_BEHAVIOR);
     let config = project
         .read("configs/nodes/@mecha10/behavior-executor/config.json")
-        .replace("\"idle_wander\"", "\"my_behavior\"");
+        .replace("\"idle_wander\"", "\"my_behavior\"")
+        .replace(r#""on_finish": "restart""#, r#""on_finish": "stop""#);
     project.write(
         "configs/nodes/@mecha10/behavior-executor/config.json",
         &config,
@@ -161,6 +162,10 @@ fn dev_runs_my_behavior_in_the_executor_to_success() {
     // 3 s at 5 Hz: 16 ticks, one more if the wall clock is late on the last.
     assert!(
         log.contains("behavior `my_behavior` finished: success after 1"),
+        "{log}"
+    );
+    assert!(
+        log.contains("on_finish is `stop`, so it waits for `resume`"),
         "{log}"
     );
     assert!(log.contains("tick stats: 1"), "{log}");

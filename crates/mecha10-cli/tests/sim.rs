@@ -101,9 +101,55 @@ fn pose(v: &Value) -> (f64, f64) {
     (v["x"].as_f64().expect("x"), v["y"].as_f64().expect("y"))
 }
 
+/// Sets the behavior executor's `on_finish` in both environments of the project's config.
+fn set_on_finish(project: &TestProject, on_finish: &str) {
+    let file = "configs/nodes/@mecha10/behavior-executor/config.json";
+    let config = project.read(file);
+    assert_eq!(
+        config.matches(r#""on_finish": "restart""#).count(),
+        2,
+        "{config}"
+    );
+    project.write(
+        file,
+        &config.replace(
+            r#""on_finish": "restart""#,
+            &format!(r#""on_finish": "{on_finish}""#),
+        ),
+    );
+}
+
 #[test]
-fn patrol_simple_drives_a_square_and_ends_near_its_start() {
+fn patrol_simple_keeps_patrolling_after_its_first_square() {
     let project = TestProject::init("robot");
+    let r = run_report(&project, &headless("patrol_simple", "60", "1"));
+    eprintln!(
+        "patrol_simple, restarting: {} completions, {} collisions, {:.2} m driven",
+        r["completions"],
+        r["collisions"],
+        r["distance_m"].as_f64().unwrap_or(0.0)
+    );
+    assert_eq!(r["on_finish"], "restart", "{r:#}");
+    // A square takes 20 s; at 5 Hz a run starts on the tick after the last one ended, so
+    // 60 s holds two whole squares and nearly all of a third.
+    assert_eq!(
+        r["completions"],
+        serde_json::json!({"success": 2, "failure": 0}),
+        "{r:#}"
+    );
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    let driven = r["distance_m"].as_f64().expect("distance_m");
+    assert!((11.0..12.6).contains(&driven), "drove {driven} m: {r:#}");
+    let (sx, sy) = pose(&r["start_pose"]);
+    let (fx, fy) = pose(&r["final_pose"]);
+    let off = (fx - sx).hypot(fy - sy);
+    assert!(off < 1.0, "ended {off} m from the start: {r:#}");
+}
+
+#[test]
+fn on_finish_stop_drives_patrol_simple_once_and_ends_near_its_start() {
+    let project = TestProject::init("robot");
+    set_on_finish(&project, "stop");
     let r = run_report(&project, &headless("patrol_simple", "60", "1"));
     let (sx, sy) = pose(&r["start_pose"]);
     let (fx, fy) = pose(&r["final_pose"]);
@@ -115,6 +161,12 @@ fn patrol_simple_drives_a_square_and_ends_near_its_start() {
     let driven = r["distance_m"].as_f64().expect("distance_m");
     assert!((3.8..4.3).contains(&driven), "drove {driven} m: {r:#}");
     assert_eq!(r["behavior_status"], "success", "{r:#}");
+    assert_eq!(
+        r["completions"],
+        serde_json::json!({"success": 1, "failure": 0}),
+        "{r:#}"
+    );
+    assert_eq!(r["on_finish"], "stop", "{r:#}");
     for key in [
         "sim_seconds",
         "wall_seconds",
@@ -132,12 +184,7 @@ fn explore_collides_far_less_than_idle_wander_among_boxes() {
     let project = TestProject::init("robot");
     project.write("behaviors/explore.json", EXPLORE);
     // The README's explore is a reactive loop: its selector succeeds once a back-off ends,
-    // and the executor (like this runner) stops ticking a tree that has finished. Ticked
-    // forever, as it is meant to be, it is the same tree under a `repeat`.
-    let mut forever: Value = serde_json::from_str(EXPLORE).expect("explore is JSON");
-    forever["name"] = "explore_forever".into();
-    forever["root"] = serde_json::json!({"type": "repeat", "child": forever["root"].take()});
-    project.write("behaviors/explore_forever.json", &forever.to_string());
+    // and the runner (like the executor) restarts a finished tree on the next tick.
     project.write("simulation/environments/boxes/environment.json", BOXES);
     project.edit_project(|p| {
         p["simulation"]["environment_config"] =
@@ -148,10 +195,10 @@ fn explore_collides_far_less_than_idle_wander_among_boxes() {
         args.push("--no-camera".into());
         run_report(&project, &args)
     };
-    let once = run("explore", 1);
-    assert_eq!(
-        once["behavior_status"], "success",
-        "the README tree finishes after one back-off: {once:#}"
+    let first = run("explore", 1);
+    assert!(
+        first["completions"]["success"].as_u64() > Some(1),
+        "explore backs off, finishes and starts again: {first:#}"
     );
     // idle_wander, blind, drives into the first box or wall and pushes against it; explore
     // backs off at 0.5 m and touches only what its sensor cone misses. Eight seeds of 60 s
@@ -159,7 +206,7 @@ fn explore_collides_far_less_than_idle_wander_among_boxes() {
     let (mut explore, mut wander) = (Vec::new(), Vec::new());
     for seed in 1..=8 {
         explore.push(
-            run("explore_forever", seed)["collisions"]
+            run("explore", seed)["collisions"]
                 .as_u64()
                 .expect("collisions"),
         );

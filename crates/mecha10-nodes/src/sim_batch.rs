@@ -8,6 +8,7 @@
 //! bridge in real time, so a batch predicts a live run without waiting for it.
 //!
 //! ```
+//! use mecha10_nodes::behavior_executor::OnFinish;
 //! use mecha10_nodes::sim_batch::{load_behavior, run_batch, BatchOptions};
 //! use mecha10_nodes::simulation_bridge::SimulationSetup;
 //!
@@ -16,10 +17,11 @@
 //! let text = r#"{"name": "forward", "root": {"type": "node", "node": "move",
 //!     "config": {"linear": 0.5, "duration_secs": 2.0}}}"#;
 //! let tree = mecha10_nodes::sim_batch::behavior_loader(".").load_tree_from_str("forward.json", text)?;
-//! let options = BatchOptions { duration_secs: 4.0, ..BatchOptions::default() };
+//! let options = BatchOptions { duration_secs: 4.0, on_finish: OnFinish::Stop, ..BatchOptions::default() };
 //! let run = run_batch(&SimulationSetup::builtin()?, tree, &options).await?;
 //! assert!((run.report.final_pose.x - 1.0).abs() < 0.1, "{:?}", run.report.final_pose);
 //! assert_eq!(run.behavior_ticks, 21); // 0 s to 2 s at 10 Hz; then the tree has finished
+//! assert_eq!(run.completions.success, 1);
 //! # let _ = load_behavior;
 //! # Ok(())
 //! # }
@@ -29,7 +31,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use mecha10_behavior_runtime::{
-    register_builtin_actions, BehaviorLoader, BehaviorTree, NodeRegistry,
+    register_builtin_actions, BehaviorLoader, BehaviorTree, Completions, NodeRegistry,
 };
 use mecha10_core::bounded::{ranges, Range};
 use mecha10_core::config::{decode_node_config, resolve_node_config, Environment, NodeRef};
@@ -39,7 +41,7 @@ use mecha10_jsonc::Document;
 use mecha10_sim::{Recorder, Report, World};
 use serde_json::Value;
 
-use crate::behavior_executor::BehaviorExecutorConfig;
+use crate::behavior_executor::{BehaviorExecutorConfig, OnFinish};
 use crate::simulation_bridge::{Bridge, SimulationBridge, SimulationBridgeConfig, SimulationSetup};
 
 /// The executor's tick rate when its config does not say, Hz.
@@ -70,6 +72,9 @@ pub struct BatchOptions {
     pub camera: bool,
     /// The bridge's safety stop, simulated seconds without a command.
     pub command_timeout_secs: f64,
+    /// What happens when the tree's root finishes, as in the behavior executor: restart it
+    /// on the next tick (the default) or stop ticking.
+    pub on_finish: OnFinish,
 }
 
 impl Default for BatchOptions {
@@ -81,6 +86,7 @@ impl Default for BatchOptions {
             tick_rate_hz: DEFAULT_TICK_RATE_HZ,
             camera: true,
             command_timeout_secs: SimulationBridgeConfig::default().command_timeout_secs.get(),
+            on_finish: OnFinish::default(),
         }
     }
 }
@@ -95,6 +101,10 @@ pub struct BatchRun {
     pub behavior_ticks: u64,
     /// The tree's last status (`success` or `failure` once it has finished).
     pub behavior_status: Option<NodeStatus>,
+    /// How often the root finished, successes and failures apart.
+    pub completions: Completions,
+    /// What was done when it finished.
+    pub on_finish: OnFinish,
     /// The tick rate used, Hz.
     pub tick_rate_hz: f64,
     world: World,
@@ -113,7 +123,8 @@ impl std::fmt::Debug for BatchRun {
 impl BatchRun {
     /// The report as `mecha10 sim run --headless` prints it: the simulator's [`Report`]
     /// (`ticks` counts physics steps) plus `behavior`, `behavior_ticks`,
-    /// `behavior_status` and `tick_rate_hz`.
+    /// `behavior_status`, `completions` (`{"success": N, "failure": N}`), `on_finish` and
+    /// `tick_rate_hz`.
     pub fn report_json(&self) -> Value {
         let mut value = serde_json::to_value(&self.report).unwrap_or(Value::Null);
         if let Value::Object(map) = &mut value {
@@ -123,6 +134,11 @@ impl BatchRun {
                 "behavior_status".into(),
                 serde_json::to_value(self.behavior_status).unwrap_or(Value::Null),
             );
+            map.insert(
+                "completions".into(),
+                serde_json::to_value(self.completions).unwrap_or(Value::Null),
+            );
+            map.insert("on_finish".into(), Value::from(self.on_finish.to_string()));
             map.insert("tick_rate_hz".into(), Value::from(self.tick_rate_hz));
         }
         value
@@ -134,20 +150,43 @@ impl BatchRun {
     }
 }
 
-/// The behavior executor's `tick_rate_hz` and `behaviors_dir` (relative to `root`) from
-/// `configs/nodes/@mecha10/behavior-executor/config.json`, read by the executor's own rules
-/// (a mistake is the error the node would give), or 10 Hz and `behaviors` without a file.
+/// What a simulation takes over from the behavior executor's config.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExecutorSettings {
+    /// `tick_rate_hz`.
+    pub tick_rate_hz: f64,
+    /// `behaviors_dir`, relative to the project root.
+    pub behaviors_dir: PathBuf,
+    /// `on_finish`.
+    pub on_finish: OnFinish,
+}
+
+/// The behavior executor's `tick_rate_hz`, `behaviors_dir` (relative to `root`) and
+/// `on_finish` from `configs/nodes/@mecha10/behavior-executor/config.json`, read by the
+/// executor's own rules (a mistake is the error the node would give), or 10 Hz, `behaviors`
+/// and `restart` without a file.
 ///
 /// Every environment's section is read, so that `sim run` rejects what `dev` and `build`
 /// reject.
-pub fn executor_settings(root: &Path, environment: Environment) -> anyhow::Result<(f64, PathBuf)> {
+pub fn executor_settings(
+    root: &Path,
+    environment: Environment,
+) -> anyhow::Result<ExecutorSettings> {
     let node = NodeRef::parse("@mecha10/behavior-executor").map_err(anyhow::Error::msg)?;
-    let mut active = (DEFAULT_TICK_RATE_HZ, PathBuf::from("behaviors"));
+    let mut active = ExecutorSettings {
+        tick_rate_hz: DEFAULT_TICK_RATE_HZ,
+        behaviors_dir: PathBuf::from("behaviors"),
+        on_finish: OnFinish::default(),
+    };
     for env in Environment::ALL {
         if let Some(file) = resolve_node_config(root, &node, env)? {
             let config: BehaviorExecutorConfig = decode_node_config(&node.name, Some(&file))?;
             if env == environment {
-                active = (config.tick_rate_hz.get(), config.behaviors_dir);
+                active = ExecutorSettings {
+                    tick_rate_hz: config.tick_rate_hz.get(),
+                    behaviors_dir: config.behaviors_dir,
+                    on_finish: config.on_finish,
+                };
             }
         }
     }
@@ -225,9 +264,10 @@ fn seed_wanders(value: &mut Value, seed: u64, index: &mut u64) -> bool {
 ///
 /// Each physics step: if a behavior tick is due (every `1 / tick_rate_hz` s, from 0), the
 /// tree is ticked and publishes its commands; the bridge takes the latest command, steps the
-/// world and publishes the sensors that fell due; the clock moves one step on. Once the
-/// tree returns `success` or `failure` it is not ticked again (as the executor stops), and
-/// the bridge's safety stop halts the rover.
+/// world and publishes the sensors that fell due; the clock moves one step on. When the
+/// tree returns `success` or `failure` the run is counted and, as in the executor,
+/// `on_finish: restart` restarts it on its next tick; with `stop` it is not ticked again
+/// and the bridge's safety stop halts the rover.
 pub async fn run_batch(
     setup: &SimulationSetup,
     mut tree: BehaviorTree,
@@ -261,13 +301,21 @@ pub async fn run_batch(
     let mut next_tick = 0u64;
     let mut ticks = 0u64;
     let mut status = None;
+    let mut completions = Completions::default();
+    let mut stopped = false;
     // The runner, not the simulation, looks at the wall clock: to report how long the run
     // took and, at a finite speed, to pace it.
     let started = Instant::now();
     for k in 0..steps {
         let now = step_ns(k);
-        if status.is_none_or(|s| s == NodeStatus::Running) && now >= step_due(next_tick, tick_ns) {
-            status = Some(tree.tick(&ctx).await?);
+        if !stopped && now >= step_due(next_tick, tick_ns) {
+            if status.is_some_and(NodeStatus::is_done) {
+                tree.restart();
+            }
+            let done = tree.tick(&ctx).await?;
+            completions.record(done);
+            stopped = done.is_done() && options.on_finish == OnFinish::Stop;
+            status = Some(done);
             ticks += 1;
             next_tick += 1;
         }
@@ -286,6 +334,8 @@ pub async fn run_batch(
         behavior: tree.name().to_owned(),
         behavior_ticks: ticks,
         behavior_status: status,
+        completions,
+        on_finish: options.on_finish,
         tick_rate_hz: options.tick_rate_hz,
         world,
         recorder,
@@ -298,12 +348,14 @@ fn step_due(n: u64, tick_ns: f64) -> u64 {
 }
 
 /// Runs the simulation bridge and, when given, `tree` at `tick_rate_hz`, on one in-process
-/// bus and the wall clock, for `duration` or until Ctrl-C.
+/// bus and the wall clock, for `duration` or until Ctrl-C. A finished tree restarts or
+/// stops as `on_finish` says.
 pub async fn run_live(
     setup: SimulationSetup,
     bridge_config: SimulationBridgeConfig,
     tree: Option<BehaviorTree>,
     tick_rate_hz: f64,
+    on_finish: OnFinish,
     duration: Option<Duration>,
 ) -> anyhow::Result<()> {
     in_range("the tick rate", &ranges::RATE, tick_rate_hz)?;
@@ -326,11 +378,24 @@ pub async fn run_live(
         };
         let period = Duration::from_secs_f64(1.0 / tick_rate_hz);
         let mut next = clock.now();
+        let mut completions = Completions::default();
         loop {
             let status = tree.tick(&behavior_ctx).await?;
-            if status != NodeStatus::Running {
-                tracing::info!("behavior `{}` finished: {status:?}", tree.name());
-                return std::future::pending().await;
+            if status.is_done() {
+                completions.record(status);
+                tracing::info!(
+                    "behavior `{}` finished: {status} (run {}); {}",
+                    tree.name(),
+                    completions.total(),
+                    match on_finish {
+                        OnFinish::Restart => "restarting",
+                        OnFinish::Stop => "on_finish is `stop`",
+                    }
+                );
+                if on_finish == OnFinish::Stop {
+                    return std::future::pending().await;
+                }
+                tree.restart();
             }
             next += period;
             clock.sleep_until(next).await;

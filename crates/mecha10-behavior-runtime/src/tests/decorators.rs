@@ -218,3 +218,28 @@ async fn halting_a_delay_restarts_its_wait() {
         "a fresh wait, not 1.2 s elapsed"
     );
 }
+
+#[tokio::test]
+async fn restart_resets_custom_actions_but_keeps_cooldown_clocks() {
+    let h = Harness::new().await;
+    let mut tree = h.load(composite(
+        "sequence",
+        vec![
+            script("a", &["running", "success"]),
+            decorate(
+                "cooldown",
+                json!({"cooldown_secs": 2.0}),
+                script("b", &["success"]),
+            ),
+        ],
+    ));
+    assert_eq!(outcomes(&h, &mut tree, 2).await, [Running, Success]);
+    tree.restart();
+    assert_eq!(tree.status(), None);
+    assert!(h.take_log().contains(&"reset a".to_string()));
+    // `a` starts its script over; the cooldown still holds `b` back.
+    assert_eq!(outcomes(&h, &mut tree, 2).await, [Running, Failure]);
+    h.advance_ms(2000);
+    tree.restart();
+    assert_eq!(outcomes(&h, &mut tree, 2).await, [Running, Success]);
+}

@@ -8,11 +8,14 @@
 //! - Reloads the tree when one of its files changes (polled every 0.5 s of wall time), at a
 //!   tick boundary; an invalid new file keeps the old tree running, with the error in the
 //!   log and in the status.
-//! - When the root returns Success or Failure the tree is left finished (state `finished`)
-//!   and the node idles, still listening: `resume`, `enable`, `reload`, `load` or an edit
-//!   of the file start it again. When `max_ticks` ticks have been done it halts the tree,
-//!   reports `finished` and the node ends (exit code 0; the supervisor does not restart
-//!   it).
+//! - When the root returns Success or Failure the run is counted in
+//!   [`BehaviorStatus::completions`] and, with `on_finish: "restart"` (the default, the
+//!   classic behavior-tree rule), the tree is [restarted](BehaviorTree::restart) and ticked
+//!   again on the next tick. With `on_finish: "stop"` it is left finished (state
+//!   `finished`) and the node idles, still listening: `resume`, `enable`, `reload`, `load`
+//!   or an edit of the file start it again.
+//! - When `max_ticks` ticks have been done it halts the tree, reports `finished` and the
+//!   node ends (exit code 0; the supervisor does not restart it), whatever `on_finish` says.
 //!
 //! The semantics and wire format are in `docs/BEHAVIOR_TREES_GUIDE.md`.
 
@@ -26,7 +29,7 @@ use std::time::{Duration, Instant};
 
 use mecha10_behavior_runtime::{
     register_builtin_actions, BehaviorControl, BehaviorLoader, BehaviorStatus, BehaviorTree,
-    ExecutorState, LoadError, NodeRegistry,
+    Completions, ExecutorState, LoadError, NodeRegistry,
 };
 use mecha10_core::bounded::Hz;
 use mecha10_core::config::Environment;
@@ -41,6 +44,28 @@ const RELOAD_POLL: Duration = Duration::from_millis(500);
 
 /// Status messages are published at most this often per second of the node's clock.
 const MAX_STATUS_HZ: f64 = 10.0;
+
+/// What the executor does when the root returns Success or Failure: `on_finish` in its config.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnFinish {
+    /// Restart the tree on the next tick, so it runs until stopped or `max_ticks` (the
+    /// default).
+    #[default]
+    Restart,
+    /// Leave the tree finished; the executor idles until a control command or an edit of
+    /// the file starts it again.
+    Stop,
+}
+
+impl std::fmt::Display for OnFinish {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            OnFinish::Restart => "restart",
+            OnFinish::Stop => "stop",
+        })
+    }
+}
 
 /// Config of the behavior executor.
 ///
@@ -61,6 +86,10 @@ pub struct BehaviorExecutorConfig {
     /// Stop after this many ticks; `null` (the default) never stops.
     #[serde(default)]
     pub max_ticks: Option<u64>,
+    /// When the root finishes: `restart` (the default) runs it again from the next tick,
+    /// `stop` leaves it finished.
+    #[serde(default)]
+    pub on_finish: OnFinish,
     /// Log tick statistics every 5 s; default true.
     #[serde(default = "default_log_stats")]
     pub log_stats: bool,
@@ -97,6 +126,7 @@ impl BehaviorExecutorConfig {
             behaviors_dir: default_behaviors_dir(),
             tick_rate_hz: default_tick_rate_hz(),
             max_ticks: None,
+            on_finish: OnFinish::default(),
             log_stats: default_log_stats(),
             topics: default_topics(),
         }
@@ -285,6 +315,15 @@ struct Executor {
     /// The last tick error logged, so a tree failing every tick logs it once.
     last_tick_error: Option<String>,
     status_topic: Option<String>,
+    /// Runs the root has finished.
+    completions: Completions,
+    /// The root finished: the next tick restarts the tree first.
+    restart_due: bool,
+    /// `ticks` when the current run of the tree began.
+    run_started: u64,
+    /// When a finished run was last logged at info level, on the node's clock: a tree that
+    /// finishes every few ticks logs the rest at debug level.
+    last_finish_logged: Option<Duration>,
 }
 
 /// What the loop does after a tick.
@@ -319,6 +358,10 @@ impl Executor {
             stats: TickStats::starting_at(ctx.now()),
             last_tick_error: None,
             status_topic,
+            completions: Completions::default(),
+            restart_due: false,
+            run_started: 0,
+            last_finish_logged: None,
         }
     }
 
@@ -396,6 +439,11 @@ impl Executor {
 
     async fn tick(&mut self, ctx: &Context) -> AfterTick {
         // The wall clock measures what a tick costs; the tree itself lives by `ctx`'s clock.
+        if self.restart_due {
+            self.restart_due = false;
+            self.tree.restart();
+            self.run_started = self.ticks;
+        }
         let started = Instant::now();
         let result = self.tree.tick(ctx).await;
         let cost = started.elapsed();
@@ -406,13 +454,7 @@ impl Executor {
             Ok(NodeStatus::Running) => self.last_tick_error = None,
             Ok(done) => {
                 self.last_tick_error = None;
-                self.state = ExecutorState::Finished;
-                tracing::info!(
-                    "behavior `{}` finished: {done} after {} ticks",
-                    self.behavior,
-                    self.tree.tick_count()
-                );
-                self.log_stats(ctx);
+                self.finished(done, ctx);
                 report = true;
             }
             Err(e) => {
@@ -434,6 +476,42 @@ impl Executor {
             self.log_stats(ctx);
         }
         AfterTick::Continue
+    }
+
+    /// The root returned `done`: count the run and restart or stop, as `on_finish` says.
+    /// Either way the next tick (after a `resume` when stopped) starts the tree over.
+    fn finished(&mut self, done: NodeStatus, ctx: &Context) {
+        self.completions.record(done);
+        self.stats.record_finish(done);
+        self.restart_due = true;
+        let run = self.ticks - self.run_started;
+        match self.config.on_finish {
+            OnFinish::Stop => {
+                self.state = ExecutorState::Finished;
+                tracing::info!(
+                    "behavior `{}` finished: {done} after {run} ticks; on_finish is `stop`, so it waits for `resume`",
+                    self.behavior
+                );
+                self.log_stats(ctx);
+            }
+            OnFinish::Restart => {
+                let now = ctx.now();
+                let quiet = self
+                    .last_finish_logged
+                    .is_some_and(|at| now.saturating_sub(at) < stats::STATS_EVERY);
+                let line = format!(
+                    "behavior `{}` finished: {done} after {run} ticks (run {}); restarting",
+                    self.behavior,
+                    self.completions.total()
+                );
+                if quiet {
+                    tracing::debug!("{line}");
+                } else {
+                    self.last_finish_logged = Some(now);
+                    tracing::info!("{line}");
+                }
+            }
+        }
     }
 
     async fn stop_at_max_ticks(&mut self, ctx: &Context) -> Result<()> {
@@ -503,6 +581,8 @@ impl Executor {
                 self.behavior = name.to_owned();
                 self.error = None;
                 self.last_tick_error = None;
+                self.restart_due = false;
+                self.run_started = self.ticks;
                 if self.state == ExecutorState::Finished {
                     self.state = ExecutorState::Running;
                 }
@@ -543,6 +623,7 @@ impl Executor {
             error: self.error.clone(),
             tree: Some(self.tree.snapshot()),
             dropped: ctx.dropped().iter().map(|d| d.dropped).sum(),
+            completions: self.completions,
         }
     }
 

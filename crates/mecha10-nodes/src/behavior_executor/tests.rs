@@ -175,13 +175,10 @@ fn twist(linear: f64, angular: f64) -> Twist {
 }
 
 #[tokio::test]
-async fn runs_my_behavior_commanding_move_then_zero_and_finishes_with_success() {
-    let mut h = Harness::start(
-        &[("my_behavior", MY_BEHAVIOR)],
-        "my_behavior",
-        false,
-        |_| {},
-    )
+async fn on_finish_stop_runs_my_behavior_once_and_waits_for_resume() {
+    let mut h = Harness::start(&[("my_behavior", MY_BEHAVIOR)], "my_behavior", false, |c| {
+        c.on_finish = OnFinish::Stop
+    })
     .await;
     let first = h.tick_reported(1).await;
     assert_eq!(
@@ -195,6 +192,13 @@ async fn runs_my_behavior_commanding_move_then_zero_and_finishes_with_success() 
     }
     assert_eq!(last.status, Some(NodeStatus::Success));
     assert_eq!(last.behavior, "my_behavior");
+    assert_eq!(
+        last.completions,
+        Completions {
+            success: 1,
+            failure: 0
+        }
+    );
     // Move for ticks 1..=10 (t = 0.0 .. 1.8 s), zero at t = 2.0 s, the timer until 3.0 s.
     assert_eq!(last.tick, 16);
     assert_eq!(h.clock.now(), Duration::from_secs(3));
@@ -220,6 +224,136 @@ async fn runs_my_behavior_commanding_move_then_zero_and_finishes_with_success() 
     assert_eq!(resumed.state, ExecutorState::Running);
     assert_eq!(h.twist().await, twist(0.5, 0.0));
     h.task.abort();
+}
+
+/// Steps the clock until a status reports tick `tick`, returning every status on the way.
+async fn run_to(h: &mut Harness, tick: u64) -> Vec<BehaviorStatus> {
+    let mut seen = vec![h.tick_reported(1).await];
+    while h.seen < tick {
+        seen.push(h.step().await);
+    }
+    seen
+}
+
+#[tokio::test]
+async fn a_finished_root_restarts_on_the_next_tick_by_default() {
+    let mut h = Harness::start(
+        &[("my_behavior", MY_BEHAVIOR)],
+        "my_behavior",
+        false,
+        |_| {},
+    )
+    .await;
+    let seen = run_to(&mut h, 33).await;
+    let at = |tick: u64| seen.iter().find(|s| s.tick == tick).expect("reported");
+    // Tick 16 (t = 3.0 s) ends the first run; the executor keeps running and tick 17 is
+    // the second run's first move.
+    let end = at(16);
+    assert_eq!(
+        (end.state, end.status, end.completions.success),
+        (ExecutorState::Running, Some(NodeStatus::Success), 1)
+    );
+    assert_eq!(at(15).completions, Completions::default());
+    let again = at(17);
+    assert_eq!(
+        (again.state, again.status),
+        (ExecutorState::Running, Some(NodeStatus::Running))
+    );
+    assert_eq!(at(32).completions.success, 2);
+    assert_eq!(
+        at(33).completions,
+        Completions {
+            success: 2,
+            failure: 0
+        }
+    );
+    assert!(seen.iter().all(|s| s.state == ExecutorState::Running));
+    // Each run: ten moves and the stop at its end.
+    let mut twists = Vec::new();
+    for _ in 0..(2 * 11 + 1) {
+        twists.push(h.twist().await);
+    }
+    let run: Vec<Twist> = (0..10)
+        .map(|_| twist(0.5, 0.0))
+        .chain([twist(0.0, 0.0)])
+        .collect();
+    assert_eq!(twists[..11], run[..]);
+    assert_eq!(twists[11..22], run[..]);
+    assert_eq!(twists[22], twist(0.5, 0.0), "the third run has begun");
+    h.task.abort();
+}
+
+#[tokio::test]
+async fn failures_are_counted_apart_and_restart_too() {
+    let fails = json!({
+        "name": "fails",
+        "root": {"type": "inverter",
+                 "child": {"type": "node", "node": "timer", "config": {"duration_secs": 0.2}}}
+    })
+    .to_string();
+    let mut h = Harness::start(&[("fails", &fails)], "fails", false, |_| {}).await;
+    let seen = run_to(&mut h, 6).await;
+    let statuses: Vec<_> = seen.iter().map(|s| s.status).collect();
+    use NodeStatus::{Failure, Running};
+    assert_eq!(
+        statuses,
+        [
+            Some(Running),
+            Some(Failure),
+            Some(Running),
+            Some(Failure),
+            Some(Running),
+            Some(Failure)
+        ]
+    );
+    assert_eq!(
+        seen[5].completions,
+        Completions {
+            success: 0,
+            failure: 3
+        }
+    );
+    assert_eq!(seen[5].state, ExecutorState::Running);
+    h.task.abort();
+}
+
+#[tokio::test]
+async fn max_ticks_ends_a_restarting_tree() {
+    let mut h = Harness::start(&[("my_behavior", MY_BEHAVIOR)], "my_behavior", false, |c| {
+        c.max_ticks = Some(20)
+    })
+    .await;
+    let seen = run_to(&mut h, 20).await;
+    let last = seen.last().expect("statuses");
+    assert_eq!((last.tick, last.state), (20, ExecutorState::Finished));
+    assert_eq!(last.completions.success, 1);
+    tokio::time::timeout(WAIT, &mut h.task)
+        .await
+        .unwrap()
+        .unwrap()
+        .unwrap();
+}
+
+#[test]
+fn on_finish_reads_restart_or_stop_and_rejects_anything_else() {
+    let read = |v: serde_json::Value| serde_json::from_value::<BehaviorExecutorConfig>(v);
+    let stop = read(json!({"behavior_name": "x", "on_finish": "stop"})).unwrap();
+    assert_eq!(stop.on_finish, OnFinish::Stop);
+    let text = r#"{"behavior_name": "x", "on_finish": "loop"}"#;
+    let doc = mecha10_jsonc::Document::parse("executor.json", text).unwrap();
+    let err = doc
+        .deserialize_at::<BehaviorExecutorConfig>(&mecha10_jsonc::JsonPath::root())
+        .unwrap_err();
+    let headline = err.to_string();
+    assert_eq!(
+        headline,
+        "executor.json:1:37: on_finish: unknown variant `loop`"
+    );
+    let rendered = format!("{err:#}");
+    assert!(
+        rendered.contains("restart") && rendered.contains("stop"),
+        "{rendered}"
+    );
 }
 
 #[tokio::test]
@@ -426,9 +560,10 @@ fn config_defaults_follow_the_spec_and_behavior_name_is_required() {
         (
             config.tick_rate_hz.get(),
             config.max_ticks,
+            config.on_finish,
             config.log_stats
         ),
-        (10.0, None, true)
+        (10.0, None, OnFinish::Restart, true)
     );
     assert_eq!(
         serde_json::to_value(&config.topics).unwrap(),
@@ -504,6 +639,7 @@ fn default_config_file_is_the_spec_example() {
             "behaviors_dir": "behaviors",
             "tick_rate_hz": rate,
             "max_ticks": null,
+            "on_finish": "restart",
             "log_stats": stats,
             "topics": {
                 "publishes": [{ "status": "/behavior/status" }],
