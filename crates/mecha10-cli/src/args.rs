@@ -40,8 +40,9 @@ pub(crate) enum Command {
     Nodes(crate::introspect::NodesCommand),
     /// What the project's running session is doing: mode, bus router, nodes.
     Status(crate::introspect::StatusArgs),
-    /// Show a node's log (`logs/<node>.log`).
-    Logs(LogsArgs),
+    /// Show a node's log (`logs/<node>.log`), or all of them interleaved by time; filter by
+    /// text, level and time.
+    Logs(crate::logs::LogsArgs),
     /// Check behavior trees (`validate`) and print them as outlines (`show`).
     #[command(subcommand)]
     Behavior(crate::behavior::BehaviorCommand),
@@ -103,21 +104,6 @@ pub(crate) struct BuildArgs {
     /// Build custom nodes without optimisations (faster to build, slower to run).
     #[arg(long)]
     pub(crate) debug: bool,
-    /// The project directory.
-    #[arg(long, value_name = "DIR")]
-    pub(crate) project: Option<PathBuf>,
-}
-
-#[derive(Debug, Args)]
-pub(crate) struct LogsArgs {
-    /// The node, e.g. `speaker` or `@mecha10/speaker`.
-    pub(crate) node: String,
-    /// Keep printing lines as they are written.
-    #[arg(long, short)]
-    pub(crate) follow: bool,
-    /// Show only the last N lines.
-    #[arg(long, short = 'n', value_name = "N")]
-    pub(crate) lines: Option<usize>,
     /// The project directory.
     #[arg(long, value_name = "DIR")]
     pub(crate) project: Option<PathBuf>,
