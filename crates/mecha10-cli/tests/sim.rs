@@ -432,3 +432,37 @@ fn simulation_mode_moves_the_rover_across_processes() {
     let moved = (last.0 - first.0).hypot(last.1 - first.1);
     assert!(moved > 0.5, "the rover moved only {moved} m: the executor's commands did not reach the bridge\n{log}\n{}", text(&out));
 }
+
+#[test]
+fn a_live_run_restarts_a_finished_tree_or_stops_as_on_finish_says() {
+    let project = TestProject::init("robot");
+    project.write(
+        "behaviors/nudge.json",
+        r#"{"name": "nudge", "root": {"type": "node", "node": "move", "config": {"linear": 0.2, "duration_secs": 0.3}}}"#,
+    );
+    let live = [
+        "sim",
+        "run",
+        "--behavior",
+        "nudge",
+        "--duration",
+        "2",
+        "--no-camera",
+    ];
+    let out = project.run(&live);
+    assert_success(&out, "mecha10 sim run (live)");
+    let log = text(&out);
+    assert!(
+        log.contains("behavior `nudge` finished: success (run 2); restarting"),
+        "{log}"
+    );
+    set_on_finish(&project, "stop");
+    let out = project.run(&live);
+    assert_success(&out, "mecha10 sim run (live, on_finish stop)");
+    let log = text(&out);
+    assert!(
+        log.contains("behavior `nudge` finished: success (run 1); on_finish is `stop`"),
+        "{log}"
+    );
+    assert!(!log.contains("(run 2)"), "{log}");
+}
