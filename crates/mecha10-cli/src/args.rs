@@ -40,6 +40,9 @@ pub(crate) enum Command {
     Nodes(crate::introspect::NodesCommand),
     /// What the project's running session is doing: mode, bus router, nodes.
     Status(crate::introspect::StatusArgs),
+    /// Switch the running `mecha10 dev` session to another mode: stop the nodes it lacks,
+    /// start the ones it adds, keep the rest running.
+    Mode(crate::mode::ModeArgs),
     /// Show a node's log (`logs/<node>.log`), or all of them interleaved by time; filter by
     /// text, level and time.
     Logs(crate::logs::LogsArgs),

@@ -87,13 +87,24 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
         let (events_tx, events_rx) = event_channel();
         // Kept open so the supervisor runs until time, signal or a dashboard's command; the
         // interactive dashboard will send mode switches through it.
-        let (_commands_tx, commands_rx) = mpsc::unbounded_channel();
+        let (commands_tx, commands_rx) = mpsc::unbounded_channel();
+        // `mecha10 mode <name>` from another terminal.
+        let switcher = crate::mode::Switcher {
+            project: project.clone(),
+            environment,
+            built_custom: plan.custom_nodes().iter().map(|c| c.name.clone()).collect(),
+            commands: commands_tx.clone(),
+            running: std::sync::Mutex::new(names),
+        };
+        let control = tokio::spawn(crate::mode::serve(switcher, recorder.router()));
         // A thread of its own: a terminal that cannot keep up stalls only the printer, and the
         // channel drops nodes' lines (with a count) rather than grow or hold anything up.
         let handle = tokio::runtime::Handle::current();
         let printer =
             tokio::task::spawn_blocking(move || print_events(&handle, events_rx, recorder));
         let summary = supervise(&project, plan, launchers, options, events_tx, commands_rx).await;
+        control.abort();
+        drop(commands_tx);
         if let Ok(recorder) = printer.await {
             recorder.finish();
         }
@@ -237,7 +248,7 @@ fn print_events(
             SupervisorEvent::GaveUp { node, reason } => {
                 format!("[mecha10] not restarting {node}: {reason}")
             }
-            SupervisorEvent::ModeActive { mode } => format!("[mecha10] mode `{mode}` running"),
+            SupervisorEvent::ModeActive { mode, .. } => format!("[mecha10] mode `{mode}` running"),
             SupervisorEvent::Stopping { reason } => format!("[mecha10] stopping: {reason}"),
             _ => continue,
         };

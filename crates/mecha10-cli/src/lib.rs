@@ -13,6 +13,7 @@ mod dev;
 mod init;
 mod introspect;
 mod logs;
+mod mode;
 mod models;
 mod report;
 mod session;
@@ -58,6 +59,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Topics(c) => introspect::run_topics(c),
         Command::Nodes(c) => introspect::run_nodes(c),
         Command::Status(a) => introspect::run_status(a),
+        Command::Mode(a) => mode::run(a),
         Command::Logs(a) => logs::run(a),
         Command::Behavior(c) => behavior::run(c),
         Command::Node(args::NodeCommand::Run { node }) => {

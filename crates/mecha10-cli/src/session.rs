@@ -52,6 +52,7 @@ pub(crate) struct NodeState {
 /// Keeps the file of one session.
 pub(crate) struct Recorder {
     path: PathBuf,
+    router: tokio::sync::watch::Sender<Option<String>>,
     session: Session,
     dirty: bool,
     last_write: Option<Instant>,
@@ -97,6 +98,7 @@ impl Recorder {
         };
         let mut recorder = Recorder {
             path: root.join(SESSION_FILE),
+            router: tokio::sync::watch::Sender::new(None),
             session,
             dirty: true,
             last_write: None,
@@ -104,6 +106,11 @@ impl Recorder {
         };
         recorder.flush();
         recorder
+    }
+
+    /// The session's bus router endpoint, once it is up.
+    pub(crate) fn router(&self) -> tokio::sync::watch::Receiver<Option<String>> {
+        self.router.subscribe()
     }
 
     /// Takes in one event; writes the file when the session's state changed.
@@ -127,11 +134,22 @@ impl Recorder {
         let (name, state) = match event {
             SupervisorEvent::RouterUp { endpoint } => {
                 self.session.router = Some(endpoint.clone());
+                self.router.send_replace(Some(endpoint.clone()));
                 self.dirty = true;
                 return true;
             }
-            SupervisorEvent::ModeActive { mode } => {
+            SupervisorEvent::ModeActive { mode, nodes } => {
                 self.session.mode = mode.clone();
+                self.session.nodes.retain(|name, _| nodes.contains(name));
+                for name in nodes {
+                    self.session
+                        .nodes
+                        .entry(name.clone())
+                        .or_insert_with(|| NodeState {
+                            state: "starting".into(),
+                            ..Default::default()
+                        });
+                }
                 self.dirty = true;
                 return true;
             }

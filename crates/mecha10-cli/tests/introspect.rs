@@ -144,3 +144,61 @@ fn topics_nodes_and_status_see_the_running_session() {
     let out = project.run(&["topics", "list"]);
     support::assert_fails_with(&out, 1, &["no bus to join", "start `mecha10 dev`"]);
 }
+
+/// The session file's node table.
+fn nodes(project: &TestProject) -> Value {
+    std::fs::read_to_string(project.path(".mecha10/session.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .map(|v| v["nodes"].clone())
+        .unwrap_or(Value::Null)
+}
+
+#[test]
+fn mode_switches_only_the_difference_of_a_running_session() {
+    let project = TestProject::init("robot");
+    project.edit_project(|p| {
+        p["lifecycle"]["modes"]["both"] = serde_json::json!({
+            "nodes": ["@mecha10/speaker", "@mecha10/listener", "@mecha10/teleop"]
+        });
+    });
+    let out = project.run(&["mode", "both"]);
+    support::assert_fails_with(
+        &out,
+        1,
+        &["no session is running", "mecha10 dev --mode both"],
+    );
+
+    let session = start(&project);
+    let before = nodes(&project);
+    let out = project.run(&["mode", "both"]);
+    assert_success(&out, "mode both");
+    assert!(
+        text(&out).contains("switching to mode `both`: stopping nothing, starting teleop"),
+        "{}",
+        text(&out)
+    );
+    until("teleop running", || {
+        nodes(&project)["teleop"]["state"] == "running"
+    });
+    let after = nodes(&project);
+    for shared in ["speaker", "listener"] {
+        assert_eq!(
+            after[shared]["pid"], before[shared]["pid"],
+            "{shared} kept its process"
+        );
+    }
+
+    let out = project.run(&["mode", "nosuch"]);
+    support::assert_fails_with(
+        &out,
+        1,
+        &["unknown mode `nosuch`", "the modes are: both, dev"],
+    );
+
+    let out = project.run(&["mode", "dev"]);
+    assert_success(&out, "mode dev");
+    until("teleop gone", || nodes(&project).get("teleop").is_none());
+    assert_eq!(nodes(&project)["speaker"]["pid"], before["speaker"]["pid"]);
+    drop(session);
+}

@@ -167,6 +167,9 @@ pub enum SupervisorEvent {
     ModeActive {
         /// The mode.
         mode: String,
+        /// Its nodes' short names: the ones that run now (nodes of the previous mode that it
+        /// lacks have been stopped).
+        nodes: Vec<String>,
     },
     /// Stopping every node.
     Stopping {
@@ -233,6 +236,7 @@ pub async fn supervise(
     start_missing(&ctx, &plan, &mut keepers);
     events.send(SupervisorEvent::ModeActive {
         mode: plan.mode.clone(),
+        nodes: plan.nodes.iter().map(|n| n.name().to_string()).collect(),
     });
 
     let deadline = options.run_for.map(|d| tokio::time::Instant::now() + d);
@@ -256,7 +260,10 @@ pub async fn supervise(
                         }
                     }
                     start_missing(&ctx, &next, &mut keepers);
-                    events.send(SupervisorEvent::ModeActive { mode: next.mode.clone() });
+                    events.send(SupervisorEvent::ModeActive {
+                        mode: next.mode.clone(),
+                        nodes: wanted.iter().map(|n| n.to_string()).collect(),
+                    });
                 }
                 Some(SupervisorCommand::Stop) | None => break "asked to stop".to_string(),
             },

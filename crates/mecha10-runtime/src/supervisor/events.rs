@@ -250,7 +250,10 @@ mod tests {
         for _ in 0..sent {
             speaker.send(line.clone());
         }
-        events.send(SupervisorEvent::ModeActive { mode: "dev".into() });
+        events.send(SupervisorEvent::ModeActive {
+            mode: "dev".into(),
+            nodes: Vec::new(),
+        });
         let start = Instant::now();
         let mut got = Vec::new();
         // What fitted, the mode, and at once the first report (none was made before).
