@@ -22,12 +22,12 @@ pub(crate) enum Command {
     /// Run the robot: like `dev` but with release builds and no development extras.
     Run(RobotArgs),
     /// Build the project's custom nodes and check mecha10.json, every mode, every framework
-    /// node's config and every behavior file (custom nodes check their own configs when they
-    /// start).
+    /// node's config, every behavior file and, with the nodes' own code, every custom node's
+    /// config.
     Build(BuildArgs),
-    /// Check the whole project without building it: what `build` checks, custom nodes'
-    /// config files and `topics`, and the topology of every mode in both environments. For
-    /// CI: exits with 1 on an error, and on a topology warning with `--strict`.
+    /// Check the whole project: what `build` checks (custom nodes are built in debug to check
+    /// their configs), and the topology of every mode in both environments. For CI: exits
+    /// with 1 on an error, and on a topology warning with `--strict`.
     Check(crate::check::CheckArgs),
     /// Draw the static pub/sub graph of the modes from the nodes' `topics` and the behavior
     /// trees, and warn about topics that look miswired.

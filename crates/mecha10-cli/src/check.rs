@@ -1,15 +1,20 @@
-//! `mecha10 check`: everything `mecha10 build` checks without building, every behavior
-//! file, and the topology of the modes in every environment, in one command for the CI of a
-//! robot project.
+//! `mecha10 check`: everything `mecha10 build` checks, every behavior file, and the
+//! topology of the modes in every environment, in one command for the CI of a robot
+//! project.
 //!
 //! It goes on after a failed part, so one run names every broken file: the configs (the
-//! code path of `build`), the behavior files (that of `behavior validate`), then the
-//! topology (that of `topology`), which is drawn only once the configs check out.
+//! code path of `build`), the behavior files (that of `behavior validate`), the custom
+//! nodes' configs (built in debug, each checked by its node's own code through the node
+//! host's `--check-config`), then the topology (that of `topology`), which is drawn only
+//! once all configs check out.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
+use anyhow::Context as _;
 use clap::Args;
 use mecha10_core::config::Environment;
+use mecha10_runtime::{build_node_host, CustomNode, Project, CHECK_CONFIG_FLAG};
 
 use crate::report::print_error;
 
@@ -43,8 +48,16 @@ pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
         print_error(&e);
         failed.push("behavior files");
     }
+    let custom_ok = match build_and_check_custom_configs(&project) {
+        Ok(()) => true,
+        Err(e) => {
+            print_error(&e);
+            failed.push("custom nodes");
+            false
+        }
+    };
     let mut warnings: Vec<(String, Vec<Environment>)> = Vec::new();
-    if configs_ok {
+    if configs_ok && custom_ok {
         for environment in Environment::ALL {
             match crate::topology::load(&project, args.mode.as_deref(), environment) {
                 Ok(topology) => {
@@ -64,7 +77,9 @@ pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
             }
         }
     } else {
-        eprintln!("mecha10: topology not checked: the configs must check out first");
+        eprintln!(
+            "mecha10: topology not checked: the configs (custom nodes' too) must check out first"
+        );
     }
     for (line, environments) in &warnings {
         match environments.len() == Environment::ALL.len() {
@@ -75,7 +90,7 @@ pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
     let count = warnings.len();
     let plural = if count == 1 { "" } else { "s" };
     if !failed.is_empty() {
-        let also = match configs_ok && count > 0 {
+        let also = match count > 0 {
             true => format!(" (and {count} topology warning{plural})"),
             false => String::new(),
         };
@@ -92,6 +107,61 @@ pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
     };
     eprintln!(
         "mecha10: check passed: configs, behavior files and the topology of {modes} in {} environments; {count} warning{plural}",
+        Environment::ALL.len()
+    );
+    Ok(())
+}
+
+/// The enabled custom nodes of `project`, built in debug (as `mecha10 dev` builds them, so
+/// the build is shared with it), then their configs checked by their own code.
+fn build_and_check_custom_configs(project: &Project) -> anyhow::Result<()> {
+    let custom: Vec<&CustomNode> = project
+        .config
+        .nodes
+        .custom
+        .iter()
+        .filter(|c| c.enabled)
+        .collect();
+    if custom.is_empty() {
+        return Ok(());
+    }
+    eprintln!(
+        "mecha10: building {} custom node(s) to check their configs...",
+        custom.len()
+    );
+    let binary = build_node_host(project, &custom, false)?;
+    check_custom_configs(project, &binary, &custom)
+}
+
+/// Each custom node's config in both environments, checked by the node host `binary`
+/// (`--check-config`): it decodes as the node's config type, with its `topics`. The host
+/// prints each mistake located in the file; a failure names the nodes whose configs fail.
+pub(crate) fn check_custom_configs(
+    project: &Project,
+    binary: &Path,
+    nodes: &[&CustomNode],
+) -> anyhow::Result<()> {
+    let mut failed = Vec::new();
+    for node in nodes {
+        let status = Command::new(binary)
+            .args([CHECK_CONFIG_FLAG, node.name.as_str()])
+            .current_dir(&project.root)
+            .env(mecha10_runtime::env::PROJECT_ROOT, &project.root)
+            .status()
+            .with_context(|| format!("cannot run {}", binary.display()))?;
+        if !status.success() {
+            failed.push(node.name.as_str());
+        }
+    }
+    if !failed.is_empty() {
+        anyhow::bail!(
+            "the config of custom node(s) {} does not check out",
+            failed.join(", ")
+        );
+    }
+    eprintln!(
+        "mecha10: {} custom node config(s) check out in {} environments",
+        nodes.len(),
         Environment::ALL.len()
     );
     Ok(())

@@ -289,7 +289,7 @@ pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
         custom.len(),
         binary.display()
     );
-    Ok(())
+    crate::check::check_custom_configs(&project, &binary, &custom)
 }
 
 /// What `mecha10 build` and `mecha10 check` check of the configs: mecha10.json, every mode

@@ -269,7 +269,7 @@ fn check_fails_on_a_broken_config_naming_file_line_and_column() {
 }
 
 #[test]
-fn check_fails_on_a_custom_nodes_bad_topic_path() {
+fn topology_fails_on_a_custom_nodes_bad_topic_path_naming_the_file() {
     let project = TestProject::init("robot");
     add_custom(
         &project,
@@ -280,12 +280,11 @@ fn check_fails_on_a_custom_nodes_bad_topic_path() {
         )),
     );
     assert_fails_with(
-        &project.run(&["check"]),
+        &project.run(&["topology"]),
         1,
         &[
             "configs/nodes/@local/planner/config.json:",
             "starts with `/`",
-            "check failed: topology",
         ],
     );
 }
@@ -372,5 +371,35 @@ fn the_guide_quotes_the_teleop_table_as_the_binary_prints_it() {
     assert_eq!(
         quoted.split_once('\n').map(|(_, table)| table),
         Some(stdout(&out).as_str())
+    );
+}
+
+#[test]
+fn check_builds_custom_nodes_and_fails_on_a_config_their_own_type_rejects() {
+    let project = TestProject::init("robot");
+    project.add_custom_node("my-custom-node", "dev");
+    let file = "configs/nodes/@local/my-custom-node/config.json";
+    let good = project.read(file);
+    project.write(
+        file,
+        &good.replacen("\"rate_hz\": 30.0", "\"rate_hz\": \"fast\"", 1),
+    );
+    assert_fails_with(
+        &project.run(&["check"]),
+        1,
+        &[
+            "configs/nodes/@local/my-custom-node/config.json:10:12: production.rate_hz: expected a number",
+            "the config of custom node(s) my-custom-node does not check out",
+            "check failed: custom nodes",
+        ],
+    );
+    project.write(file, &good);
+    let out = project.run(&["check"]);
+    assert_success(&out, "mecha10 check with the config fixed");
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("1 custom node config(s) check out in 2 environments"),
+        "{}",
+        text(&out)
     );
 }

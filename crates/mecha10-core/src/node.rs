@@ -103,6 +103,10 @@ pub struct NodeEntry {
     pub name: &'static str,
     /// Runs the node to its end.
     pub run: fn(NodeLaunch) -> NodeFuture,
+    /// Checks a config (a file's section for one environment, or `None` for the defaults)
+    /// the way [`run_node`] will read it, without starting the node: it decodes as the
+    /// node's config type, and its `topics` as a topic table. Errors point into the file.
+    pub check: fn(Option<&crate::config::ResolvedConfig>) -> Result<()>,
 }
 
 impl std::fmt::Debug for NodeEntry {
@@ -119,6 +123,7 @@ impl NodeEntry {
         NodeEntry {
             name: N::NAME,
             run: |launch| Box::pin(run_node::<N>(launch)),
+            check: check_config::<N>,
         }
     }
 }
@@ -145,6 +150,18 @@ pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
         // future at an await point is how they stop.
         _ = shutdown.wait_for(|stop| *stop) => Ok(()),
     }
+}
+
+/// What [`NodeEntry::check`] does for node type `N`.
+fn check_config<N: NodeImpl + Node>(config: Option<&crate::config::ResolvedConfig>) -> Result<()> {
+    let _: N::Config = crate::config::decode_node_config(N::NAME, config)?;
+    if let Some(config) = config {
+        let path = config.section.clone().key("topics");
+        if config.document.get(&path).is_some_and(|v| !v.is_null()) {
+            let _: TopicsConfig = config.document.deserialize_at(&path)?;
+        }
+    }
+    Ok(())
 }
 
 /// The `topics` field of the node's config; `None` when it has none.

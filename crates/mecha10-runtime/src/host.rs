@@ -190,8 +190,8 @@ fn main_rs(crates: &[NodeCrate]) -> String {
         let _ = writeln!(out, "        {}(),", entry_symbol(&c.node));
     }
     out.push_str("    ] };\n");
-    out.push_str("    let node = std::env::args().nth(1).unwrap_or_default();\n");
-    out.push_str("    mecha10_runtime::node_process_main(&entries, &node)\n}\n");
+    out.push_str("    let args: Vec<String> = std::env::args().skip(1).collect();\n");
+    out.push_str("    mecha10_runtime::node_host_main(&entries, &args)\n}\n");
     out
 }
 
@@ -272,6 +272,7 @@ mod tests {
         assert!(
             main.contains("fn __mecha10_node_entry_my_custom_node() -> mecha10_core::NodeEntry;")
         );
+        assert!(main.contains("mecha10_runtime::node_host_main(&entries, &args)"));
         let manifest = manifest(Path::new("/fw"), &crates);
         assert!(manifest.contains("my-custom-node = { path = \"/p/nodes/my-custom-node\" }"));
         assert!(manifest.contains("mecha10-core = { path = \"/fw/crates/mecha10-core\" }"));

@@ -40,7 +40,8 @@ pub use host::{
 };
 pub use mecha10_core::NodeEntry;
 pub use node_process::{
-    env, init_logging, node_process_main, render, stop_signal, EXIT_CONFIG, STOP_GRACE,
+    env, init_logging, node_host_main, node_process_main, render, stop_signal, CHECK_CONFIG_FLAG,
+    EXIT_CONFIG, STOP_GRACE,
 };
 pub use plan::{check_project, plan_mode, NodeKind, NodePlan, ProjectCheck, RunPlan};
 pub use project::{

@@ -69,14 +69,31 @@ pub fn node_process_main(entries: &[NodeEntry], name: &str) -> ExitCode {
     runtime.block_on(run_node_process(entries, name))
 }
 
-async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
-    let node = match NodeRef::parse(name) {
-        Ok(n) => n,
-        Err(why) => {
-            eprintln!("mecha10: {why}");
-            return ExitCode::from(2);
+/// The flag of the node host that checks a node's config instead of running the node.
+pub const CHECK_CONFIG_FLAG: &str = "--check-config";
+
+/// The node host's `main`: `<node>` runs the node ([`node_process_main`]);
+/// `--check-config <node>` checks its config in every environment, as the node will read
+/// it, and exits with 0, or with [`EXIT_CONFIG`] after printing the located error.
+pub fn node_host_main(entries: &[NodeEntry], args: &[String]) -> ExitCode {
+    match args {
+        [flag, node] if flag == CHECK_CONFIG_FLAG => check_config_main(entries, node),
+        [node] => node_process_main(entries, node),
+        _ => {
+            eprintln!("mecha10: usage: mecha10-node-host <NODE> | {CHECK_CONFIG_FLAG} <NODE>");
+            ExitCode::from(2)
         }
-    };
+    }
+}
+
+fn find_entry<'a>(
+    entries: &'a [NodeEntry],
+    name: &str,
+) -> Result<(NodeRef, &'a NodeEntry), ExitCode> {
+    let node = NodeRef::parse(name).map_err(|why| {
+        eprintln!("mecha10: {why}");
+        ExitCode::from(2)
+    })?;
     let Some(entry) = entries.iter().find(|e| e.name == node.name) else {
         let known: Vec<_> = entries.iter().map(|e| e.name).collect();
         eprintln!(
@@ -84,12 +101,60 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
             node.name,
             known.join(", ")
         );
-        return ExitCode::from(2);
+        return Err(ExitCode::from(2));
     };
-    let root = std::env::var_os(env::PROJECT_ROOT)
+    Ok((node, entry))
+}
+
+/// The project root a node process works in: `MECHA10_PROJECT_ROOT`, else the current
+/// directory.
+fn process_root() -> PathBuf {
+    std::env::var_os(env::PROJECT_ROOT)
         .map(PathBuf::from)
         .or_else(|| std::env::current_dir().ok())
-        .unwrap_or_else(|| PathBuf::from("."));
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// `--check-config <node>`: the node's config in each environment through
+/// [`NodeEntry::check`].
+fn check_config_main(entries: &[NodeEntry], name: &str) -> ExitCode {
+    let (node, entry) = match find_entry(entries, name) {
+        Ok(found) => found,
+        Err(code) => return code,
+    };
+    let root = process_root();
+    let root = match Project::discover(&root) {
+        Ok(project) => project.root,
+        Err(e) => {
+            eprintln!("{}", render(&e));
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    for environment in Environment::ALL {
+        let config = match resolve_node_config(&root, &node, environment) {
+            Ok(config) => config,
+            Err(e) => {
+                eprintln!("{}", render(&crate::Error::from(e)));
+                return ExitCode::from(EXIT_CONFIG);
+            }
+        };
+        if let Err(e) = (entry.check)(config.as_ref()) {
+            match mecha10_core::config_error(&e) {
+                Some(located) => eprintln!("mecha10: {}", located.render()),
+                None => eprintln!("mecha10: node {} ({environment}): {e:#}", node.name),
+            }
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    }
+    ExitCode::SUCCESS
+}
+
+async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
+    let (node, entry) = match find_entry(entries, name) {
+        Ok(found) => found,
+        Err(code) => return code,
+    };
+    let root = process_root();
     let (project, launch_config) = match load_config(&root, &node) {
         Ok(v) => v,
         Err(message) => {
