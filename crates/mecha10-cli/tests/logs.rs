@@ -209,6 +209,12 @@ fn a_bad_level_or_since_is_a_usage_error() {
             "logs exist for: listener, speaker",
         ],
     );
+    let fresh = TestProject::init("robot");
+    assert_fails_with(
+        &fresh.run(&["logs"]),
+        1,
+        &["no logs in ", "yet; start the nodes with `mecha10 dev`"],
+    );
 }
 
 #[test]
