@@ -213,10 +213,20 @@ async fn on_finish_stop_runs_my_behavior_once_and_waits_for_resume() {
     }
     assert_eq!(h.twist().await, twist(0.0, 0.0));
     h.no_more_twists();
-    // Finished: the executor idles, and time passing ticks nothing.
+    // Finished: the executor idles, and time passing ticks nothing. A command it answers
+    // (a load that fails, leaving everything else as it is) says which tick it is at,
+    // without sleeping to see whether a tick comes.
     h.clock.advance(Duration::from_secs(2));
-    tokio::time::sleep(Duration::from_millis(50)).await;
-    assert!(h.status.try_recv().is_none(), "ticked after finishing");
+    h.command(BehaviorControl::Load {
+        behavior: "missing".into(),
+    })
+    .await;
+    let idle = h.status_where(|s| s.error.is_some()).await;
+    assert_eq!(
+        (idle.tick, idle.state),
+        (16, ExecutorState::Finished),
+        "ticked after finishing"
+    );
     assert!(!h.task.is_finished());
     // `resume` starts the finished tree over.
     h.command(BehaviorControl::Resume).await;
