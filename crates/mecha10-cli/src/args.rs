@@ -83,8 +83,8 @@ pub(crate) struct RunArgs {
     /// Stop after this many seconds, 0.001 to 604800 (for scripts and tests).
     #[arg(long = "for", value_name = "SECONDS")]
     pub(crate) run_for: Option<mecha10_core::bounded::Interval>,
-    /// Never start the interactive dashboard, even on a terminal (the dashboard is not built
-    /// yet: today `dev` always runs headless, printing every node's output prefixed).
+    /// Never start the interactive dashboard, even on a terminal: print every node's output
+    /// prefixed with `[node]`, as without a terminal.
     #[arg(long)]
     pub(crate) headless: bool,
     /// The project directory (default: the nearest directory with a mecha10.json).

@@ -1,6 +1,6 @@
 //! `mecha10 dev`, `mecha10 run`, `mecha10 build` and `mecha10 node list`.
 
-use std::io::Write as _;
+use std::io::{IsTerminal as _, Write as _};
 use std::path::PathBuf;
 
 use anyhow::Context as _;
@@ -82,6 +82,21 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
         environment.as_str(),
         &names,
     );
+    // The dashboard on a terminal; lines elsewhere (pipes, CI, tests) and with --headless.
+    let dashboard = (flavor == Flavor::Dev
+        && !args.headless
+        && std::io::stdout().is_terminal()
+        && std::io::stdin().is_terminal())
+    .then(|| {
+        crate::dashboard::Dashboard::new(
+            &plan.mode,
+            project.default_mode().unwrap_or("dev"),
+            environment.as_str(),
+            &names,
+            project.config.lifecycle.modes.keys().cloned().collect(),
+        )
+    });
+    let network = project.config.network.clone();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let summary = runtime.block_on(async move {
         let (events_tx, events_rx) = event_channel();
@@ -89,19 +104,23 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
         // interactive dashboard will send mode switches through it.
         let (commands_tx, commands_rx) = mpsc::unbounded_channel();
         // `mecha10 mode <name>` from another terminal.
-        let switcher = crate::mode::Switcher {
+        let switcher = std::sync::Arc::new(crate::mode::Switcher {
             project: project.clone(),
             environment,
             built_custom: plan.custom_nodes().iter().map(|c| c.name.clone()).collect(),
             commands: commands_tx.clone(),
-            running: std::sync::Mutex::new(names),
-        };
-        let control = tokio::spawn(crate::mode::serve(switcher, recorder.router()));
+            running: std::sync::Mutex::new(names.clone()),
+        });
+        let control = tokio::spawn(crate::mode::serve(switcher.clone(), recorder.router()));
         // A thread of its own: a terminal that cannot keep up stalls only the printer, and the
         // channel drops nodes' lines (with a count) rather than grow or hold anything up.
         let handle = tokio::runtime::Handle::current();
-        let printer =
-            tokio::task::spawn_blocking(move || print_events(&handle, events_rx, recorder));
+        let printer = tokio::task::spawn_blocking(move || match dashboard {
+            Some(dashboard) => {
+                crate::dashboard::run(&handle, events_rx, recorder, dashboard, switcher, network)
+            }
+            None => print_events(&handle, events_rx, recorder),
+        });
         let summary = supervise(&project, plan, launchers, options, events_tx, commands_rx).await;
         control.abort();
         drop(commands_tx);
@@ -181,7 +200,7 @@ fn print_plan(project: &Project, plan: &RunPlan, flavor: Flavor) {
 
 /// Prints the supervisor's events as lines and keeps the session file; gives the recorder
 /// back at the end, to remove the file.
-fn print_events(
+pub(crate) fn print_events(
     runtime: &tokio::runtime::Handle,
     mut events: EventReceiver,
     mut recorder: crate::session::Recorder,

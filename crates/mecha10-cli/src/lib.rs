@@ -9,6 +9,7 @@ mod add;
 mod args;
 mod behavior;
 mod check;
+mod dashboard;
 mod dev;
 mod init;
 mod introspect;

@@ -48,7 +48,7 @@ pub(crate) struct Switcher {
 
 impl Switcher {
     /// The answer to a switch to `mode`: what changes, or why it cannot.
-    fn switch(&self, mode: &str) -> Result<String, String> {
+    pub(crate) fn switch(&self, mode: &str) -> Result<String, String> {
         let mut running = self
             .running
             .lock()
@@ -98,7 +98,10 @@ impl Switcher {
 
 /// Answers mode switches on the router at the endpoint `router` receives, until the session
 /// ends (the task is dropped with the runtime).
-pub(crate) async fn serve(switcher: Switcher, mut router: watch::Receiver<Option<String>>) {
+pub(crate) async fn serve(
+    switcher: std::sync::Arc<Switcher>,
+    mut router: watch::Receiver<Option<String>>,
+) {
     let Ok(endpoint) = router.wait_for(Option::is_some).await.map(|e| e.clone()) else {
         return;
     };

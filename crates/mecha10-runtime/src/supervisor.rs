@@ -184,6 +184,9 @@ pub enum SupervisorEvent {
 pub enum SupervisorCommand {
     /// Stop nodes that are not in the new plan, start the ones that are missing.
     SwitchMode(Box<RunPlan>),
+    /// Stop this node's process (by its short name) and start it again, as a dashboard's
+    /// restart key asks; its restart count starts afresh.
+    Restart(String),
     /// Stop everything and return.
     Stop,
 }
@@ -233,6 +236,7 @@ pub async fn supervise(
 
     let mut keepers: BTreeMap<String, Keeper> = BTreeMap::new();
     let mut finished: BTreeMap<String, KeeperResult> = BTreeMap::new();
+    let mut plan = plan;
     start_missing(&ctx, &plan, &mut keepers);
     events.send(SupervisorEvent::ModeActive {
         mode: plan.mode.clone(),
@@ -264,6 +268,14 @@ pub async fn supervise(
                         mode: next.mode.clone(),
                         nodes: wanted.iter().map(|n| n.to_string()).collect(),
                     });
+                    plan = *next;
+                }
+                Some(SupervisorCommand::Restart(name)) => {
+                    if let Some(k) = keepers.remove(&name) {
+                        k.stop().await;
+                    }
+                    finished.remove(&name);
+                    start_missing(&ctx, &plan, &mut keepers);
                 }
                 Some(SupervisorCommand::Stop) | None => break "asked to stop".to_string(),
             },

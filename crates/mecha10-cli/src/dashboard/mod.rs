@@ -1,0 +1,180 @@
+//! The `mecha10 dev` dashboard, on a terminal: the node table, a log pane that follows one
+//! node or all, the mode and environment, and keys to switch modes (`s`, `t`, `x`), drive
+//! (the teleop pane), restart a node (`r`) and stop (`q`, Ctrl-C).
+//!
+//! The supervisor stays the owner of the nodes: the dashboard only shows its events and sends
+//! it commands, so leaving the dashboard (or its crashing, which restores the terminal) never
+//! leaves a node behind. It redraws when something changed, at most 20 times a second.
+
+mod state;
+#[cfg(test)]
+mod tests;
+mod view;
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use mecha10_core::messages::{topics, EStop, TeleopCommand};
+use mecha10_messaging::{Bus, NetworkConfig, NetworkMode, Publisher, TopicPath};
+use mecha10_runtime::{EventReceiver, SupervisorCommand};
+use ratatui::crossterm::event::{self, Event, KeyEventKind};
+use tokio::sync::mpsc;
+
+use state::Action;
+pub(crate) use state::Dashboard;
+
+use crate::mode::Switcher;
+use crate::session::Recorder;
+
+/// The shortest time between two draws: at most 20 a second.
+const FRAME: Duration = Duration::from_millis(50);
+
+/// The dashboard's way to the bus: teleop's two inputs.
+struct Teleop {
+    _bus: Bus,
+    cmd: Publisher,
+    estop: Publisher,
+}
+
+async fn join_teleop(router: &str, network: &NetworkConfig) -> Option<Teleop> {
+    let network = NetworkConfig {
+        mode: NetworkMode::Client,
+        connect: vec![router.to_owned()],
+        shared_memory: false,
+        ..network.clone()
+    };
+    let bus = Bus::connect(&network).await.ok()?;
+    let cmd = bus
+        .publisher(&TopicPath::new(topics::TELEOP_CMD).ok()?, "dashboard")
+        .await
+        .ok()?;
+    let estop = bus
+        .publisher(&TopicPath::new(topics::TELEOP_ESTOP).ok()?, "dashboard")
+        .await
+        .ok()?;
+    Some(Teleop {
+        _bus: bus,
+        cmd,
+        estop,
+    })
+}
+
+/// Runs the dashboard until the supervisor's events end; gives the recorder back.
+pub(crate) fn run(
+    runtime: &tokio::runtime::Handle,
+    mut events: EventReceiver,
+    mut recorder: Recorder,
+    mut dashboard: Dashboard,
+    switcher: Arc<Switcher>,
+    network: NetworkConfig,
+) -> Recorder {
+    let mut terminal = match ratatui::try_init() {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("mecha10: cannot start the dashboard ({e}); printing instead");
+            return crate::dev::print_events(runtime, events, recorder);
+        }
+    };
+    // Keys come from a thread of their own: crossterm's reading blocks.
+    let (keys_tx, mut keys) = mpsc::unbounded_channel();
+    let reading = Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let still_reading = reading.clone();
+    let reader = std::thread::spawn(move || {
+        while still_reading.load(std::sync::atomic::Ordering::Acquire) {
+            match event::poll(Duration::from_millis(100)) {
+                Ok(true) => match event::read() {
+                    Ok(e) => {
+                        if keys_tx.send(e).is_err() {
+                            return;
+                        }
+                    }
+                    Err(_) => return,
+                },
+                Ok(false) => {}
+                Err(_) => return,
+            }
+        }
+    });
+    runtime.block_on(async {
+        let mut teleop: Option<Teleop> = None;
+        let mut last_draw = tokio::time::Instant::now() - FRAME;
+        loop {
+            let draw_at = last_draw + FRAME;
+            tokio::select! {
+                event = events.recv() => match event {
+                    Some(event) => {
+                        recorder.observe(&event);
+                        dashboard.on_event(&event);
+                    }
+                    None => break,
+                },
+                Some(input) = keys.recv() => match input {
+                    Event::Key(key) if key.kind != KeyEventKind::Release => {
+                        for action in dashboard.on_key(key) {
+                            if teleop.is_none() && matches!(action, Action::Drive { .. } | Action::EStop(_)) {
+                                if let Some(router) = dashboard.router.clone() {
+                                    teleop = join_teleop(&router, &network).await;
+                                }
+                            }
+                            act(action, &mut dashboard, &switcher, teleop.as_ref()).await;
+                        }
+                    }
+                    Event::Resize(..) => dashboard.dirty = true,
+                    _ => {}
+                },
+                _ = tokio::time::sleep_until(draw_at), if dashboard.dirty => {
+                    let _ = terminal.draw(|frame| view::draw(frame, &dashboard));
+                    dashboard.dirty = false;
+                    last_draw = tokio::time::Instant::now();
+                }
+            }
+        }
+    });
+    reading.store(false, std::sync::atomic::Ordering::Release);
+    let _ = reader.join();
+    ratatui::restore();
+    recorder
+}
+
+async fn act(action: Action, d: &mut Dashboard, switcher: &Switcher, teleop: Option<&Teleop>) {
+    match action {
+        Action::SwitchMode(mode) => {
+            d.note = match switcher.switch(&mode) {
+                Ok(text) => text,
+                Err(text) => text.lines().next().unwrap_or_default().to_owned(),
+            };
+        }
+        Action::Restart(node) => {
+            let _ = switcher
+                .commands
+                .send(SupervisorCommand::Restart(node.clone()));
+        }
+        Action::Quit => {
+            d.note = "stopping every node...".into();
+            let _ = switcher.commands.send(SupervisorCommand::Stop);
+        }
+        Action::Drive { linear, angular } => {
+            let Some(t) = teleop else {
+                d.note = "teleop: the bus is not reachable".into();
+                return;
+            };
+            let command = TeleopCommand {
+                source: "keyboard".into(),
+                linear,
+                angular,
+            };
+            if let Err(e) = t.cmd.publish_json(&command).await {
+                d.note = format!("teleop: {e}");
+            }
+        }
+        Action::EStop(engaged) => {
+            let Some(t) = teleop else {
+                d.note = "teleop: the bus is not reachable".into();
+                return;
+            };
+            if let Err(e) = t.estop.publish_json(&EStop { engaged }).await {
+                d.note = format!("teleop: {e}");
+            }
+        }
+    }
+}

@@ -1,0 +1,291 @@
+//! What the dashboard shows and what its keys do, without a terminal: the supervisor's events
+//! go in, key presses come out as [`Action`]s.
+
+use std::collections::{BTreeMap, VecDeque};
+
+use mecha10_runtime::SupervisorEvent;
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+
+/// Log lines kept for the log pane.
+const LOG_LINES: usize = 5000;
+
+/// Teleop's speeds for the keys: m/s forward, rad/s turning.
+pub(crate) const TELEOP_LINEAR: f64 = 0.3;
+pub(crate) const TELEOP_ANGULAR: f64 = 1.0;
+
+/// One node's row.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(crate) struct Row {
+    pub(crate) state: String,
+    pub(crate) pid: Option<u32>,
+    pub(crate) restarts: u32,
+    pub(crate) last_error: Option<String>,
+}
+
+/// What a key asks for.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Action {
+    /// Switch the session to this mode.
+    SwitchMode(String),
+    /// Restart this node.
+    Restart(String),
+    /// Drive: a teleop command from the keyboard source.
+    Drive { linear: f64, angular: f64 },
+    /// Engage (`true`) or release the e-stop.
+    EStop(bool),
+    /// Stop everything and leave.
+    Quit,
+}
+
+/// The dashboard's state.
+#[derive(Debug, Default)]
+pub(crate) struct Dashboard {
+    pub(crate) mode: String,
+    pub(crate) default_mode: String,
+    pub(crate) environment: String,
+    pub(crate) router: Option<String>,
+    pub(crate) nodes: BTreeMap<String, Row>,
+    pub(crate) logs: VecDeque<(String, String)>,
+    /// The row selected in the node table.
+    pub(crate) selected: usize,
+    /// Whether the log pane follows the selected node only.
+    pub(crate) follow_selected: bool,
+    /// Whether the teleop pane has the keys.
+    pub(crate) teleop: bool,
+    pub(crate) estop: bool,
+    /// The last velocity the teleop pane sent.
+    pub(crate) driving: (f64, f64),
+    /// The modes of the project, for the keys' availability.
+    pub(crate) modes: Vec<String>,
+    /// A line for the status bar: what the last key did.
+    pub(crate) note: String,
+    /// Whether something changed since the last draw.
+    pub(crate) dirty: bool,
+}
+
+impl Dashboard {
+    pub(crate) fn new(
+        mode: &str,
+        default_mode: &str,
+        environment: &str,
+        nodes: &[String],
+        modes: Vec<String>,
+    ) -> Dashboard {
+        Dashboard {
+            mode: mode.to_owned(),
+            default_mode: default_mode.to_owned(),
+            environment: environment.to_owned(),
+            nodes: nodes
+                .iter()
+                .map(|n| {
+                    let row = Row {
+                        state: "starting".into(),
+                        ..Default::default()
+                    };
+                    (n.clone(), row)
+                })
+                .collect(),
+            modes,
+            note: "s simulation  t teleop  x default mode  r restart  q quit".into(),
+            dirty: true,
+            ..Default::default()
+        }
+    }
+
+    /// The selected node's name.
+    pub(crate) fn selected_node(&self) -> Option<&str> {
+        self.nodes.keys().nth(self.selected).map(String::as_str)
+    }
+
+    /// Takes in one supervisor event.
+    pub(crate) fn on_event(&mut self, event: &SupervisorEvent) {
+        self.dirty = true;
+        let row = |nodes: &mut BTreeMap<String, Row>, name: &str| -> Row {
+            nodes.get(name).cloned().unwrap_or_default()
+        };
+        match event {
+            SupervisorEvent::RouterUp { endpoint } => self.router = Some(endpoint.clone()),
+            SupervisorEvent::ModeActive { mode, nodes } => {
+                self.mode = mode.clone();
+                self.nodes.retain(|n, _| nodes.contains(n));
+                for n in nodes {
+                    self.nodes.entry(n.clone()).or_insert_with(|| Row {
+                        state: "starting".into(),
+                        ..Default::default()
+                    });
+                }
+                self.selected = self.selected.min(self.nodes.len().saturating_sub(1));
+                if !self.nodes.contains_key("teleop") {
+                    self.teleop = false;
+                }
+            }
+            SupervisorEvent::Started {
+                node,
+                pid,
+                restarts,
+            } => {
+                let mut r = row(&mut self.nodes, node);
+                (r.state, r.pid, r.restarts) = ("running".into(), Some(*pid), *restarts);
+                self.nodes.insert(node.clone(), r);
+            }
+            SupervisorEvent::Exited {
+                node,
+                status,
+                success,
+            } => {
+                let mut r = row(&mut self.nodes, node);
+                r.pid = None;
+                r.state = if *success { "exited" } else { "failed" }.into();
+                if !success {
+                    r.last_error = Some(status.clone());
+                }
+                self.nodes.insert(node.clone(), r);
+            }
+            SupervisorEvent::Restarting { node, .. } => {
+                let mut r = row(&mut self.nodes, node);
+                r.state = "restarting".into();
+                self.nodes.insert(node.clone(), r);
+            }
+            SupervisorEvent::ConfigFailed { node, message } => {
+                let mut r = row(&mut self.nodes, node);
+                r.state = "config failed".into();
+                r.last_error = message.lines().last().map(str::to_owned);
+                self.nodes.insert(node.clone(), r);
+                self.log(
+                    "mecha10",
+                    &format!("{node} failed on its config: {message}"),
+                );
+            }
+            SupervisorEvent::GaveUp { node, reason } => {
+                let mut r = row(&mut self.nodes, node);
+                r.state = "gave up".into();
+                r.last_error = Some(reason.clone());
+                self.nodes.insert(node.clone(), r);
+            }
+            SupervisorEvent::Output { node, line } => {
+                let text = line.trim_start();
+                if text.starts_with("ERROR") || text.starts_with("WARN") {
+                    let mut r = row(&mut self.nodes, node);
+                    r.last_error = Some(text.chars().take(200).collect());
+                    self.nodes.insert(node.clone(), r);
+                }
+                self.log(node, text);
+            }
+            SupervisorEvent::Stopping { reason } => {
+                self.log("mecha10", &format!("stopping: {reason}"));
+            }
+            _ => self.dirty = false,
+        }
+    }
+
+    fn log(&mut self, node: &str, line: &str) {
+        if self.logs.len() == LOG_LINES {
+            self.logs.pop_front();
+        }
+        self.logs.push_back((node.to_owned(), line.to_owned()));
+    }
+
+    /// The log lines the pane shows: every node's, or the selected one's.
+    pub(crate) fn visible_logs(&self) -> impl DoubleEndedIterator<Item = &(String, String)> {
+        let only = self
+            .follow_selected
+            .then(|| self.selected_node().map(str::to_owned))
+            .flatten();
+        self.logs
+            .iter()
+            .filter(move |(n, _)| only.as_ref().is_none_or(|o| o == n))
+    }
+
+    /// What a key does. The teleop pane, while it has focus, takes its keys first (its `s`
+    /// drives backwards); `Esc` gives them back.
+    pub(crate) fn on_key(&mut self, key: KeyEvent) -> Vec<Action> {
+        self.dirty = true;
+        let ctrl_c =
+            key.code == KeyCode::Char('c') && key.modifiers.contains(KeyModifiers::CONTROL);
+        if ctrl_c {
+            return vec![Action::Quit];
+        }
+        if self.teleop {
+            return self.teleop_key(key.code);
+        }
+        match key.code {
+            KeyCode::Char('q') => vec![Action::Quit],
+            KeyCode::Char('s') => self.switch("simulation"),
+            KeyCode::Char('t') => {
+                let actions = self.switch("teleop");
+                if !actions.is_empty() || self.mode == "teleop" {
+                    self.teleop = true;
+                    self.note =
+                        "teleop: w/a/s/d or arrows drive, space stops, e e-stop, Esc leaves".into();
+                }
+                actions
+            }
+            KeyCode::Char('x') => {
+                let default = self.default_mode.clone();
+                self.switch(&default)
+            }
+            KeyCode::Char('r') => match self.selected_node() {
+                Some(node) => {
+                    let node = node.to_owned();
+                    self.note = format!("restarting {node}");
+                    vec![Action::Restart(node)]
+                }
+                None => vec![],
+            },
+            KeyCode::Char('f') => {
+                self.follow_selected = !self.follow_selected;
+                vec![]
+            }
+            KeyCode::Up | KeyCode::Char('k') => {
+                self.selected = self.selected.saturating_sub(1);
+                vec![]
+            }
+            KeyCode::Down | KeyCode::Char('j') => {
+                self.selected = (self.selected + 1).min(self.nodes.len().saturating_sub(1));
+                vec![]
+            }
+            _ => {
+                self.dirty = false;
+                vec![]
+            }
+        }
+    }
+
+    fn switch(&mut self, mode: &str) -> Vec<Action> {
+        if self.mode == mode {
+            self.note = format!("already in mode `{mode}`");
+            return vec![];
+        }
+        if !self.modes.iter().any(|m| m == mode) {
+            self.note = format!("this project has no `{mode}` mode");
+            return vec![];
+        }
+        self.note = format!("switching to mode `{mode}`");
+        vec![Action::SwitchMode(mode.to_owned())]
+    }
+
+    fn teleop_key(&mut self, code: KeyCode) -> Vec<Action> {
+        let drive = |linear: f64, angular: f64| Action::Drive { linear, angular };
+        let action = match code {
+            KeyCode::Esc => {
+                self.teleop = false;
+                self.note = "s simulation  t teleop  x default mode  r restart  q quit".into();
+                return vec![drive(0.0, 0.0)];
+            }
+            KeyCode::Char('w') | KeyCode::Up => drive(TELEOP_LINEAR, 0.0),
+            KeyCode::Char('s') | KeyCode::Down => drive(-TELEOP_LINEAR, 0.0),
+            KeyCode::Char('a') | KeyCode::Left => drive(0.0, TELEOP_ANGULAR),
+            KeyCode::Char('d') | KeyCode::Right => drive(0.0, -TELEOP_ANGULAR),
+            KeyCode::Char(' ') => drive(0.0, 0.0),
+            KeyCode::Char('e') => {
+                self.estop = !self.estop;
+                Action::EStop(self.estop)
+            }
+            _ => return vec![],
+        };
+        if let Action::Drive { linear, angular } = action {
+            self.driving = (linear, angular);
+        }
+        vec![action]
+    }
+}

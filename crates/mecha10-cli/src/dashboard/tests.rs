@@ -1,0 +1,196 @@
+//! The dashboard's frames on ratatui's test backend, and what its keys ask for.
+
+use mecha10_runtime::SupervisorEvent;
+use ratatui::backend::TestBackend;
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use ratatui::Terminal;
+
+use super::state::{Action, Dashboard, TELEOP_ANGULAR, TELEOP_LINEAR};
+use super::view;
+
+fn dashboard() -> Dashboard {
+    let mut d = Dashboard::new(
+        "dev",
+        "dev",
+        "dev",
+        &["listener".into(), "speaker".into()],
+        vec!["dev".into(), "simulation".into(), "teleop".into()],
+    );
+    d.on_event(&SupervisorEvent::RouterUp {
+        endpoint: "tcp/127.0.0.1:4000".into(),
+    });
+    d.on_event(&SupervisorEvent::Started {
+        node: "speaker".into(),
+        pid: 4242,
+        restarts: 0,
+    });
+    d.on_event(&SupervisorEvent::Output {
+        node: "speaker".into(),
+        line: " INFO saying: Hello from speaker #1".into(),
+    });
+    d
+}
+
+fn key(code: KeyCode) -> KeyEvent {
+    KeyEvent::new(code, KeyModifiers::NONE)
+}
+
+fn screen(d: &Dashboard) -> String {
+    let mut terminal = Terminal::new(TestBackend::new(100, 24)).unwrap();
+    terminal.draw(|f| view::draw(f, d)).unwrap();
+    let buffer = terminal.backend().buffer().clone();
+    (0..buffer.area.height)
+        .map(|y| {
+            (0..buffer.area.width)
+                .map(|x| buffer[(x, y)].symbol().to_owned())
+                .collect::<String>()
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn the_screen_shows_the_mode_the_node_table_and_the_log() {
+    let text = screen(&dashboard());
+    assert!(
+        text.contains("mode dev  environment dev  router tcp/127.0.0.1:4000"),
+        "{text}"
+    );
+    let speaker = text
+        .lines()
+        .find(|l| l.contains("speaker "))
+        .unwrap_or_default();
+    assert!(
+        speaker.contains("running") && speaker.contains("4242"),
+        "{text}"
+    );
+    let listener = text
+        .lines()
+        .find(|l| l.contains("│listener"))
+        .unwrap_or_default();
+    assert!(listener.contains("starting"), "{text}");
+    assert!(
+        text.contains("[speaker] INFO saying: Hello from speaker #1"),
+        "{text}"
+    );
+    assert!(
+        text.contains("s simulation  t teleop  x default mode"),
+        "{text}"
+    );
+}
+
+#[test]
+fn s_asks_for_simulation_and_the_mode_change_redraws_the_table() {
+    let mut d = dashboard();
+    assert_eq!(
+        d.on_key(key(KeyCode::Char('s'))),
+        [Action::SwitchMode("simulation".into())]
+    );
+    d.on_event(&SupervisorEvent::ModeActive {
+        mode: "simulation".into(),
+        nodes: vec!["simulation-bridge".into(), "speaker".into()],
+    });
+    let text = screen(&d);
+    assert!(text.contains("mode simulation"), "{text}");
+    assert!(text.contains("simulation-bridge"), "{text}");
+    assert!(!text.contains("│listener"), "{text}");
+    // The speaker was in both modes: still running, same pid.
+    let speaker = text
+        .lines()
+        .find(|l| l.contains("speaker "))
+        .unwrap_or_default();
+    assert!(speaker.contains("4242"), "{text}");
+    // Again: nothing to do.
+    assert!(d.on_key(key(KeyCode::Char('s'))).is_empty());
+    assert_eq!(
+        d.on_key(key(KeyCode::Char('x'))),
+        [Action::SwitchMode("dev".into())]
+    );
+}
+
+#[test]
+fn the_teleop_pane_drives_and_its_keys_win_until_esc() {
+    let mut d = dashboard();
+    assert_eq!(
+        d.on_key(key(KeyCode::Char('t'))),
+        [Action::SwitchMode("teleop".into())]
+    );
+    assert!(d.teleop);
+    d.on_event(&SupervisorEvent::ModeActive {
+        mode: "teleop".into(),
+        nodes: vec!["teleop".into(), "motor".into()],
+    });
+    assert_eq!(
+        d.on_key(key(KeyCode::Char('w'))),
+        [Action::Drive {
+            linear: TELEOP_LINEAR,
+            angular: 0.0
+        }]
+    );
+    // In the pane `s` drives backwards rather than switching to simulation.
+    assert_eq!(
+        d.on_key(key(KeyCode::Char('s'))),
+        [Action::Drive {
+            linear: -TELEOP_LINEAR,
+            angular: 0.0
+        }]
+    );
+    assert_eq!(
+        d.on_key(key(KeyCode::Left)),
+        [Action::Drive {
+            linear: 0.0,
+            angular: TELEOP_ANGULAR
+        }]
+    );
+    assert_eq!(d.on_key(key(KeyCode::Char('e'))), [Action::EStop(true)]);
+    let text = screen(&d);
+    assert!(text.contains("E-STOP ENGAGED"), "{text}");
+    assert!(text.contains("on /teleop/cmd"), "{text}");
+    assert_eq!(d.on_key(key(KeyCode::Char('e'))), [Action::EStop(false)]);
+    // Esc leaves the pane with a stop; `s` is the mode key again.
+    assert_eq!(
+        d.on_key(key(KeyCode::Esc)),
+        [Action::Drive {
+            linear: 0.0,
+            angular: 0.0
+        }]
+    );
+    assert_eq!(
+        d.on_key(key(KeyCode::Char('s'))),
+        [Action::SwitchMode("simulation".into())]
+    );
+}
+
+#[test]
+fn r_restarts_the_selected_node_and_q_and_ctrl_c_quit() {
+    let mut d = dashboard();
+    d.on_key(key(KeyCode::Down));
+    assert_eq!(d.selected_node(), Some("speaker"));
+    assert_eq!(
+        d.on_key(key(KeyCode::Char('r'))),
+        [Action::Restart("speaker".into())]
+    );
+    assert_eq!(d.on_key(key(KeyCode::Char('q'))), [Action::Quit]);
+    let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
+    assert_eq!(d.on_key(ctrl_c), [Action::Quit]);
+    // A project without a teleop mode opens no pane.
+    let mut bare = Dashboard::new("dev", "dev", "dev", &[], vec!["dev".into()]);
+    assert!(bare.on_key(key(KeyCode::Char('t'))).is_empty());
+    assert!(!bare.teleop);
+    assert!(bare.note.contains("no `teleop` mode"), "{}", bare.note);
+}
+
+#[test]
+fn the_log_pane_follows_the_selected_node_on_f() {
+    let mut d = dashboard();
+    d.on_event(&SupervisorEvent::Output {
+        node: "listener".into(),
+        line: " INFO heard: Hello".into(),
+    });
+    assert_eq!(d.visible_logs().count(), 2);
+    d.on_key(key(KeyCode::Char('f')));
+    // Row 0 is the listener.
+    let shown: Vec<&str> = d.visible_logs().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(shown, ["listener"]);
+    assert!(screen(&d).contains("log: listener"));
+}
