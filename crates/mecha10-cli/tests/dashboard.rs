@@ -66,7 +66,10 @@ fn pid(project: &TestProject, node: &str) -> Value {
 /// Whether tmux is here. Without it the test says so and passes, except in CI (`CI` set),
 /// whose `.ci/run` installs it: there a missing tmux is a failure.
 fn have_tmux() -> bool {
-    let here = Command::new("tmux").arg("-V").output().is_ok_and(|o| o.status.success());
+    let here = Command::new("tmux")
+        .arg("-V")
+        .output()
+        .is_ok_and(|o| o.status.success());
     if !here {
         assert!(
             std::env::var_os("CI").is_none(),

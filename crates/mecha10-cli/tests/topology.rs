@@ -403,3 +403,32 @@ fn check_builds_custom_nodes_and_fails_on_a_config_their_own_type_rejects() {
         text(&out)
     );
 }
+
+#[test]
+fn llm_commands_flat_topics_have_their_directions_and_its_fallbacks_are_drawn() {
+    let project = TestProject::init("robot");
+    assert_success(
+        &project.run(&["add", "llm-command", "--mode", "teleop"]),
+        "mecha10 add llm-command --mode teleop",
+    );
+    let doc = topology_json(&project, &["--mode", "teleop"]);
+    let edges = doc["edges"].as_array().expect("edges");
+    let llm = |topic: &str, direction: &str| {
+        edges.iter().any(|e| {
+            e["node"] == "@mecha10/llm-command"
+                && e["topic"] == topic
+                && e["direction"] == direction
+        })
+    };
+    assert!(llm("/ai/command", "subscribes"), "{doc:#}");
+    assert!(llm("/ai/response", "publishes"), "{doc:#}");
+    assert!(llm("/teleop/cmd", "publishes"), "{doc:#}");
+    assert!(llm("/teleop/status", "subscribes"), "{doc:#}");
+    // A person types the commands: /ai/command comes from outside, like /teleop/cmd.
+    assert!(
+        !warnings(&doc)
+            .iter()
+            .any(|(_, topic, _)| topic == "/ai/command"),
+        "{doc:#}"
+    );
+}

@@ -46,6 +46,10 @@ pub mod topics {
     pub const TELEOP_STATUS: &str = "/teleop/status";
     /// The motor controller's state ([`MotorStatus`](super::MotorStatus)).
     pub const MOTOR_STATUS: &str = "/motor/status";
+    /// Plain-language commands for `@mecha10/llm-command`.
+    pub const AI_COMMAND: &str = "/ai/command";
+    /// What `@mecha10/llm-command` did about each command.
+    pub const AI_RESPONSE: &str = "/ai/response";
 }
 
 /// A velocity command: `linear` m/s forward, `angular` rad/s counter-clockwise.

@@ -22,6 +22,11 @@ pub struct FrameworkNode {
     /// that config names (a behavior tree, the simulation). `mecha10 dev`, `run` and `build`
     /// call it with the project's root, so a mistake is reported before anything starts.
     pub check_config: fn(&Path, Environment, Option<&ResolvedConfig>) -> anyhow::Result<()>,
+    /// Semantic names of its default topics that a `topics` field may leave out, the node
+    /// then using the default (llm-command's `cmd_vel`, ...): `mecha10 topology` draws them.
+    pub optional_topics: fn() -> &'static [&'static str],
+    /// The topic table it runs on when its config has no `topics`.
+    pub default_topics: fn() -> TopicsConfig,
 }
 
 /// What a framework node reads besides its config, checked by [`FrameworkNode::check_config`]
@@ -134,6 +139,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::behavior_executor::BehaviorExecutor>,
             default_config: crate::behavior_executor::default_config_file,
             check_config: check::<crate::behavior_executor::BehaviorExecutor>,
+            optional_topics: <crate::behavior_executor::BehaviorExecutor as Preflight>::optional_topics,
+            default_topics: <crate::behavior_executor::BehaviorExecutor as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "camera",
@@ -141,6 +148,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::camera::Camera>,
             default_config: || both_environments(crate::camera::CameraConfig::default()),
             check_config: check::<crate::camera::Camera>,
+            optional_topics: <crate::camera::Camera as Preflight>::optional_topics,
+            default_topics: <crate::camera::Camera as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "image-classifier",
@@ -148,6 +157,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::vision::ImageClassifier>,
             default_config: crate::vision::classifier_config_file,
             check_config: check::<crate::vision::ImageClassifier>,
+            optional_topics: <crate::vision::ImageClassifier as Preflight>::optional_topics,
+            default_topics: <crate::vision::ImageClassifier as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "listener",
@@ -155,6 +166,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<listener::Listener>,
             default_config: || both_environments(listener::ListenerConfig::default()),
             check_config: check::<listener::Listener>,
+            optional_topics: <listener::Listener as Preflight>::optional_topics,
+            default_topics: <listener::Listener as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "llm-command",
@@ -162,6 +175,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::llm_command::LlmCommand>,
             default_config: crate::llm_command::default_config_file,
             check_config: check::<crate::llm_command::LlmCommand>,
+            optional_topics: <crate::llm_command::LlmCommand as Preflight>::optional_topics,
+            default_topics: <crate::llm_command::LlmCommand as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "motor",
@@ -169,6 +184,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::motor::Motor>,
             default_config: crate::motor::default_config_file,
             check_config: check::<crate::motor::Motor>,
+            optional_topics: <crate::motor::Motor as Preflight>::optional_topics,
+            default_topics: <crate::motor::Motor as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "object-detector",
@@ -176,6 +193,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::vision::ObjectDetector>,
             default_config: crate::vision::detector_config_file,
             check_config: check::<crate::vision::ObjectDetector>,
+            optional_topics: <crate::vision::ObjectDetector as Preflight>::optional_topics,
+            default_topics: <crate::vision::ObjectDetector as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "simulation-bridge",
@@ -185,6 +204,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
                 both_environments(simulation_bridge::SimulationBridgeConfig::default())
             },
             check_config: check::<simulation_bridge::SimulationBridge>,
+            optional_topics: <simulation_bridge::SimulationBridge as Preflight>::optional_topics,
+            default_topics: <simulation_bridge::SimulationBridge as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "speaker",
@@ -201,6 +222,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
                 })
             },
             check_config: check::<speaker::Speaker>,
+            optional_topics: <speaker::Speaker as Preflight>::optional_topics,
+            default_topics: <speaker::Speaker as NodeImpl>::default_topics,
         },
         FrameworkNode {
             name: "teleop",
@@ -208,6 +231,8 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::teleop::Teleop>,
             default_config: || both_environments(crate::teleop::TeleopConfig::default()),
             check_config: check::<crate::teleop::Teleop>,
+            optional_topics: <crate::teleop::Teleop as Preflight>::optional_topics,
+            default_topics: <crate::teleop::Teleop as NodeImpl>::default_topics,
         },
     ]
 }

@@ -9,12 +9,13 @@ use std::collections::BTreeMap;
 use mecha10_core::messages::topics;
 
 /// Topics that take commands from outside the robot's nodes (a person at the teleop pane
-/// or a joystick, a tool publishing a behavior command): nobody in the graph publishing
-/// them is how they are meant to be, not a mistake.
-pub(crate) const OUTSIDE_INPUTS: [&str; 3] = [
+/// or a joystick, a tool publishing a behavior command, a person typing to llm-command):
+/// nobody in the graph publishing them is how they are meant to be, not a mistake.
+pub(crate) const OUTSIDE_INPUTS: [&str; 4] = [
     topics::TELEOP_CMD,
     topics::TELEOP_ESTOP,
     topics::BEHAVIOR_CONTROL,
+    topics::AI_COMMAND,
 ];
 
 /// Which way a node uses a topic.

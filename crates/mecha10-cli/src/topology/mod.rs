@@ -95,7 +95,7 @@ pub(crate) fn load(
             match nodes.iter_mut().find(|n| n.name == name) {
                 Some(seen) => seen.modes.push(mode.clone()),
                 None => {
-                    let mut graph_node = graph_node(project, node, environment)?;
+                    let mut graph_node = graph_node(project, node)?;
                     graph_node.modes.push(mode.clone());
                     nodes.push(graph_node);
                 }
@@ -122,22 +122,12 @@ fn topics_field(config: &ResolvedConfig) -> anyhow::Result<Option<TopicsConfig>>
     }
 }
 
-/// The topics a framework node runs on without a `topics` field: those of its default
-/// config (each node's config `Default` holds its topic table).
-fn framework_defaults(framework: &FrameworkNode, environment: Environment) -> TopicsConfig {
-    let config = (framework.default_config)();
-    config
-        .get(environment.as_str())
-        .and_then(|section| section.get("topics"))
-        .and_then(|topics| serde_json::from_value(topics.clone()).ok())
-        .unwrap_or_default()
+/// The topics a framework node runs on without a `topics` field.
+fn framework_defaults(framework: &FrameworkNode) -> TopicsConfig {
+    (framework.default_topics)()
 }
 
-fn graph_node(
-    project: &Project,
-    plan: &NodePlan,
-    environment: Environment,
-) -> anyhow::Result<GraphNode> {
+fn graph_node(project: &Project, plan: &NodePlan) -> anyhow::Result<GraphNode> {
     let given = match &plan.config {
         Some(config) => topics_field(config)?,
         None => None,
@@ -154,10 +144,11 @@ fn graph_node(
     match &plan.kind {
         PlanKind::Framework(framework) => {
             node.kind = NodeKind::Framework;
-            let defaults = framework_defaults(framework, environment);
+            let defaults = framework_defaults(framework);
             let (table, via) = match (given, file) {
-                (Some(given), Some(file)) => {
+                (Some(mut given), Some(file)) => {
                     node.source = TopicsSource::File(file);
+                    with_optional_defaults(&mut given, &defaults, (framework.optional_topics)());
                     (given, Via::Config)
                 }
                 _ => {
@@ -180,6 +171,21 @@ fn graph_node(
         }
     }
     Ok(node)
+}
+
+/// `table` with the default entries of `optional` names it leaves out: the node falls back
+/// to them (llm-command's file names only `command_in` and `response_out`).
+fn with_optional_defaults(table: &mut TopicsConfig, defaults: &TopicsConfig, optional: &[&str]) {
+    for (name, path) in &defaults.publishes {
+        if optional.contains(&name.as_str()) && table.publish_path(name).is_none() {
+            table.publishes.push((name.clone(), path.clone()));
+        }
+    }
+    for (name, path) in &defaults.subscribes {
+        if optional.contains(&name.as_str()) && table.subscribe_path(name).is_none() {
+            table.subscribes.push((name.clone(), path.clone()));
+        }
+    }
 }
 
 /// The endpoints of a topic table. A flat entry's direction is the one its name has in the

@@ -134,32 +134,22 @@ impl Default for LlmCommandConfig {
     }
 }
 
-/// The optional topics and their defaults: `(direction, semantic name, default)`.
-const OPTIONAL_TOPICS: [(&str, &str, &str); 4] = [
-    ("publishes", "cmd_vel", topics::CMD_VEL),
-    ("publishes", "teleop_cmd", topics::TELEOP_CMD),
-    ("publishes", "behavior_control", topics::BEHAVIOR_CONTROL),
-    ("subscribes", "teleop_status", topics::TELEOP_STATUS),
-];
-
+/// The defaults. `command_in` and `response_out` are written flat in the spec's file
+/// (`{"command_in": ..., "response_out": ...}`), which a table reads in either direction; here
+/// they have theirs, so that `mecha10 topology` draws them the right way round.
 fn default_topics() -> TopicsConfig {
-    let mut table = TopicsConfig::new(
+    TopicsConfig::new(
         &[
+            ("response_out", topics::AI_RESPONSE),
             ("cmd_vel", topics::CMD_VEL),
             ("teleop_cmd", topics::TELEOP_CMD),
             ("behavior_control", topics::BEHAVIOR_CONTROL),
         ],
-        &[("teleop_status", topics::TELEOP_STATUS)],
-    );
-    for (name, path) in [
-        ("command_in", "/ai/command"),
-        ("response_out", "/ai/response"),
-    ] {
-        if let Ok(path) = mecha10_core::messaging::TopicPath::new(path) {
-            table.named.push((name.to_owned(), path));
-        }
-    }
-    table
+        &[
+            ("command_in", topics::AI_COMMAND),
+            ("teleop_status", topics::TELEOP_STATUS),
+        ],
+    )
 }
 
 /// The file `mecha10 add llm-command` writes: the spec's form, a cheaper model in `dev`.
@@ -417,17 +407,20 @@ impl NodeImpl for LlmCommand {
     }
 
     async fn run(self, ctx: Context) -> Result<()> {
+        // The optional topics: the file's, else the defaults.
+        let defaults = default_topics();
         let path = |direction: &str, name: &str| -> String {
             let given = match direction {
-                "publishes" => ctx.topics().publish_path(name),
-                _ => ctx.topics().subscribe_path(name),
+                "publishes" => ctx
+                    .topics()
+                    .publish_path(name)
+                    .or_else(|| defaults.publish_path(name)),
+                _ => ctx
+                    .topics()
+                    .subscribe_path(name)
+                    .or_else(|| defaults.subscribe_path(name)),
             };
-            given.map(|p| p.as_str().to_owned()).unwrap_or_else(|| {
-                OPTIONAL_TOPICS
-                    .iter()
-                    .find(|(d, n, _)| *d == direction && *n == name)
-                    .map_or_else(String::new, |(_, _, default)| (*default).to_owned())
-            })
+            given.map(|p| p.as_str().to_owned()).unwrap_or_default()
         };
         let cmd_vel = path("publishes", "cmd_vel");
         let teleop_cmd = path("publishes", "teleop_cmd");
