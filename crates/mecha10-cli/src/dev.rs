@@ -62,12 +62,23 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
         framework: (mecha10_exe, vec!["node".into(), "run".into()]),
         custom_host,
     };
+    let mut env = vec![(
+        mecha10_core::config::ENVIRONMENT_VAR.to_string(),
+        environment.as_str().to_string(),
+    )];
+    // The static topology says which topics have subscribers: their first messages wait
+    // (bounded) for them, rather than go out while routes form and reach nobody.
+    if let Ok(topics) = crate::topology::subscribed_topics(&project, &plan.mode, environment) {
+        if !topics.is_empty() {
+            env.push((
+                mecha10_messaging::env::AWAIT_SUBSCRIBERS.to_string(),
+                topics.join(","),
+            ));
+        }
+    }
     let options = SupervisorOptions {
         run_for,
-        env: vec![(
-            mecha10_core::config::ENVIRONMENT_VAR.to_string(),
-            environment.as_str().to_string(),
-        )],
+        env,
         ..Default::default()
     };
     print_plan(&project, &plan, flavor);

@@ -26,6 +26,8 @@ pub struct Bus {
 
 pub(crate) struct BusInner {
     router: LocalRouter,
+    /// Topics whose subscribers a first publication waits for, and until when.
+    expected: RwLock<Option<(std::collections::HashSet<TopicPath>, std::time::Instant)>>,
     #[cfg(feature = "zenoh")]
     pub(crate) remote: Option<crate::zenoh_link::ZenohLink>,
 }
@@ -45,6 +47,7 @@ impl Bus {
         Bus {
             inner: Arc::new(BusInner {
                 router: LocalRouter::default(),
+                expected: RwLock::new(None),
                 #[cfg(feature = "zenoh")]
                 remote: None,
             }),
@@ -58,9 +61,36 @@ impl Bus {
         Ok(Bus {
             inner: Arc::new(BusInner {
                 router: LocalRouter::default(),
+                expected: RwLock::new(None),
                 remote: Some(remote),
             }),
         })
+    }
+
+    /// Says that `topics` have subscribers somewhere (the static topology knows them): a
+    /// publisher's first message on one of them waits until the network has matched a
+    /// subscriber, for at most `within` from now, instead of going to nobody while routes
+    /// form. The supervisor tells node processes so at start-up
+    /// ([`env::AWAIT_SUBSCRIBERS`](crate::env::AWAIT_SUBSCRIBERS)).
+    pub fn await_subscribers(
+        &self,
+        topics: impl IntoIterator<Item = TopicPath>,
+        within: std::time::Duration,
+    ) {
+        *self.inner.expected.write() = Some((
+            topics.into_iter().collect(),
+            std::time::Instant::now() + within,
+        ));
+    }
+
+    /// How long a first publication on `topic` may still wait for its subscribers.
+    fn first_wait(&self, topic: &TopicPath) -> Option<std::time::Duration> {
+        let expected = self.inner.expected.read();
+        let (topics, until) = expected.as_ref()?;
+        if !topics.contains(topic) {
+            return None;
+        }
+        until.checked_duration_since(std::time::Instant::now())
     }
 
     /// Whether this bus reaches other processes.
@@ -87,6 +117,7 @@ impl Bus {
             topic: topic.clone(),
             name: Arc::from(publisher),
             seq: AtomicU64::new(0),
+            first: std::sync::atomic::AtomicBool::new(true),
             #[cfg(feature = "zenoh")]
             remote,
         })
@@ -167,6 +198,8 @@ pub struct Publisher {
     topic: TopicPath,
     name: Arc<str>,
     seq: AtomicU64,
+    /// Nothing published yet: the first publication may wait for expected subscribers.
+    first: std::sync::atomic::AtomicBool,
     #[cfg(feature = "zenoh")]
     remote: Option<crate::zenoh_link::RemotePublisher>,
 }
@@ -189,6 +222,7 @@ impl Publisher {
     /// Publishes `value` encoded as JSON. On an in-process bus with nobody subscribed to the
     /// topic, nothing is encoded: a simulator can publish every sensor at full rate for free.
     pub async fn publish_json<T: Serialize + ?Sized>(&self, value: &T) -> Result<()> {
+        self.settle_first().await;
         if !self.has_audience() {
             self.seq.fetch_add(1, Ordering::Relaxed);
             return Ok(());
@@ -229,6 +263,7 @@ impl Publisher {
 
     /// Publishes a payload already encoded as `encoding`.
     pub async fn publish(&self, encoding: Encoding, payload: Payload) -> Result<()> {
+        self.settle_first().await;
         let envelope = Envelope {
             topic: self.topic.clone(),
             publisher: self.name.clone(),
@@ -243,6 +278,18 @@ impl Publisher {
         }
         self.bus.inner.router.deliver(&envelope);
         Ok(())
+    }
+
+    /// Before the first publication: waits for the subscribers the bus expects on this topic
+    /// ([`Bus::await_subscribers`]), bounded; afterwards one atomic load.
+    async fn settle_first(&self) {
+        if self.first.load(Ordering::Relaxed) && self.first.swap(false, Ordering::AcqRel) {
+            if let Some(wait) = self.bus.first_wait(&self.topic) {
+                if !self.wait_for_audience(wait).await {
+                    tracing::debug!(topic = %self.topic, "no subscriber matched in time for the first message");
+                }
+            }
+        }
     }
 
     /// Whether anyone could receive a publication: a subscriber in this process, a reader of

@@ -132,6 +132,9 @@ impl NetworkMode {
 pub mod env {
     /// Comma-separated endpoints to connect to.
     pub const CONNECT: &str = "MECHA10_ZENOH_CONNECT";
+    /// Comma-separated topics that have subscribers in the session, from its static
+    /// topology: a first publication on one waits (bounded) until a subscriber is matched.
+    pub const AWAIT_SUBSCRIBERS: &str = "MECHA10_AWAIT_SUBSCRIBERS";
     /// Comma-separated endpoints to listen on.
     pub const LISTEN: &str = "MECHA10_ZENOH_LISTEN";
     /// `peer`, `client` or `router`.

@@ -185,6 +185,7 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
             return ExitCode::from(1);
         }
     };
+    await_subscribers(&bus);
     let (stop_tx, stop_rx) = watch::channel(false);
     let launch = NodeLaunch {
         config: launch_config
@@ -282,4 +283,20 @@ pub async fn stop_signal() -> &'static str {
         _ = term.recv() => "SIGTERM",
         _ = int.recv() => "SIGINT",
     }
+}
+
+/// How long a first publication waits, at most, for the subscribers the session expects.
+const FIRST_MESSAGE_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// The topics the supervisor says have subscribers ([`mecha10_messaging::env::AWAIT_SUBSCRIBERS`]):
+/// the first message on each waits until one is matched, so a fresh `mecha10 dev` does not
+/// lose it while routes form.
+fn await_subscribers(bus: &Bus) {
+    let Ok(list) = std::env::var(mecha10_messaging::env::AWAIT_SUBSCRIBERS) else {
+        return;
+    };
+    let topics = list
+        .split(',')
+        .filter_map(|t| mecha10_messaging::TopicPath::new(t.trim()).ok());
+    bus.await_subscribers(topics, FIRST_MESSAGE_WAIT);
 }

@@ -74,6 +74,26 @@ pub(crate) fn run(args: TopologyArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The exact topics some node of `mode` subscribes to (flat entries of unknown direction
+/// too), for the supervisor: a first message on one waits until its subscriber is matched.
+pub(crate) fn subscribed_topics(
+    project: &Project,
+    mode: &str,
+    environment: Environment,
+) -> anyhow::Result<Vec<String>> {
+    let topology = load(project, Some(mode), environment)?;
+    let mut topics: Vec<String> = topology
+        .nodes
+        .iter()
+        .flat_map(|n| &n.endpoints)
+        .filter(|e| e.direction != Direction::Publishes && !e.topic.contains('*'))
+        .map(|e| e.topic.clone())
+        .collect();
+    topics.sort();
+    topics.dedup();
+    Ok(topics)
+}
+
 /// The graph of `mode` (every mode when `None`) in `environment`. Fails, with the located
 /// error, where `mecha10 build` would, and on a `topics` field that does not decode.
 pub(crate) fn load(
