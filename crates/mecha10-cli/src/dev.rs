@@ -127,9 +127,15 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
         // channel drops nodes' lines (with a count) rather than grow or hold anything up.
         let handle = tokio::runtime::Handle::current();
         let printer = tokio::task::spawn_blocking(move || match dashboard {
-            Some(dashboard) => {
-                crate::dashboard::run(&handle, events_rx, recorder, dashboard, switcher, network)
-            }
+            Some(dashboard) => crate::dashboard::run(
+                &handle,
+                events_rx,
+                recorder,
+                dashboard,
+                switcher,
+                network,
+                environment,
+            ),
             None => print_events(&handle, events_rx, recorder),
         });
         let summary = supervise(&project, plan, launchers, options, events_tx, commands_rx).await;

@@ -6,6 +6,7 @@
 //! it commands, so leaving the dashboard (or its crashing, which restores the terminal) never
 //! leaves a node behind. It redraws when something changed, at most 20 times a second.
 
+mod sim;
 mod state;
 #[cfg(test)]
 mod tests;
@@ -31,9 +32,19 @@ const FRAME: Duration = Duration::from_millis(50);
 
 /// The dashboard's way to the bus: teleop's two inputs.
 struct Teleop {
-    _bus: Bus,
+    bus: Bus,
     cmd: Publisher,
     estop: Publisher,
+}
+
+/// The next `/sim/state`, or never without a subscription.
+async fn next_state(
+    sub: Option<&mecha10_messaging::Subscription>,
+) -> Option<mecha10_sim::SimState> {
+    match sub {
+        Some(sub) => sub.recv().await.and_then(|e| e.decode().ok()),
+        None => std::future::pending().await,
+    }
 }
 
 async fn join_teleop(router: &str, network: &NetworkConfig) -> Option<Teleop> {
@@ -52,11 +63,7 @@ async fn join_teleop(router: &str, network: &NetworkConfig) -> Option<Teleop> {
         .publisher(&TopicPath::new(topics::TELEOP_ESTOP).ok()?, "dashboard")
         .await
         .ok()?;
-    Some(Teleop {
-        _bus: bus,
-        cmd,
-        estop,
-    })
+    Some(Teleop { bus, cmd, estop })
 }
 
 /// Runs the dashboard until the supervisor's events end; gives the recorder back.
@@ -67,6 +74,7 @@ pub(crate) fn run(
     mut dashboard: Dashboard,
     switcher: Arc<Switcher>,
     network: NetworkConfig,
+    environment: mecha10_core::config::Environment,
 ) -> Recorder {
     let mut terminal = match ratatui::try_init() {
         Ok(t) => t,
@@ -97,10 +105,43 @@ pub(crate) fn run(
     });
     runtime.block_on(async {
         let mut teleop: Option<Teleop> = None;
+        let mut sim_state: Option<mecha10_messaging::Subscription> = None;
         let mut last_draw = tokio::time::Instant::now() - FRAME;
         loop {
+            // The simulation pane: the arena when the mode runs the bridge, and its state.
+            if dashboard.wants_sim && dashboard.sim.is_none() {
+                match sim::SimView::load(&switcher.project.root, environment) {
+                    Ok(view) => dashboard.sim = Some(view),
+                    Err(e) => {
+                        dashboard.note = format!("simulation pane: {e}");
+                        dashboard.wants_sim = false;
+                    }
+                }
+            }
+            if dashboard.wants_sim && sim_state.is_none() {
+                if teleop.is_none() {
+                    if let Some(router) = dashboard.router.clone() {
+                        teleop = join_teleop(&router, &network).await;
+                    }
+                }
+                if let (Some(t), Ok(topic)) = (&teleop, TopicPath::new(topics::SIM_STATE)) {
+                    sim_state = t
+                        .bus
+                        .subscribe_as(topic, mecha10_messaging::QueueOptions::latest(), "dashboard")
+                        .await
+                        .ok();
+                }
+            } else if !dashboard.wants_sim {
+                sim_state = None;
+            }
             let draw_at = last_draw + FRAME;
             tokio::select! {
+                Some(state) = next_state(sim_state.as_ref()) => {
+                    if let Some(view) = dashboard.sim.as_mut() {
+                        view.on_state(&state);
+                        dashboard.dirty = true;
+                    }
+                }
                 event = events.recv() => match event {
                     Some(event) => {
                         recorder.observe(&event);

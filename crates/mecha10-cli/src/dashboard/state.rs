@@ -61,6 +61,10 @@ pub(crate) struct Dashboard {
     pub(crate) note: String,
     /// Whether something changed since the last draw.
     pub(crate) dirty: bool,
+    /// Whether the mode runs the simulation bridge: the simulation pane is then shown.
+    pub(crate) wants_sim: bool,
+    /// The simulation pane's content, once loaded.
+    pub(crate) sim: Option<super::sim::SimView>,
 }
 
 impl Dashboard {
@@ -107,6 +111,10 @@ impl Dashboard {
             SupervisorEvent::RouterUp { endpoint } => self.router = Some(endpoint.clone()),
             SupervisorEvent::ModeActive { mode, nodes } => {
                 self.mode = mode.clone();
+                self.wants_sim = nodes.iter().any(|n| n == "simulation-bridge");
+                if !self.wants_sim {
+                    self.sim = None;
+                }
                 self.nodes.retain(|n, _| nodes.contains(n));
                 for n in nodes {
                     self.nodes.entry(n.clone()).or_insert_with(|| Row {

@@ -194,3 +194,62 @@ fn the_log_pane_follows_the_selected_node_on_f() {
     assert_eq!(shown, ["listener"]);
     assert!(screen(&d).contains("log: listener"));
 }
+
+#[test]
+fn the_simulation_pane_draws_the_arena_and_follows_the_rover() {
+    use super::sim::{Shape, SimView};
+    let mut d = dashboard();
+    d.on_event(&SupervisorEvent::ModeActive {
+        mode: "simulation".into(),
+        nodes: vec!["simulation-bridge".into()],
+    });
+    assert!(d.wants_sim);
+    let mut view = SimView {
+        half: (5.0, 5.0),
+        shapes: vec![Shape::Box {
+            x: 2.0,
+            y: 2.0,
+            w: 1.0,
+            h: 1.0,
+        }],
+        ..Default::default()
+    };
+    for i in 0..50 {
+        let state = mecha10_sim::SimState {
+            timestamp: f64::from(i) * 0.1,
+            pose: mecha10_sim::Pose2 {
+                x: f64::from(i) * 0.05,
+                y: 0.0,
+                theta: 0.0,
+            },
+            velocity: Default::default(),
+            command: Default::default(),
+            tick: 0,
+            collisions: 1,
+            in_contact: false,
+            wheel_speeds: [0.0; 2],
+        };
+        view.on_state(&state);
+    }
+    assert_eq!(view.trail.len(), 50, "one point per 5 cm");
+    d.sim = Some(view);
+    let text = screen(&d);
+    assert!(
+        text.contains("simulation: t 4.9 s, 1 collision(s)"),
+        "{text}"
+    );
+    let braille = text
+        .chars()
+        .filter(|c| ('\u{2801}'..='\u{28FF}').contains(c))
+        .count();
+    assert!(
+        braille > 40,
+        "arena, box, trail and rover in braille:\n{text}"
+    );
+    // Leaving the simulation mode drops the pane.
+    d.on_event(&SupervisorEvent::ModeActive {
+        mode: "dev".into(),
+        nodes: vec!["speaker".into()],
+    });
+    assert!(d.sim.is_none() && !screen(&d).contains("simulation:"));
+}

@@ -36,7 +36,16 @@ pub(crate) fn draw(frame: &mut Frame, d: &Dashboard) {
     if d.teleop {
         draw_teleop(frame, d, teleop);
     }
-    draw_logs(frame, d, logs);
+    match &d.sim {
+        Some(sim) => {
+            let [left, right] =
+                Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)])
+                    .areas(logs);
+            draw_logs(frame, d, left);
+            super::sim::draw(frame, sim, right);
+        }
+        None => draw_logs(frame, d, logs),
+    }
     frame.render_widget(Paragraph::new(d.note.as_str()), keys);
 }
 
