@@ -115,13 +115,7 @@ pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
 /// The enabled custom nodes of `project`, built in debug (as `mecha10 dev` builds them, so
 /// the build is shared with it), then their configs checked by their own code.
 fn build_and_check_custom_configs(project: &Project) -> anyhow::Result<()> {
-    let custom: Vec<&CustomNode> = project
-        .config
-        .nodes
-        .custom
-        .iter()
-        .filter(|c| c.enabled)
-        .collect();
+    let custom: Vec<&CustomNode> = project.enabled_custom_nodes();
     if custom.is_empty() {
         return Ok(());
     }

@@ -308,13 +308,7 @@ pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
     let project = load_project(args.project)?;
     check_configs(&project)?;
     crate::behavior::check_project_behaviors(&project)?;
-    let custom: Vec<_> = project
-        .config
-        .nodes
-        .custom
-        .iter()
-        .filter(|c| c.enabled)
-        .collect();
+    let custom: Vec<_> = project.enabled_custom_nodes();
     if custom.is_empty() {
         eprintln!("mecha10: no custom nodes to build");
         return Ok(());

@@ -303,25 +303,6 @@ fn a_dev_run_reads_back_interleaved_with_levels() {
     assert!(!stdout(&out).contains(" INFO "), "{}", text(&out));
 }
 
-/// The first ```text block after `heading` in docs/CLI_GUIDE.md that starts with `starting`.
-fn guide_block(heading: &str, starting: &str) -> String {
-    let guide = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/CLI_GUIDE.md"),
-    )
-    .expect("docs/CLI_GUIDE.md");
-    let section = guide
-        .split_once(&format!("\n{heading}\n"))
-        .map(|(_, rest)| rest)
-        .unwrap_or_else(|| panic!("no `{heading}` in the guide"));
-    let block = section
-        .split("```text\n")
-        .skip(1)
-        .map(|b| b.split_once("\n```").map_or(b, |(inside, _)| inside))
-        .find(|b| b.starts_with(starting))
-        .unwrap_or_else(|| panic!("no block starting {starting:?} under `{heading}`"));
-    format!("{block}\n")
-}
-
 #[test]
 fn the_guide_quotes_the_help_of_logs_as_the_binary_prints_it() {
     let project = TestProject::init("robot");
@@ -334,7 +315,7 @@ fn the_guide_quotes_the_help_of_logs_as_the_binary_prints_it() {
         .map(|l| format!("{l}\n"))
         .collect();
     assert_eq!(
-        guide_block("## `mecha10 logs`", "Usage:"),
+        support::guide_block("## `mecha10 logs`", "Usage:"),
         help,
         "docs/CLI_GUIDE.md's `mecha10 logs --help`"
     );

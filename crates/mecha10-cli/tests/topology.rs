@@ -323,25 +323,6 @@ fn an_unknown_mode_is_an_error_with_the_modes_there_are() {
     );
 }
 
-/// The first ```text block after `heading` in docs/CLI_GUIDE.md.
-fn guide_block(heading: &str, starting: &str) -> String {
-    let guide = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/CLI_GUIDE.md"),
-    )
-    .expect("docs/CLI_GUIDE.md");
-    let section = guide
-        .split_once(&format!("\n{heading}\n"))
-        .map(|(_, rest)| rest)
-        .unwrap_or_else(|| panic!("no `{heading}` in the guide"));
-    let block = section
-        .split("```text\n")
-        .skip(1)
-        .map(|b| b.split_once("\n```").map_or(b, |(inside, _)| inside))
-        .find(|b| b.starts_with(starting))
-        .unwrap_or_else(|| panic!("no block starting {starting:?} under `{heading}`"));
-    format!("{block}\n")
-}
-
 #[test]
 fn the_guide_quotes_the_help_of_topology_and_check_as_the_binary_prints_it() {
     let project = TestProject::init("robot");
@@ -355,7 +336,7 @@ fn the_guide_quotes_the_help_of_topology_and_check_as_the_binary_prints_it() {
             .map(|l| format!("{l}\n"))
             .collect();
         assert_eq!(
-            guide_block(&format!("## `mecha10 {command}`"), "Usage:"),
+            support::guide_block(&format!("## `mecha10 {command}`"), "Usage:"),
             help,
             "docs/CLI_GUIDE.md's `mecha10 {command} --help`"
         );
@@ -367,7 +348,7 @@ fn the_guide_quotes_the_teleop_table_as_the_binary_prints_it() {
     let project = TestProject::init("robot");
     let out = project.run(&["topology", "--mode", "teleop"]);
     assert_success(&out, "mecha10 topology --mode teleop");
-    let quoted = guide_block("## `mecha10 topology`", "$ mecha10 topology --mode teleop");
+    let quoted = support::guide_block("## `mecha10 topology`", "$ mecha10 topology --mode teleop");
     assert_eq!(
         quoted.split_once('\n').map(|(_, table)| table),
         Some(stdout(&out).as_str())

@@ -258,6 +258,16 @@ impl Project {
         self.config.nodes.custom.iter().find(|c| c.name == name)
     }
 
+    /// The custom nodes that may run (`enabled`), in `nodes.custom` order.
+    pub fn enabled_custom_nodes(&self) -> Vec<&CustomNode> {
+        self.config
+            .nodes
+            .custom
+            .iter()
+            .filter(|c| c.enabled)
+            .collect()
+    }
+
     /// `logs/` under the project.
     pub fn logs_dir(&self) -> PathBuf {
         self.root.join("logs")

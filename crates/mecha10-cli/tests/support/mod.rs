@@ -188,3 +188,23 @@ pub fn assert_fails_with(out: &Output, code: i32, needles: &[&str]) {
         text(out)
     );
 }
+
+/// The first ```text block after the heading line `heading` in docs/CLI_GUIDE.md that starts
+/// with `starting`, with its final newline: for tests that keep quoted output true.
+pub fn guide_block(heading: &str, starting: &str) -> String {
+    let guide = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/CLI_GUIDE.md"),
+    )
+    .expect("docs/CLI_GUIDE.md");
+    let section = guide
+        .split_once(&format!("\n{heading}\n"))
+        .map(|(_, rest)| rest)
+        .unwrap_or_else(|| panic!("no `{heading}` in the guide"));
+    let block = section
+        .split("```text\n")
+        .skip(1)
+        .map(|b| b.split_once("\n```").map_or(b, |(inside, _)| inside))
+        .find(|b| b.starts_with(starting))
+        .unwrap_or_else(|| panic!("no block starting {starting:?} under `{heading}`"));
+    format!("{block}\n")
+}
