@@ -106,6 +106,8 @@ pub(crate) fn run(
     runtime.block_on(async {
         let mut teleop: Option<Teleop> = None;
         let mut sim_state: Option<mecha10_messaging::Subscription> = None;
+        // Joined once: a bus that cannot be joined is not tried again at every event.
+        let mut joined = false;
         let mut last_draw = tokio::time::Instant::now() - FRAME;
         loop {
             // The simulation pane: the arena when the mode runs the bridge, and its state.
@@ -119,8 +121,9 @@ pub(crate) fn run(
                 }
             }
             if dashboard.wants_sim && sim_state.is_none() {
-                if teleop.is_none() {
+                if !joined {
                     if let Some(router) = dashboard.router.clone() {
+                        joined = true;
                         teleop = join_teleop(&router, &network).await;
                     }
                 }
@@ -152,8 +155,9 @@ pub(crate) fn run(
                 Some(input) = keys.recv() => match input {
                     Event::Key(key) if key.kind != KeyEventKind::Release => {
                         for action in dashboard.on_key(key) {
-                            if teleop.is_none() && matches!(action, Action::Drive { .. } | Action::EStop(_)) {
+                            if !joined && matches!(action, Action::Drive { .. } | Action::EStop(_)) {
                                 if let Some(router) = dashboard.router.clone() {
+                                    joined = true;
                                     teleop = join_teleop(&router, &network).await;
                                 }
                             }
