@@ -90,7 +90,9 @@ fn classifications_and_detections_of_the_simulated_camera_arrive() {
         "too few classifications:\n{log}\n{}",
         text(&out)
     );
-    let mut last_stamp = 0;
+    // The first frame may be stamped 0: the start of the simulated clock, now that a fresh
+    // session's first messages are no longer lost.
+    let mut last_stamp: Option<u64> = None;
     for c in &classified {
         assert_eq!(c["label"], "red", "{c}");
         assert_eq!(c["class_index"], 0, "{c}");
@@ -102,8 +104,8 @@ fn classifications_and_detections_of_the_simulated_camera_arrive() {
         assert!(confidence > 0.5 && confidence <= 1.0, "{c}");
         // Stamped with the frames' own (simulated) time, one frame each.
         let stamp = c["frame_timestamp_ns"].as_u64().expect("stamp");
-        assert!(stamp > last_stamp, "{c}");
-        last_stamp = stamp;
+        assert!(last_stamp.is_none_or(|last| stamp > last), "{c}");
+        last_stamp = Some(stamp);
     }
 
     let detected = heard(&log, "heard on /vision/object/detections: ");
