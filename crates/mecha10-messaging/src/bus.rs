@@ -285,7 +285,7 @@ impl Publisher {
     async fn settle_first(&self) {
         if self.first.load(Ordering::Relaxed) && self.first.swap(false, Ordering::AcqRel) {
             if let Some(wait) = self.bus.first_wait(&self.topic) {
-                if !self.wait_for_audience(wait).await {
+                if !self.wait_until_matched(wait).await {
                     tracing::debug!(topic = %self.topic, "no subscriber matched in time for the first message");
                 }
             }
@@ -318,6 +318,25 @@ impl Publisher {
                 return false;
             }
             tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+        }
+    }
+
+    /// Waits until a subscriber in this process has a route, or one in another process is
+    /// matched on every path it reads (see `fully_matched`), at most `timeout`.
+    async fn wait_until_matched(&self, timeout: std::time::Duration) -> bool {
+        let deadline = tokio::time::Instant::now() + timeout;
+        loop {
+            #[cfg(feature = "zenoh")]
+            let remote = self.remote.as_ref().is_some_and(|r| r.fully_matched());
+            #[cfg(not(feature = "zenoh"))]
+            let remote = false;
+            if remote || self.bus.inner.router.has_route(&self.topic) {
+                return true;
+            }
+            if tokio::time::Instant::now() >= deadline {
+                return false;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(5)).await;
         }
     }
 

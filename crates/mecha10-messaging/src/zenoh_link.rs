@@ -442,6 +442,37 @@ impl RemotePublisher {
         )
     }
 
+    /// Whether a Mecha10 subscriber in another process is matched on every path it reads:
+    /// its announcement is known, zenoh has a route to it when it needs the zenoh copy, and
+    /// when it reads this publisher's ring, it has attached to the ring. Stricter than
+    /// [`has_audience`](Self::has_audience), which zenoh's matching status alone satisfies
+    /// while a ring reader is still attaching (and would then drop the zenoh copy as one its
+    /// ring delivers): for the first message of a topic the session expects subscribers on.
+    pub(crate) fn fully_matched(&self) -> bool {
+        let has_ring = self.has_ring();
+        let (mut known, mut via_zenoh, mut via_ring) = (false, false, false);
+        for ad in self.directory.entries.lock().values() {
+            if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
+                continue;
+            }
+            known = true;
+            if has_ring && ad.reads_rings && ad.host == self.host {
+                via_ring = true;
+            } else {
+                via_zenoh = true;
+            }
+        }
+        if !known {
+            return false;
+        }
+        let zenoh_ok = !via_zenoh || self.matching.load(Ordering::Acquire);
+        #[cfg(target_os = "linux")]
+        let ring_ok = !via_ring || self.ring.as_ref().is_some_and(|r| r.has_readers());
+        #[cfg(not(target_os = "linux"))]
+        let ring_ok = !via_ring;
+        zenoh_ok && ring_ok
+    }
+
     /// Whether anyone in another process could receive a message now.
     pub(crate) fn has_audience(&self) -> bool {
         #[cfg(target_os = "linux")]
