@@ -17,8 +17,7 @@ use clap::{Args, Subcommand};
 use mecha10_core::bounded::{Hz, Interval};
 use mecha10_core::messages::Image;
 use mecha10_messaging::{
-    Bus, Direction, Encoding, Envelope, NetworkConfig, NetworkMode, Presence, QueueOptions,
-    TopicPath, TopicPattern,
+    Bus, Direction, Encoding, Envelope, Presence, QueueOptions, TopicPath, TopicPattern,
 };
 use serde_json::{json, Value};
 
@@ -196,20 +195,7 @@ pub(crate) fn run_nodes(command: NodesCommand) -> anyhow::Result<()> {
 
 pub(crate) fn run_status(args: StatusArgs) -> anyhow::Result<()> {
     let project = crate::dev::load_project(args.project)?;
-    let session = match session::read(&project.root)? {
-        Found::Live(session) => session,
-        Found::Stale(session) => anyhow::bail!(
-            "no session is running in {}: {} was left by `mecha10 {}` (pid {}), which is gone",
-            project.root.display(),
-            session::SESSION_FILE,
-            session.command,
-            session.pid
-        ),
-        Found::None => anyhow::bail!(
-            "no session is running in {} (start one with `mecha10 dev`)",
-            project.root.display()
-        ),
-    };
+    let session = session::live(&project.root, "start one with `mecha10 dev`")?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&session)?);
         return Ok(());
@@ -320,14 +306,7 @@ async fn join(args: &BusArgs) -> anyhow::Result<(Bus, String)> {
             }
         },
     };
-    let network = NetworkConfig {
-        mode: NetworkMode::Client,
-        connect: endpoints,
-        listen: Vec::new(),
-        shared_memory: false,
-        ..project.config.network.clone()
-    };
-    let bus = Bus::connect(&network)
+    let bus = session::join_as_tool(&project.config.network, endpoints)
         .await
         .with_context(|| format!("cannot join the bus of {how}"))?;
     Ok((bus, how))

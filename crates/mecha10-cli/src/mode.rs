@@ -12,12 +12,11 @@ use std::time::Duration;
 use anyhow::Context as _;
 use clap::Args;
 use mecha10_core::config::Environment;
-use mecha10_messaging::{Bus, NetworkConfig, NetworkMode};
 use mecha10_runtime::{plan_mode, Project, SupervisorCommand};
 use tokio::sync::{mpsc, watch};
 use zenoh::Wait as _;
 
-use crate::session::{self, Found};
+use crate::session;
 
 /// `mecha10 mode`.
 #[derive(Debug, Args)]
@@ -106,13 +105,7 @@ pub(crate) async fn serve(
         return;
     };
     let Some(endpoint) = endpoint else { return };
-    let network = NetworkConfig {
-        mode: NetworkMode::Client,
-        connect: vec![endpoint],
-        shared_memory: false,
-        ..switcher.project.config.network.clone()
-    };
-    let bus = match Bus::connect(&network).await {
+    let bus = match session::join_as_tool(&switcher.project.config.network, vec![endpoint]).await {
         Ok(bus) => bus,
         Err(e) => {
             eprintln!("mecha10: `mecha10 mode` will not reach this session: {e}");
@@ -152,33 +145,19 @@ pub(crate) async fn serve(
 /// `mecha10 mode <name>`.
 pub(crate) fn run(args: ModeArgs) -> anyhow::Result<()> {
     let project = crate::dev::load_project(args.project)?;
-    let session = match session::read(&project.root)? {
-        Found::Live(session) => session,
-        Found::Stale(s) => anyhow::bail!(
-            "no session is running in {}: {} was left by `mecha10 {}` (pid {}), which is gone",
-            project.root.display(),
-            session::SESSION_FILE,
-            s.command,
-            s.pid
-        ),
-        Found::None => anyhow::bail!(
-            "no session is running in {}: start one with `mecha10 dev`, or start this mode with `mecha10 dev --mode {}`",
-            project.root.display(),
+    let session = session::live(
+        &project.root,
+        &format!(
+            "start one with `mecha10 dev`, or start this mode with `mecha10 dev --mode {}`",
             args.mode
         ),
-    };
+    )?;
     let Some(router) = session.router.clone() else {
         anyhow::bail!("the session's bus router is not up yet; try again in a moment");
     };
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     runtime.block_on(async move {
-        let network = NetworkConfig {
-            mode: NetworkMode::Client,
-            connect: vec![router.clone()],
-            shared_memory: false,
-            ..project.config.network.clone()
-        };
-        let bus = Bus::connect(&network)
+        let bus = session::join_as_tool(&project.config.network, vec![router.clone()])
             .await
             .with_context(|| format!("cannot join the session's bus at {router}"))?;
         let zenoh = bus

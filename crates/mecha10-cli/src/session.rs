@@ -275,6 +275,38 @@ pub(crate) fn read(root: &Path) -> anyhow::Result<Found> {
     })
 }
 
+/// The live session of the project at `root`, or an error saying there is none (naming a
+/// file left by a session that is gone); `start` says how to start one.
+pub(crate) fn live(root: &Path, start: &str) -> anyhow::Result<Session> {
+    match read(root)? {
+        Found::Live(session) => Ok(session),
+        Found::Stale(s) => anyhow::bail!(
+            "no session is running in {}: {SESSION_FILE} was left by `mecha10 {}` (pid {}), which is gone",
+            root.display(),
+            s.command,
+            s.pid
+        ),
+        Found::None => anyhow::bail!("no session is running in {}: {start}", root.display()),
+    }
+}
+
+/// Joins the bus at `endpoints` as the tools do (`topics`, `mode`, the dashboard): a zenoh
+/// client, listening nowhere (the project's `listen` endpoints are the router's), without
+/// shared memory, the rest of `network` as configured.
+pub(crate) async fn join_as_tool(
+    network: &mecha10_messaging::NetworkConfig,
+    endpoints: Vec<String>,
+) -> mecha10_messaging::Result<mecha10_messaging::Bus> {
+    let network = mecha10_messaging::NetworkConfig {
+        mode: mecha10_messaging::NetworkMode::Client,
+        connect: endpoints,
+        listen: Vec::new(),
+        shared_memory: false,
+        ..network.clone()
+    };
+    mecha10_messaging::Bus::connect(&network).await
+}
+
 fn process_runs(pid: u32) -> bool {
     let Ok(pid) = libc::pid_t::try_from(pid) else {
         return false;

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use mecha10_core::messages::{topics, EStop, TeleopCommand};
-use mecha10_messaging::{Bus, NetworkConfig, NetworkMode, Publisher, TopicPath};
+use mecha10_messaging::{Bus, NetworkConfig, Publisher, TopicPath};
 use mecha10_runtime::{EventReceiver, SupervisorCommand};
 use ratatui::crossterm::event::{self, Event, KeyEventKind};
 use tokio::sync::mpsc;
@@ -48,13 +48,9 @@ async fn next_state(
 }
 
 async fn join_teleop(router: &str, network: &NetworkConfig) -> Option<Teleop> {
-    let network = NetworkConfig {
-        mode: NetworkMode::Client,
-        connect: vec![router.to_owned()],
-        shared_memory: false,
-        ..network.clone()
-    };
-    let bus = Bus::connect(&network).await.ok()?;
+    let bus = crate::session::join_as_tool(network, vec![router.to_owned()])
+        .await
+        .ok()?;
     let cmd = bus
         .publisher(&TopicPath::new(topics::TELEOP_CMD).ok()?, "dashboard")
         .await
