@@ -104,9 +104,15 @@ pub(crate) struct RobotArgs {
 
 #[derive(Debug, Args)]
 pub(crate) struct BuildArgs {
-    /// Build custom nodes without optimisations (faster to build, slower to run).
+    /// Build custom nodes without optimisations (faster to build, slower to run). With
+    /// `--prepare`: prepare only the debug builds that `mecha10 dev` makes.
     #[arg(long)]
     pub(crate) debug: bool,
+    /// Compile the framework once, in advance, into the build cache all your projects share
+    /// (for `mecha10 dev`'s debug builds and `mecha10 build`'s release ones), so a project's
+    /// first custom-node build compiles only its own crates. Needs no project.
+    #[arg(long)]
+    pub(crate) prepare: bool,
     /// The project directory.
     #[arg(long, value_name = "DIR")]
     pub(crate) project: Option<PathBuf>,

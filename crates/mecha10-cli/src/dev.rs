@@ -55,7 +55,6 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
     let custom_host = if custom.is_empty() {
         None
     } else {
-        eprintln!("mecha10: building {} custom node(s)...", custom.len());
         Some(build_node_host(&project, &custom, release)?)
     };
     let launchers = Launchers {
@@ -305,6 +304,9 @@ fn count(n: u64, what: &str) -> String {
 }
 
 pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
+    if args.prepare {
+        return prepare(args);
+    }
     let project = load_project(args.project)?;
     check_configs(&project)?;
     crate::behavior::check_project_behaviors(&project)?;
@@ -320,6 +322,30 @@ pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
         binary.display()
     );
     crate::check::check_custom_configs(&project, &binary, &custom)
+}
+
+/// `mecha10 build --prepare`: the framework compiled into the shared build cache, for the
+/// project's toolchain when run in a project (or `--project`), else the one here.
+fn prepare(args: BuildArgs) -> anyhow::Result<()> {
+    let root = match args.project {
+        Some(dir) => dir,
+        None => {
+            let here = std::env::current_dir().context("cannot read the current directory")?;
+            Project::discover(&here).map_or(here, |p| p.root)
+        }
+    };
+    let profiles: &[bool] = if args.debug { &[false] } else { &[false, true] };
+    let mut target = None;
+    for &release in profiles {
+        target = Some(mecha10_runtime::prepare_framework(&root, release)?);
+    }
+    if let Some(target) = target {
+        eprintln!(
+            "mecha10: ready: custom-node builds in every project now start from {}",
+            target.display()
+        );
+    }
+    Ok(())
 }
 
 /// What `mecha10 build` and `mecha10 check` check of the configs: mecha10.json, every mode

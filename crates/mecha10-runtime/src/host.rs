@@ -11,6 +11,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use std::time::Instant;
+
+use crate::build_cache;
 use crate::error::{Error, Result};
 use crate::project::{CustomNode, Project};
 
@@ -63,21 +66,6 @@ fn patch_table_of(framework: &Path, crates: &[&str]) -> String {
 
 fn toml_string(path: &Path) -> String {
     format!("{:?}", path.display().to_string())
-}
-
-/// The cargo target directory for the project's builds: `CARGO_TARGET_DIR` if set, else
-/// `<project>/target`.
-pub fn target_dir(project: &Project) -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .map(|p| {
-            if p.is_absolute() {
-                p
-            } else {
-                project.root.join(p)
-            }
-        })
-        .unwrap_or_else(|| project.root.join("target"))
 }
 
 /// A custom node crate as cargo knows it.
@@ -135,12 +123,15 @@ pub fn entry_symbol(name: &str) -> String {
     format!("__mecha10_node_entry_{}", name.replace('-', "_"))
 }
 
-fn manifest(framework: &Path, crates: &[NodeCrate]) -> String {
+fn manifest(framework: &Path, package: &str, crates: &[NodeCrate]) -> String {
     let mut out = String::from(
         "# Written by `mecha10 dev`: the binary that runs this project's custom nodes.\n\
-         # Do not edit; it is rewritten on every build.\n\
-         [package]\nname = \"mecha10-node-host\"\nversion = \"0.0.0\"\nedition = \"2021\"\npublish = false\n\n\
-         [dependencies]\n",
+         # Do not edit; it is rewritten on every build.\n",
+    );
+    let _ = write!(
+        out,
+        "[package]\nname = \"{package}\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\
+         publish = false\n\n[dependencies]\n"
     );
     let _ = writeln!(
         out,
@@ -164,7 +155,39 @@ fn manifest(framework: &Path, crates: &[NodeCrate]) -> String {
         .filter(|c| *c != "mecha10-build")
         .collect();
     out.push_str(&patch_table_of(framework, &node_crates));
+    out.push_str(&profiles(framework, crates));
     out
+}
+
+/// The framework workspace's `[profile]` tables (so its crates are compiled as the framework
+/// compiles them, e.g. without debug info for dependencies), plus line tables for the custom
+/// node crates, whose backtraces a developer reads.
+fn profiles(framework: &Path, crates: &[NodeCrate]) -> String {
+    let framework_profiles = std::fs::read_to_string(framework.join("Cargo.toml"))
+        .ok()
+        .and_then(|text| text.parse::<toml::Table>().ok())
+        .and_then(|mut t| t.remove("profile"))
+        .and_then(|p| p.as_table().cloned())
+        .unwrap_or_default();
+    let mut profile = framework_profiles;
+    let dev = profile
+        .entry("dev")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let Some(dev) = dev.as_table_mut() {
+        let packages = dev
+            .entry("package")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let Some(packages) = packages.as_table_mut() {
+            for c in crates {
+                let mut line_tables = toml::Table::new();
+                line_tables.insert("debug".into(), toml::Value::Integer(1));
+                packages.insert(c.package.clone(), toml::Value::Table(line_tables));
+            }
+        }
+    }
+    let mut root = toml::Table::new();
+    root.insert("profile".into(), toml::Value::Table(profile));
+    format!("\n{root}")
 }
 
 fn main_rs(crates: &[NodeCrate]) -> String {
@@ -181,49 +204,113 @@ fn main_rs(crates: &[NodeCrate]) -> String {
         );
     }
     out.push_str("}\n\nfn main() -> std::process::ExitCode {\n");
-    out.push_str(
-        "    // SAFETY: each symbol is the `NodeEntry` function `#[derive(Node)]` exports,\n",
-    );
-    out.push_str("    // with exactly this signature.\n");
-    out.push_str("    let entries = unsafe { [\n");
-    for c in crates {
-        let _ = writeln!(out, "        {}(),", entry_symbol(&c.node));
+    if crates.is_empty() {
+        out.push_str("    let entries: [mecha10_core::NodeEntry; 0] = [];\n");
+    } else {
+        out.push_str(
+            "    // SAFETY: each symbol is the `NodeEntry` function `#[derive(Node)]` exports,\n",
+        );
+        out.push_str("    // with exactly this signature.\n");
+        out.push_str("    let entries = unsafe { [\n");
+        for c in crates {
+            let _ = writeln!(out, "        {}(),", entry_symbol(&c.node));
+        }
+        out.push_str("    ] };\n");
     }
-    out.push_str("    ] };\n");
     out.push_str("    let args: Vec<String> = std::env::args().skip(1).collect();\n");
     out.push_str("    mecha10_runtime::node_host_main(&entries, &args)\n}\n");
     out
 }
 
-/// Writes and builds the node host for `nodes`; returns the binary's path.
+/// Writes and builds the node host for `nodes`; returns the binary's path. cargo's own
+/// progress shows while it runs; a line before says where, and warns when the framework is not
+/// compiled there yet (see [`prepare_framework`]).
 pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) -> Result<PathBuf> {
     let crates: Vec<NodeCrate> = nodes
         .iter()
         .map(|n| read_crate(project, n))
         .collect::<Result<_>>()?;
-    let framework = framework_root();
+    let target = build_cache::target_dir(&project.root);
     let dir = project
         .root
         .join("target")
         .join("mecha10")
         .join("node-host");
+    let package = build_cache::host_package(&project.config.name, &project.root);
+    let names: Vec<&str> = crates.iter().map(|c| c.node.as_str()).collect();
+    eprintln!(
+        "mecha10: building {} custom node(s) ({}) in {}",
+        crates.len(),
+        names.join(", "),
+        target.display()
+    );
+    if !build_cache::is_prepared(&target, release) {
+        eprintln!(
+            "mecha10: the framework is not compiled there yet; this first build compiles it \
+             too, which takes minutes on a small machine (`mecha10 build --prepare` does it once \
+             for all your projects)"
+        );
+    }
+    let started = Instant::now();
+    let binary = cargo_build(&dir, &package, &crates, &target, release)?;
+    eprintln!(
+        "mecha10: custom node(s) built in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(binary)
+}
+
+/// Compiles the framework's part of every node host (zenoh, the runtime, the framework
+/// nodes) into the shared target directory, for the debug profile (`mecha10 dev`) or the
+/// release one (`mecha10 build`), so that a project's first custom-node build compiles only
+/// its own crates. `root` is the project directory, or any directory outside a project.
+/// Returns the target directory.
+pub fn prepare_framework(root: &Path, release: bool) -> Result<PathBuf> {
+    let target = build_cache::target_dir(root);
+    let dir = target.join("mecha10-prepare");
+    eprintln!(
+        "mecha10: compiling the framework for {} builds in {}",
+        if release { "release" } else { "debug" },
+        target.display()
+    );
+    let started = Instant::now();
+    cargo_build(&dir, "mecha10-node-host-prepare", &[], &target, release)?;
+    eprintln!(
+        "mecha10: framework compiled in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(target)
+}
+
+/// Writes the node host crate for `crates` in `dir` and builds it into `target`.
+fn cargo_build(
+    dir: &Path,
+    package: &str,
+    crates: &[NodeCrate],
+    target: &Path,
+    release: bool,
+) -> Result<PathBuf> {
+    let framework = framework_root();
     std::fs::create_dir_all(dir.join("src"))
         .map_err(Error::io(format!("creating {}", dir.display())))?;
-    write_if_changed(&dir.join("Cargo.toml"), &manifest(&framework, &crates))?;
-    write_if_changed(&dir.join("src/main.rs"), &main_rs(&crates))?;
+    write_if_changed(
+        &dir.join("Cargo.toml"),
+        &manifest(&framework, package, crates),
+    )?;
+    write_if_changed(&dir.join("src/main.rs"), &main_rs(crates))?;
     let lock = dir.join("Cargo.lock");
     if !lock.exists() {
-        // Start from the framework's own resolution, so a shared target directory reuses what
-        // the framework already compiled instead of building newer versions of everything.
+        // Start from the framework's own resolution: every node host then asks for the same
+        // versions with the same features, and a shared target directory reuses what the
+        // framework already compiled instead of building newer versions of everything.
         let _ = std::fs::copy(framework.join("Cargo.lock"), &lock);
     }
-    let target = target_dir(project);
     let mut cargo = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
     cargo
         .arg("build")
         .arg("--manifest-path")
         .arg(dir.join("Cargo.toml"))
-        .env("CARGO_TARGET_DIR", &target);
+        .env("CARGO_TARGET_DIR", target);
     if release {
         cargo.arg("--release");
     }
@@ -236,15 +323,14 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
             status
         )));
     }
-    let binary = target
-        .join(if release { "release" } else { "debug" })
-        .join("mecha10-node-host");
+    let binary = target.join(build_cache::profile_dir(release)).join(package);
     if !binary.is_file() {
         return Err(Error::Build(format!(
             "cargo built, but {} is missing",
             binary.display()
         )));
     }
+    build_cache::mark_prepared(target, release);
     Ok(binary)
 }
 
@@ -273,9 +359,26 @@ mod tests {
             main.contains("fn __mecha10_node_entry_my_custom_node() -> mecha10_core::NodeEntry;")
         );
         assert!(main.contains("mecha10_runtime::node_host_main(&entries, &args)"));
-        let manifest = manifest(Path::new("/fw"), &crates);
+        let manifest = manifest(Path::new("/fw"), "mecha10-node-host-p-1", &crates);
         assert!(manifest.contains("my-custom-node = { path = \"/p/nodes/my-custom-node\" }"));
         assert!(manifest.contains("mecha10-core = { path = \"/fw/crates/mecha10-core\" }"));
         assert!(manifest.contains("[workspace]"));
+        assert!(manifest.contains("name = \"mecha10-node-host-p-1\""));
+        let parsed: toml::Table = manifest.parse().expect("a valid manifest");
+        assert_eq!(
+            parsed["profile"]["dev"]["package"]["my-custom-node"]["debug"].as_integer(),
+            Some(1)
+        );
+    }
+
+    #[test]
+    fn node_hosts_compile_the_framework_with_its_own_profiles() {
+        let manifest = manifest(&framework_root(), "mecha10-node-host-prepare", &[]);
+        let parsed: toml::Table = manifest.parse().expect("a valid manifest");
+        assert_eq!(
+            parsed["profile"]["dev"]["package"]["*"]["debug"].as_integer(),
+            Some(0)
+        );
+        assert!(main_rs(&[]).contains("let entries: [mecha10_core::NodeEntry; 0] = [];"));
     }
 }

@@ -8,7 +8,8 @@
 //!   it reports [`SupervisorEvent`]s on an [`event_channel`] (bounded for nodes' output, which
 //!   is dropped with a count rather than ever making a node wait) and takes
 //!   [`SupervisorCommand`]s, so a console printer and an interactive dashboard drive it alike.
-//! - [`build_node_host`]: the generated binary that runs the project's custom nodes.
+//! - [`build_node_host`]: the generated binary that runs the project's custom nodes, built in
+//!   a [`target_dir`] shared by the user's projects ([`prepare_framework`] fills it ahead).
 //! - [`node_process_main`]: the inside of a node process.
 //!
 //! ```no_run
@@ -24,6 +25,7 @@
 //! ```
 #![warn(missing_docs, unreachable_pub)]
 
+mod build_cache;
 mod error;
 mod host;
 mod node_process;
@@ -33,10 +35,11 @@ mod project_edit;
 mod standalone;
 mod supervisor;
 
+pub use build_cache::{cache_root, target_dir, CACHE_DIR_VAR};
 pub use error::{Error, Result};
 pub use host::{
-    build_node_host, entry_symbol, framework_root, patch_table, target_dir, FRAMEWORK_CRATES,
-    FRAMEWORK_PATH_VAR,
+    build_node_host, entry_symbol, framework_root, patch_table, prepare_framework,
+    FRAMEWORK_CRATES, FRAMEWORK_PATH_VAR,
 };
 pub use mecha10_core::NodeEntry;
 pub use node_process::{
