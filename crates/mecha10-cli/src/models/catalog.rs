@@ -3,7 +3,7 @@
 //! A hash or size is given only where the publisher published it; an entry without one is
 //! still pulled, and the hash of what arrived is recorded, but nothing can verify it.
 
-use super::manifest::{ChannelOrder, Manifest, OutputLayout, Preprocessing, Resize, Source, Task};
+use super::manifest::{self, ChannelOrder, Manifest, OutputLayout, Preprocessing, Resize, Task};
 
 /// One model the catalog names.
 #[derive(Debug)]
@@ -27,8 +27,8 @@ pub(crate) struct CatalogEntry {
     pub(crate) labels: &'static str,
 }
 
-const IMAGENET_MEAN: [f64; 3] = [0.485, 0.456, 0.406];
-const IMAGENET_STD: [f64; 3] = [0.229, 0.224, 0.225];
+const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
 
 /// Every entry, in the order `mecha10 models list` shows them.
 pub(crate) const CATALOG: &[CatalogEntry] = &[
@@ -41,12 +41,12 @@ pub(crate) const CATALOG: &[CatalogEntry] = &[
         hash_source: "the Git LFS pointer of validated/vision/classification/mobilenet/model/mobilenetv2-7.onnx in github.com/onnx/models (commit 4c46cd00fbdb7cd30b6c1c17ab54f2e1f4f7b177)",
         task: Task::Classification,
         input_size: [224, 224],
-        preprocessing: Preprocessing {
-            mean: IMAGENET_MEAN,
-            std: IMAGENET_STD,
-            channel_order: ChannelOrder::Rgb,
-            resize: Resize::Stretch,
-        },
+        preprocessing: manifest::preprocessing(
+            IMAGENET_MEAN,
+            IMAGENET_STD,
+            ChannelOrder::Rgb,
+            Resize::Stretch,
+        ),
         output: OutputLayout::Logits,
         labels_name: "ImageNet-1k",
         labels: include_str!("imagenet_labels.txt"),
@@ -60,12 +60,12 @@ pub(crate) const CATALOG: &[CatalogEntry] = &[
         hash_source: "unknown: Ultralytics publishes no ONNX file of yolov8n with a hash, and the hash of this mirror's copy was not checked against a published value",
         task: Task::Detection,
         input_size: [640, 640],
-        preprocessing: Preprocessing {
-            mean: [0.0, 0.0, 0.0],
-            std: [1.0, 1.0, 1.0],
-            channel_order: ChannelOrder::Rgb,
-            resize: Resize::Letterbox,
-        },
+        preprocessing: manifest::preprocessing(
+            [0.0, 0.0, 0.0],
+            [1.0, 1.0, 1.0],
+            ChannelOrder::Rgb,
+            Resize::Letterbox,
+        ),
         output: OutputLayout::Yolov8,
         labels_name: "COCO",
         labels: include_str!("coco_labels.txt"),
@@ -85,10 +85,7 @@ impl CatalogEntry {
             input_size: self.input_size,
             preprocessing: self.preprocessing.clone(),
             output: self.output,
-            source: Source {
-                url: url.to_string(),
-                sha256: sha256.to_string(),
-            },
+            source: manifest::source(url, sha256),
         }
     }
 

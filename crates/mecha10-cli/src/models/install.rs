@@ -7,7 +7,7 @@ use anyhow::Context as _;
 
 use super::catalog::{self, CatalogEntry};
 use super::download::{self, DownloadError};
-use super::manifest::{ChannelOrder, Manifest, OutputLayout, Preprocessing, Resize, Source, Task};
+use super::manifest::{self, ChannelOrder, Manifest, OutputLayout, Resize, Task};
 use super::onnx_file::{check_onnx, sha256_file};
 use super::{
     catalog_names, model_dir, shown, ImportArgs, PullArgs, INT8_FILE, LABELS_FILE, MODEL_FILE,
@@ -141,10 +141,7 @@ pub(crate) fn import(root: &Path, args: &ImportArgs) -> anyhow::Result<()> {
     let manifest = match manifest_for {
         Plan::Catalog(e) => e.manifest(e.url, &sha),
         Plan::Custom(m) => Manifest {
-            source: Source {
-                url: file_url(file),
-                sha256: sha.clone(),
-            },
+            source: manifest::source(&file_url(file), &sha),
             ..*m
         },
     };
@@ -182,36 +179,34 @@ fn custom_plan(name: &str, args: &ImportArgs) -> anyhow::Result<(String, Plan)> 
     };
     let labels = read_labels(labels_path)?;
     let detection = task == Task::Detection;
+    let std = args.std.unwrap_or(if detection {
+        [1.0; 3]
+    } else {
+        [0.229, 0.224, 0.225]
+    });
     let manifest = Manifest {
         task,
         input_size,
-        preprocessing: Preprocessing {
-            mean: args.mean.unwrap_or(if detection {
+        preprocessing: manifest::preprocessing(
+            args.mean.unwrap_or(if detection {
                 [0.0; 3]
             } else {
                 [0.485, 0.456, 0.406]
             }),
-            std: args.std.unwrap_or(if detection {
-                [1.0; 3]
-            } else {
-                [0.229, 0.224, 0.225]
-            }),
-            channel_order: args.channel_order.unwrap_or(ChannelOrder::Rgb),
-            resize: args.resize.unwrap_or(if detection {
+            std,
+            args.channel_order.unwrap_or(ChannelOrder::Rgb),
+            args.resize.unwrap_or(if detection {
                 Resize::Letterbox
             } else {
                 Resize::Stretch
             }),
-        },
+        ),
         output: args.output.unwrap_or(if detection {
             OutputLayout::Yolov8
         } else {
             OutputLayout::Logits
         }),
-        source: Source {
-            url: String::new(),
-            sha256: String::new(),
-        },
+        source: None,
     };
     if detection != (manifest.output == OutputLayout::Yolov8) {
         return Err(UsageError(format!(
@@ -221,7 +216,7 @@ fn custom_plan(name: &str, args: &ImportArgs) -> anyhow::Result<(String, Plan)> 
         ))
         .into());
     }
-    if let Some(i) = manifest.preprocessing.std.iter().position(|&s| s == 0.0) {
+    if let Some(i) = std.iter().position(|&s| s == 0.0) {
         return Err(UsageError(format!("--std value {} is 0, which cannot divide", i + 1)).into());
     }
     Ok((labels, Plan::Custom(Box::new(manifest))))
@@ -288,7 +283,7 @@ fn replace_model(dir: &Path, part: &Path) -> anyhow::Result<()> {
 fn write_companions(dir: &Path, labels: &str, manifest: &Manifest) -> anyhow::Result<()> {
     let path = dir.join(LABELS_FILE);
     std::fs::write(&path, labels).with_context(|| format!("cannot write {}", path.display()))?;
-    manifest.write(dir)
+    manifest::write(manifest, dir)
 }
 
 fn file_url(file: &Path) -> String {

@@ -1,4 +1,7 @@
-//! `models/<name>/config.json`: what a model takes and gives, read by the vision nodes.
+//! `models/<name>/config.json` as `mecha10 models` writes and shows it. The type is the
+//! vision crate's [`ModelManifest`](mecha10_vision::ModelManifest), the one the nodes read, so
+//! what `pull` and `import` write is by construction what the nodes accept; this module adds
+//! the command line's side: its spellings of the manifest's choices, and a one-line summary.
 //!
 //! ```json
 //! { "task": "classification",
@@ -14,132 +17,96 @@
 use std::path::Path;
 
 use anyhow::Context as _;
-use serde::{Deserialize, Serialize};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+pub(crate) use mecha10_vision::{
+    ChannelOrder, ModelManifest as Manifest, ModelSource, OutputKind as OutputLayout,
+    Preprocessing, ResizeMode as Resize, Task, MANIFEST_FILE,
+};
+use serde::de::DeserializeOwned;
 
-/// The manifest's file name inside `models/<name>/`.
-pub(crate) const MANIFEST_FILE: &str = "config.json";
-
-/// A model's manifest.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct Manifest {
-    pub(crate) task: Task,
-    pub(crate) input_size: [u32; 2],
-    pub(crate) preprocessing: Preprocessing,
-    pub(crate) output: OutputLayout,
-    pub(crate) source: Source,
+/// Reads `dir/config.json` as the vision nodes will.
+pub(crate) fn read(dir: &Path) -> anyhow::Result<Manifest> {
+    let path = dir.join(MANIFEST_FILE);
+    Ok(Manifest::read(
+        &path,
+        &path,
+        "`mecha10 models pull` or `mecha10 models import` writes it",
+    )?)
 }
 
-/// What the model does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub(crate) enum Task {
-    Classification,
-    Detection,
+/// Writes `dir/config.json`.
+pub(crate) fn write(manifest: &Manifest, dir: &Path) -> anyhow::Result<()> {
+    let path = dir.join(MANIFEST_FILE);
+    let mut text = manifest.to_json_pretty();
+    text.push('\n');
+    std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// How a frame becomes the model's input tensor.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct Preprocessing {
-    pub(crate) mean: [f64; 3],
-    pub(crate) std: [f64; 3],
-    pub(crate) channel_order: ChannelOrder,
-    pub(crate) resize: Resize,
-}
-
-/// The order of the colour channels the model takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-pub(crate) enum ChannelOrder {
-    #[serde(rename = "RGB")]
-    #[value(name = "RGB", alias = "rgb")]
-    Rgb,
-    #[serde(rename = "BGR")]
-    #[value(name = "BGR", alias = "bgr")]
-    Bgr,
-}
-
-/// How a frame is brought to `input_size`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub(crate) enum Resize {
-    /// Scaled to the input size, ignoring the aspect ratio.
-    Stretch,
-    /// Scaled to fit, keeping the aspect ratio, and padded.
-    Letterbox,
-}
-
-/// What the model's output tensor holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub(crate) enum OutputLayout {
-    /// One score per class, already a probability distribution.
-    Probabilities,
-    /// One unnormalised score per class (softmax gives probabilities).
-    Logits,
-    /// YOLOv8 detections, `[1, 4 + classes, boxes]`.
-    Yolov8,
-}
-
-/// Where the model file came from and the SHA-256 of the copy in the project.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct Source {
-    pub(crate) url: String,
-    pub(crate) sha256: String,
-}
-
-impl Task {
-    pub(crate) fn as_str(self) -> &'static str {
-        match self {
-            Task::Classification => "classification",
-            Task::Detection => "detection",
-        }
+/// Preprocessing with every field given, as `mecha10 models` writes it (a manifest it
+/// writes never leaves the nodes to guess).
+pub(crate) const fn preprocessing(
+    mean: [f32; 3],
+    std: [f32; 3],
+    channel_order: ChannelOrder,
+    resize: Resize,
+) -> Preprocessing {
+    Preprocessing {
+        mean: Some(mean),
+        std: Some(std),
+        channel_order: Some(channel_order),
+        resize: Some(resize),
     }
 }
 
-impl OutputLayout {
-    pub(crate) fn as_str(self) -> &'static str {
-        match self {
-            OutputLayout::Probabilities => "probabilities",
-            OutputLayout::Logits => "logits",
-            OutputLayout::Yolov8 => "yolov8",
-        }
+/// Where a copy came from and its SHA-256.
+pub(crate) fn source(url: &str, sha256: &str) -> Option<ModelSource> {
+    Some(ModelSource {
+        url: Some(url.to_owned()),
+        sha256: Some(sha256.to_owned()),
+    })
+}
+
+/// The SHA-256 a manifest recorded, if any.
+pub(crate) fn recorded_sha256(manifest: &Manifest) -> Option<&str> {
+    manifest.source.as_ref()?.sha256.as_deref()
+}
+
+/// One line, in the manifest's own words; unset fields show as the nodes' defaults would
+/// make them, marked `(default)`.
+pub(crate) fn summary(p: &Preprocessing) -> String {
+    let or_default =
+        |set: Option<String>, default: &str| set.unwrap_or_else(|| format!("{default} (default)"));
+    format!(
+        "mean {}, std {}, {}, resize {}",
+        or_default(p.mean.map(|m| format!("{m:?}")), "[0.0, 0.0, 0.0]"),
+        or_default(p.std.map(|s| format!("{s:?}")), "[1.0, 1.0, 1.0]"),
+        or_default(p.channel_order.map(|c| word(&c)), "RGB"),
+        or_default(p.resize.map(|r| word(&r)), "by task"),
+    )
+}
+
+/// The manifest's spelling of one of its enum values.
+fn word<T: serde::Serialize>(value: &T) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => String::new(),
     }
 }
 
-impl Preprocessing {
-    /// One line, in the manifest's own words.
-    pub(crate) fn summary(&self) -> String {
-        let order = match self.channel_order {
-            ChannelOrder::Rgb => "RGB",
-            ChannelOrder::Bgr => "BGR",
-        };
-        let resize = match self.resize {
-            Resize::Stretch => "stretch",
-            Resize::Letterbox => "letterbox",
-        };
-        format!(
-            "mean {:?}, std {:?}, {order}, resize {resize}",
-            self.mean, self.std
-        )
-    }
-}
-
-impl Manifest {
-    /// Reads `dir/config.json`.
-    pub(crate) fn read(dir: &Path) -> anyhow::Result<Manifest> {
-        let document = mecha10_jsonc::Document::read(&dir.join(MANIFEST_FILE))?;
-        Ok(document.deserialize()?)
-    }
-
-    /// Writes `dir/config.json`.
-    pub(crate) fn write(&self, dir: &Path) -> anyhow::Result<()> {
-        let path = dir.join(MANIFEST_FILE);
-        let mut text = serde_json::to_string_pretty(self).context("cannot encode the manifest")?;
-        text.push('\n');
-        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
-    }
+/// A command-line parser for one of the manifest's enums, accepting exactly the manifest's
+/// spellings (`values`, which `--help` lists); the argument's `ignore_case` lets `rgb` in.
+pub(crate) fn spelled<T>(values: &'static [&'static str]) -> impl TypedValueParser<Value = T>
+where
+    T: DeserializeOwned + Clone + Send + Sync + 'static,
+{
+    PossibleValuesParser::new(values).try_map(move |word: String| {
+        // With `ignore_case`, clap hands over the word as typed.
+        let canonical = values
+            .iter()
+            .find(|v| v.eq_ignore_ascii_case(&word))
+            .map_or(word, |v| (*v).to_owned());
+        serde_json::from_value::<T>(serde_json::Value::String(canonical)).map_err(|e| e.to_string())
+    })
 }
 
 #[cfg(test)]
@@ -151,19 +118,16 @@ mod tests {
         let manifest = Manifest {
             task: Task::Classification,
             input_size: [224, 224],
-            preprocessing: Preprocessing {
-                mean: [0.485, 0.456, 0.406],
-                std: [0.229, 0.224, 0.225],
-                channel_order: ChannelOrder::Rgb,
-                resize: Resize::Stretch,
-            },
+            preprocessing: preprocessing(
+                [0.485, 0.456, 0.406],
+                [0.229, 0.224, 0.225],
+                ChannelOrder::Rgb,
+                Resize::Stretch,
+            ),
             output: OutputLayout::Logits,
-            source: Source {
-                url: "https://example.com/m.onnx".into(),
-                sha256: "ab".into(),
-            },
+            source: source("https://example.com/m.onnx", "ab"),
         };
-        let json = serde_json::to_value(&manifest).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&manifest.to_json_pretty()).unwrap();
         assert_eq!(
             json,
             serde_json::json!({
@@ -179,19 +143,45 @@ mod tests {
                 "source": { "url": "https://example.com/m.onnx", "sha256": "ab" }
             })
         );
-        let back: Manifest = serde_json::from_value(json).unwrap();
+        // What `mecha10 models` writes, the nodes read.
+        let back = Manifest::parse("config.json", &manifest.to_json_pretty()).unwrap();
         assert_eq!(back, manifest);
-        for (layout, text) in [
-            (OutputLayout::Probabilities, "probabilities"),
-            (OutputLayout::Yolov8, "yolov8"),
-        ] {
-            assert_eq!(serde_json::to_value(layout).unwrap(), text);
-        }
+        assert_eq!(recorded_sha256(&back), Some("ab"));
+    }
+
+    #[test]
+    fn the_summary_names_every_choice_and_the_defaults() {
+        let full = preprocessing([0.0; 3], [1.0; 3], ChannelOrder::Bgr, Resize::Letterbox);
         assert_eq!(
-            serde_json::to_value(Resize::Letterbox).unwrap(),
-            "letterbox"
+            summary(&full),
+            "mean [0.0, 0.0, 0.0], std [1.0, 1.0, 1.0], BGR, resize letterbox"
         );
-        assert_eq!(serde_json::to_value(ChannelOrder::Bgr).unwrap(), "BGR");
-        assert_eq!(serde_json::to_value(Task::Detection).unwrap(), "detection");
+        assert_eq!(
+            summary(&Preprocessing::default()),
+            "mean [0.0, 0.0, 0.0] (default), std [1.0, 1.0, 1.0] (default), RGB (default), resize by task (default)"
+        );
+    }
+
+    #[test]
+    fn the_command_line_takes_the_manifest_spellings() {
+        #[derive(clap::Parser, Debug)]
+        struct Args {
+            #[arg(long, ignore_case = true, value_parser = spelled::<ChannelOrder>(&["RGB", "BGR"]))]
+            order: ChannelOrder,
+            #[arg(long, value_parser = spelled::<OutputLayout>(&["probabilities", "logits", "yolov8"]))]
+            output: OutputLayout,
+        }
+        use clap::Parser as _;
+        let args = Args::try_parse_from(["x", "--order", "bgr", "--output", "yolov8"]).unwrap();
+        assert_eq!(
+            (args.order, args.output),
+            (ChannelOrder::Bgr, OutputLayout::Yolov8)
+        );
+        let args = Args::try_parse_from(["x", "--order", "RGB", "--output", "logits"]).unwrap();
+        assert_eq!(args.order, ChannelOrder::Rgb);
+        let wrong = Args::try_parse_from(["x", "--order", "GBR", "--output", "logits"])
+            .unwrap_err()
+            .to_string();
+        assert!(wrong.contains("[possible values: RGB, BGR]"), "{wrong}");
     }
 }

@@ -17,15 +17,15 @@ use clap::{Args, Subcommand};
 
 use crate::report::UsageError;
 use catalog::CATALOG;
-use manifest::{ChannelOrder, Manifest, OutputLayout, Resize, Task};
+use manifest::{ChannelOrder, OutputLayout, Resize, Task};
 pub(crate) use onnx_file::sha256_file;
 
-/// The model file's name inside `models/<name>/`.
-const MODEL_FILE: &str = "model.onnx";
-/// The int8 model `quantize` writes beside it.
-const INT8_FILE: &str = "model-int8.onnx";
 /// The labels' file name.
-const LABELS_FILE: &str = "labels.txt";
+use mecha10_vision::LABELS_FILE;
+/// The model file's name inside `models/<name>/`.
+use mecha10_vision::MODEL_FILE;
+/// The int8 model `quantize` writes beside it.
+use mecha10_vision::MODEL_INT8_FILE as INT8_FILE;
 
 #[derive(Debug, Subcommand)]
 pub(crate) enum ModelsCommand {
@@ -89,7 +89,7 @@ pub(crate) struct ImportArgs {
     #[arg(long, value_name = "FILE")]
     pub(crate) labels: Option<PathBuf>,
     /// A custom model's task.
-    #[arg(long)]
+    #[arg(long, value_parser = manifest::spelled::<Task>(&["classification", "detection"]))]
     pub(crate) task: Option<Task>,
     /// A custom model's input width and height in pixels, e.g. `224,224`.
     #[arg(long, value_name = "W,H", value_parser = parse_input_size)]
@@ -97,20 +97,20 @@ pub(crate) struct ImportArgs {
     /// Per-channel mean subtracted after scaling pixels to 0..1 (default: ImageNet's
     /// `0.485,0.456,0.406` for classification, `0,0,0` for detection).
     #[arg(long, value_name = "R,G,B", value_parser = parse_triple)]
-    pub(crate) mean: Option<[f64; 3]>,
+    pub(crate) mean: Option<[f32; 3]>,
     /// Per-channel divisor applied after the mean (default: ImageNet's `0.229,0.224,0.225` for
     /// classification, `1,1,1` for detection).
     #[arg(long, value_name = "R,G,B", value_parser = parse_triple)]
-    pub(crate) std: Option<[f64; 3]>,
+    pub(crate) std: Option<[f32; 3]>,
     /// The channel order the model takes (default: RGB).
-    #[arg(long)]
+    #[arg(long, ignore_case = true, value_parser = manifest::spelled::<ChannelOrder>(&["RGB", "BGR"]))]
     pub(crate) channel_order: Option<ChannelOrder>,
     /// How frames are brought to the input size (default: `stretch` for classification,
     /// `letterbox` for detection).
-    #[arg(long)]
+    #[arg(long, value_parser = manifest::spelled::<Resize>(&["stretch", "letterbox"]))]
     pub(crate) resize: Option<Resize>,
     /// What the output holds (default: `logits` for classification, `yolov8` for detection).
-    #[arg(long)]
+    #[arg(long, value_parser = manifest::spelled::<OutputLayout>(&["probabilities", "logits", "yolov8"]))]
     pub(crate) output: Option<OutputLayout>,
     /// Replace a model that is already in `models/<name>/`.
     #[arg(long)]
@@ -228,7 +228,7 @@ fn list(root: &Path) -> anyhow::Result<()> {
     }
     for name in local_models(root) {
         let dir = root.join("models").join(&name);
-        let (task, input) = match Manifest::read(&dir) {
+        let (task, input) = match manifest::read(&dir) {
             Ok(m) => (
                 m.task.as_str().to_string(),
                 format!("{}x{}", m.input_size[0], m.input_size[1]),
@@ -304,7 +304,7 @@ fn info(root: &Path, name: &str) -> anyhow::Result<()> {
         println!("  hash from:      {}", e.hash_source);
         println!("  task:           {}", e.task.as_str());
         println!("  input size:     {}x{}", e.input_size[0], e.input_size[1]);
-        println!("  preprocessing:  {}", e.preprocessing.summary());
+        println!("  preprocessing:  {}", manifest::summary(&e.preprocessing));
         println!("  output:         {}", e.output.as_str());
         println!(
             "  labels:         {} ({} classes)",
@@ -319,7 +319,7 @@ fn info(root: &Path, name: &str) -> anyhow::Result<()> {
         println!("    none: `mecha10 models pull {name}` downloads it");
         return Ok(());
     }
-    let manifest = Manifest::read(&dir);
+    let manifest = manifest::read(&dir);
     for file in [MODEL_FILE, INT8_FILE, LABELS_FILE, manifest::MANIFEST_FILE] {
         let path = dir.join(file);
         if !path.is_file() {
@@ -330,7 +330,7 @@ fn info(root: &Path, name: &str) -> anyhow::Result<()> {
         let mut line = format!("    {file:16} {:>10}  sha256 {sha}", download::bytes(size));
         if file == MODEL_FILE {
             if let Ok(m) = &manifest {
-                line += if m.source.sha256 == sha {
+                line += if manifest::recorded_sha256(m) == Some(sha.as_str()) {
                     "  (as recorded)"
                 } else {
                     "  (DIFFERS from the recorded sha256)"
@@ -353,10 +353,23 @@ fn info(root: &Path, name: &str) -> anyhow::Result<()> {
                 "    input size:     {}x{}",
                 m.input_size[0], m.input_size[1]
             );
-            println!("    preprocessing:  {}", m.preprocessing.summary());
+            println!(
+                "    preprocessing:  {}",
+                manifest::summary(&m.preprocessing)
+            );
             println!("    output:         {}", m.output.as_str());
-            println!("    source url:     {}", m.source.url);
-            println!("    recorded sha256 {}", m.source.sha256);
+            let source = m.source.clone().unwrap_or(manifest::ModelSource {
+                url: None,
+                sha256: None,
+            });
+            println!(
+                "    source url:     {}",
+                source.url.as_deref().unwrap_or("unknown")
+            );
+            println!(
+                "    recorded sha256 {}",
+                source.sha256.as_deref().unwrap_or("none")
+            );
         }
         Err(e) if dir.join(manifest::MANIFEST_FILE).is_file() => {
             println!("  manifest:       unreadable: {e:#}");
@@ -387,12 +400,12 @@ fn parse_input_size(s: &str) -> Result<[u32; 2], String> {
     Ok([dim(w)?, dim(h)?])
 }
 
-fn parse_triple(s: &str) -> Result<[f64; 3], String> {
-    let values: Vec<f64> = s
+fn parse_triple(s: &str) -> Result<[f32; 3], String> {
+    let values: Vec<f32> = s
         .split(',')
         .map(|v| {
             v.trim()
-                .parse::<f64>()
+                .parse::<f32>()
                 .map_err(|_| format!("`{v}` is not a number"))
         })
         .collect::<Result<_, _>>()?;
