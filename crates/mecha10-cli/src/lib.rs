@@ -21,6 +21,7 @@ mod session;
 mod setup;
 mod sim;
 mod topology;
+mod traffic;
 
 use std::process::ExitCode;
 

@@ -49,6 +49,83 @@ pub(crate) struct NodeState {
     pub(crate) last_error: Option<String>,
 }
 
+/// What an event changed in a node table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Change {
+    /// Nothing.
+    Nothing,
+    /// A node's state, pid or restarts, or the table's nodes.
+    State,
+    /// Only a node's last error.
+    LastError,
+}
+
+/// The longest last error kept, in characters.
+const LAST_ERROR_CHARS: usize = 300;
+
+/// Applies one supervisor event to a node table: the one reading of the events that the
+/// session file and the dashboard share.
+pub(crate) fn apply_to_nodes(
+    nodes: &mut BTreeMap<String, NodeState>,
+    event: &SupervisorEvent,
+) -> Change {
+    fn row<'a>(nodes: &'a mut BTreeMap<String, NodeState>, name: &str) -> &'a mut NodeState {
+        nodes.entry(name.to_owned()).or_default()
+    }
+    match event {
+        SupervisorEvent::ModeActive { nodes: names, .. } => {
+            nodes.retain(|name, _| names.contains(name));
+            for name in names {
+                nodes.entry(name.clone()).or_insert_with(|| NodeState {
+                    state: "starting".into(),
+                    ..Default::default()
+                });
+            }
+        }
+        SupervisorEvent::Started {
+            node,
+            pid,
+            restarts,
+        } => {
+            let n = row(nodes, node);
+            (n.state, n.pid, n.restarts) = ("running".into(), Some(*pid), *restarts);
+        }
+        SupervisorEvent::Exited {
+            node,
+            status,
+            success,
+        } => {
+            let n = row(nodes, node);
+            n.pid = None;
+            n.state = if *success { "exited" } else { "failed" }.into();
+            if !success {
+                n.last_error = Some(status.clone());
+            }
+        }
+        SupervisorEvent::Restarting { node, .. } => row(nodes, node).state = "restarting".into(),
+        SupervisorEvent::ConfigFailed { node, message } => {
+            let n = row(nodes, node);
+            n.state = "config failed".into();
+            n.last_error = message.lines().last().map(str::to_owned);
+        }
+        SupervisorEvent::GaveUp { node, reason } => {
+            let n = row(nodes, node);
+            n.state = "gave up".into();
+            n.last_error = Some(reason.clone());
+        }
+        SupervisorEvent::Output { node, line } => {
+            let text = line.trim_start();
+            if !(text.starts_with("ERROR") || text.starts_with("WARN")) {
+                return Change::Nothing;
+            }
+            row(nodes, node).last_error = Some(text.chars().take(LAST_ERROR_CHARS).collect());
+            return Change::LastError;
+        }
+        _ => return Change::Nothing,
+    }
+    Change::State
+}
+
 /// Keeps the file of one session.
 pub(crate) struct Recorder {
     path: PathBuf,
@@ -128,93 +205,27 @@ impl Recorder {
 
     /// Updates the session; whether the change must be written at once.
     fn apply(&mut self, event: &SupervisorEvent) -> bool {
-        let node = |session: &mut Session, name: &str| -> NodeState {
-            session.nodes.get(name).cloned().unwrap_or_default()
-        };
-        let (name, state) = match event {
+        match event {
             SupervisorEvent::RouterUp { endpoint } => {
                 self.session.router = Some(endpoint.clone());
                 self.router.send_replace(Some(endpoint.clone()));
                 self.dirty = true;
                 return true;
             }
-            SupervisorEvent::ModeActive { mode, nodes } => {
-                self.session.mode = mode.clone();
-                self.session.nodes.retain(|name, _| nodes.contains(name));
-                for name in nodes {
-                    self.session
-                        .nodes
-                        .entry(name.clone())
-                        .or_insert_with(|| NodeState {
-                            state: "starting".into(),
-                            ..Default::default()
-                        });
-                }
+            SupervisorEvent::ModeActive { mode, .. } => self.session.mode = mode.clone(),
+            _ => {}
+        }
+        match apply_to_nodes(&mut self.session.nodes, event) {
+            Change::Nothing => false,
+            Change::LastError => {
                 self.dirty = true;
-                return true;
+                false
             }
-            SupervisorEvent::Started {
-                node: name,
-                pid,
-                restarts,
-            } => {
-                let mut state = node(&mut self.session, name);
-                state.state = "running".into();
-                state.pid = Some(*pid);
-                state.restarts = *restarts;
-                (name, state)
-            }
-            SupervisorEvent::Exited {
-                node: name,
-                status,
-                success,
-            } => {
-                let mut state = node(&mut self.session, name);
-                state.pid = None;
-                if *success {
-                    state.state = "exited".into();
-                } else {
-                    state.state = "failed".into();
-                    state.last_error = Some(status.clone());
-                }
-                (name, state)
-            }
-            SupervisorEvent::Restarting { node: name, .. } => {
-                let mut state = node(&mut self.session, name);
-                state.state = "restarting".into();
-                (name, state)
-            }
-            SupervisorEvent::ConfigFailed {
-                node: name,
-                message,
-            } => {
-                let mut state = node(&mut self.session, name);
-                state.state = "config failed".into();
-                state.last_error = message.lines().last().map(str::to_owned);
-                (name, state)
-            }
-            SupervisorEvent::GaveUp { node: name, reason } => {
-                let mut state = node(&mut self.session, name);
-                state.state = "gave up".into();
-                state.last_error = Some(reason.clone());
-                (name, state)
-            }
-            SupervisorEvent::Output { node: name, line } => {
-                let text = line.trim_start();
-                if !(text.starts_with("ERROR") || text.starts_with("WARN")) {
-                    return false;
-                }
-                let mut state = node(&mut self.session, name);
-                state.last_error = Some(text.chars().take(300).collect());
-                self.session.nodes.insert(name.clone(), state);
+            Change::State => {
                 self.dirty = true;
-                return false;
+                true
             }
-            _ => return false,
-        };
-        self.session.nodes.insert(name.clone(), state);
-        self.dirty = true;
-        true
+        }
     }
 
     fn flush(&mut self) {
@@ -382,5 +393,52 @@ mod tests {
         )
         .unwrap();
         assert!(matches!(read(dir.path()).unwrap(), Found::Stale(_)));
+    }
+
+    #[test]
+    fn one_reading_of_the_events_gives_the_node_table() {
+        let mut nodes = BTreeMap::new();
+        let mode = SupervisorEvent::ModeActive {
+            mode: "dev".into(),
+            nodes: vec!["a".into(), "b".into()],
+        };
+        assert_eq!(apply_to_nodes(&mut nodes, &mode), Change::State);
+        assert_eq!(nodes["a"].state, "starting");
+        let started = SupervisorEvent::Started {
+            node: "a".into(),
+            pid: 7,
+            restarts: 1,
+        };
+        assert_eq!(apply_to_nodes(&mut nodes, &started), Change::State);
+        assert_eq!((nodes["a"].pid, nodes["a"].restarts), (Some(7), 1));
+        let info = SupervisorEvent::Output {
+            node: "a".into(),
+            line: " INFO fine".into(),
+        };
+        assert_eq!(apply_to_nodes(&mut nodes, &info), Change::Nothing);
+        let warning = SupervisorEvent::Output {
+            node: "a".into(),
+            line: " WARN hot".into(),
+        };
+        assert_eq!(apply_to_nodes(&mut nodes, &warning), Change::LastError);
+        assert_eq!(nodes["a"].last_error.as_deref(), Some("WARN hot"));
+        let config = SupervisorEvent::ConfigFailed {
+            node: "b".into(),
+            message: "configs/b.json:1:2\nexpected a number".into(),
+        };
+        apply_to_nodes(&mut nodes, &config);
+        assert_eq!(nodes["b"].state, "config failed");
+        assert_eq!(nodes["b"].last_error.as_deref(), Some("expected a number"));
+        let only_a = SupervisorEvent::ModeActive {
+            mode: "other".into(),
+            nodes: vec!["a".into()],
+        };
+        apply_to_nodes(&mut nodes, &only_a);
+        assert_eq!(nodes.keys().collect::<Vec<_>>(), ["a"]);
+        assert_eq!(
+            nodes["a"].pid,
+            Some(7),
+            "a node in both modes keeps its row"
+        );
     }
 }

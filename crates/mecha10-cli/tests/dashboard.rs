@@ -58,6 +58,12 @@ fn row<'a>(screen: &'a str, node: &str) -> &'a str {
         .unwrap_or_default()
 }
 
+/// A node row's IN/S and OUT/S columns, once it has them.
+fn rates(row: &str) -> Option<(f64, f64)> {
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    Some((cells.get(4)?.parse().ok()?, cells.get(5)?.parse().ok()?))
+}
+
 fn pid(project: &TestProject, node: &str) -> Value {
     let text = std::fs::read_to_string(project.path(".mecha10/session.json")).unwrap_or_default();
     serde_json::from_str::<Value>(&text).unwrap_or(Value::Null)["nodes"][node]["pid"].clone()
@@ -119,6 +125,12 @@ fn s_switches_to_simulation_keeping_shared_nodes_and_q_stops_everything() {
     });
     let speaker = pid(&project, "speaker");
     assert!(speaker.is_u64(), "{speaker}");
+    // The node table's messages a second: the speaker sends one a second, the listener takes
+    // them.
+    tmux.until("the speaker's and the listener's rates", |s| {
+        rates(row(s, "speaker")).is_some_and(|(_, out)| out > 0.0)
+            && rates(row(s, "listener")).is_some_and(|(taken, _)| taken > 0.0)
+    });
 
     tmux.run(&["send-keys", "-t", "dev", "s"]);
     let screen = tmux.until("the simulation mode's nodes running", |s| {

@@ -15,6 +15,7 @@ use tokio::sync::watch;
 
 use crate::clock::Clock;
 use crate::error::Error;
+use crate::traffic::{Traffic, TrafficSource};
 pub use drops::SubscriptionDrops;
 use drops::{DropMonitor, Tracked, DEFAULT_WARNING_INTERVAL};
 
@@ -39,6 +40,21 @@ struct ContextInner {
     watches: RwLock<HashMap<TopicPath, Watch>>,
     shutdown: watch::Receiver<bool>,
     _shutdown_owner: Option<watch::Sender<bool>>,
+    traffic: Traffic,
+}
+
+impl TrafficSource for ContextInner {
+    fn node(&self) -> &str {
+        &self.node
+    }
+
+    fn published(&self) -> u64 {
+        self.publishers.read().values().map(|p| p.sent()).sum()
+    }
+
+    fn dropped(&self) -> u64 {
+        self.drops.totals().iter().map(|d| d.dropped).sum()
+    }
 }
 
 impl std::fmt::Debug for Context {
@@ -71,6 +87,7 @@ pub struct ContextBuilder {
     queue: QueueOptions,
     shutdown: Option<watch::Receiver<bool>>,
     drop_warning_interval: Duration,
+    traffic: Traffic,
 }
 
 /// A subscribed semantic input and the reporting of its drops.
@@ -118,6 +135,12 @@ impl ContextBuilder {
         self
     }
 
+    /// Counts the node's messages in `traffic`, which its launcher reads (see [`Traffic`]).
+    pub fn traffic(mut self, traffic: Traffic) -> Self {
+        self.traffic = traffic;
+        self
+    }
+
     /// Subscribes to every topic under `topics.subscribes` (and every flat named entry) and
     /// returns the context.
     pub async fn build(self) -> Result<Context> {
@@ -145,20 +168,22 @@ impl ContextBuilder {
                 (Some(tx), rx)
             }
         };
-        Ok(Context {
-            inner: Arc::new(ContextInner {
-                node: self.node,
-                bus,
-                clock: self.clock,
-                topics: self.topics,
-                inputs,
-                drops,
-                publishers: RwLock::new(HashMap::new()),
-                watches: RwLock::new(HashMap::new()),
-                shutdown,
-                _shutdown_owner: owner,
-            }),
-        })
+        let inner = Arc::new(ContextInner {
+            node: self.node,
+            bus,
+            clock: self.clock,
+            topics: self.topics,
+            inputs,
+            drops,
+            publishers: RwLock::new(HashMap::new()),
+            watches: RwLock::new(HashMap::new()),
+            shutdown,
+            _shutdown_owner: owner,
+            traffic: self.traffic,
+        });
+        let source: Arc<dyn TrafficSource> = inner.clone();
+        inner.traffic.bind(Arc::downgrade(&source));
+        Ok(Context { inner })
     }
 }
 
@@ -173,6 +198,7 @@ impl Context {
             queue: QueueOptions::default(),
             shutdown: None,
             drop_warning_interval: DEFAULT_WARNING_INTERVAL,
+            traffic: Traffic::default(),
         }
     }
 
@@ -265,7 +291,10 @@ impl Context {
         let received = input.subscription.try_recv();
         input.drops.report();
         match received {
-            Some(envelope) => Ok(Some(envelope.decode()?)),
+            Some(envelope) => {
+                self.inner.traffic.count_received();
+                Ok(Some(envelope.decode()?))
+            }
             None => Ok(None),
         }
     }
@@ -281,7 +310,10 @@ impl Context {
         };
         input.drops.report();
         match received {
-            Some(e) => Ok(Some(e.decode()?)),
+            Some(e) => {
+                self.inner.traffic.count_received();
+                Ok(Some(e.decode()?))
+            }
             None => Ok(None),
         }
     }
@@ -329,6 +361,7 @@ impl Context {
             drops: self.inner.drops.track(&subscription),
             subscription,
             shutdown: self.inner.shutdown.clone(),
+            traffic: self.inner.traffic.clone(),
             _type: PhantomData,
         })
     }
@@ -349,6 +382,7 @@ impl Context {
             inner: Arc::new(WatchInner {
                 subscription,
                 last: Mutex::new(None),
+                traffic: self.inner.traffic.clone(),
             }),
         };
         Ok(self
@@ -387,6 +421,7 @@ pub struct Receiver<T> {
     subscription: Subscription,
     drops: Arc<Tracked>,
     shutdown: watch::Receiver<bool>,
+    traffic: Traffic,
     _type: PhantomData<fn() -> T>,
 }
 
@@ -403,6 +438,9 @@ impl<T: DeserializeOwned> Receiver<T> {
     pub fn try_recv(&mut self) -> Option<Result<T>> {
         let received = self.subscription.try_recv();
         self.drops.report();
+        if received.is_some() {
+            self.traffic.count_received();
+        }
         received.map(|e| e.decode::<T>().map_err(Error::from))
     }
 
@@ -413,6 +451,9 @@ impl<T: DeserializeOwned> Receiver<T> {
             _ = self.shutdown.wait_for(|stop| *stop) => None,
         };
         self.drops.report();
+        if received.is_some() {
+            self.traffic.count_received();
+        }
         received
     }
 
@@ -431,6 +472,7 @@ pub struct Watch {
 struct WatchInner {
     subscription: Subscription,
     last: Mutex<Option<Envelope>>,
+    traffic: Traffic,
 }
 
 impl std::fmt::Debug for Watch {
@@ -447,6 +489,7 @@ impl Watch {
     pub fn latest(&self) -> Option<Envelope> {
         let mut last = self.inner.last.lock();
         if let Some(newer) = self.inner.subscription.latest() {
+            self.inner.traffic.count_received();
             *last = Some(newer);
         }
         last.clone()
@@ -506,6 +549,41 @@ mod tests {
         assert_eq!(
             user.try_recv::<String>("answer").unwrap().as_deref(),
             Some("ok")
+        );
+    }
+
+    #[tokio::test]
+    async fn traffic_counts_what_the_code_publishes_and_takes_on_every_path() {
+        let bus = Bus::in_process();
+        let traffic = Traffic::default();
+        let topics: TopicsConfig =
+            serde_json::from_value(serde_json::json!({"subscribes": [{"input": "/wire"}]}))
+                .unwrap();
+        let ctx = Context::builder("counted")
+            .bus(bus.clone())
+            .topics(topics)
+            .traffic(traffic.clone())
+            .build()
+            .await
+            .unwrap();
+        let mut typed = ctx.subscribe::<u32>("/wire").await.unwrap();
+        let watch = ctx.watch("/wire").await.unwrap();
+        ctx.publish_to("/wire", &1u32).await.unwrap();
+        let direct = ctx.publisher_for("/wire").await.unwrap();
+        direct.publish_json(&2u32).await.unwrap();
+        assert_eq!(ctx.try_recv::<u32>("input").unwrap(), Some(1));
+        assert_eq!(ctx.recv::<u32>("input").await.unwrap(), Some(2));
+        assert_eq!(typed.try_recv().map(Result::unwrap), Some(1));
+        assert!(watch.latest().is_some());
+        let seen = traffic.snapshot().unwrap();
+        assert_eq!(
+            (
+                seen.node.as_str(),
+                seen.published,
+                seen.received,
+                seen.dropped
+            ),
+            ("counted", 2, 4, 0)
         );
     }
 

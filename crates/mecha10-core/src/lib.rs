@@ -48,6 +48,7 @@ mod node;
 pub mod prelude;
 mod status;
 mod topics;
+pub mod traffic;
 
 pub use clock::Clock;
 pub use context::{Context, ContextBuilder, Receiver, SubscriptionDrops, Watch};
@@ -55,6 +56,7 @@ pub use error::{config_error, invalid_field, Error, Result};
 pub use node::{run_node, Node, NodeEntry, NodeFuture, NodeImpl, NodeLaunch};
 pub use status::NodeStatus;
 pub use topics::TopicsConfig;
+pub use traffic::{Traffic, TrafficSnapshot};
 
 /// Re-exported for the code `#[derive(Node)]` generates.
 #[doc(hidden)]

@@ -87,6 +87,8 @@ pub struct NodeLaunch {
     pub clock: Clock,
     /// Turns `true` when the node should stop.
     pub shutdown: watch::Receiver<bool>,
+    /// Where the node's context counts its messages, for the launcher to read.
+    pub traffic: crate::Traffic,
 }
 
 /// A boxed future of a node's whole life.
@@ -137,6 +139,7 @@ pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
         .clock(launch.clock.clone())
         .topics(topics)
         .shutdown(launch.shutdown.clone())
+        .traffic(launch.traffic.clone())
         .build()
         .await?;
     let located = |e| {

@@ -125,6 +125,7 @@ mod tests {
             bus,
             clock: Clock::simulated(),
             shutdown,
+            traffic: Default::default(),
         };
         let task = tokio::spawn(mecha10_core::run_node::<Speaker>(launch));
         assert_eq!(heard.recv().await.unwrap().unwrap().message, "Hi #1");

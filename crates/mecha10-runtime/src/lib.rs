@@ -34,6 +34,7 @@ mod project;
 mod project_edit;
 mod standalone;
 mod supervisor;
+mod traffic;
 
 pub use build_cache::{cache_root, target_dir, CACHE_DIR_VAR};
 pub use error::{Error, Result};

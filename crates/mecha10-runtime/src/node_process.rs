@@ -187,6 +187,8 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
     };
     await_subscribers(&bus);
     let (stop_tx, stop_rx) = watch::channel(false);
+    let traffic = mecha10_core::Traffic::default();
+    let _answering = crate::traffic::serve(&bus, vec![traffic.clone()]).await;
     let launch = NodeLaunch {
         config: launch_config
             .as_ref()
@@ -196,6 +198,7 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
         bus: bus.clone(),
         clock: Clock::wall(),
         shutdown: stop_rx,
+        traffic,
     };
     tracing::debug!(node = entry.name, "starting");
     let run = tokio::spawn((entry.run)(launch));

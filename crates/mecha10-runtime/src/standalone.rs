@@ -201,12 +201,22 @@ async fn run_in_process(
     };
     let (stop_tx, stop_rx) = watch::channel(false);
     let mut tasks = Vec::new();
+    let mut counted = Vec::new();
     for (plan, entry) in nodes {
         tracing::info!("starting {}", plan.node);
         let name = plan.name().to_string();
-        let task = tokio::spawn(keep_in_process(plan, entry, bus.clone(), stop_rx.clone()));
+        let traffic = mecha10_core::Traffic::default();
+        counted.push(traffic.clone());
+        let task = tokio::spawn(keep_in_process(
+            plan,
+            entry,
+            bus.clone(),
+            stop_rx.clone(),
+            traffic,
+        ));
         tasks.push((name, task));
     }
+    let _answering = crate::traffic::serve(&bus, counted).await;
     let until = async {
         match run_for {
             Some(d) => tokio::time::sleep(d).await,
@@ -252,6 +262,7 @@ async fn keep_in_process(
     entry: NodeEntry,
     bus: Bus,
     mut stop: watch::Receiver<bool>,
+    traffic: mecha10_core::Traffic,
 ) -> Option<String> {
     let options = SupervisorOptions::default();
     let mut restarts = 0u32;
@@ -264,6 +275,7 @@ async fn keep_in_process(
             bus: bus.clone(),
             clock: Clock::wall(),
             shutdown: stop.clone(),
+            traffic: traffic.clone(),
         };
         // Every node shares this process's log: its lines carry the node's name.
         let span = tracing::info_span!("node", name = %plan.name());

@@ -30,9 +30,12 @@ use crate::session::Recorder;
 /// The shortest time between two draws: at most 20 a second.
 const FRAME: Duration = Duration::from_millis(50);
 
-/// The dashboard's way to the bus: teleop's two inputs.
+/// How often the node table's message rates are asked for.
+const RATES_EVERY: Duration = Duration::from_secs(1);
+
+/// Teleop's two inputs, declared on the first key that drives (so the dashboard is not a
+/// publisher of them before it drives).
 struct Teleop {
-    bus: Bus,
     cmd: Publisher,
     estop: Publisher,
 }
@@ -47,10 +50,7 @@ async fn next_state(
     }
 }
 
-async fn join_teleop(router: &str, network: &NetworkConfig) -> Option<Teleop> {
-    let bus = crate::session::join_as_tool(network, vec![router.to_owned()])
-        .await
-        .ok()?;
+async fn join_teleop(bus: &Bus) -> Option<Teleop> {
     let cmd = bus
         .publisher(&TopicPath::new(topics::TELEOP_CMD).ok()?, "dashboard")
         .await
@@ -59,7 +59,7 @@ async fn join_teleop(router: &str, network: &NetworkConfig) -> Option<Teleop> {
         .publisher(&TopicPath::new(topics::TELEOP_ESTOP).ok()?, "dashboard")
         .await
         .ok()?;
-    Some(Teleop { bus, cmd, estop })
+    Some(Teleop { cmd, estop })
 }
 
 /// Runs the dashboard until the supervisor's events end; gives the recorder back.
@@ -100,12 +100,23 @@ pub(crate) fn run(
         }
     });
     runtime.block_on(async {
+        let mut bus: Option<Bus> = None;
         let mut teleop: Option<Teleop> = None;
         let mut sim_state: Option<mecha10_messaging::Subscription> = None;
         // Joined once: a bus that cannot be joined is not tried again at every event.
         let mut joined = false;
         let mut last_draw = tokio::time::Instant::now() - FRAME;
+        let mut rates_tick = tokio::time::interval(RATES_EVERY);
+        rates_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let (counts_tx, mut counts) = mpsc::channel(1);
+        let mut meter = crate::traffic::RateMeter::default();
         loop {
+            if !joined {
+                if let Some(router) = dashboard.router.clone() {
+                    joined = true;
+                    bus = crate::session::join_as_tool(&network, vec![router]).await.ok();
+                }
+            }
             // The simulation pane: the arena when the mode runs the bridge, and its state.
             if dashboard.wants_sim && dashboard.sim.is_none() {
                 match sim::SimView::load(&switcher.project.root, environment) {
@@ -117,15 +128,8 @@ pub(crate) fn run(
                 }
             }
             if dashboard.wants_sim && sim_state.is_none() {
-                if !joined {
-                    if let Some(router) = dashboard.router.clone() {
-                        joined = true;
-                        teleop = join_teleop(&router, &network).await;
-                    }
-                }
-                if let (Some(t), Ok(topic)) = (&teleop, TopicPath::new(topics::SIM_STATE)) {
-                    sim_state = t
-                        .bus
+                if let (Some(bus), Ok(topic)) = (&bus, TopicPath::new(topics::SIM_STATE)) {
+                    sim_state = bus
                         .subscribe_as(topic, mecha10_messaging::QueueOptions::latest(), "dashboard")
                         .await
                         .ok();
@@ -141,6 +145,20 @@ pub(crate) fn run(
                         dashboard.dirty = true;
                     }
                 }
+                _ = rates_tick.tick() => {
+                    // Asked off the loop: a slow answer never holds up keys or drawing.
+                    if let (Some(bus), Ok(permit)) = (&bus, counts_tx.clone().try_reserve_owned()) {
+                        let bus = bus.clone();
+                        tokio::spawn(async move {
+                            let answer = crate::traffic::query(&bus, crate::traffic::QUERY_TIMEOUT).await;
+                            permit.send(answer);
+                        });
+                    }
+                }
+                Some(answer) = counts.recv() => {
+                    let rates = meter.update(std::time::Instant::now(), answer);
+                    dashboard.on_rates(&rates);
+                }
                 event = events.recv() => match event {
                     Some(event) => {
                         recorder.observe(&event);
@@ -151,10 +169,9 @@ pub(crate) fn run(
                 Some(input) = keys.recv() => match input {
                     Event::Key(key) if key.kind != KeyEventKind::Release => {
                         for action in dashboard.on_key(key) {
-                            if !joined && matches!(action, Action::Drive { .. } | Action::EStop(_)) {
-                                if let Some(router) = dashboard.router.clone() {
-                                    joined = true;
-                                    teleop = join_teleop(&router, &network).await;
+                            if teleop.is_none() && matches!(action, Action::Drive { .. } | Action::EStop(_)) {
+                                if let Some(bus) = &bus {
+                                    teleop = join_teleop(bus).await;
                                 }
                             }
                             act(action, &mut dashboard, &switcher, teleop.as_ref()).await;

@@ -1,9 +1,12 @@
 //! What the dashboard shows and what its keys do, without a terminal: the supervisor's events
 //! go in, key presses come out as [`Action`]s.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 
 use mecha10_runtime::SupervisorEvent;
+
+use crate::session::{Change, NodeState};
+use crate::traffic::Rates;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 /// Log lines kept for the log pane.
@@ -12,15 +15,6 @@ const LOG_LINES: usize = 5000;
 /// Teleop's speeds for the keys: m/s forward, rad/s turning.
 pub(crate) const TELEOP_LINEAR: f64 = 0.3;
 pub(crate) const TELEOP_ANGULAR: f64 = 1.0;
-
-/// One node's row.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub(crate) struct Row {
-    pub(crate) state: String,
-    pub(crate) pid: Option<u32>,
-    pub(crate) restarts: u32,
-    pub(crate) last_error: Option<String>,
-}
 
 /// What a key asks for.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,7 +38,10 @@ pub(crate) struct Dashboard {
     pub(crate) default_mode: String,
     pub(crate) environment: String,
     pub(crate) router: Option<String>,
-    pub(crate) nodes: BTreeMap<String, Row>,
+    /// The node table, as the session file keeps it.
+    pub(crate) nodes: BTreeMap<String, NodeState>,
+    /// Each row's messages a second in and out, once its node has answered twice.
+    pub(crate) rates: HashMap<String, Rates>,
     pub(crate) logs: VecDeque<(String, String)>,
     /// The row selected in the node table.
     pub(crate) selected: usize,
@@ -82,7 +79,7 @@ impl Dashboard {
             nodes: nodes
                 .iter()
                 .map(|n| {
-                    let row = Row {
+                    let row = NodeState {
                         state: "starting".into(),
                         ..Default::default()
                     };
@@ -101,88 +98,72 @@ impl Dashboard {
         self.nodes.keys().nth(self.selected).map(String::as_str)
     }
 
+    /// Takes in the nodes' message rates; marks the screen for a redraw when one shows
+    /// differently. A row's node is the one of that name, with or without its scope
+    /// (`@mecha10/speaker` is the node `speaker`).
+    pub(crate) fn on_rates(&mut self, rates: &HashMap<String, Rates>) {
+        let shown = |r: Option<&Rates>| {
+            r.map(|r| {
+                (
+                    crate::traffic::show(Some(r.received)),
+                    crate::traffic::show(Some(r.published)),
+                )
+            })
+        };
+        let mut now = HashMap::new();
+        for name in self.nodes.keys() {
+            let short = name.rsplit('/').next().unwrap_or(name);
+            if let Some(r) = rates.get(name.as_str()).or_else(|| rates.get(short)) {
+                now.insert(name.clone(), *r);
+            }
+        }
+        if self
+            .nodes
+            .keys()
+            .any(|n| shown(now.get(n)) != shown(self.rates.get(n)))
+        {
+            self.dirty = true;
+        }
+        self.rates = now;
+    }
+
     /// Takes in one supervisor event.
     pub(crate) fn on_event(&mut self, event: &SupervisorEvent) {
-        self.dirty = true;
-        let row = |nodes: &mut BTreeMap<String, Row>, name: &str| -> Row {
-            nodes.get(name).cloned().unwrap_or_default()
-        };
+        // Only ever set here: a redraw still owed for something else is not cancelled.
+        if crate::session::apply_to_nodes(&mut self.nodes, event) != Change::Nothing {
+            self.dirty = true;
+        }
         match event {
-            SupervisorEvent::RouterUp { endpoint } => self.router = Some(endpoint.clone()),
+            SupervisorEvent::RouterUp { endpoint } => {
+                self.router = Some(endpoint.clone());
+                self.dirty = true;
+            }
             SupervisorEvent::ModeActive { mode, nodes } => {
                 self.mode = mode.clone();
                 self.wants_sim = nodes.iter().any(|n| n == "simulation-bridge");
                 if !self.wants_sim {
                     self.sim = None;
                 }
-                self.nodes.retain(|n, _| nodes.contains(n));
-                for n in nodes {
-                    self.nodes.entry(n.clone()).or_insert_with(|| Row {
-                        state: "starting".into(),
-                        ..Default::default()
-                    });
-                }
                 self.selected = self.selected.min(self.nodes.len().saturating_sub(1));
                 if !self.nodes.contains_key("teleop") {
                     self.teleop = false;
                 }
             }
-            SupervisorEvent::Started {
-                node,
-                pid,
-                restarts,
-            } => {
-                let mut r = row(&mut self.nodes, node);
-                (r.state, r.pid, r.restarts) = ("running".into(), Some(*pid), *restarts);
-                self.nodes.insert(node.clone(), r);
-            }
-            SupervisorEvent::Exited {
-                node,
-                status,
-                success,
-            } => {
-                let mut r = row(&mut self.nodes, node);
-                r.pid = None;
-                r.state = if *success { "exited" } else { "failed" }.into();
-                if !success {
-                    r.last_error = Some(status.clone());
-                }
-                self.nodes.insert(node.clone(), r);
-            }
-            SupervisorEvent::Restarting { node, .. } => {
-                let mut r = row(&mut self.nodes, node);
-                r.state = "restarting".into();
-                self.nodes.insert(node.clone(), r);
-            }
             SupervisorEvent::ConfigFailed { node, message } => {
-                let mut r = row(&mut self.nodes, node);
-                r.state = "config failed".into();
-                r.last_error = message.lines().last().map(str::to_owned);
-                self.nodes.insert(node.clone(), r);
                 self.log(
                     "mecha10",
                     &format!("{node} failed on its config: {message}"),
                 );
             }
-            SupervisorEvent::GaveUp { node, reason } => {
-                let mut r = row(&mut self.nodes, node);
-                r.state = "gave up".into();
-                r.last_error = Some(reason.clone());
-                self.nodes.insert(node.clone(), r);
-            }
             SupervisorEvent::Output { node, line } => {
-                let text = line.trim_start();
-                if text.starts_with("ERROR") || text.starts_with("WARN") {
-                    let mut r = row(&mut self.nodes, node);
-                    r.last_error = Some(text.chars().take(200).collect());
-                    self.nodes.insert(node.clone(), r);
-                }
-                self.log(node, text);
+                self.log(node, line.trim_start());
+                self.dirty = true;
             }
             SupervisorEvent::Stopping { reason } => {
                 self.log("mecha10", &format!("stopping: {reason}"));
+                self.dirty = true;
             }
-            _ => self.dirty = false,
+            _ => {}
         }
     }
 

@@ -253,3 +253,32 @@ fn the_simulation_pane_draws_the_arena_and_follows_the_rover() {
     });
     assert!(d.sim.is_none() && !screen(&d).contains("simulation:"));
 }
+
+#[test]
+fn the_node_table_shows_each_nodes_messages_per_second_in_and_out() {
+    let mut d = dashboard();
+    let speaker_line = |d: &Dashboard| {
+        screen(d)
+            .lines()
+            .find(|l| l.contains("speaker "))
+            .unwrap_or_default()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    assert!(speaker_line(&d).contains("4242 0 - -"), "{}", screen(&d));
+    d.dirty = false;
+    let rates = std::collections::HashMap::from([(
+        "speaker".to_owned(),
+        crate::traffic::Rates {
+            received: 0.0,
+            published: 2.0,
+        },
+    )]);
+    d.on_rates(&rates);
+    assert!(d.dirty, "new rates redraw the table");
+    assert!(speaker_line(&d).contains("4242 0 0 2"), "{}", screen(&d));
+    d.dirty = false;
+    d.on_rates(&rates);
+    assert!(!d.dirty, "the same rates draw nothing again");
+}

@@ -61,6 +61,8 @@ fn draw_table(frame: &mut Frame, d: &Dashboard, area: Rect) {
             Cell::from(row.state.as_str()),
             Cell::from(row.pid.map_or("-".to_owned(), |p| p.to_string())),
             Cell::from(row.restarts.to_string()),
+            Cell::from(crate::traffic::show(d.rates.get(name).map(|r| r.received))),
+            Cell::from(crate::traffic::show(d.rates.get(name).map(|r| r.published))),
             Cell::from(row.last_error.as_deref().unwrap_or("")),
         ])
         .style(style)
@@ -72,12 +74,22 @@ fn draw_table(frame: &mut Frame, d: &Dashboard, area: Rect) {
             Constraint::Length(13),
             Constraint::Length(8),
             Constraint::Length(8),
+            Constraint::Length(6),
+            Constraint::Length(6),
             Constraint::Min(10),
         ],
     )
     .header(
-        Row::new(vec!["NODE", "STATE", "PID", "RESTARTS", "LAST ERROR"])
-            .style(Style::new().add_modifier(Modifier::BOLD)),
+        Row::new(vec![
+            "NODE",
+            "STATE",
+            "PID",
+            "RESTARTS",
+            "IN/S",
+            "OUT/S",
+            "LAST ERROR",
+        ])
+        .style(Style::new().add_modifier(Modifier::BOLD)),
     )
     .block(
         Block::new()

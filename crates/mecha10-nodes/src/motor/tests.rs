@@ -551,6 +551,7 @@ async fn a_missing_port_stops_the_node_with_an_error_in_the_file() {
         bus: Bus::in_process(),
         clock: Clock::simulated(),
         shutdown,
+        traffic: Default::default(),
     };
     let error = mecha10_core::run_node::<Motor>(launch).await.unwrap_err();
     assert!(mecha10_core::config_error(&error).is_some(), "{error:#}");
