@@ -30,6 +30,10 @@
 mod bus;
 mod envelope;
 mod error;
+#[cfg(feature = "zenoh")]
+mod foreign;
+#[cfg(feature = "zenoh")]
+mod gateway;
 mod network;
 mod presence;
 mod queue;

@@ -37,21 +37,43 @@ impl TopicPath {
         &self.0
     }
 
-    /// The key expression this topic has on zenoh: `mecha10/motor/cmd_vel`.
+    /// The key expression this topic has on zenoh for programs that are not Mecha10 (a Python
+    /// script, the zenoh tools, a bridge): `mecha10/motor/cmd_vel`.
     pub fn key_expr(&self) -> String {
         format!("{KEY_PREFIX}{}", &self.0)
     }
 
-    /// The topic a zenoh key expression names, if it is one of ours.
+    /// The topic a public zenoh key expression names, if it is one of ours.
     pub fn from_key_expr(key: &str) -> Option<Self> {
         let path = key.strip_prefix(KEY_PREFIX)?;
         Self::new(path).ok()
     }
+
+    /// The key expression Mecha10 processes exchange this topic's messages on:
+    /// `m10/@data/motor/cmd_vel`.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn bus_key_expr(&self) -> String {
+        format!("{BUS_KEY_PREFIX}{}", &self.0)
+    }
+
+    /// The topic a bus key expression names, if it is one.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn from_bus_key_expr(key: &str) -> Option<Self> {
+        let path = key.strip_prefix(BUS_KEY_PREFIX)?;
+        Self::new(path).ok()
+    }
 }
 
-/// Every topic's key expression on zenoh starts with this, so Mecha10 traffic can share a
-/// zenoh network with other applications.
+/// Every topic's public key expression on zenoh starts with this, so Mecha10 traffic can share
+/// a zenoh network with other applications.
 pub(crate) const KEY_PREFIX: &str = "mecha10";
+
+/// Mecha10 processes talk among themselves under this prefix, not under [`KEY_PREFIX`]: then a
+/// zenoh subscriber on a public key is never a Mecha10 one, and zenoh's matching status on it
+/// says whether a program that is not Mecha10 listens. `@data` is a verbatim chunk, which
+/// `**` does not match, so a plain subscriber on `**` does not get these copies as well.
+#[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+pub(crate) const BUS_KEY_PREFIX: &str = "m10/@data";
 
 impl fmt::Display for TopicPath {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -104,9 +126,15 @@ impl TopicPattern {
         (!self.wildcard).then(|| TopicPath(self.text.clone()))
     }
 
-    /// The key expression of the pattern on zenoh.
+    /// The public key expression of the pattern on zenoh (see [`TopicPath::key_expr`]).
     pub fn key_expr(&self) -> String {
         format!("{KEY_PREFIX}{}", &self.text)
+    }
+
+    /// The key expression of the pattern among Mecha10 processes.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn bus_key_expr(&self) -> String {
+        format!("{BUS_KEY_PREFIX}{}", &self.text)
     }
 
     /// Whether `topic` is one of the topics the pattern names.
@@ -270,8 +298,27 @@ mod tests {
     fn key_expr_round_trips() {
         let t = TopicPath::new("/motor/cmd_vel").unwrap();
         assert_eq!(t.key_expr(), "mecha10/motor/cmd_vel");
-        assert_eq!(TopicPath::from_key_expr(&t.key_expr()), Some(t));
+        assert_eq!(TopicPath::from_key_expr(&t.key_expr()), Some(t.clone()));
         assert_eq!(TopicPath::from_key_expr("other/x"), None);
+        assert_eq!(t.bus_key_expr(), "m10/@data/motor/cmd_vel");
+        assert_eq!(TopicPath::from_bus_key_expr(&t.bus_key_expr()), Some(t));
+        assert_eq!(TopicPath::from_bus_key_expr("mecha10/motor/cmd_vel"), None);
+        let p = TopicPattern::new("/camera/**").unwrap();
+        assert_eq!(p.key_expr(), "mecha10/camera/**");
+        assert_eq!(p.bus_key_expr(), "m10/@data/camera/**");
+    }
+
+    #[cfg(feature = "zenoh")]
+    #[test]
+    fn public_subscribers_never_match_the_bus_keys() {
+        use zenoh::key_expr::KeyExpr;
+        let bus = KeyExpr::try_from(TopicPath::new("/a/b").unwrap().bus_key_expr()).unwrap();
+        for public in ["**", "mecha10/**", "*/**", "m10/**"] {
+            let public = KeyExpr::try_from(public).unwrap();
+            assert!(!public.intersects(&bus), "{public} matches {bus}");
+        }
+        let all = KeyExpr::try_from(TopicPattern::new("/**").unwrap().bus_key_expr()).unwrap();
+        assert!(all.intersects(&bus));
     }
 
     #[test]

@@ -1,6 +1,10 @@
 //! The zenoh side of the bus.
+//!
+//! Mecha10 processes exchange messages on the bus keys (`m10/@data/<topic>`); a message also
+//! goes out on the topic's public key (`mecha10/<topic>`) while a program that is not Mecha10
+//! subscribes to it, as the router's [gateway](crate::gateway) announces.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
 use std::sync::Arc;
 
@@ -11,7 +15,8 @@ use zenoh::Wait;
 
 use crate::envelope::{Envelope, Payload, PayloadBuf, Wire};
 use crate::error::{Error, Result};
-use crate::network::NetworkConfig;
+use crate::gateway::{ForeignListenerKey, Gateway, GatewayKey};
+use crate::network::{NetworkConfig, NetworkMode};
 use crate::presence::{Direction, Presence};
 use crate::queue::BoundedQueue;
 use crate::topic::{TopicPath, TopicPattern};
@@ -25,7 +30,8 @@ pub(crate) struct ZenohLink {
     #[cfg(target_os = "linux")]
     rings: Option<crate::ring::LocalRings>,
     directory: Arc<SubscriberDirectory>,
-    _directory_watch: zenoh::pubsub::Subscriber<()>,
+    _directory_watch: [zenoh::pubsub::Subscriber<()>; 3],
+    _gateway: Option<Gateway>,
 }
 
 fn transport(e: impl std::fmt::Display) -> Error {
@@ -68,10 +74,15 @@ pub(crate) fn unhex(s: &str) -> Option<String> {
 }
 
 /// Every Mecha10 subscription on the network, from their liveliness tokens
-/// (`m10/@sub/<host>/<bus>/<reads rings: 0|1>/<pattern hex>/<id>/<owner hex or ->`).
+/// (`m10/@sub/<host>/<bus>/<reads rings: 0|1>/<pattern hex>/<id>/<owner hex or ->`), and the
+/// gateways' word on foreign subscribers.
 #[derive(Default)]
 struct SubscriberDirectory {
     entries: Mutex<HashMap<String, SubscriberAd>>,
+    /// Announcement key → the topic a gateway says a foreign subscriber listens to.
+    foreign: Mutex<HashMap<String, TopicPath>>,
+    /// The gateways' announcement keys.
+    gateways: Mutex<HashSet<String>>,
     generation: AtomicU64,
 }
 
@@ -111,6 +122,30 @@ impl SubscriberDirectory {
         }
         self.generation.fetch_add(1, Ordering::Release);
     }
+
+    fn on_foreign_token(&self, sample: &zenoh::sample::Sample) {
+        let key = sample.key_expr().as_str();
+        let Some(ad) = ForeignListenerKey::decode(key) else {
+            return;
+        };
+        match sample.kind() {
+            zenoh::sample::SampleKind::Put => self.foreign.lock().insert(key.to_owned(), ad.topic),
+            zenoh::sample::SampleKind::Delete => self.foreign.lock().remove(key),
+        };
+        self.generation.fetch_add(1, Ordering::Release);
+    }
+
+    fn on_gateway_token(&self, sample: &zenoh::sample::Sample) {
+        let key = sample.key_expr().as_str();
+        if GatewayKey::decode(key).is_none() {
+            return;
+        }
+        match sample.kind() {
+            zenoh::sample::SampleKind::Put => self.gateways.lock().insert(key.to_owned()),
+            zenoh::sample::SampleKind::Delete => self.gateways.lock().remove(key),
+        };
+        self.generation.fetch_add(1, Ordering::Release);
+    }
 }
 
 impl ZenohLink {
@@ -133,6 +168,26 @@ impl ZenohLink {
             .callback(move |sample| watcher.on_token(&sample))
             .await
             .map_err(transport)?;
+        let watcher = directory.clone();
+        let foreign_watch = session
+            .liveliness()
+            .declare_subscriber(ForeignListenerKey::SPACE)
+            .history(true)
+            .callback(move |sample| watcher.on_foreign_token(&sample))
+            .await
+            .map_err(transport)?;
+        let watcher = directory.clone();
+        let gateway_watch = session
+            .liveliness()
+            .declare_subscriber(GatewayKey::SPACE)
+            .history(true)
+            .callback(move |sample| watcher.on_gateway_token(&sample))
+            .await
+            .map_err(transport)?;
+        let gateway = match network.mode {
+            NetworkMode::Router => Some(Gateway::start(&session, bus).await?),
+            _ => None,
+        };
         #[cfg(target_os = "linux")]
         let rings = if network.shared_memory {
             crate::ring::LocalRings::start(&session, bus, network.shared_memory_pool_bytes).await?
@@ -152,7 +207,8 @@ impl ZenohLink {
             #[cfg(target_os = "linux")]
             rings,
             directory,
-            _directory_watch: directory_watch,
+            _directory_watch: [directory_watch, foreign_watch, gateway_watch],
+            _gateway: gateway,
         })
     }
 
@@ -161,25 +217,8 @@ impl ZenohLink {
         topic: &TopicPath,
         name: &str,
     ) -> Result<RemotePublisher> {
-        let zenoh = self
-            .session
-            .declare_publisher(topic.key_expr())
-            .allowed_destination(Locality::Remote)
-            // Block, not Drop: with Drop zenoh discards whole multi-fragment messages (camera
-            // frames) under ordinary load. A slow *subscriber* still never slows a publisher:
-            // the subscriber's callback only pushes into its own drop-oldest queue. What Block
-            // propagates is a saturated link, and zenoh closes a link that stays stuck.
-            .congestion_control(CongestionControl::Block)
-            .await
-            .map_err(transport)?;
-        let matching = Arc::new(AtomicBool::new(false));
-        let flag = matching.clone();
-        zenoh
-            .matching_listener()
-            .callback(move |status| flag.store(status.matching(), Ordering::Release))
-            .background()
-            .await
-            .map_err(transport)?;
+        let (zenoh, matching) = self.declare_zenoh_publisher(topic.bus_key_expr()).await?;
+        let (public, public_matching) = self.declare_zenoh_publisher(topic.key_expr()).await?;
         #[cfg(target_os = "linux")]
         let ring = match &self.rings {
             Some(rings) => match rings.publisher(topic, name).await {
@@ -207,11 +246,13 @@ impl ZenohLink {
         Ok(RemotePublisher {
             _presence: presence,
             zenoh,
+            public,
             topic: topic.clone(),
             bus: self.bus,
             host: self.host.clone(),
             directory: self.directory.clone(),
             matching,
+            public_matching,
             cached_generation: AtomicU64::new(u64::MAX),
             cached_need: AtomicU8::new(0),
             #[cfg(target_os = "linux")]
@@ -219,6 +260,33 @@ impl ZenohLink {
             via_ring: AtomicU64::new(0),
             via_zenoh: AtomicU64::new(0),
         })
+    }
+
+    /// A zenoh publisher on `key`, and whether zenoh sees a subscriber of it in another session.
+    async fn declare_zenoh_publisher(
+        &self,
+        key: String,
+    ) -> Result<(zenoh::pubsub::Publisher<'static>, Arc<AtomicBool>)> {
+        let publisher = self
+            .session
+            .declare_publisher(key)
+            .allowed_destination(Locality::Remote)
+            // Block, not Drop: with Drop zenoh discards whole multi-fragment messages (camera
+            // frames) under ordinary load. A slow *subscriber* still never slows a publisher:
+            // the subscriber's callback only pushes into its own drop-oldest queue. What Block
+            // propagates is a saturated link, and zenoh closes a link that stays stuck.
+            .congestion_control(CongestionControl::Block)
+            .await
+            .map_err(transport)?;
+        let matching = Arc::new(AtomicBool::new(false));
+        let flag = matching.clone();
+        publisher
+            .matching_listener()
+            .callback(move |status| flag.store(status.matching(), Ordering::Release))
+            .background()
+            .await
+            .map_err(transport)?;
+        Ok((publisher, matching))
     }
 
     pub(crate) async fn declare_subscriber(
@@ -247,12 +315,12 @@ impl ZenohLink {
         let exact = pattern.exact();
         let zenoh = self
             .session
-            .declare_subscriber(pattern.key_expr())
+            .declare_subscriber(pattern.bus_key_expr())
             .allowed_origin(Locality::Remote)
             .callback(move |sample| {
                 let topic = match &exact {
                     Some(t) => t.clone(),
-                    None => match TopicPath::from_key_expr(sample.key_expr().as_str()) {
+                    None => match TopicPath::from_bus_key_expr(sample.key_expr().as_str()) {
                         Some(t) => t,
                         None => return,
                     },
@@ -375,15 +443,21 @@ impl RemoteSubscription {
 pub(crate) struct RemotePublisher {
     /// `m10/@pub/<host>/<bus>/<topic hex>/<owner hex>/<id>`, for `mecha10 topics list`.
     _presence: zenoh::liveliness::LivelinessToken,
+    /// On the topic's bus key, for Mecha10 subscribers.
     zenoh: zenoh::pubsub::Publisher<'static>,
+    /// On the topic's public key, for the others.
+    public: zenoh::pubsub::Publisher<'static>,
     topic: TopicPath,
     bus: u64,
     host: String,
     directory: Arc<SubscriberDirectory>,
-    /// Whether zenoh sees any matching subscriber in another session.
+    /// Whether zenoh sees a subscriber of the bus key in another session.
     matching: Arc<AtomicBool>,
+    /// Whether zenoh sees a subscriber of the public key in another session: a foreign one,
+    /// or a gateway's.
+    public_matching: Arc<AtomicBool>,
     cached_generation: AtomicU64,
-    /// Bit 0: a known Mecha10 subscriber needs the zenoh copy; bit 1: any matches at all.
+    /// The `NEED_*` bits of what the announcements say.
     cached_need: AtomicU8,
     #[cfg(target_os = "linux")]
     ring: Option<Arc<crate::ring::RingPublisher>>,
@@ -391,11 +465,31 @@ pub(crate) struct RemotePublisher {
     via_zenoh: AtomicU64,
 }
 
+/// A known Mecha10 subscriber needs the copy on the bus key.
+const NEED_BUS: u8 = 1;
+/// A Mecha10 subscriber's announcement matches at all.
+const NEED_KNOWN: u8 = 2;
+/// A gateway says a foreign subscriber listens to the topic.
+const NEED_PUBLIC: u8 = 4;
+/// A gateway is known, so its word decides about foreign subscribers.
+const NEED_GATEWAY: u8 = 8;
+
+/// Where a message must go besides the ring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Audience {
+    /// On the bus key, to Mecha10 subscribers that do not read this publisher's ring.
+    pub(crate) bus: bool,
+    /// On the public key, to subscribers that are not Mecha10.
+    pub(crate) public: bool,
+}
+
 impl RemotePublisher {
-    /// Whether this message must also go out through zenoh: a matching subscriber is on
-    /// another machine or does not read rings, or zenoh has a subscriber that is not a
-    /// Mecha10 one (no announcement matches but zenoh says someone listens).
-    pub(crate) fn needs_zenoh(&self) -> bool {
+    /// Where this message must go through zenoh. On the bus key: when a matching subscriber
+    /// is on another machine or does not read rings, or when zenoh has a subscriber whose
+    /// announcement has not come yet. On the public key: when the gateway says a foreign
+    /// subscriber listens or, with no gateway on the network, when zenoh sees any subscriber
+    /// of the public key (then none is a Mecha10 one).
+    pub(crate) fn audience(&self) -> Audience {
         let generation = self.directory.generation.load(Ordering::Acquire);
         let need = if self.cached_generation.load(Ordering::Acquire) == generation {
             self.cached_need.load(Ordering::Acquire)
@@ -405,7 +499,17 @@ impl RemotePublisher {
             self.cached_generation.store(generation, Ordering::Release);
             need
         };
-        need & 1 != 0 || (need & 2 == 0 && self.matching.load(Ordering::Acquire))
+        Audience {
+            bus: need & NEED_BUS != 0
+                || (need & NEED_KNOWN == 0 && self.matching.load(Ordering::Acquire)),
+            public: need & NEED_PUBLIC != 0
+                || (need & NEED_GATEWAY == 0 && self.public_matching.load(Ordering::Acquire)),
+        }
+    }
+
+    fn needs_zenoh(&self) -> bool {
+        let audience = self.audience();
+        audience.bus || audience.public
     }
 
     fn compute_need(&self) -> u8 {
@@ -415,10 +519,22 @@ impl RemotePublisher {
             if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
                 continue;
             }
-            need |= 2;
+            need |= NEED_KNOWN;
             if !has_ring || !ad.reads_rings || ad.host != self.host {
-                need |= 1;
+                need |= NEED_BUS;
             }
+        }
+        if self
+            .directory
+            .foreign
+            .lock()
+            .values()
+            .any(|t| *t == self.topic)
+        {
+            need |= NEED_PUBLIC;
+        }
+        if !self.directory.gateways.lock().is_empty() {
+            need |= NEED_GATEWAY;
         }
         need
     }
@@ -509,7 +625,11 @@ impl RemotePublisher {
         };
         #[cfg(not(target_os = "linux"))]
         let (in_ring, origin) = (false, 0);
-        if in_ring && !self.needs_zenoh() {
+        let audience = self.audience();
+        // Without the ring, the bus copy is the only one, also for subscribers that would
+        // have read the ring.
+        let bus = audience.bus || !in_ring;
+        if !bus && !audience.public {
             return Ok(());
         }
         self.via_zenoh.fetch_add(1, Ordering::Relaxed);
@@ -517,12 +637,24 @@ impl RemotePublisher {
             origin,
             flags: if in_ring { 0 } else { Wire::NOT_IN_RING },
         };
+        let header = e.encode_header(wire);
+        let payload = e.payload.to_zbytes();
         // `wait` rather than `.await`: the synchronous path saves a future per message.
-        self.zenoh
-            .put(e.payload.to_zbytes())
-            .attachment(e.encode_header(wire))
-            .wait()
-            .map_err(transport)
+        if audience.public {
+            self.public
+                .put(payload.clone())
+                .attachment(header.clone())
+                .wait()
+                .map_err(transport)?;
+        }
+        if bus {
+            self.zenoh
+                .put(payload)
+                .attachment(header)
+                .wait()
+                .map_err(transport)?;
+        }
+        Ok(())
     }
 }
 

@@ -17,6 +17,11 @@ pub fn free_port() -> u16 {
 /// A router bus and `peers` more buses connected to it, the last `without_shm` of them with
 /// shared memory off (as a process on another machine would be).
 pub async fn network(peers: usize, without_shm: usize) -> Vec<Bus> {
+    network_at(peers, without_shm).await.0
+}
+
+/// [`network`], and the router's endpoint.
+pub async fn network_at(peers: usize, without_shm: usize) -> (Vec<Bus>, String) {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let mut buses = vec![Bus::connect(&NetworkConfig {
         mode: NetworkMode::Router,
@@ -37,7 +42,7 @@ pub async fn network(peers: usize, without_shm: usize) -> Vec<Bus> {
             .expect("peer"),
         );
     }
-    buses
+    (buses, endpoint)
 }
 
 /// Publishes pings until every subscriber has seen one, then empties their queues.
