@@ -1,17 +1,19 @@
 //! Build-script support for Mecha10 robot projects.
 //!
 //! A project's `build.rs` calls [`generate_node_table`]; it reads `mecha10.json` and the
-//! project's `Cargo.toml` and writes `$OUT_DIR/mecha10_nodes.rs`, which the standalone robot
-//! binary includes. That file links every enabled custom node that is also a dependency of the
-//! crate, and names those that are not (so `list` can say how to add them), instead of failing
-//! with a linker error.
+//! project's `Cargo.toml` (through `mecha10-project`) and writes `$OUT_DIR/mecha10_nodes.rs`,
+//! which the standalone robot binary includes. That file links every enabled custom node that
+//! is also a dependency of the crate (`LINKED_CRATES`, whose registered nodes the binary runs),
+//! and names those that are not (`UNLINKED_CUSTOM_NODES`, so `list` can say how to add them),
+//! instead of failing with a linker error.
 //!
 //! ```
 //! let table = mecha10_build::node_table(
-//!     &[("my-node".into(), "my_node".into())],
+//!     &["my_node".to_string()],
 //!     &[("other".into(), "nodes/other".into())],
 //! );
 //! assert!(table.contains("extern crate my_node;"));
+//! assert!(table.contains("LINKED_CRATES: &[&str] = &[\"my_node\"]"));
 //! assert!(table.contains("(\"other\", \"nodes/other\")"));
 //! ```
 #![warn(missing_docs, unreachable_pub)]
@@ -19,12 +21,14 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use mecha10_project::{crate_dependencies, link_source, NodeCrate, ProjectConfig, PROJECT_FILE};
+
 /// Writes `$OUT_DIR/mecha10_nodes.rs` for the crate being built. Panics (failing the build with
 /// the message) when `mecha10.json` is unreadable, which is what a build script should do.
 pub fn generate_node_table() {
     let manifest_dir = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_default());
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").unwrap_or_default());
-    println!("cargo:rerun-if-changed=mecha10.json");
+    println!("cargo:rerun-if-changed={PROJECT_FILE}");
     println!("cargo:rerun-if-changed=Cargo.toml");
     let (linked, unlinked) = match custom_nodes(&manifest_dir) {
         Ok(v) => v,
@@ -36,99 +40,46 @@ pub fn generate_node_table() {
     }
 }
 
-type Linked = Vec<(String, String)>;
+/// Custom nodes by (name, path).
 type Unlinked = Vec<(String, String)>;
 
-/// Enabled custom nodes of `mecha10.json`, split into those this crate depends on
-/// (node name, library name) and those it does not (node name, path).
-fn custom_nodes(root: &Path) -> Result<(Linked, Unlinked), String> {
-    let project =
-        mecha10_jsonc::Document::read(&root.join("mecha10.json")).map_err(|e| e.render())?;
-    let manifest = read_toml(&root.join("Cargo.toml"))?;
-    let deps = manifest.get("dependencies").and_then(|d| d.as_table());
-    let mut linked = Vec::new();
+/// Enabled custom nodes of `mecha10.json`, split into the library crates of those this crate
+/// depends on and the (node name, path) of those it does not.
+fn custom_nodes(root: &Path) -> Result<(Vec<String>, Unlinked), String> {
+    let project: ProjectConfig = ProjectConfig::read(root).map_err(|e| match e {
+        mecha10_project::Error::File(located) => located.render(),
+        other => other.to_string(),
+    })?;
+    let deps = crate_dependencies(root).map_err(|e| e.to_string())?;
+    let mut linked: Vec<String> = Vec::new();
     let mut unlinked = Vec::new();
-    let custom = project
-        .value()
-        .pointer("/nodes/custom")
-        .and_then(|c| c.as_array())
-        .cloned()
-        .unwrap_or_default();
-    for node in custom {
-        let name = node
-            .get("name")
-            .and_then(|n| n.as_str())
-            .unwrap_or_default()
-            .to_string();
-        let path = node
-            .get("path")
-            .and_then(|p| p.as_str())
-            .unwrap_or_default()
-            .to_string();
-        let enabled = node
-            .get("enabled")
-            .and_then(|e| e.as_bool())
-            .unwrap_or(true);
-        if name.is_empty() || !enabled {
-            continue;
-        }
-        let crate_manifest = read_toml(&root.join(&path).join("Cargo.toml"));
-        let package = crate_manifest
-            .as_ref()
-            .ok()
-            .and_then(|m| m.get("package")?.get("name")?.as_str().map(String::from));
-        match package {
-            Some(package) if deps.is_some_and(|d| d.contains_key(&package)) => {
-                let lib = crate_manifest
-                    .ok()
-                    .and_then(|m| m.get("lib")?.get("name")?.as_str().map(String::from))
-                    .unwrap_or_else(|| package.replace('-', "_"));
+    for node in project.enabled_custom_nodes() {
+        let path = node.path.display().to_string();
+        match NodeCrate::read(root, node) {
+            Ok(c) if deps.contains(&c.package) => {
                 println!("cargo:rerun-if-changed={path}/Cargo.toml");
-                linked.push((name, lib));
+                if !linked.contains(&c.lib_name) {
+                    linked.push(c.lib_name);
+                }
             }
-            _ => unlinked.push((name, path)),
+            _ => unlinked.push((node.name.clone(), path)),
         }
     }
     Ok((linked, unlinked))
 }
 
-fn read_toml(path: &Path) -> Result<toml::Table, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    text.parse().map_err(|e| format!("{}: {e}", path.display()))
-}
-
-/// The Rust source of the node table for `linked` (node name, library name) and `unlinked`
+/// The Rust source of the node table for the `linked` library crates and the `unlinked`
 /// (node name, path) custom nodes.
-pub fn node_table(linked: &[(String, String)], unlinked: &[(String, String)]) -> String {
+pub fn node_table(linked: &[String], unlinked: &[(String, String)]) -> String {
     let mut out = String::from("// Generated by mecha10-build from mecha10.json and Cargo.toml.\n");
-    for (_, lib) in linked {
-        let _ = writeln!(out, "extern crate {lib};");
-    }
-    out.push_str("extern \"Rust\" {\n");
-    for (node, _) in linked {
-        let _ = writeln!(
-            out,
-            "    fn {}() -> ::mecha10_runtime::NodeEntry;",
-            symbol(node)
-        );
-    }
-    out.push_str("}\n\n/// The custom nodes linked into this binary.\npub fn linked_custom_nodes() -> Vec<::mecha10_runtime::NodeEntry> {\n");
+    out.push_str(&link_source(linked));
     out.push_str(
-        "    // SAFETY: each symbol is a `NodeEntry` function exported by `#[derive(Node)]`.\n",
+        "\n/// Enabled custom nodes that are not dependencies of this crate: (name, path).\n",
     );
-    out.push_str("    unsafe { vec![");
-    for (node, _) in linked {
-        let _ = write!(out, "{}(), ", symbol(node));
-    }
-    out.push_str("] }\n}\n\n/// Enabled custom nodes that are not dependencies of this crate: (name, path).\n");
     out.push_str("pub const UNLINKED_CUSTOM_NODES: &[(&str, &str)] = &[");
     for (node, path) in unlinked {
         let _ = write!(out, "({node:?}, {path:?}), ");
     }
     out.push_str("];\n");
     out
-}
-
-fn symbol(node: &str) -> String {
-    format!("__mecha10_node_entry_{}", node.replace('-', "_"))
 }

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode};
+use mecha10_project::layout;
 
 use crate::report::UsageError;
 
@@ -114,9 +115,7 @@ struct ConfigFile {
 /// Writes the node's default config file unless the project has one: the user's own is never
 /// replaced.
 fn write_config(root: &Path, node: &FrameworkNode) -> anyhow::Result<ConfigFile> {
-    let path = Path::new("configs/nodes/@mecha10")
-        .join(node.name)
-        .join("config.json");
+    let path = layout::node_config_file(layout::FRAMEWORK_SCOPE_DIR, node.name);
     if mecha10_core::config::file_exists(root, &path)? {
         return Ok(ConfigFile {
             path,

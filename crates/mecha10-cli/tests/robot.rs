@@ -125,3 +125,51 @@ fn standalone_robot_binary_lists_informs_and_runs() {
     let usage = run(&["frobnicate"]);
     assert_eq!(usage.status.code(), Some(2));
 }
+
+#[test]
+fn robot_binary_runs_the_custom_nodes_its_crate_links() {
+    let project = TestProject::init("robot");
+    project.add_custom_node("my-custom-node", "dev");
+    let manifest = project.read("Cargo.toml").replace(
+        "# my-custom-node = { path = \"nodes/my-custom-node\" }",
+        "my-custom-node = { path = \"nodes/my-custom-node\" }",
+    );
+    assert!(manifest.contains("\nmy-custom-node = { path"), "{manifest}");
+    project.write("Cargo.toml", &manifest);
+    let build =
+        std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+            .args(["build", "--features", "target-robot"])
+            .current_dir(&project.root)
+            .env("CARGO_TARGET_DIR", support::shared_target_dir())
+            .output()
+            .expect("cargo build");
+    assert_success(
+        &build,
+        "cargo build --features target-robot with a custom node",
+    );
+    let binary = support::shared_target_dir().join("debug").join("robot");
+    let run = |args: &[&str]| {
+        std::process::Command::new(&binary)
+            .args(args)
+            .current_dir(&project.root)
+            .output()
+            .expect("run the robot binary")
+    };
+    // `#[derive(Node)]` registered the node from a crate the binary only links.
+    let info = run(&["info"]);
+    assert_success(&info, "robot info");
+    let info = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        info.contains("custom nodes in this binary: my-custom-node"),
+        "{info}"
+    );
+    let list = run(&["list"]);
+    assert_success(&list, "robot list");
+    let listed = String::from_utf8_lossy(&list.stdout);
+    assert!(
+        listed
+            .lines()
+            .any(|l| l.contains("my-custom-node") && l.contains("custom, linked")),
+        "{listed}"
+    );
+}

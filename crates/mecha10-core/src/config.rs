@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use mecha10_jsonc::{Document, JsonPath};
+use mecha10_project::layout;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -129,8 +130,8 @@ impl NodeRef {
     /// The scope's directory under `configs/nodes/`.
     pub fn scope_dir(&self) -> &'static str {
         match self.scope {
-            NodeScope::Framework => "@mecha10",
-            NodeScope::Local => "@local",
+            NodeScope::Framework => layout::FRAMEWORK_SCOPE_DIR,
+            NodeScope::Local => layout::LOCAL_SCOPE_DIR,
         }
     }
 }
@@ -176,15 +177,8 @@ impl ResolvedConfig {
 /// The candidate files for `node` in `environment`, in lookup order, relative to the project.
 pub fn config_candidates(node: &NodeRef, environment: Environment) -> [PathBuf; 2] {
     [
-        Path::new("configs/nodes")
-            .join(node.scope_dir())
-            .join(&node.name)
-            .join("config.json"),
-        Path::new("configs")
-            .join(environment.as_str())
-            .join("nodes")
-            .join(&node.name)
-            .join("config.json"),
+        layout::node_config_file(node.scope_dir(), &node.name),
+        layout::environment_node_config_file(environment.as_str(), &node.name),
     ]
 }
 

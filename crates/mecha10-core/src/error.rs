@@ -35,6 +35,16 @@ pub enum Error {
         /// What is wrong and what was expected.
         message: String,
     },
+    /// Two node types of one name are linked into one binary.
+    #[error("two nodes are named `{name}`: one in `{first}`, one in `{second}`")]
+    DuplicateNode {
+        /// The name.
+        name: String,
+        /// The module path of one.
+        first: String,
+        /// The module path of the other.
+        second: String,
+    },
 }
 
 /// The error for a wrong field of a node's config, for `init` to return: the node stops

@@ -46,6 +46,7 @@ mod image;
 pub mod messages;
 mod node;
 pub mod prelude;
+mod registry;
 mod status;
 mod topics;
 pub mod traffic;
@@ -54,6 +55,7 @@ pub use clock::Clock;
 pub use context::{Context, ContextBuilder, Receiver, SubscriptionDrops, Watch};
 pub use error::{config_error, invalid_field, Error, Result};
 pub use node::{run_node, Node, NodeEntry, NodeFuture, NodeImpl, NodeLaunch};
+pub use registry::{registered_nodes, registrations, NodeRegistration};
 pub use status::NodeStatus;
 pub use topics::TopicsConfig;
 pub use traffic::{Traffic, TrafficSnapshot};
@@ -61,5 +63,10 @@ pub use traffic::{Traffic, TrafficSnapshot};
 /// Re-exported for the code `#[derive(Node)]` generates.
 #[doc(hidden)]
 pub use async_trait;
+/// What the code `#[derive(Node)]` generates calls.
+#[doc(hidden)]
+pub mod __private {
+    pub use crate::registry::register;
+}
 /// The bus, re-exported so node crates need no second dependency for it.
 pub use mecha10_messaging as messaging;

@@ -96,9 +96,9 @@ pub type NodeFuture = Pin<Box<dyn Future<Output = Result<()>> + Send>>;
 
 /// An entry point for a node type: its name and how to run it from a [`NodeLaunch`].
 ///
-/// `#[derive(Node)]` exports one per node under a symbol derived from the node's name, which
-/// is how `mecha10 dev` and the standalone robot binary find custom nodes without knowing the
-/// Rust path of their types.
+/// `#[derive(Node)]` registers one per node ([`crate::registered_nodes`]), which is how
+/// `mecha10 dev` and the standalone robot binary find custom nodes without knowing the Rust
+/// path of their types.
 #[derive(Clone, Copy)]
 pub struct NodeEntry {
     /// The node's name.

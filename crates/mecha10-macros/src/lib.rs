@@ -1,4 +1,4 @@
-//! `#[derive(Node)]`: gives a node type its name and exports its entry point.
+//! `#[derive(Node)]`: gives a node type its name and registers its entry point.
 //!
 //! ```ignore
 //! #[derive(Debug, Node)]
@@ -6,16 +6,16 @@
 //! pub struct MyCustomNode { /* ... */ }
 //! ```
 //!
-//! expands to an `impl mecha10_core::Node` with `NAME = "my-custom-node"`, and to an exported
-//! function `__mecha10_node_entry_my_custom_node` returning the node's
-//! `mecha10_core::NodeEntry`. The function has an unmangled symbol named after the node, so the
-//! binaries that host nodes (`mecha10 dev`'s node host, the standalone robot binary) can call it
-//! knowing only the node's name, wherever the type sits in its crate. Two nodes of one name in
-//! one binary are a link error, as they should be.
+//! expands to an `impl mecha10_core::Node` with `NAME = "my-custom-node"`, and registers a
+//! `mecha10_core::NodeRegistration` (the name, the type's module path and its
+//! `mecha10_core::NodeEntry`) from a static constructor that runs before `main`. The
+//! binaries that host nodes (`mecha10 dev`'s node host, the standalone robot binary) link the
+//! node crates and list their nodes with `mecha10_core::registered_nodes`, wherever the types
+//! sit in their crates; two nodes of one name there are an error that names both.
 #![warn(missing_docs)]
 
 use proc_macro::TokenStream;
-use quote::{format_ident, quote};
+use quote::quote;
 use syn::{parse_macro_input, DeriveInput, LitStr};
 
 /// Derives `mecha10_core::Node`. Requires `#[node(name = "...")]`; the name is letters,
@@ -66,22 +66,49 @@ fn expand(input: &DeriveInput) -> syn::Result<proc_macro2::TokenStream> {
         }
     };
     if !input.generics.params.is_empty() {
-        // A generic node has no single entry point to export.
+        // A generic node has no single entry point to register.
         return Ok(node_impl);
     }
-    let entry = format_ident!("{}", entry_symbol(&text));
     Ok(quote! {
         #node_impl
 
-        #[doc(hidden)]
-        #[unsafe(no_mangle)]
-        pub fn #entry() -> ::mecha10_core::NodeEntry {
-            ::mecha10_core::NodeEntry::of::<#ident>()
-        }
-    })
-}
+        const _: () = {
+            static REGISTRATION: ::mecha10_core::NodeRegistration =
+                ::mecha10_core::NodeRegistration {
+                    name: #name,
+                    module_path: ::core::module_path!(),
+                    entry: ::mecha10_core::NodeEntry::of::<#ident>,
+                };
 
-/// The symbol under which a node's entry point is exported; hosts compute the same name.
-fn entry_symbol(node_name: &str) -> String {
-    format!("__mecha10_node_entry_{}", node_name.replace('-', "_"))
+            extern "C" fn register() {
+                ::mecha10_core::__private::register(&REGISTRATION);
+            }
+
+            // A static constructor: the loader calls `register` before `main`. `#[used]`
+            // keeps it in the crate's object, and rustc links the `#[used]` statics of every
+            // crate a binary links, so `extern crate` is all a host needs.
+            // SAFETY (of the sections): each holds pointers to functions the loader calls once,
+            // on one thread, before `main`, with the C ABI; `register` is such a function, and
+            // it only takes a lock and pushes a `&'static` onto a `Vec`.
+            #[used]
+            #[cfg_attr(
+                any(
+                    target_os = "linux",
+                    target_os = "android",
+                    target_os = "freebsd",
+                    target_os = "netbsd",
+                    target_os = "openbsd",
+                    target_os = "dragonfly",
+                    target_os = "illumos",
+                ),
+                unsafe(link_section = ".init_array")
+            )]
+            #[cfg_attr(
+                any(target_os = "macos", target_os = "ios"),
+                unsafe(link_section = "__DATA,__mod_init_func")
+            )]
+            #[cfg_attr(windows, unsafe(link_section = ".CRT$XCU"))]
+            static CONSTRUCTOR: extern "C" fn() = register;
+        };
+    })
 }

@@ -60,6 +60,19 @@ fn node_check_message(
     }
 }
 
+impl From<mecha10_project::Error> for Error {
+    fn from(e: mecha10_project::Error) -> Error {
+        match e {
+            mecha10_project::Error::File(located) => Error::File(located),
+            mecha10_project::Error::NodeCrate { message, hint } => Error::Plan { message, hint },
+            other => Error::Plan {
+                message: other.to_string(),
+                hint: None,
+            },
+        }
+    }
+}
+
 impl Error {
     /// The located config error this error is or carries, if any.
     pub fn located(&self) -> Option<&mecha10_jsonc::Error> {

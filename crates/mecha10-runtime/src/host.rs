@@ -3,8 +3,8 @@
 //! A custom node is a library crate (the README's `nodes/my-custom-node` has only a
 //! `src/lib.rs`), so something must turn it into a process. `mecha10 dev` writes a small crate
 //! under `target/mecha10/node-host/` that depends on every custom node crate and on the
-//! framework, and whose `main` calls each node's exported entry point by its symbol (see
-//! `mecha10-macros`), then builds it with cargo. The node host is started once per custom node,
+//! framework, and whose `main` links them (`mecha10_project::link_source`) and runs the nodes
+//! they register (see `mecha10-macros`), then builds it with cargo. The node host is started once per custom node,
 //! with the node's name as its argument.
 
 use std::fmt::Write as _;
@@ -15,7 +15,8 @@ use std::time::Instant;
 
 use crate::build_cache;
 use crate::error::{Error, Result};
-use crate::project::{CustomNode, Project};
+use crate::project::Project;
+use mecha10_project::{layout, link_source, CustomNode, NodeCrate, LINKED_CRATES};
 
 /// The framework crates a generated project may depend on by version; each is patched to the
 /// framework's own source so that `mecha10-core = "0.1"` means this checkout.
@@ -27,6 +28,7 @@ pub const FRAMEWORK_CRATES: &[&str] = &[
     "mecha10-macros",
     "mecha10-messaging",
     "mecha10-nodes",
+    "mecha10-project",
     "mecha10-runtime",
     "mecha10-sim",
 ];
@@ -68,61 +70,6 @@ fn toml_string(path: &Path) -> String {
     format!("{:?}", path.display().to_string())
 }
 
-/// A custom node crate as cargo knows it.
-#[derive(Debug, Clone)]
-struct NodeCrate {
-    node: String,
-    package: String,
-    lib_name: String,
-    path: PathBuf,
-}
-
-fn read_crate(project: &Project, node: &CustomNode) -> Result<NodeCrate> {
-    let dir = project.root.join(&node.path);
-    let manifest = dir.join("Cargo.toml");
-    let text = std::fs::read_to_string(&manifest).map_err(|e| Error::Plan {
-        message: format!(
-            "custom node `{}`: cannot read {}: {e}",
-            node.name,
-            manifest
-                .strip_prefix(&project.root)
-                .unwrap_or(&manifest)
-                .display()
-        ),
-        hint: Some("`nodes.custom[].path` in mecha10.json names the node's crate directory".into()),
-    })?;
-    let parsed: toml::Table = text.parse().map_err(|e| Error::Plan {
-        message: format!("{}: not valid TOML: {e}", manifest.display()),
-        hint: None,
-    })?;
-    let package = parsed
-        .get("package")
-        .and_then(|p| p.get("name"))
-        .and_then(|n| n.as_str())
-        .ok_or_else(|| Error::Plan {
-            message: format!("{}: no `[package] name`", manifest.display()),
-            hint: None,
-        })?
-        .to_string();
-    let lib_name = parsed
-        .get("lib")
-        .and_then(|l| l.get("name"))
-        .and_then(|n| n.as_str())
-        .map(String::from)
-        .unwrap_or_else(|| package.replace('-', "_"));
-    Ok(NodeCrate {
-        node: node.name.clone(),
-        package,
-        lib_name,
-        path: dir,
-    })
-}
-
-/// The symbol `#[derive(Node)]` exports for node `name`.
-pub fn entry_symbol(name: &str) -> String {
-    format!("__mecha10_node_entry_{}", name.replace('-', "_"))
-}
-
 fn manifest(framework: &Path, package: &str, crates: &[NodeCrate]) -> String {
     let mut out = String::from(
         "# Written by `mecha10 dev`: the binary that runs this project's custom nodes.\n\
@@ -144,7 +91,7 @@ fn manifest(framework: &Path, package: &str, crates: &[NodeCrate]) -> String {
         toml_string(&framework.join("crates/mecha10-core"))
     );
     for c in crates {
-        let _ = writeln!(out, "{} = {{ path = {} }}", c.package, toml_string(&c.path));
+        let _ = writeln!(out, "{} = {{ path = {} }}", c.package, toml_string(&c.dir));
     }
     out.push_str("\n[workspace]\n\n");
     // Build-script support is for the project's own crate, never a node's: patching it here
@@ -191,34 +138,15 @@ fn profiles(framework: &Path, crates: &[NodeCrate]) -> String {
 }
 
 fn main_rs(crates: &[NodeCrate]) -> String {
+    let libs: Vec<&str> = crates.iter().map(|c| c.lib_name.as_str()).collect();
     let mut out = String::from("// Written by `mecha10 dev`; do not edit.\n");
-    for c in crates {
-        let _ = writeln!(out, "extern crate {};", c.lib_name);
-    }
-    out.push_str("\nextern \"Rust\" {\n");
-    for c in crates {
-        let _ = writeln!(
-            out,
-            "    fn {}() -> mecha10_core::NodeEntry;",
-            entry_symbol(&c.node)
-        );
-    }
-    out.push_str("}\n\nfn main() -> std::process::ExitCode {\n");
-    if crates.is_empty() {
-        out.push_str("    let entries: [mecha10_core::NodeEntry; 0] = [];\n");
-    } else {
-        out.push_str(
-            "    // SAFETY: each symbol is the `NodeEntry` function `#[derive(Node)]` exports,\n",
-        );
-        out.push_str("    // with exactly this signature.\n");
-        out.push_str("    let entries = unsafe { [\n");
-        for c in crates {
-            let _ = writeln!(out, "        {}(),", entry_symbol(&c.node));
-        }
-        out.push_str("    ] };\n");
-    }
-    out.push_str("    let args: Vec<String> = std::env::args().skip(1).collect();\n");
-    out.push_str("    mecha10_runtime::node_host_main(&entries, &args)\n}\n");
+    out.push_str(&link_source(&libs));
+    let _ = write!(
+        out,
+        "\nfn main() -> std::process::ExitCode {{\n    \
+         let args: Vec<String> = std::env::args().skip(1).collect();\n    \
+         mecha10_runtime::node_host_main({LINKED_CRATES}, &args)\n}}\n"
+    );
     out
 }
 
@@ -228,14 +156,10 @@ fn main_rs(crates: &[NodeCrate]) -> String {
 pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) -> Result<PathBuf> {
     let crates: Vec<NodeCrate> = nodes
         .iter()
-        .map(|n| read_crate(project, n))
+        .map(|n| NodeCrate::read(&project.root, n).map_err(Error::from))
         .collect::<Result<_>>()?;
     let target = build_cache::target_dir(&project.root);
-    let dir = project
-        .root
-        .join("target")
-        .join("mecha10")
-        .join("node-host");
+    let dir = project.root.join(layout::node_host_dir());
     let package = build_cache::host_package(&project.config.name, &project.root);
     let names: Vec<&str> = crates.iter().map(|c| c.node.as_str()).collect();
     eprintln!(
@@ -346,19 +270,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn generated_main_calls_each_entry_symbol() {
+    fn generated_main_links_each_crate_and_runs_what_they_register() {
         let crates = vec![NodeCrate {
             node: "my-custom-node".into(),
             package: "my-custom-node".into(),
             lib_name: "my_custom_node".into(),
-            path: PathBuf::from("/p/nodes/my-custom-node"),
+            dir: PathBuf::from("/p/nodes/my-custom-node"),
         }];
         let main = main_rs(&crates);
         assert!(main.contains("extern crate my_custom_node;"));
-        assert!(
-            main.contains("fn __mecha10_node_entry_my_custom_node() -> mecha10_core::NodeEntry;")
-        );
-        assert!(main.contains("mecha10_runtime::node_host_main(&entries, &args)"));
+        assert!(main.contains("pub const LINKED_CRATES: &[&str] = &[\"my_custom_node\"];"));
+        assert!(main.contains("mecha10_runtime::node_host_main(LINKED_CRATES, &args)"));
+        assert!(!main.contains("unsafe"));
         let manifest = manifest(Path::new("/fw"), "mecha10-node-host-p-1", &crates);
         assert!(manifest.contains("my-custom-node = { path = \"/p/nodes/my-custom-node\" }"));
         assert!(manifest.contains("mecha10-core = { path = \"/fw/crates/mecha10-core\" }"));
@@ -379,6 +302,6 @@ mod tests {
             parsed["profile"]["dev"]["package"]["*"]["debug"].as_integer(),
             Some(0)
         );
-        assert!(main_rs(&[]).contains("let entries: [mecha10_core::NodeEntry; 0] = [];"));
+        assert!(main_rs(&[]).contains("pub const LINKED_CRATES: &[&str] = &[];"));
     }
 }

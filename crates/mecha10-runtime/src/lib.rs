@@ -39,19 +39,19 @@ mod traffic;
 pub use build_cache::{cache_root, target_dir, CACHE_DIR_VAR};
 pub use error::{Error, Result};
 pub use host::{
-    build_node_host, entry_symbol, framework_root, patch_table, prepare_framework,
-    FRAMEWORK_CRATES, FRAMEWORK_PATH_VAR,
+    build_node_host, framework_root, patch_table, prepare_framework, FRAMEWORK_CRATES,
+    FRAMEWORK_PATH_VAR,
 };
 pub use mecha10_core::NodeEntry;
+pub use mecha10_project::{
+    layout::log_name, CustomNode, Lifecycle, Mode, NodesSection, SimulationSection, PROJECT_FILE,
+};
 pub use node_process::{
     env, init_logging, node_host_main, node_process_main, render, stop_signal, CHECK_CONFIG_FLAG,
     EXIT_CONFIG, STOP_GRACE,
 };
 pub use plan::{check_project, plan_mode, NodeKind, NodePlan, ProjectCheck, RunPlan};
-pub use project::{
-    log_name, CustomNode, Lifecycle, Mode, NodesSection, Project, ProjectConfig, SimulationSection,
-    PROJECT_FILE,
-};
+pub use project::{Project, ProjectConfig};
 pub use project_edit::{write_atomically, FileEdit};
 pub use standalone::robot_main;
 pub use supervisor::{

@@ -72,13 +72,21 @@ pub fn node_process_main(entries: &[NodeEntry], name: &str) -> ExitCode {
 /// The flag of the node host that checks a node's config instead of running the node.
 pub const CHECK_CONFIG_FLAG: &str = "--check-config";
 
-/// The node host's `main`: `<node>` runs the node ([`node_process_main`]);
+/// The node host's `main`, running the nodes that the library crates `crates` register
+/// (`mecha10_core::registered_nodes`): `<node>` runs the node ([`node_process_main`]);
 /// `--check-config <node>` checks its config in every environment, as the node will read
 /// it, and exits with 0, or with [`EXIT_CONFIG`] after printing the located error.
-pub fn node_host_main(entries: &[NodeEntry], args: &[String]) -> ExitCode {
+pub fn node_host_main(crates: &[&str], args: &[String]) -> ExitCode {
+    let entries = match mecha10_core::registered_nodes(crates) {
+        Ok(entries) => entries,
+        Err(e) => {
+            eprintln!("mecha10: {e}");
+            return ExitCode::from(1);
+        }
+    };
     match args {
-        [flag, node] if flag == CHECK_CONFIG_FLAG => check_config_main(entries, node),
-        [node] => node_process_main(entries, node),
+        [flag, node] if flag == CHECK_CONFIG_FLAG => check_config_main(&entries, node),
+        [node] => node_process_main(&entries, node),
         _ => {
             eprintln!("mecha10: usage: mecha10-node-host <NODE> | {CHECK_CONFIG_FLAG} <NODE>");
             ExitCode::from(2)

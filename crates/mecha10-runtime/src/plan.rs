@@ -5,7 +5,8 @@ use mecha10_jsonc::JsonPath;
 use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode};
 
 use crate::error::{Error, Result};
-use crate::project::{CustomNode, Project};
+use crate::project::Project;
+use mecha10_project::CustomNode;
 
 /// One node to run.
 #[derive(Debug, Clone)]

@@ -1,118 +1,18 @@
-//! A Mecha10 project on disk: `mecha10.json` and the directories around it.
+//! A Mecha10 project on disk: `mecha10.json` and the directories around it, checked. The
+//! file's model and the project's layout are `mecha10-project`'s.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use mecha10_core::config::NodeRef;
 use mecha10_jsonc::{Document, JsonPath};
 use mecha10_messaging::NetworkConfig;
-use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
-/// The project file's name.
-pub const PROJECT_FILE: &str = "mecha10.json";
+use mecha10_project::{CustomNode, PROJECT_FILE};
 
-/// `mecha10.json`.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ProjectConfig {
-    /// Link to the file's JSON Schema, for editors.
-    #[serde(rename = "$schema", default, skip_serializing_if = "Option::is_none")]
-    pub schema: Option<String>,
-    /// The robot's name.
-    pub name: String,
-    /// The project's version.
-    #[serde(default = "default_version")]
-    pub version: String,
-    /// Operational modes and which nodes run in each.
-    #[serde(default)]
-    pub lifecycle: Lifecycle,
-    /// The project's own nodes.
-    #[serde(default)]
-    pub nodes: NodesSection,
-    /// Simulation settings (robot model and environment).
-    #[serde(default)]
-    pub simulation: SimulationSection,
-    /// How node processes and machines reach each other.
-    #[serde(default)]
-    pub network: NetworkConfig,
-}
-
-fn default_version() -> String {
-    "0.1.0".to_string()
-}
-
-/// `lifecycle`: the operational modes.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Lifecycle {
-    /// Mode name → mode.
-    #[serde(default)]
-    pub modes: BTreeMap<String, Mode>,
-    /// The mode `mecha10 dev` and `mecha10 run` start in.
-    #[serde(default)]
-    pub default_mode: Option<String>,
-}
-
-/// One operational mode.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Mode {
-    /// What the mode is for.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub description: Option<String>,
-    /// Nodes that run in this mode: `@mecha10/<name>` or the name of a custom node.
-    #[serde(default)]
-    pub nodes: Vec<String>,
-}
-
-/// `nodes`.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct NodesSection {
-    /// Framework nodes added with `mecha10 add` (informational: modes decide what runs).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub framework: Vec<String>,
-    /// The project's own node crates.
-    #[serde(default)]
-    pub custom: Vec<CustomNode>,
-}
-
-/// One of the project's own node crates.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CustomNode {
-    /// The node's name, as in its `#[node(name = "...")]`.
-    pub name: String,
-    /// The crate's directory, relative to the project.
-    pub path: PathBuf,
-    /// Whether the node can run; a disabled node in a mode is skipped with a warning.
-    #[serde(default = "yes")]
-    pub enabled: bool,
-}
-
-fn yes() -> bool {
-    true
-}
-
-/// `simulation`.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimulationSection {
-    /// Robot model, e.g. `@mecha10/simulation-models/rover`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub model: Option<String>,
-    /// A local `model.json` overriding fields of the model.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub model_config: Option<PathBuf>,
-    /// Environment, e.g. `@mecha10/simulation-environments/basic_arena`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub environment: Option<String>,
-    /// A local `environment.json` overriding fields of the environment.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub environment_config: Option<PathBuf>,
-}
+/// `mecha10.json`, its `network` section as the bus reads it.
+pub type ProjectConfig = mecha10_project::ProjectConfig<NetworkConfig>;
 
 /// A loaded project.
 #[derive(Debug, Clone)]
@@ -255,31 +155,21 @@ impl Project {
 
     /// The project's custom node called `name`.
     pub fn custom_node(&self, name: &str) -> Option<&CustomNode> {
-        self.config.nodes.custom.iter().find(|c| c.name == name)
+        self.config.custom_node(name)
     }
 
     /// The custom nodes that may run (`enabled`), in `nodes.custom` order.
     pub fn enabled_custom_nodes(&self) -> Vec<&CustomNode> {
-        self.config
-            .nodes
-            .custom
-            .iter()
-            .filter(|c| c.enabled)
-            .collect()
+        self.config.enabled_custom_nodes()
     }
 
     /// `logs/` under the project.
     pub fn logs_dir(&self) -> PathBuf {
-        self.root.join("logs")
+        self.root.join(mecha10_project::layout::LOGS_DIR)
     }
 
     /// The log file of node `name`.
     pub fn log_file(&self, name: &str) -> PathBuf {
-        self.logs_dir().join(format!("{}.log", log_name(name)))
+        self.root.join(mecha10_project::layout::log_file(name))
     }
-}
-
-/// The log file stem of a node: its name without scope (`@mecha10/speaker` → `speaker`).
-pub fn log_name(node: &str) -> &str {
-    node.rsplit('/').next().unwrap_or(node)
 }

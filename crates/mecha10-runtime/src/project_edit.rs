@@ -8,7 +8,8 @@ use mecha10_jsonc::{Document, JsonPath};
 use serde_json::Value;
 
 use crate::error::{Error, Result};
-use crate::project::{Project, PROJECT_FILE};
+use crate::project::Project;
+use mecha10_project::PROJECT_FILE;
 
 /// What adding a node to the project file did, or found already done.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]

@@ -21,9 +21,10 @@ use crate::supervisor::SupervisorOptions;
 
 const USAGE: &str = "usage: {bin} <command>\n\ncommands:\n  run [--mode MODE] [--for SECONDS]   start every node of the mode (default: the project's default mode)\n  list                                 list the nodes of every mode and whether this binary has them\n  info                                 show the project's name, modes and environment\n\nThe project directory is MECHA10_PROJECT_ROOT, else the current directory or its nearest parent with a mecha10.json.";
 
-/// Runs the robot binary's command line; `custom` are the custom nodes linked in, `unlinked`
-/// the enabled custom nodes that are not (name, path).
-pub fn robot_main(binary: &str, custom: &[NodeEntry], unlinked: &[(&str, &str)]) -> ExitCode {
+/// Runs the robot binary's command line; its custom nodes are those the library crates
+/// `linked_crates` register (`mecha10_core::registered_nodes`), `unlinked` the enabled
+/// custom nodes that are not linked in (name, path). `mecha10-build` generates both lists.
+pub fn robot_main(binary: &str, linked_crates: &[&str], unlinked: &[(&str, &str)]) -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage = USAGE.replace("{bin}", binary);
     let Some(command) = args.first() else {
@@ -38,10 +39,17 @@ pub fn robot_main(binary: &str, custom: &[NodeEntry], unlinked: &[(&str, &str)])
                 return ExitCode::from(1);
             }
         };
+    let custom = match mecha10_core::registered_nodes(linked_crates) {
+        Ok(entries) => entries,
+        Err(e) => {
+            eprintln!("mecha10: {e}");
+            return ExitCode::from(1);
+        }
+    };
     match command.as_str() {
-        "run" => run(&project, custom, &args[1..]),
-        "list" => list(&project, custom, unlinked),
-        "info" => info(&project, custom),
+        "run" => run(&project, &custom, &args[1..]),
+        "list" => list(&project, &custom, unlinked),
+        "info" => info(&project, &custom),
         "-h" | "--help" | "help" => {
             println!("{usage}");
             ExitCode::SUCCESS
@@ -99,7 +107,7 @@ fn list(project: &Project, custom: &[NodeEntry], unlinked: &[(&str, &str)]) -> E
     for (mode, spec) in &project.config.lifecycle.modes {
         println!("{mode}:");
         for node in &spec.nodes {
-            let short = crate::project::log_name(node);
+            let short = mecha10_project::layout::log_name(node);
             let status = if node.starts_with("@mecha10/") {
                 if mecha10_nodes::framework_node(short).is_some() {
                     "framework"

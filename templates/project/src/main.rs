@@ -17,7 +17,7 @@ mod nodes {
 fn main() -> std::process::ExitCode {
     mecha10_runtime::robot_main(
         env!("CARGO_PKG_NAME"),
-        &nodes::linked_custom_nodes(),
+        nodes::LINKED_CRATES,
         nodes::UNLINKED_CUSTOM_NODES,
     )
 }
