@@ -9,7 +9,15 @@ import subprocess
 import sys
 import venv
 
-REQUIREMENTS = ["onnx", "onnxruntime", "numpy", "rapidocr-onnxruntime", "nudenet"]
+REQUIREMENTS = [
+    "onnx",
+    "onnxruntime",
+    "numpy",
+    "rapidocr-onnxruntime",
+    "nudenet",
+    # The official zenoh client, for mecha10-cli's interop test; the version of the zenoh crate.
+    "eclipse-zenoh==1.10.2",
+]
 
 
 def main() -> int:
