@@ -64,8 +64,21 @@ impl RateMeter {
         now: Instant,
         snapshots: Vec<TrafficSnapshot>,
     ) -> HashMap<String, Rates> {
-        let mut rates = HashMap::new();
+        // One query can reach a process's answer by more than one route: keep one answer a
+        // node, else the second would be measured against the first.
+        let mut latest: HashMap<String, TrafficSnapshot> = HashMap::new();
         for snapshot in snapshots {
+            match latest.get(&snapshot.node) {
+                Some(seen)
+                    if seen.published + seen.received >= snapshot.published + snapshot.received => {
+                }
+                _ => {
+                    latest.insert(snapshot.node.clone(), snapshot);
+                }
+            }
+        }
+        let mut rates = HashMap::new();
+        for snapshot in latest.into_values() {
             if let Some((then, before)) = self.last.get(&snapshot.node) {
                 let secs = now.duration_since(*then).as_secs_f64();
                 if secs > 0.0 {
@@ -123,8 +136,14 @@ mod tests {
                 published: 10.0
             }
         );
+        // The same answer twice in one reply counts once.
+        let rates = meter.update(
+            t0 + Duration::from_secs(4),
+            vec![counts("a", 50, 4), counts("a", 50, 4)],
+        );
+        assert_eq!(rates["a"].published, 10.0);
         // A restart starts the counts again.
-        let rates = meter.update(t0 + Duration::from_secs(3), vec![counts("a", 5, 1)]);
+        let rates = meter.update(t0 + Duration::from_secs(5), vec![counts("a", 5, 1)]);
         assert_eq!(rates["a"].published, 5.0);
     }
 
