@@ -6,9 +6,10 @@
 #   3. the rebuild after an edit to that node's source;
 #   4. a second new project's first build, which reuses the same cache.
 #
-# Usage: scripts/custom-node-build-times.sh [--warm]
+# Usage: [MECHA10_CACHE_DIR=DIR] scripts/custom-node-build-times.sh [--warm]
 #   --warm  use your real cache (~/.cache/mecha10) instead of an empty one, skipping the cold
 #           prepare's cost if it is already there.
+#   MECHA10_CACHE_DIR  the cache to fill and keep (default: an empty one, removed at the end).
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -18,14 +19,20 @@ trap 'rm -rf "$work"' EXIT
 cargo build --quiet -p mecha10-cli --manifest-path "$root/Cargo.toml"
 mecha10="${CARGO_TARGET_DIR:-$root/target}/debug/mecha10"
 unset CARGO_TARGET_DIR
-if [[ "${1:-}" != "--warm" ]]; then
+if [[ "${1:-}" != "--warm" && -z "${MECHA10_CACHE_DIR:-}" ]]; then
     export MECHA10_CACHE_DIR="$work/cache"
 fi
 
+# Runs the command with its output in $work/last.log and prints how long it took; on failure
+# shows the output (on stderr, past the command substitution) and stops the script.
 seconds() {
     local start end
     start=$(date +%s.%N)
-    "$@" >"$work/last.log" 2>&1 || { cat "$work/last.log"; exit 1; }
+    if ! "$@" >"$work/last.log" 2>&1; then
+        echo "failed: $*" >&2
+        cat "$work/last.log" >&2
+        return 1
+    fi
     end=$(date +%s.%N)
     awk "BEGIN { printf \"%.1f\", $end - $start }"
 }
@@ -54,20 +61,20 @@ echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -
 echo "rustc: $(rustc --version)"
 echo "cache: ${MECHA10_CACHE_DIR:-~/.cache/mecha10}"
 
-prepare=$(seconds "$mecha10" build --prepare --debug)
+prepare=$(seconds "$mecha10" build --prepare --debug) || exit 1
 echo "prepare (debug):             ${prepare} s"
 
 first=$(new_project first-robot)
-build1=$(seconds "$mecha10" build --debug --project "$first")
+build1=$(seconds "$mecha10" build --debug --project "$first") || exit 1
 echo "first custom-node build:     ${build1} s"
 grep -o "Compiling [^ ]*" "$work/last.log" | sed 's/^/    /' || true
 
 echo "// an edit" >>"$first/nodes/my-custom-node/src/lib.rs"
-edit=$(seconds "$mecha10" build --debug --project "$first")
+edit=$(seconds "$mecha10" build --debug --project "$first") || exit 1
 echo "rebuild after an edit:       ${edit} s"
 grep -o "Compiling [^ ]*" "$work/last.log" | sed 's/^/    /' || true
 
 second=$(new_project second-robot)
-build2=$(seconds "$mecha10" build --debug --project "$second")
+build2=$(seconds "$mecha10" build --debug --project "$second") || exit 1
 echo "second project's first build: ${build2} s"
 grep -o "Compiling [^ ]*" "$work/last.log" | sed 's/^/    /' || true

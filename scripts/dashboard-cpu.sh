@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # What the `mecha10 dev` dashboard costs: the CPU time of the `mecha10 dev` process (the
 # supervisor, the bus router and, with the dashboard, the dashboard) over a window, with the
-# dashboard on a tmux terminal and with --headless, for an idle mode: nodes that print
-# nothing once started. Used for docs/PERFORMANCE.md ("The dev dashboard").
+# dashboard on a tmux terminal and with --headless, for an idle mode of ten nodes that print
+# nothing once started: three framework nodes and seven custom ones that wait on a topic
+# nobody publishes. Used for docs/PERFORMANCE.md ("The dev dashboard").
 #
 #   scripts/dashboard-cpu.sh [path/to/mecha10] [seconds]
+#
+# The custom nodes are built first (`mecha10 build --debug`, in the shared build cache; run
+# `mecha10 build --prepare --debug` once beforehand to keep the framework's compile out of it).
 set -euo pipefail
 bin="${1:-target/release/mecha10}"
 window="${2:-30}"
@@ -14,13 +18,59 @@ trap 'tmux -L m10cpu kill-server 2>/dev/null || true; rm -rf "$work"' EXIT
 "$bin" init "$work/idle" >/dev/null
 cd "$work/idle"
 "$bin" add llm-command --mode teleop >/dev/null
+for i in 1 2 3 4 5 6 7; do
+  mkdir -p "nodes/idle-$i/src" "configs/nodes/@local/idle-$i"
+  cat >"nodes/idle-$i/Cargo.toml" <<TOML
+[package]
+name = "idle-$i"
+version = "0.1.0"
+edition = "2021"
+
+[dependencies]
+mecha10-core = "0.1"
+serde = { version = "1.0", features = ["derive"] }
+TOML
+  cat >"nodes/idle-$i/src/lib.rs" <<RUST
+use mecha10_core::prelude::*;
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct IdleConfig {
+    pub topics: TopicsConfig,
+}
+
+/// Waits on a topic nobody publishes, printing nothing.
+#[derive(Debug, Node)]
+#[node(name = "idle-$i")]
+pub struct Idle;
+
+#[async_trait]
+impl NodeImpl for Idle {
+    type Config = IdleConfig;
+
+    async fn init(_config: Self::Config) -> Result<Self> {
+        Ok(Idle)
+    }
+
+    async fn run(self, ctx: Context) -> Result<()> {
+        while ctx.recv::<serde_json::Value>("input").await?.is_some() {}
+        Ok(())
+    }
+}
+RUST
+  topics='{"topics": {"subscribes": [{"input": "/idle/nothing"}]}}'
+  echo "{\"dev\": $topics, \"production\": $topics}" >"configs/nodes/@local/idle-$i/config.json"
+done
 python3 - <<'PY'
 import json
 p = 'mecha10.json'
 s = json.load(open(p))
-s['lifecycle']['modes']['idle'] = {'nodes': ['@mecha10/listener', '@mecha10/teleop', '@mecha10/llm-command']}
+idle = ['idle-%d' % i for i in range(1, 8)]
+s['nodes']['custom'] += [{'name': n, 'path': 'nodes/' + n, 'enabled': True} for n in idle]
+s['lifecycle']['modes']['idle'] = {
+    'nodes': ['@mecha10/listener', '@mecha10/teleop', '@mecha10/llm-command'] + idle}
 json.dump(s, open(p, 'w'), indent=2)
 PY
+"$bin" build --debug >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
 tick="$(getconf CLK_TCK)"
 measure() {
   tmux -L m10cpu kill-server 2>/dev/null || true

@@ -90,6 +90,14 @@ fn manifest(framework: &Path, package: &str, crates: &[NodeCrate]) -> String {
         "mecha10-core = {{ path = {} }}",
         toml_string(&framework.join("crates/mecha10-core"))
     );
+    // With its default features, as a node crate's `mecha10-messaging = "0.1"` asks for it:
+    // the framework itself turns them off, and a feature set that changed with the first node
+    // crate that names the bus would compile the framework again for it.
+    let _ = writeln!(
+        out,
+        "mecha10-messaging = {{ path = {} }}",
+        toml_string(&framework.join("crates/mecha10-messaging"))
+    );
     for c in crates {
         let _ = writeln!(out, "{} = {{ path = {} }}", c.package, toml_string(&c.dir));
     }
@@ -302,6 +310,7 @@ mod tests {
             parsed["profile"]["dev"]["package"]["*"]["debug"].as_integer(),
             Some(0)
         );
+        assert!(manifest.contains("mecha10-messaging = { path = "));
         assert!(main_rs(&[]).contains("pub const LINKED_CRATES: &[&str] = &[];"));
     }
 }
