@@ -29,6 +29,7 @@ edition = "2021"
 [dependencies]
 mecha10-core = "0.1"
 serde = { version = "1.0", features = ["derive"] }
+serde_json = "1.0"
 TOML
   cat >"nodes/idle-$i/src/lib.rs" <<RUST
 use mecha10_core::prelude::*;
@@ -78,10 +79,11 @@ measure() {
   for _ in $(seq 100); do [ -f .mecha10/session.json ] && break; sleep 0.1; done
   sleep 5 # past start-up
   pid="$(python3 -c "import json; print(json.load(open('.mecha10/session.json'))['pid'])")"
+  running="$(python3 -c "import json; print(sum(n['state'] == 'running' for n in json.load(open('.mecha10/session.json'))['nodes'].values()))")"
   a="$(awk '{print $14 + $15}' "/proc/$pid/stat")"
   sleep "$window"
   b="$(awk '{print $14 + $15}' "/proc/$pid/stat")"
-  python3 -c "print('${1:-dashboard}: %.2f %% of one core over ${window} s' % (($b - $a) / $tick / $window * 100))"
+  python3 -c "print('${1:-dashboard}: %.2f %% of one core over ${window} s, $running nodes running' % (($b - $a) / $tick / $window * 100))"
   tmux -L m10cpu kill-server 2>/dev/null || true
   sleep 1
 }
