@@ -83,14 +83,15 @@ impl Bus {
         ));
     }
 
-    /// How long a first publication on `topic` may still wait for its subscribers.
+    /// How long a first publication on `topic` may still wait for its subscribers: `None`
+    /// when none are expected, zero once the bound has passed.
     fn first_wait(&self, topic: &TopicPath) -> Option<std::time::Duration> {
         let expected = self.inner.expected.read();
         let (topics, until) = expected.as_ref()?;
         if !topics.contains(topic) {
             return None;
         }
-        until.checked_duration_since(std::time::Instant::now())
+        Some(until.saturating_duration_since(std::time::Instant::now()))
     }
 
     /// Whether this bus reaches other processes.
@@ -286,7 +287,11 @@ impl Publisher {
         if self.first.load(Ordering::Relaxed) && self.first.swap(false, Ordering::AcqRel) {
             if let Some(wait) = self.bus.first_wait(&self.topic) {
                 if !self.wait_until_matched(wait).await {
-                    tracing::debug!(topic = %self.topic, "no subscriber matched in time for the first message");
+                    // Said, not silent: the message goes out, and may reach nobody.
+                    tracing::warn!(
+                        "the first message on {} goes out before the subscribers this session expects were matched (their routes were not up in time); it may be lost",
+                        self.topic
+                    );
                 }
             }
         }
@@ -540,6 +545,36 @@ mod tests {
 
     fn topic(s: &str) -> TopicPath {
         TopicPath::new(s).unwrap()
+    }
+
+    #[tokio::test]
+    async fn an_expected_subscriber_gets_the_first_message_though_it_subscribes_after_it_is_sent() {
+        let bus = Bus::in_process();
+        bus.await_subscribers([topic("/late")], std::time::Duration::from_secs(30));
+        let publisher = bus.publisher(&topic("/late"), "early").await.unwrap();
+        let sending = tokio::spawn(async move { publisher.publish_json(&1u32).await });
+        // The send is under way, waiting: only now does its subscriber come.
+        tokio::task::yield_now().await;
+        let sub = bus
+            .subscribe(topic("/late"), QueueOptions::default())
+            .await
+            .unwrap();
+        sending.await.unwrap().unwrap();
+        assert_eq!(sub.try_recv().map(|e| e.seq), Some(0));
+    }
+
+    #[tokio::test]
+    async fn past_its_bound_a_first_message_waits_no_longer() {
+        let bus = Bus::in_process();
+        bus.await_subscribers([topic("/nobody")], std::time::Duration::ZERO);
+        assert_eq!(
+            bus.first_wait(&topic("/nobody")),
+            Some(std::time::Duration::ZERO)
+        );
+        assert_eq!(bus.first_wait(&topic("/other")), None);
+        let publisher = bus.publisher(&topic("/nobody"), "alone").await.unwrap();
+        publisher.publish_json(&1u32).await.unwrap();
+        assert_eq!(publisher.sent(), 1);
     }
 
     #[tokio::test]

@@ -297,7 +297,9 @@ pub async fn stop_signal() -> &'static str {
 }
 
 /// How long a first publication waits, at most, for the subscribers the session expects.
-const FIRST_MESSAGE_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
+/// Long enough for the slowest node of a mode to start and subscribe on a loaded 2-core machine
+/// (5 s ran out once in 20 start-ups beside a release build of zenoh).
+const FIRST_MESSAGE_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
 
 /// The topics the supervisor says have subscribers ([`mecha10_messaging::env::AWAIT_SUBSCRIBERS`]):
 /// the first message on each waits until one is matched, so a fresh `mecha10 dev` does not
