@@ -280,12 +280,7 @@ fn the_guide_quotes_every_help_text_as_the_binary_prints_it() {
             args.push("--help");
             let out = mecha10(dir.path()).args(&args).output().expect("run");
             assert_success(&out, &args.join(" "));
-            let help: String = stdout(&out)
-                .lines()
-                .skip_while(|l| !l.starts_with("Usage:"))
-                .filter(|l| !l.contains("--help") && !l.contains("--version"))
-                .map(|l| format!("{l}\n"))
-                .collect();
+            let help = support::quoted_help(&out);
             assert_eq!(
                 format!("{block}\n"),
                 help,

@@ -34,15 +34,8 @@ impl Drop for Running {
 }
 
 /// Polls `ready` until it holds, failing after 60 s.
-fn until(what: &str, mut ready: impl FnMut() -> bool) {
-    let start = Instant::now();
-    while !ready() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "waited too long for {what}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+fn until(what: &str, ready: impl FnMut() -> bool) {
+    support::until(what, Duration::from_secs(60), ready);
 }
 
 fn session_file(project: &TestProject) -> Value {

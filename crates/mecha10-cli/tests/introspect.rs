@@ -4,7 +4,7 @@
 mod support;
 
 use std::process::{Child, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
 use support::{assert_success, text, TestProject};
@@ -25,15 +25,8 @@ impl Drop for Session {
 }
 
 /// Polls `ready` until it holds, failing after 30 s.
-fn until(what: &str, mut ready: impl FnMut() -> bool) {
-    let start = Instant::now();
-    while !ready() {
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "waited too long for {what}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+fn until(what: &str, ready: impl FnMut() -> bool) {
+    support::until(what, Duration::from_secs(30), ready);
 }
 
 fn start(project: &TestProject) -> Session {

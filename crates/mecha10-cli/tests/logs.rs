@@ -308,12 +308,7 @@ fn the_guide_quotes_the_help_of_logs_as_the_binary_prints_it() {
     let project = TestProject::init("robot");
     let out = project.run(&["logs", "--help"]);
     assert_success(&out, "mecha10 logs --help");
-    let help: String = stdout(&out)
-        .lines()
-        .skip_while(|l| !l.starts_with("Usage:"))
-        .filter(|l| !l.contains("--help") && !l.contains("--version"))
-        .map(|l| format!("{l}\n"))
-        .collect();
+    let help = support::quoted_help(&out);
     assert_eq!(
         support::guide_block("## `mecha10 logs`", "Usage:"),
         help,

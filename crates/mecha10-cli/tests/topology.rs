@@ -329,12 +329,7 @@ fn the_guide_quotes_the_help_of_topology_and_check_as_the_binary_prints_it() {
     for command in ["topology", "check"] {
         let out = project.run(&[command, "--help"]);
         assert_success(&out, &format!("mecha10 {command} --help"));
-        let help: String = stdout(&out)
-            .lines()
-            .skip_while(|l| !l.starts_with("Usage:"))
-            .filter(|l| !l.contains("--help") && !l.contains("--version"))
-            .map(|l| format!("{l}\n"))
-            .collect();
+        let help = support::quoted_help(&out);
         assert_eq!(
             support::guide_block(&format!("## `mecha10 {command}`"), "Usage:"),
             help,

@@ -208,3 +208,23 @@ pub fn guide_block(heading: &str, starting: &str) -> String {
         .unwrap_or_else(|| panic!("no block starting {starting:?} under `{heading}`"));
     format!("{block}\n")
 }
+
+/// A command's `--help` as docs/CLI_GUIDE.md quotes it: from `Usage:` on, without the
+/// `--help`/`--version` lines every command has.
+pub fn quoted_help(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .skip_while(|l| !l.starts_with("Usage:"))
+        .filter(|l| !l.contains("--help") && !l.contains("--version"))
+        .map(|l| format!("{l}\n"))
+        .collect()
+}
+
+/// Polls `ready` every 50 ms until it holds, failing the test after `within`.
+pub fn until(what: &str, within: std::time::Duration, mut ready: impl FnMut() -> bool) {
+    let start = std::time::Instant::now();
+    while !ready() {
+        assert!(start.elapsed() < within, "waited too long for {what}");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
