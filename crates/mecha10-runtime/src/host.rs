@@ -4,8 +4,9 @@
 //! `src/lib.rs`), so something must turn it into a process. `mecha10 dev` writes a small crate
 //! under `target/mecha10/node-host/` that depends on every custom node crate and on the
 //! framework, and whose `main` links them (`mecha10_project::link_source`) and runs the nodes
-//! they register (see `mecha10-macros`), then builds it with cargo. The node host is started once per custom node,
-//! with the node's name as its argument.
+//! they register (see `mecha10-macros`), then builds it with cargo into the shared build
+//! cache (`build_cache`). The node host is started once per custom node, with the node's name
+//! as its argument.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -118,13 +119,12 @@ fn manifest(framework: &Path, package: &str, crates: &[NodeCrate]) -> String {
 /// compiles them, e.g. without debug info for dependencies), plus line tables for the custom
 /// node crates, whose backtraces a developer reads.
 fn profiles(framework: &Path, crates: &[NodeCrate]) -> String {
-    let framework_profiles = std::fs::read_to_string(framework.join("Cargo.toml"))
+    let mut profile = std::fs::read_to_string(framework.join("Cargo.toml"))
         .ok()
         .and_then(|text| text.parse::<toml::Table>().ok())
         .and_then(|mut t| t.remove("profile"))
         .and_then(|p| p.as_table().cloned())
         .unwrap_or_default();
-    let mut profile = framework_profiles;
     let dev = profile
         .entry("dev")
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
