@@ -1,6 +1,7 @@
 //! [`Context`]: a node's only door to the world.
 
 mod drops;
+mod topic_paths;
 
 use std::collections::HashMap;
 use std::marker::PhantomData;
@@ -235,19 +236,8 @@ impl Context {
     /// Publishes `value` as JSON under the semantic name `semantic`, which
     /// `topics.publishes` maps to a topic path.
     pub async fn publish<T: Serialize + Send>(&self, semantic: &str, value: T) -> Result<()> {
-        let path =
-            self.inner
-                .topics
-                .publish_path(semantic)
-                .ok_or_else(|| Error::UnknownTopicName {
-                    node: self.inner.node.clone(),
-                    name: semantic.to_string(),
-                    direction: "publishes",
-                    configured: TopicsConfig::names(&self.inner.topics.publishes),
-                })?;
-        let publisher = self.publisher(path).await?;
-        publisher.publish_json(&value).await?;
-        Ok(())
+        let path = self.published_topic(semantic)?;
+        self.publish_on(path, &value).await
     }
 
     /// Publishes `msg` as JSON on the topic `path`.
@@ -270,7 +260,8 @@ impl Context {
         self.publisher(&topic).await
     }
 
-    async fn publisher(&self, topic: &TopicPath) -> Result<Arc<Publisher>> {
+    /// The reusable publisher for `topic`, declared on first use.
+    pub async fn publisher(&self, topic: &TopicPath) -> Result<Arc<Publisher>> {
         if let Some(p) = self.inner.publishers.read().get(topic) {
             return Ok(p.clone());
         }
@@ -332,12 +323,7 @@ impl Context {
         self.inner
             .inputs
             .get(semantic)
-            .ok_or_else(|| Error::UnknownTopicName {
-                node: self.inner.node.clone(),
-                name: semantic.to_string(),
-                direction: "subscribes",
-                configured: TopicsConfig::names(&self.inner.topics.subscribes),
-            })
+            .ok_or_else(|| self.unknown(semantic, "subscribes", &self.inner.topics.subscribes))
     }
 
     /// Subscribes to the topic `path` with a typed receiver of its own.
@@ -351,47 +337,13 @@ impl Context {
         path: &str,
         queue: QueueOptions,
     ) -> Result<Receiver<T>> {
-        let topic = TopicPath::new(path)?;
-        let subscription = self
-            .inner
-            .bus
-            .subscribe_as(topic, queue, &self.inner.node)
-            .await?;
-        Ok(Receiver {
-            drops: self.inner.drops.track(&subscription),
-            subscription,
-            shutdown: self.inner.shutdown.clone(),
-            traffic: self.inner.traffic.clone(),
-            _type: PhantomData,
-        })
+        self.subscribe_topic(&TopicPath::new(path)?, queue).await
     }
 
     /// A handle on the latest message of `path`; the first call for a path subscribes to it,
     /// later calls return the same handle at the cost of one map look-up.
     pub async fn watch(&self, path: &str) -> Result<Watch> {
-        let topic = TopicPath::new(path)?;
-        if let Some(w) = self.inner.watches.read().get(&topic) {
-            return Ok(w.clone());
-        }
-        let subscription = self
-            .inner
-            .bus
-            .subscribe_as(topic.clone(), QueueOptions::latest(), &self.inner.node)
-            .await?;
-        let created = Watch {
-            inner: Arc::new(WatchInner {
-                subscription,
-                last: Mutex::new(None),
-                traffic: self.inner.traffic.clone(),
-            }),
-        };
-        Ok(self
-            .inner
-            .watches
-            .write()
-            .entry(topic)
-            .or_insert(created)
-            .clone())
+        self.watch_topic(&TopicPath::new(path)?).await
     }
 
     /// The latest message seen on `path`, decoded as `T`; `None` until one has arrived.
