@@ -385,7 +385,9 @@ pub struct Subscription {
     queue: Arc<BoundedQueue<Envelope>>,
     id: u64,
     bus: Weak<BusInner>,
+    /// Held for its zenoh declarations; read only for its ring reader.
     #[cfg(feature = "zenoh")]
+    #[cfg_attr(not(m10_shm), allow(dead_code))]
     remote: Option<crate::zenoh_link::RemoteSubscription>,
 }
 
@@ -407,7 +409,7 @@ impl Subscription {
 
     /// Waits for the next message.
     pub async fn recv(&self) -> Option<Envelope> {
-        #[cfg(all(feature = "zenoh", target_os = "linux"))]
+        #[cfg(m10_shm)]
         if let Some(reader) = self.ring_reader() {
             return reader.recv().await;
         }
@@ -426,14 +428,14 @@ impl Subscription {
         self.queue.pop_latest()
     }
 
-    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    #[cfg(m10_shm)]
     fn ring_reader(&self) -> Option<&crate::ring::RingReader> {
         self.remote.as_ref().and_then(|r| r.reader())
     }
 
     /// Moves what waits in publishers' rings into the queue.
     fn drain_rings(&self) {
-        #[cfg(all(feature = "zenoh", target_os = "linux"))]
+        #[cfg(m10_shm)]
         if let Some(reader) = self.ring_reader() {
             reader.drain();
         }

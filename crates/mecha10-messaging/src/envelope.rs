@@ -63,7 +63,7 @@ enum PayloadBytes {
     Heap(bytes::Bytes),
     #[cfg(feature = "zenoh")]
     Zenoh(zenoh::bytes::ZBytes),
-    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    #[cfg(m10_shm)]
     Chunk(Arc<crate::ring::ChunkLease>),
 }
 
@@ -74,7 +74,7 @@ impl Payload {
             PayloadBytes::Heap(b) => Cow::Borrowed(b),
             #[cfg(feature = "zenoh")]
             PayloadBytes::Zenoh(z) => z.to_bytes(),
-            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            #[cfg(m10_shm)]
             PayloadBytes::Chunk(c) => Cow::Borrowed(c.bytes()),
         }
     }
@@ -85,7 +85,7 @@ impl Payload {
             PayloadBytes::Heap(b) => b.len(),
             #[cfg(feature = "zenoh")]
             PayloadBytes::Zenoh(z) => z.len(),
-            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            #[cfg(m10_shm)]
             PayloadBytes::Chunk(c) => c.bytes().len(),
         }
     }
@@ -102,7 +102,7 @@ impl Payload {
             PayloadBytes::Heap(_) => false,
             #[cfg(feature = "zenoh")]
             PayloadBytes::Zenoh(z) => z.as_shm().is_some(),
-            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            #[cfg(m10_shm)]
             PayloadBytes::Chunk(_) => true,
         }
     }
@@ -112,7 +112,7 @@ impl Payload {
         match &self.0 {
             PayloadBytes::Heap(b) => zenoh::bytes::ZBytes::from(b.clone()),
             PayloadBytes::Zenoh(z) => z.clone(),
-            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            #[cfg(m10_shm)]
             PayloadBytes::Chunk(c) => zenoh::bytes::ZBytes::from(c.bytes().to_vec()),
         }
     }
@@ -122,13 +122,13 @@ impl Payload {
         Self(PayloadBytes::Zenoh(z))
     }
 
-    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    #[cfg(m10_shm)]
     pub(crate) fn from_chunk(c: Arc<crate::ring::ChunkLease>) -> Self {
         Self(PayloadBytes::Chunk(c))
     }
 
     /// The shared-memory chunk holding these bytes, if they are in one.
-    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    #[cfg(m10_shm)]
     pub(crate) fn chunk(&self) -> Option<&Arc<crate::ring::ChunkLease>> {
         match &self.0 {
             PayloadBytes::Chunk(c) => Some(c),
@@ -166,7 +166,7 @@ enum BufBytes {
     Heap(Vec<u8>),
     #[cfg(feature = "zenoh")]
     Shm(zenoh::shm::ZShmMut),
-    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    #[cfg(m10_shm)]
     Ring(crate::ring::RingBuf),
 }
 
@@ -180,7 +180,7 @@ impl PayloadBuf {
         Self(BufBytes::Shm(buf))
     }
 
-    #[cfg(all(feature = "zenoh", target_os = "linux"))]
+    #[cfg(m10_shm)]
     pub(crate) fn ring(buf: crate::ring::RingBuf) -> Self {
         Self(BufBytes::Ring(buf))
     }
@@ -191,7 +191,7 @@ impl PayloadBuf {
             BufBytes::Heap(_) => false,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(_) => true,
-            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            #[cfg(m10_shm)]
             BufBytes::Ring(_) => true,
         }
     }
@@ -204,7 +204,7 @@ impl std::ops::Deref for PayloadBuf {
             BufBytes::Heap(v) => v,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => s,
-            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            #[cfg(m10_shm)]
             BufBytes::Ring(r) => r.bytes(),
         }
     }
@@ -216,7 +216,7 @@ impl std::ops::DerefMut for PayloadBuf {
             BufBytes::Heap(v) => v,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => s,
-            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            #[cfg(m10_shm)]
             BufBytes::Ring(r) => r.bytes_mut(),
         }
     }
@@ -228,7 +228,7 @@ impl From<PayloadBuf> for Payload {
             BufBytes::Heap(v) => Payload::from(v),
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => Payload::from_zbytes(zenoh::bytes::ZBytes::from(s)),
-            #[cfg(all(feature = "zenoh", target_os = "linux"))]
+            #[cfg(m10_shm)]
             BufBytes::Ring(r) => Payload::from_chunk(r.into_lease()),
         }
     }

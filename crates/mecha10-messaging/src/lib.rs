@@ -2,7 +2,9 @@
 //!
 //! A [`Bus`] is one per process. [`Bus::in_process`] reaches the nodes of this process only;
 //! [`Bus::connect`] (feature `zenoh`, on by default) also reaches other processes and machines
-//! over [zenoh](https://zenoh.io), embedded, with no broker to start. Every message travels in
+//! over [zenoh](https://zenoh.io), embedded, with no broker to start; with feature `shm` (on by
+//! default, Linux only) processes of one machine exchange messages through shared memory
+//! instead. Every message travels in
 //! an [`Envelope`] (`publisher`, `timestamp_ns`, `seq`, payload); payloads are JSON for typed
 //! messages and raw bytes for images and other large data.
 //!
@@ -37,7 +39,7 @@ mod gateway;
 mod network;
 mod presence;
 mod queue;
-#[cfg(all(feature = "zenoh", target_os = "linux"))]
+#[cfg(m10_shm)]
 mod ring;
 mod topic;
 #[cfg(feature = "zenoh")]

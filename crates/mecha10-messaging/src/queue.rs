@@ -99,18 +99,18 @@ impl<T> BoundedQueue<T> {
 
     /// A future that completes at the next push (or a [`wake`](Self::wake)); created before
     /// checking the queue, it cannot miss one.
-    #[cfg_attr(not(all(feature = "zenoh", target_os = "linux")), allow(dead_code))]
+    #[cfg_attr(not(m10_shm), allow(dead_code))]
     pub(crate) fn notified(&self) -> tokio::sync::futures::Notified<'_> {
         self.ready.notified()
     }
 
     /// Wakes a waiting receiver without pushing anything.
-    #[cfg_attr(not(all(feature = "zenoh", target_os = "linux")), allow(dead_code))]
+    #[cfg_attr(not(m10_shm), allow(dead_code))]
     pub(crate) fn wake(&self) {
         self.ready.notify_one();
     }
 
-    #[cfg_attr(not(all(feature = "zenoh", target_os = "linux")), allow(dead_code))]
+    #[cfg_attr(not(m10_shm), allow(dead_code))]
     pub(crate) fn is_closed(&self) -> bool {
         self.closed.load(Ordering::Acquire)
     }
@@ -122,7 +122,7 @@ impl<T> BoundedQueue<T> {
     }
 
     /// Counts `n` messages lost before they reached the queue (a lapped shared-memory reader).
-    #[cfg_attr(not(all(feature = "zenoh", target_os = "linux")), allow(dead_code))]
+    #[cfg_attr(not(m10_shm), allow(dead_code))]
     pub(crate) fn count_dropped(&self, n: u64) {
         self.dropped.fetch_add(n, Ordering::Relaxed);
     }

@@ -27,7 +27,7 @@ pub(crate) struct ZenohLink {
     bus: u64,
     /// This machine's identity, `-` where shared memory is not used.
     host: String,
-    #[cfg(target_os = "linux")]
+    #[cfg(m10_shm)]
     rings: Option<crate::ring::LocalRings>,
     directory: Arc<SubscriberDirectory>,
     _directory_watch: [zenoh::pubsub::Subscriber<()>; 3],
@@ -188,23 +188,23 @@ impl ZenohLink {
             NetworkMode::Router => Some(Gateway::start(&session, bus).await?),
             _ => None,
         };
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         let rings = if network.shared_memory {
             crate::ring::LocalRings::start(&session, bus, network.shared_memory_pool_bytes).await?
         } else {
             None
         };
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         let host = rings
             .as_ref()
             .map_or_else(|| "-".to_string(), |r| r.host().to_string());
-        #[cfg(not(target_os = "linux"))]
+        #[cfg(not(m10_shm))]
         let host = "-".to_string();
         Ok(Self {
             session,
             bus,
             host,
-            #[cfg(target_os = "linux")]
+            #[cfg(m10_shm)]
             rings,
             directory,
             _directory_watch: [directory_watch, foreign_watch, gateway_watch],
@@ -219,7 +219,7 @@ impl ZenohLink {
     ) -> Result<RemotePublisher> {
         let (zenoh, matching) = self.declare_zenoh_publisher(topic.bus_key_expr()).await?;
         let (public, public_matching) = self.declare_zenoh_publisher(topic.key_expr()).await?;
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         let ring = match &self.rings {
             Some(rings) => match rings.publisher(topic, name).await {
                 Ok(ring) => Some(ring),
@@ -255,7 +255,7 @@ impl ZenohLink {
             public_matching,
             cached_generation: AtomicU64::new(u64::MAX),
             cached_need: AtomicU8::new(0),
-            #[cfg(target_os = "linux")]
+            #[cfg(m10_shm)]
             ring,
             via_ring: AtomicU64::new(0),
             via_zenoh: AtomicU64::new(0),
@@ -295,22 +295,22 @@ impl ZenohLink {
         queue: Arc<BoundedQueue<Envelope>>,
         owner: &str,
     ) -> Result<RemoteSubscription> {
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         let reader = self
             .rings
             .as_ref()
             .and_then(|rings| rings.reader(pattern, queue.clone()));
         let reads_rings = {
-            #[cfg(target_os = "linux")]
+            #[cfg(m10_shm)]
             {
                 reader.is_some()
             }
-            #[cfg(not(target_os = "linux"))]
+            #[cfg(not(m10_shm))]
             {
                 false
             }
         };
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         let ring_reader = reader.clone();
         let exact = pattern.exact();
         let zenoh = self
@@ -333,7 +333,7 @@ impl ZenohLink {
                 let payload = Payload::from_zbytes(sample.payload().clone());
                 match Envelope::decode_header(topic, &header, payload) {
                     Ok((envelope, wire)) => {
-                        #[cfg(target_os = "linux")]
+                        #[cfg(m10_shm)]
                         if let Some(reader) = &ring_reader {
                             if wire.flags & Wire::NOT_IN_RING == 0 && wire.origin != 0 {
                                 if reader.reads_origin(wire.origin) {
@@ -368,7 +368,7 @@ impl ZenohLink {
         Ok(RemoteSubscription {
             _zenoh: zenoh,
             _token: token,
-            #[cfg(target_os = "linux")]
+            #[cfg(m10_shm)]
             reader,
         })
     }
@@ -427,13 +427,13 @@ impl ZenohLink {
 pub(crate) struct RemoteSubscription {
     _zenoh: zenoh::pubsub::Subscriber<()>,
     _token: zenoh::liveliness::LivelinessToken,
-    #[cfg(target_os = "linux")]
+    #[cfg(m10_shm)]
     reader: Option<Arc<crate::ring::RingReader>>,
 }
 
 impl RemoteSubscription {
     /// The subscription's reading of this machine's rings, if it reads them.
-    #[cfg(target_os = "linux")]
+    #[cfg(m10_shm)]
     pub(crate) fn reader(&self) -> Option<&crate::ring::RingReader> {
         self.reader.as_deref()
     }
@@ -459,7 +459,7 @@ pub(crate) struct RemotePublisher {
     cached_generation: AtomicU64,
     /// The `NEED_*` bits of what the announcements say.
     cached_need: AtomicU8,
-    #[cfg(target_os = "linux")]
+    #[cfg(m10_shm)]
     ring: Option<Arc<crate::ring::RingPublisher>>,
     via_ring: AtomicU64,
     via_zenoh: AtomicU64,
@@ -540,11 +540,11 @@ impl RemotePublisher {
     }
 
     fn has_ring(&self) -> bool {
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         {
             self.ring.is_some()
         }
-        #[cfg(not(target_os = "linux"))]
+        #[cfg(not(m10_shm))]
         {
             false
         }
@@ -582,16 +582,16 @@ impl RemotePublisher {
             return false;
         }
         let zenoh_ok = !via_zenoh || self.matching.load(Ordering::Acquire);
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         let ring_ok = !via_ring || self.ring.as_ref().is_some_and(|r| r.has_readers());
-        #[cfg(not(target_os = "linux"))]
+        #[cfg(not(m10_shm))]
         let ring_ok = !via_ring;
         zenoh_ok && ring_ok
     }
 
     /// Whether anyone in another process could receive a message now.
     pub(crate) fn has_audience(&self) -> bool {
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         if self.ring.as_ref().is_some_and(|r| r.has_readers()) {
             return true;
         }
@@ -600,7 +600,7 @@ impl RemotePublisher {
 
     /// A buffer in this publisher's shared memory: its ring's chunk pool, else zenoh's.
     pub(crate) fn buffer(&self, link: &ZenohLink, len: usize) -> Option<PayloadBuf> {
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         if let Some(ring) = &self.ring {
             if let Some(buf) = ring.buffer(len) {
                 return Some(PayloadBuf::ring(buf));
@@ -612,7 +612,7 @@ impl RemotePublisher {
     /// Sends `e` to the other processes that should have it: through the ring to readers on
     /// this machine, through zenoh to everyone else.
     pub(crate) async fn send(&self, e: &Envelope) -> Result<()> {
-        #[cfg(target_os = "linux")]
+        #[cfg(m10_shm)]
         let (in_ring, origin) = match &self.ring {
             Some(ring) => {
                 let carried = ring.send(e);
@@ -623,7 +623,7 @@ impl RemotePublisher {
             }
             None => (false, 0),
         };
-        #[cfg(not(target_os = "linux"))]
+        #[cfg(not(m10_shm))]
         let (in_ring, origin) = (false, 0);
         let audience = self.audience();
         // Without the ring, the bus copy is the only one, also for subscribers that would

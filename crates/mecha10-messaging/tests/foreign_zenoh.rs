@@ -2,7 +2,7 @@
 //! every message while a same-machine Mecha10 subscriber reads the ring, the ring alone
 //! carries messages again once it leaves, and a put without a Mecha10 header reaches Mecha10
 //! subscribers as a foreign message.
-#![cfg(all(feature = "zenoh", target_os = "linux"))]
+#![cfg(m10_shm)]
 
 use std::time::Duration;
 

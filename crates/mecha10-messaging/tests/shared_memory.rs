@@ -1,6 +1,6 @@
 //! The same-machine transport: buses of one machine exchange messages through publishers'
 //! shared-memory rings, not through zenoh, and nothing is lost silently or delivered twice.
-#![cfg(target_os = "linux")]
+#![cfg(m10_shm)]
 
 use std::time::Duration;
 

@@ -2,6 +2,7 @@
 //!
 //! A test binary of its own: it counts the segments of the whole machine, so no other test may
 //! be allocating shared memory in this process meanwhile (cargo runs test binaries one by one).
+#![cfg(m10_shm)]
 
 use std::time::Duration;
 

@@ -1,4 +1,5 @@
 //! Two buses joined through zenoh over loopback TCP, as two node processes are.
+#![cfg(feature = "zenoh")]
 
 use std::time::Duration;
 
@@ -116,19 +117,23 @@ async fn the_network_says_who_publishes_and_who_subscribes() {
             (Direction::Subscribes, "/test/presence", Some("listener")),
         ]
     );
-    // Dropped, it is gone.
+    // Dropped, it is gone, and the subscriptions stay. An answer can come back empty while
+    // the network takes the token back (once in twelve runs, right after the drop), so wait for the state
+    // itself rather than for the first answer without the publisher.
     drop(publisher);
-    let gone = within(async {
+    let subscribes_only = |found: &[mecha10_messaging::Presence]| {
+        found.len() == 2 && found.iter().all(|p| p.direction == Direction::Subscribes)
+    };
+    within(async {
         loop {
             let found = b.presence(Duration::from_secs(2)).await.expect("presence");
-            if !found.iter().any(|p| p.direction == Direction::Publishes) {
-                break found;
+            if subscribes_only(&found) {
+                break;
             }
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
     })
     .await;
-    assert_eq!(gone.len(), 2, "{gone:?}");
 }
 
 /// `future`, or a failure after 20 s: a stuck wait fails rather than hangs.
