@@ -74,7 +74,7 @@ impl BuiltinAction {
                 );
                 let seed = c.seed.unwrap_or_else(random_seed);
                 Action::Wander(Box::new(Wander {
-                    topic: io.command_slot(topic?),
+                    topic: io.command_slot(&topic?),
                     linear: linear?,
                     angular_speed: angular?,
                     interval: interval?,
@@ -90,7 +90,7 @@ impl BuiltinAction {
                 let angular = at.finite("angular", c.angular, errors);
                 let duration = at.seconds("duration_secs", c.duration_secs, true, errors);
                 Action::Move(Move {
-                    topic: io.command_slot(topic?),
+                    topic: io.command_slot(&topic?),
                     twist: Twist {
                         linear: linear?,
                         angular: angular?,
@@ -113,7 +113,7 @@ impl BuiltinAction {
                 let field = at.field_path(&c.field, errors);
                 let threshold = at.threshold(c.operator, &c.threshold, errors);
                 Action::SensorCheck(Box::new(SensorCheck {
-                    sensor: io.sensor_slot(topic?),
+                    sensor: io.sensor_slot(&topic?),
                     field: field?,
                     operator: c.operator,
                     threshold: threshold?,
@@ -122,7 +122,7 @@ impl BuiltinAction {
             BuiltinAction::Stop => {
                 let c: StopConfig = at.deserialize(errors)?;
                 Action::Stop {
-                    topic: io.command_slot(at.topic(&c.topic, errors)?),
+                    topic: io.command_slot(&at.topic(&c.topic, errors)?),
                 }
             }
             BuiltinAction::Idle => {
@@ -134,6 +134,8 @@ impl BuiltinAction {
     }
 }
 
+/// The motion actions' topic when their config names none: the path the executor's
+/// `cmd_vel` has by default, so the executor's `topics` remaps it ([`crate::command_topic`]).
 fn default_cmd_vel() -> String {
     topics::CMD_VEL.to_owned()
 }
@@ -267,9 +269,9 @@ impl ConfigAt<'_> {
         errors.push(Error::at(self.doc, &self.field(key), message, None));
     }
 
-    fn topic<'t>(&self, topic: &'t str, errors: &mut Vec<Error>) -> Option<&'t str> {
+    fn topic(&self, topic: &str, errors: &mut Vec<Error>) -> Option<TopicPath> {
         match TopicPath::new(topic) {
-            Ok(_) => Some(topic),
+            Ok(path) => Some(path),
             Err(e) => {
                 errors.push(Error::at(
                     self.doc,

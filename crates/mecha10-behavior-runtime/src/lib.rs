@@ -20,6 +20,9 @@
 //!   [`outline`](BehaviorTree::outline) draws it as text.
 //! - [`BehaviorControl`] and [`BehaviorStatus`] are the executor's messages on
 //!   `/behavior/control` and `/behavior/status`.
+//! - The motion actions' default topic `/motor/cmd_vel` goes where the topic table of the
+//!   context that ticks the tree publishes `cmd_vel` ([`command_topic`]): the executor's
+//!   `topics` remap it.
 //!
 //! Time comes only from the context's clock, so a tree runs the same under a simulated
 //! clock as on the robot, only faster:
@@ -79,6 +82,7 @@ mod tests;
 pub use crate::behavior::{BehaviorNode, BoxedBehavior};
 pub use crate::control::{BehaviorControl, BehaviorStatus, Completions, ExecutorState};
 pub use crate::error::LoadError;
+pub use crate::io::{command_topic, CMD_VEL_NAME};
 pub use crate::loader::{parse_behavior, validate_file, BehaviorLoader};
 pub use crate::registry::{register_builtin_actions, NodeRegistry};
 pub use crate::snapshot::{NodeSnapshot, TreeSnapshot};

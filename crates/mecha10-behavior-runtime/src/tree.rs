@@ -176,9 +176,29 @@ impl BehaviorTree {
     /// The topics the tree's built-in actions command (velocity topics of `move`, `wander`
     /// and `stop`), each once, in the order the tree first uses them: what its executor
     /// publishes on besides its own status. Custom actions' topics are their own business
-    /// and not included.
+    /// and not included. The paths are the file's; [`commanded_topics_under`] gives where
+    /// they go.
+    ///
+    /// [`commanded_topics_under`]: BehaviorTree::commanded_topics_under
     pub fn commanded_topics(&self) -> Vec<&str> {
         self.io.command_paths().collect()
+    }
+
+    /// The topics the tree's built-in actions command when a context with the topic table
+    /// `table` ticks it ([`command_topic`](crate::command_topic): the executor's `cmd_vel`
+    /// entry moves `/motor/cmd_vel`), each once, in the order the tree first uses them.
+    pub fn commanded_topics_under(
+        &self,
+        table: &mecha10_core::TopicsConfig,
+    ) -> Vec<mecha10_core::messaging::TopicPath> {
+        let mut out = Vec::new();
+        for topic in self.io.command_topics() {
+            let resolved = crate::command_topic(table, topic);
+            if !out.contains(&resolved) {
+                out.push(resolved);
+            }
+        }
+        out
     }
 
     /// The sensor topics the tree's built-in actions read (`sensor_check`), each once, in

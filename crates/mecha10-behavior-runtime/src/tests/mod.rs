@@ -5,6 +5,7 @@ mod actions;
 mod composites;
 mod decorators;
 mod schema;
+mod topics;
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
