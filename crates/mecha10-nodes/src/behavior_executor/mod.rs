@@ -33,6 +33,7 @@ use mecha10_behavior_runtime::{
 };
 use mecha10_core::bounded::Hz;
 use mecha10_core::config::Environment;
+use mecha10_core::messaging::TopicPath;
 use mecha10_core::prelude::*;
 
 use files::FileStamps;
@@ -94,7 +95,9 @@ pub struct BehaviorExecutorConfig {
     #[serde(default = "default_log_stats")]
     pub log_stats: bool,
     /// `publishes: [{"status": ..}]`, `subscribes: [{"control": ..}]`; default
-    /// `/behavior/status` and `/behavior/control`.
+    /// `/behavior/status` and `/behavior/control`. An optional `publishes` entry `cmd_vel`
+    /// moves what the tree's motion actions command on `/motor/cmd_vel`
+    /// ([`command_topic`](mecha10_behavior_runtime::command_topic)).
     #[serde(default = "default_topics")]
     pub topics: TopicsConfig,
 }
@@ -256,22 +259,18 @@ impl NodeImpl for BehaviorExecutor {
     }
 }
 
-/// Where control commands come from: the context's `control` input when the runtime
-/// wired one, else a subscription of our own to the configured topic.
+/// Where control commands come from: the context's `control` input, when its topic table
+/// has one.
 enum ControlInput {
     Named,
-    Own(Receiver<BehaviorControl>),
     None,
 }
 
 impl ControlInput {
-    async fn open(ctx: &Context, topics: &TopicsConfig) -> Result<Self> {
-        if ctx.topics().subscribe_path("control").is_some() {
-            return Ok(ControlInput::Named);
-        }
-        match topics.subscribe_path("control") {
-            Some(path) => Ok(ControlInput::Own(ctx.subscribe(path.as_str()).await?)),
-            None => Ok(ControlInput::None),
+    fn open(ctx: &Context) -> Self {
+        match ctx.topics().subscribe_path("control") {
+            Some(_) => ControlInput::Named,
+            None => ControlInput::None,
         }
     }
 
@@ -284,7 +283,6 @@ impl ControlInput {
                 .await
                 .transpose()
                 .map(|r| r.map_err(anyhow::Error::from)),
-            ControlInput::Own(rx) => rx.recv().await.map(|r| r.map_err(anyhow::Error::from)),
             ControlInput::None => None,
         };
         match received {
@@ -314,7 +312,8 @@ struct Executor {
     stats: TickStats,
     /// The last tick error logged, so a tree failing every tick logs it once.
     last_tick_error: Option<String>,
-    status_topic: Option<String>,
+    /// Where the status goes: the context's `status` topic, if its table has one.
+    status_topic: Option<TopicPath>,
     /// Runs the root has finished.
     completions: Completions,
     /// The root finished: the next tick restarts the tree first.
@@ -338,11 +337,7 @@ impl Executor {
         let batch = (node.config.tick_rate_hz.get() / MAX_STATUS_HZ)
             .ceil()
             .max(1.0) as u64;
-        let status_topic = node
-            .config
-            .topics
-            .publish_path("status")
-            .map(|t| t.to_string());
+        let status_topic = ctx.topics().publish_path("status").cloned();
         Self {
             behavior: node.config.behavior_name.clone(),
             stamps: FileStamps::of(node.tree.files()),
@@ -366,7 +361,7 @@ impl Executor {
     }
 
     async fn run(mut self, ctx: &Context) -> Result<()> {
-        let mut control = ControlInput::open(ctx, &self.config.topics).await?;
+        let mut control = ControlInput::open(ctx);
         let mut poll = tokio::time::interval(self.reload_poll.unwrap_or(RELOAD_POLL));
         poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         tracing::info!(
@@ -633,7 +628,7 @@ impl Executor {
         let Some(topic) = &self.status_topic else {
             return;
         };
-        if let Err(e) = ctx.publish_to(topic, &self.status(ctx)).await {
+        if let Err(e) = ctx.publish_on(topic, &self.status(ctx)).await {
             tracing::warn!("cannot publish the behavior status on {topic}: {e}");
         }
     }

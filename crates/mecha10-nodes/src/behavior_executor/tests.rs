@@ -89,9 +89,12 @@ impl Harness {
             .subscribe::<BehaviorStatus>("/behavior/status")
             .await
             .unwrap();
+        // The table `run_node` gives the node: its config's `topics`, which are the node's
+        // `default_topics` unless `edit` changed them.
         let ctx = Context::builder("behavior-executor")
             .bus(bus)
             .clock(clock.clone())
+            .topics(config.topics.clone())
             .build()
             .await
             .unwrap();
@@ -670,4 +673,56 @@ fn default_config_file_is_the_spec_example() {
         default_config_file(),
         "the template's config is the default"
     );
+}
+
+/// The executor's config as a file gives it, with `topics` remapping `cmd_vel`.
+fn remapping_config(dir: &Path) -> serde_json::Value {
+    json!({
+        "behavior_name": "my_behavior",
+        "behaviors_dir": dir,
+        "tick_rate_hz": 5.0,
+        "max_ticks": 1,
+        "log_stats": false,
+        "topics": {
+            "publishes": [{ "status": "/behavior/status" }, { "cmd_vel": "/robot2/cmd_vel" }],
+            "subscribes": [{ "control": "/behavior/control" }]
+        }
+    })
+}
+
+#[tokio::test]
+async fn a_cmd_vel_entry_in_the_executors_topics_moves_the_behaviors_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("my_behavior.json"), MY_BEHAVIOR).unwrap();
+    let bus = Bus::in_process();
+    let observer = Context::builder("observer")
+        .bus(bus.clone())
+        .build()
+        .await
+        .unwrap();
+    let mut moved = observer
+        .subscribe::<Twist>("/robot2/cmd_vel")
+        .await
+        .unwrap();
+    let mut default = observer.subscribe::<Twist>("/motor/cmd_vel").await.unwrap();
+    let (_stop, shutdown) = tokio::sync::watch::channel(false);
+    let launch = mecha10_core::NodeLaunch {
+        config: remapping_config(dir.path()),
+        config_source: None,
+        bus,
+        clock: Clock::simulated(),
+        shutdown,
+        traffic: Default::default(),
+    };
+    // One tick at time 0 (`move` commands 0.5 m/s), then `max_ticks` halts it to zero.
+    tokio::time::timeout(WAIT, mecha10_core::run_node::<BehaviorExecutor>(launch))
+        .await
+        .expect("the executor ends after max_ticks")
+        .unwrap();
+    let mut commands = Vec::new();
+    while let Some(twist) = moved.try_recv() {
+        commands.push(twist.unwrap());
+    }
+    assert_eq!(commands, [twist(0.5, 0.0), twist(0.0, 0.0)]);
+    assert!(default.try_recv().is_none(), "nothing on /motor/cmd_vel");
 }
