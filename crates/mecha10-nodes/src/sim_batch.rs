@@ -36,12 +36,12 @@ use mecha10_behavior_runtime::{
 use mecha10_core::bounded::{ranges, Range};
 use mecha10_core::config::{decode_node_config, resolve_node_config, Environment, NodeRef};
 use mecha10_core::messaging::Bus;
-use mecha10_core::{Clock, Context, NodeImpl, NodeStatus};
+use mecha10_core::{Clock, Context, Node, NodeImpl, NodeStatus, TopicsConfig};
 use mecha10_jsonc::Document;
 use mecha10_sim::{Recorder, Report, World};
 use serde_json::Value;
 
-use crate::behavior_executor::{BehaviorExecutorConfig, OnFinish};
+use crate::behavior_executor::{BehaviorExecutor, BehaviorExecutorConfig, OnFinish};
 use crate::simulation_bridge::{Bridge, SimulationBridge, SimulationBridgeConfig, SimulationSetup};
 
 /// The executor's tick rate when its config does not say, Hz.
@@ -285,14 +285,21 @@ pub async fn run_batch(
         anyhow::ensure!(f > 0.0, "the speed: 0 is written `max`");
     }
     let clock = Clock::simulated();
-    let ctx = Context::builder("sim-batch")
-        .bus(Bus::in_process())
-        .clock(clock.clone())
-        .build()
-        .await?;
+    let (bridge_ctx, ctx) = contexts(
+        Bus::in_process(),
+        &clock,
+        SimulationBridge::default_topics(),
+    )
+    .await?;
     let world = setup.world(options.seed)?;
     let physics_hz = world.config().physics_hz;
-    let mut bridge = Bridge::new(&ctx, world, options.camera, options.command_timeout_secs).await?;
+    let mut bridge = Bridge::new(
+        &bridge_ctx,
+        world,
+        options.camera,
+        options.command_timeout_secs,
+    )
+    .await?;
     bridge.publish_all().await?;
     let mut recorder = Recorder::new(bridge.world());
     let steps = (options.duration_secs * physics_hz).round() as u64;
@@ -342,6 +349,29 @@ pub async fn run_batch(
     })
 }
 
+/// The bridge's context, with the topics `bridge`, and the tree's, with the behavior
+/// executor's default topics: the two nodes' tables, as `mecha10 dev` would give them, on one
+/// bus and one clock.
+async fn contexts(
+    bus: Bus,
+    clock: &Clock,
+    bridge: TopicsConfig,
+) -> anyhow::Result<(Context, Context)> {
+    let bridge_ctx = Context::builder(SimulationBridge::NAME)
+        .bus(bus.clone())
+        .clock(clock.clone())
+        .topics(bridge)
+        .build()
+        .await?;
+    let behavior_ctx = Context::builder(BehaviorExecutor::NAME)
+        .bus(bus)
+        .clock(clock.clone())
+        .topics(BehaviorExecutor::default_topics())
+        .build()
+        .await?;
+    Ok((bridge_ctx, behavior_ctx))
+}
+
 /// When behavior tick `n` falls due, ns.
 fn step_due(n: u64, tick_ns: f64) -> u64 {
     (n as f64 * tick_ns).round() as u64
@@ -359,18 +389,9 @@ pub async fn run_live(
     duration: Option<Duration>,
 ) -> anyhow::Result<()> {
     in_range("the tick rate", &ranges::RATE, tick_rate_hz)?;
-    let bus = Bus::in_process();
     let clock = Clock::wall();
-    let bridge_ctx = Context::builder("simulation-bridge")
-        .bus(bus.clone())
-        .clock(clock.clone())
-        .build()
-        .await?;
-    let behavior_ctx = Context::builder("behavior-executor")
-        .bus(bus)
-        .clock(clock.clone())
-        .build()
-        .await?;
+    let (bridge_ctx, behavior_ctx) =
+        contexts(Bus::in_process(), &clock, bridge_config.topics.clone()).await?;
     let bridge = SimulationBridge::with_setup(bridge_config, setup)?;
     let behavior = async move {
         let Some(mut tree) = tree else {

@@ -1,11 +1,12 @@
-//! [`Bridge`]: one world and the bus around it — the latest `/motor/cmd_vel` in, every sensor
-//! that falls due out. The node paces it on the wall clock, the batch runner on simulated
-//! time; the bridge itself reads no clock but the world's.
+//! [`Bridge`]: one world and the bus around it — the latest `cmd_vel` (`/motor/cmd_vel`) in,
+//! every sensor that falls due out, each on the topic the context's table names. The node
+//! paces it on the wall clock, the batch runner on simulated time; the bridge itself reads no
+//! clock but the world's.
 
 use std::sync::Arc;
 
-use mecha10_core::messages::{topics, Image, Twist};
-use mecha10_core::messaging::Publisher;
+use mecha10_core::messages::{Image, Twist};
+use mecha10_core::messaging::{Publisher, TopicPath};
 use mecha10_core::{Context, Watch};
 use mecha10_sim::{StepInfo, World};
 
@@ -24,6 +25,8 @@ pub(crate) struct Bridge {
     world: World,
     outputs: Outputs,
     cmd_vel: Watch,
+    /// The topic of `cmd_vel`, for the log.
+    cmd_vel_topic: TopicPath,
     /// The publisher and sequence number of the last command taken.
     last_seen: Option<(Arc<str>, u64)>,
     command: Twist,
@@ -36,34 +39,32 @@ pub(crate) struct Bridge {
 }
 
 impl Bridge {
-    /// Bridges `world` to the bus of `ctx`. With `camera` off no frame is rendered.
-    /// A command older than `command_timeout` simulated seconds is replaced by zero.
+    /// Bridges `world` to the bus of `ctx`, on the topics its table names (every name of
+    /// [`SimulationBridge::default_topics`](mecha10_core::NodeImpl::default_topics)). With
+    /// `camera` off no frame is rendered. A command older than `command_timeout` simulated
+    /// seconds is replaced by zero.
     pub(crate) async fn new(
         ctx: &Context,
         world: World,
         camera: bool,
         command_timeout: f64,
     ) -> anyhow::Result<Bridge> {
-        // A context without the bridge's topic names (the headless batch runner's) gets the
-        // default paths.
-        let table = ctx.topics();
-        let output = |name: &str, default: &'static str| {
-            let path = table.publish_path(name).map(|p| p.to_string());
-            async move { ctx.publisher_for(path.as_deref().unwrap_or(default)).await }
+        let output = |name: &'static str| async move {
+            let topic = ctx.published_topic(name)?;
+            ctx.publisher(topic).await
         };
         let outputs = Outputs {
-            odom: output("odom", topics::ODOM).await?,
-            obstacle: output("obstacle", topics::OBSTACLE).await?,
-            scan: output("scan", topics::SCAN).await?,
-            imu: output("imu", topics::IMU).await?,
-            state: output("state", topics::SIM_STATE).await?,
-            camera: output("camera", topics::CAMERA_RGB).await?,
+            odom: output("odom").await?,
+            obstacle: output("obstacle").await?,
+            scan: output("scan").await?,
+            imu: output("imu").await?,
+            state: output("state").await?,
+            camera: output("camera").await?,
         };
-        let cmd_vel = table.subscribe_path("cmd_vel").map(|p| p.to_string());
+        let cmd_vel_topic = ctx.subscribed_topic("cmd_vel")?.clone();
         Ok(Bridge {
-            cmd_vel: ctx
-                .watch(cmd_vel.as_deref().unwrap_or(topics::CMD_VEL))
-                .await?,
+            cmd_vel: ctx.watch_topic(&cmd_vel_topic).await?,
+            cmd_vel_topic,
             world,
             outputs,
             last_seen: None,
@@ -86,7 +87,7 @@ impl Bridge {
         self.world
     }
 
-    /// The command the next step applies: the latest on `/motor/cmd_vel`, or zero when none
+    /// The command the next step applies: the latest on `cmd_vel`, or zero when none
     /// came for longer than the timeout (a safety stop: a crashed or stalled controller must
     /// not leave the rover driving).
     pub(crate) fn command(&mut self) -> Twist {
@@ -101,7 +102,7 @@ impl Bridge {
                         self.command_at = Some(now);
                         self.timed_out = false;
                     }
-                    Err(e) => tracing::warn!("ignoring a bad {}: {e}", topics::CMD_VEL),
+                    Err(e) => tracing::warn!("ignoring a bad {}: {e}", self.cmd_vel_topic),
                 }
             }
         }
@@ -111,7 +112,7 @@ impl Bridge {
                 if !self.timed_out && self.command != Twist::ZERO {
                     tracing::info!(
                         "no {} for {} s: stopping the rover",
-                        topics::CMD_VEL,
+                        self.cmd_vel_topic,
                         self.command_timeout
                     );
                 }

@@ -1,15 +1,20 @@
 use std::time::Duration;
 
 use mecha10_core::messages::{topics, Image, Odometry, Twist};
-use mecha10_core::messaging::Bus;
+use mecha10_core::messaging::{Bus, TopicPath};
 use mecha10_core::{Clock, Context, NodeImpl};
 
 use super::*;
 
 async fn bridge_on(bus: &Bus, camera: bool) -> Bridge {
+    bridge_with(bus, camera, SimulationBridge::default_topics()).await
+}
+
+async fn bridge_with(bus: &Bus, camera: bool, topics: TopicsConfig) -> Bridge {
     let ctx = Context::builder("simulation-bridge")
         .bus(bus.clone())
         .clock(Clock::simulated())
+        .topics(topics)
         .build()
         .await
         .unwrap();
@@ -141,13 +146,14 @@ async fn node_steps_on_its_clock_and_publishes_raw_camera_frames() {
         .bus()
         .subscribe(
             mecha10_core::messaging::TopicPath::new(topics::CAMERA_RGB).unwrap(),
-            Default::default(),
+            mecha10_core::messaging::QueueOptions::default(),
         )
         .await
         .unwrap();
     let ctx = Context::builder("simulation-bridge")
         .bus(bus.clone())
         .clock(clock.clone())
+        .topics(SimulationBridge::default_topics())
         .build()
         .await
         .unwrap();
@@ -192,6 +198,55 @@ async fn node_steps_on_its_clock_and_publishes_raw_camera_frames() {
     assert_eq!((image.width, image.height), (320, 240));
     assert!(image.timestamp_ns > 0 && image.timestamp_ns <= 1_000_000_000);
     task.abort();
+}
+
+#[tokio::test]
+async fn its_topics_table_moves_the_command_and_the_outputs() {
+    let bus = Bus::in_process();
+    let mut table = SimulationBridge::default_topics();
+    let remap = |list: &mut Vec<(String, TopicPath)>, name: &str, to: &str| {
+        for (n, path) in list.iter_mut() {
+            if n == name {
+                *path = TopicPath::new(to).unwrap();
+            }
+        }
+    };
+    remap(&mut table.subscribes, "cmd_vel", "/robot2/cmd_vel");
+    remap(&mut table.publishes, "odom", "/robot2/odom");
+    let mut bridge = bridge_with(&bus, false, table).await;
+    let ctl = controller(&bus).await;
+    let mut odom = ctl.subscribe::<Odometry>("/robot2/odom").await.unwrap();
+    let mut default_odom = ctl.subscribe::<Odometry>(topics::ODOM).await.unwrap();
+    let forward = Twist {
+        linear: 0.4,
+        angular: 0.0,
+    };
+    ctl.publish_to(topics::CMD_VEL, &forward).await.unwrap();
+    bridge.step().await.unwrap();
+    assert_eq!(bridge.command(), Twist::ZERO, "/motor/cmd_vel is not read");
+    ctl.publish_to("/robot2/cmd_vel", &forward).await.unwrap();
+    assert_eq!(bridge.command(), forward);
+    for _ in 0..20 {
+        bridge.step().await.unwrap();
+    }
+    assert!(odom.try_recv().is_some(), "odometry on /robot2/odom");
+    assert!(default_odom.try_recv().is_none(), "none on /odom");
+}
+
+#[tokio::test]
+async fn a_table_without_one_of_its_names_is_an_error_naming_it() {
+    let bus = Bus::in_process();
+    let ctx = Context::builder("simulation-bridge")
+        .bus(bus.clone())
+        .build()
+        .await
+        .unwrap();
+    let world = SimulationSetup::builtin().unwrap().world(Some(1)).unwrap();
+    let err = match Bridge::new(&ctx, world, false, 0.5).await {
+        Ok(_) => panic!("a bridge without topics"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("`odom`"), "{err}");
 }
 
 #[test]
