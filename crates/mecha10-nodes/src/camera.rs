@@ -276,12 +276,8 @@ impl NodeImpl for Camera {
     }
 
     async fn run(self, ctx: Context) -> Result<()> {
-        let path = ctx
-            .topics()
-            .publish_path("output")
-            .map(|p| p.to_string())
-            .unwrap_or_else(|| topics::CAMERA_RGB.to_string());
-        let publisher = ctx.publisher_for(&path).await?;
+        let path = ctx.published_topic("output")?;
+        let publisher = ctx.publisher(path).await?;
         let period = self.config.fps.period();
         let [w, h] = self.config.resolution;
         tracing::info!(

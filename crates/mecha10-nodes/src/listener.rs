@@ -42,7 +42,9 @@ impl NodeImpl for Listener {
     async fn run(self, ctx: Context) -> Result<()> {
         let mut readers = Vec::new();
         for (name, path) in ctx.topics().subscribes.clone() {
-            let mut receiver = ctx.subscribe::<serde_json::Value>(path.as_str()).await?;
+            let mut receiver = ctx
+                .subscribe_topic::<serde_json::Value>(&path, Default::default())
+                .await?;
             tracing::info!("listening on {path}");
             let prefix = match name.as_str() {
                 "input" => "heard".to_string(),

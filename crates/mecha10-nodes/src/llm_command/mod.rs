@@ -22,6 +22,7 @@
 
 mod action;
 mod client;
+mod routes;
 #[cfg(test)]
 mod tests;
 
@@ -40,6 +41,7 @@ use tokio::task::JoinHandle;
 pub use self::action::LlmAction;
 use self::action::{decide, excerpt, system_prompt, Limits};
 use self::client::Client;
+use self::routes::{Route, Routes};
 
 /// Which API dialect and default endpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -299,7 +301,8 @@ pub struct AiResponse {
     /// Why nothing was done.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
-    /// Where a move went: `/teleop/cmd` or `/motor/cmd_vel`.
+    /// Where a move went: the topic of `teleop_cmd` (`/teleop/cmd`) or of `cmd_vel`
+    /// (`/motor/cmd_vel`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drove_on: Option<String>,
     /// Milliseconds the model took.
@@ -326,13 +329,6 @@ struct Motion {
     until: Duration,
     next: Duration,
     route: Route,
-}
-
-/// Where a move goes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Route {
-    Teleop,
-    Motor,
 }
 
 /// How long teleop counts as running after its last status.
@@ -407,27 +403,10 @@ impl NodeImpl for LlmCommand {
     }
 
     async fn run(self, ctx: Context) -> Result<()> {
-        // The optional topics: the file's, else the defaults.
-        let defaults = default_topics();
-        let path = |direction: &str, name: &str| -> String {
-            let given = match direction {
-                "publishes" => ctx
-                    .topics()
-                    .publish_path(name)
-                    .or_else(|| defaults.publish_path(name)),
-                _ => ctx
-                    .topics()
-                    .subscribe_path(name)
-                    .or_else(|| defaults.subscribe_path(name)),
-            };
-            given.map(|p| p.as_str().to_owned()).unwrap_or_default()
-        };
-        let cmd_vel = path("publishes", "cmd_vel");
-        let teleop_cmd = path("publishes", "teleop_cmd");
-        let behavior_control = path("publishes", "behavior_control");
+        let routes = Routes::of(ctx.topics(), &default_topics())?;
         let mut teleop_status = match self.config.drive {
             Drive::Auto => Some(
-                ctx.subscribe::<Value>(&path("subscribes", "teleop_status"))
+                ctx.subscribe_topic::<Value>(&routes.teleop_status, Default::default())
                     .await?,
             ),
             _ => None,
@@ -452,16 +431,16 @@ impl NodeImpl for LlmCommand {
                 answer = finish(pending.as_mut()), if pending.is_some() => {
                     let Some(asked) = pending.take() else { continue };
                     let now = clock.now();
-                    let response = self.settle(&asked, answer, now, teleop_seen, &mut motion);
+                    let response = self.settle(&asked, answer, now, teleop_seen, &mut motion, &routes);
                     if let Some(LlmAction::Behavior { name }) = &response.action {
-                        ctx.publish_to(&behavior_control, &BehaviorControl::Load { behavior: name.clone() }).await?;
+                        ctx.publish_on(&routes.behavior_control, &BehaviorControl::Load { behavior: name.clone() }).await?;
                     }
                     if let Some(m) = motion.as_mut().filter(|m| m.next <= now) {
                         m.next = now + period;
-                        self.send(&ctx, m.route, m.twist, &cmd_vel, &teleop_cmd).await?;
+                        self.send(&ctx, m.route, m.twist, &routes).await?;
                     }
-                    if let Some(stopped) = self.stopped_route(&response, teleop_seen, now) {
-                        self.send(&ctx, stopped, Twist::ZERO, &cmd_vel, &teleop_cmd).await?;
+                    if let Some(stopped) = self.stopped_route(&response, teleop_seen, now, &routes) {
+                        self.send(&ctx, stopped, Twist::ZERO, &routes).await?;
                     }
                     log_response(&response);
                     ctx.publish("response_out", &response).await?;
@@ -498,10 +477,10 @@ impl NodeImpl for LlmCommand {
                         if now >= m.until {
                             let route = m.route;
                             motion = None;
-                            self.send(&ctx, route, Twist::ZERO, &cmd_vel, &teleop_cmd).await?;
+                            self.send(&ctx, route, Twist::ZERO, &routes).await?;
                         } else if now >= m.next {
                             m.next = now + period;
-                            self.send(&ctx, m.route, m.twist, &cmd_vel, &teleop_cmd).await?;
+                            self.send(&ctx, m.route, m.twist, &routes).await?;
                         }
                     }
                 }
@@ -552,6 +531,7 @@ impl LlmCommand {
         now: Duration,
         teleop_seen: Option<Duration>,
         motion: &mut Option<Motion>,
+        routes: &Routes,
     ) -> AiResponse {
         let mut response = AiResponse {
             timestamp: now.as_secs_f64(),
@@ -579,10 +559,7 @@ impl LlmCommand {
                         duration_secs,
                     } => {
                         let route = self.route(teleop_seen, now);
-                        response.drove_on = Some(match route {
-                            Route::Teleop => topics::TELEOP_CMD.to_owned(),
-                            Route::Motor => topics::CMD_VEL.to_owned(),
-                        });
+                        response.drove_on = Some(routes.topic(route).to_string());
                         *motion = Some(Motion {
                             twist: Twist {
                                 linear: *linear,
@@ -595,10 +572,7 @@ impl LlmCommand {
                     }
                     LlmAction::Stop | LlmAction::Behavior { .. } => {
                         if let Some(m) = motion.take() {
-                            response.drove_on = Some(match m.route {
-                                Route::Teleop => topics::TELEOP_CMD.to_owned(),
-                                Route::Motor => topics::CMD_VEL.to_owned(),
-                            });
+                            response.drove_on = Some(routes.topic(m.route).to_string());
                         }
                     }
                     LlmAction::None => {}
@@ -615,12 +589,12 @@ impl LlmCommand {
         response: &AiResponse,
         teleop_seen: Option<Duration>,
         now: Duration,
+        routes: &Routes,
     ) -> Option<Route> {
         match response.action {
             Some(LlmAction::Stop) | Some(LlmAction::Behavior { .. }) => {
                 Some(match response.drove_on.as_deref() {
-                    Some(topics::TELEOP_CMD) => Route::Teleop,
-                    Some(_) => Route::Motor,
+                    Some(topic) => routes.route_of(topic).unwrap_or(Route::Motor),
                     None => self.route(teleop_seen, now),
                 })
             }
@@ -639,23 +613,17 @@ impl LlmCommand {
         }
     }
 
-    async fn send(
-        &self,
-        ctx: &Context,
-        route: Route,
-        twist: Twist,
-        cmd_vel: &str,
-        teleop_cmd: &str,
-    ) -> Result<()> {
+    async fn send(&self, ctx: &Context, route: Route, twist: Twist, routes: &Routes) -> Result<()> {
+        let topic = routes.topic(route);
         match route {
-            Route::Motor => ctx.publish_to(cmd_vel, &twist).await?,
+            Route::Motor => ctx.publish_on(topic, &twist).await?,
             Route::Teleop => {
                 let command = TeleopCommand {
                     source: self.config.teleop_source.clone(),
                     linear: twist.linear,
                     angular: twist.angular,
                 };
-                ctx.publish_to(teleop_cmd, &command).await?
+                ctx.publish_on(topic, &command).await?
             }
         }
         Ok(())

@@ -21,6 +21,11 @@ fn asked(command: &str) -> Pending {
     }
 }
 
+/// The routes of the node's default topics, which a context without a `topics` field has.
+fn routes() -> Routes {
+    Routes::of(&LlmCommand::default_topics(), &default_topics()).unwrap()
+}
+
 fn local() -> LlmCommandConfig {
     LlmCommandConfig {
         base_url: Some("http://127.0.0.1:9/v1".into()),
@@ -42,6 +47,7 @@ async fn a_move_starts_a_motion_that_ends_after_its_duration() {
         now,
         None,
         &mut motion,
+        &routes(),
     );
     assert!(response.ok, "{response:?}");
     assert_eq!(response.drove_on.as_deref(), Some(topics::CMD_VEL));
@@ -68,6 +74,7 @@ async fn teleop_heard_lately_takes_the_moves_and_an_error_moves_nothing() {
         now,
         Some(Duration::from_secs(8)),
         &mut motion,
+        &routes(),
     );
     assert_eq!(response.drove_on.as_deref(), Some(topics::TELEOP_CMD));
     assert_eq!(
@@ -87,6 +94,7 @@ async fn teleop_heard_lately_takes_the_moves_and_an_error_moves_nothing() {
         now,
         None,
         &mut motion,
+        &routes(),
     );
     assert!(!response.ok);
     assert_eq!(
@@ -115,11 +123,45 @@ async fn a_stop_ends_the_motion_on_its_route() {
         Duration::from_secs(1),
         None,
         &mut motion,
+        &routes(),
     );
     assert_eq!(motion, None);
     assert_eq!(
-        node.stopped_route(&response, None, Duration::from_secs(1)),
+        node.stopped_route(&response, None, Duration::from_secs(1), &routes()),
         Some(Route::Teleop)
+    );
+}
+
+#[tokio::test]
+async fn a_remapped_cmd_vel_is_where_moves_go_and_what_the_response_names() {
+    let node = node(local()).await;
+    let table = TopicsConfig::new(&[("cmd_vel", "/robot2/cmd_vel")], &[]);
+    let routes = Routes::of(&table, &default_topics()).unwrap();
+    let now = Duration::from_secs(1);
+    let mut motion = None;
+    let answer = r#"{"action": {"type": "move", "linear": 0.2, "duration_secs": 5}}"#;
+    let response = node.settle(
+        &asked("forward"),
+        Ok(answer.into()),
+        now,
+        None,
+        &mut motion,
+        &routes,
+    );
+    assert_eq!(response.drove_on.as_deref(), Some("/robot2/cmd_vel"));
+    let stop = r#"{"action": {"type": "stop"}}"#;
+    let response = node.settle(
+        &asked("stop"),
+        Ok(stop.into()),
+        now,
+        None,
+        &mut motion,
+        &routes,
+    );
+    assert_eq!(response.drove_on.as_deref(), Some("/robot2/cmd_vel"));
+    assert_eq!(
+        node.stopped_route(&response, None, now, &routes),
+        Some(Route::Motor)
     );
 }
 

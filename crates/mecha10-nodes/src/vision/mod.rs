@@ -182,7 +182,7 @@ impl FrameIntake {
         let path = ctx
             .topics()
             .subscribe_path("input")
-            .map(|p| p.to_string())
+            .cloned()
             .ok_or_else(|| invalid_field("topics", "no `input` topic to read frames from"))?;
         tracing::info!(
             "reading frames on {path} at up to {} Hz with {} on {}",
@@ -191,7 +191,7 @@ impl FrameIntake {
             status.backend
         );
         Ok(FrameIntake {
-            frames: ctx.subscribe_with(&path, QueueOptions::latest()).await?,
+            frames: ctx.subscribe_topic(&path, QueueOptions::latest()).await?,
             period: rate.period(),
             next_due: ctx.now(),
             status,
