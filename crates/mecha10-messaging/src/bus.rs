@@ -6,7 +6,6 @@
 //! to those on this machine (Linux), through zenoh to the rest. Samples from other processes
 //! come in the same two ways; nothing is delivered twice.
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Weak};
 
@@ -15,7 +14,9 @@ use serde::Serialize;
 
 use crate::envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
 use crate::error::{Error, Result};
-use crate::queue::{BoundedQueue, QueueOptions};
+use crate::qos::Qos;
+use crate::queue::BoundedQueue;
+use crate::router::{LocalRouter, PublisherEntry};
 use crate::topic::{TopicPath, TopicPattern};
 
 /// A handle on the process's bus. Cloning it is cheap; all clones are the same bus.
@@ -106,50 +107,65 @@ impl Bus {
         }
     }
 
-    /// A publisher on `topic` in the name of `publisher` (the node's name).
+    /// A best-effort, volatile publisher on `topic` in the name of `publisher` (the node's
+    /// name).
     pub async fn publisher(&self, topic: &TopicPath, publisher: &str) -> Result<Publisher> {
+        self.publisher_with(topic, publisher, Qos::default()).await
+    }
+
+    /// A publisher with the quality of service `qos`: see [`Qos`].
+    pub async fn publisher_with(
+        &self,
+        topic: &TopicPath,
+        publisher: &str,
+        qos: Qos,
+    ) -> Result<Publisher> {
         #[cfg(feature = "zenoh")]
         let remote = match &self.inner.remote {
             Some(link) => Some(link.declare_publisher(topic, publisher).await?),
             None => None,
         };
+        let entry = self.inner.router.add_publisher(topic, publisher, &qos);
         Ok(Publisher {
             bus: self.clone(),
             topic: topic.clone(),
             name: Arc::from(publisher),
             seq: AtomicU64::new(0),
             first: std::sync::atomic::AtomicBool::new(true),
+            qos,
+            entry,
             #[cfg(feature = "zenoh")]
             remote,
         })
     }
 
-    /// Subscribes to every topic `pattern` names, with a queue of `options`.
+    /// Subscribes to every topic `pattern` names, with a queue of `options`: a
+    /// [`QueueOptions`](crate::QueueOptions) for a best-effort one, or a [`Qos`].
     pub async fn subscribe(
         &self,
         pattern: impl Into<TopicPattern>,
-        options: QueueOptions,
+        options: impl Into<Qos>,
     ) -> Result<Subscription> {
         self.subscribe_as(pattern, options, "").await
     }
 
     /// [`subscribe`](Bus::subscribe) in the name of the node `owner`, which the network's
-    /// announcement of the subscription carries (for `mecha10 topics list`).
+    /// announcement of the subscription carries (for `mecha10 topics list`) and warnings
+    /// about it name.
     pub async fn subscribe_as(
         &self,
         pattern: impl Into<TopicPattern>,
-        options: QueueOptions,
+        options: impl Into<Qos>,
         owner: &str,
     ) -> Result<Subscription> {
         let pattern = pattern.into();
-        #[cfg(not(feature = "zenoh"))]
-        let _ = owner;
-        let queue = BoundedQueue::new(options);
-        let id = self.inner.router.add(&pattern, queue.clone());
+        let qos = options.into();
+        let queue = BoundedQueue::with_qos(&qos);
+        let id = self.inner.router.add(&pattern, queue.clone(), owner, &qos);
         #[cfg(feature = "zenoh")]
         let remote = match &self.inner.remote {
             Some(link) => Some(
-                link.declare_subscriber(&pattern, queue.clone(), owner)
+                link.declare_subscriber(&pattern, queue.clone(), owner, &qos)
                     .await?,
             ),
             None => None,
@@ -201,8 +217,17 @@ pub struct Publisher {
     seq: AtomicU64,
     /// Nothing published yet: the first publication may wait for expected subscribers.
     first: std::sync::atomic::AtomicBool,
+    qos: Qos,
+    /// This publisher in the router's table (its history, for `transient_local`).
+    entry: Arc<PublisherEntry>,
     #[cfg(feature = "zenoh")]
     remote: Option<crate::zenoh_link::RemotePublisher>,
+}
+
+impl Drop for Publisher {
+    fn drop(&mut self) {
+        self.bus.inner.router.remove_publisher(&self.entry);
+    }
 }
 
 impl std::fmt::Debug for Publisher {
@@ -220,11 +245,17 @@ impl Publisher {
         &self.topic
     }
 
+    /// The quality of service it publishes with.
+    pub fn qos(&self) -> &Qos {
+        &self.qos
+    }
+
     /// Publishes `value` encoded as JSON. On an in-process bus with nobody subscribed to the
-    /// topic, nothing is encoded: a simulator can publish every sensor at full rate for free.
+    /// topic, nothing is encoded (unless the publisher keeps a `transient_local` history): a
+    /// simulator can publish every sensor at full rate for free.
     pub async fn publish_json<T: Serialize + ?Sized>(&self, value: &T) -> Result<()> {
         self.settle_first().await;
-        if !self.has_audience() {
+        if !self.has_audience() && !self.entry.keeps_history() {
             self.seq.fetch_add(1, Ordering::Relaxed);
             return Ok(());
         }
@@ -277,7 +308,22 @@ impl Publisher {
         if let Some(remote) = &self.remote {
             remote.send(&envelope).await?;
         }
-        self.bus.inner.router.deliver(&envelope);
+        let full = self.bus.inner.router.deliver(&envelope, &self.entry);
+        if full.is_empty() {
+            return Ok(());
+        }
+        // Reliable, and some reliable subscribers have no room: wait for it, bounded.
+        let deadline = tokio::time::Instant::now() + self.qos.max_block;
+        for (queue, owner) in full {
+            if queue.push_within(envelope.clone(), deadline).await.is_err() && !queue.is_closed() {
+                return Err(Error::Blocked {
+                    topic: self.topic.to_string(),
+                    subscriber: crate::router::subscriber_name(&owner),
+                    waited: self.qos.max_block,
+                    depth: queue.capacity(),
+                });
+            }
+        }
         Ok(())
     }
 
@@ -483,67 +529,11 @@ impl Drop for Subscription {
     }
 }
 
-#[derive(Default)]
-struct LocalRouter {
-    routes: RwLock<Routes>,
-    next_id: AtomicU64,
-}
-
-#[derive(Default)]
-struct Routes {
-    exact: HashMap<TopicPath, Vec<Route>>,
-    wildcard: Vec<(TopicPattern, Route)>,
-}
-
-struct Route {
-    id: u64,
-    queue: Arc<BoundedQueue<Envelope>>,
-}
-
-impl LocalRouter {
-    fn add(&self, pattern: &TopicPattern, queue: Arc<BoundedQueue<Envelope>>) -> u64 {
-        let id = self.next_id.fetch_add(1, Ordering::Relaxed);
-        let mut routes = self.routes.write();
-        let route = Route { id, queue };
-        match pattern.exact() {
-            Some(topic) => routes.exact.entry(topic).or_default().push(route),
-            None => routes.wildcard.push((pattern.clone(), route)),
-        }
-        id
-    }
-
-    fn remove(&self, id: u64) {
-        let mut routes = self.routes.write();
-        routes.exact.retain(|_, list| {
-            list.retain(|r| r.id != id);
-            !list.is_empty()
-        });
-        routes.wildcard.retain(|(_, r)| r.id != id);
-    }
-
-    fn has_route(&self, topic: &TopicPath) -> bool {
-        let routes = self.routes.read();
-        routes.exact.contains_key(topic) || routes.wildcard.iter().any(|(p, _)| p.matches(topic))
-    }
-
-    fn deliver(&self, envelope: &Envelope) {
-        let routes = self.routes.read();
-        if let Some(list) = routes.exact.get(&envelope.topic) {
-            for route in list {
-                route.queue.push(envelope.clone());
-            }
-        }
-        for (pattern, route) in &routes.wildcard {
-            if pattern.matches(&envelope.topic) {
-                route.queue.push(envelope.clone());
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::QueueOptions;
 
     fn topic(s: &str) -> TopicPath {
         TopicPath::new(s).unwrap()
@@ -672,6 +662,6 @@ mod tests {
             .await
             .unwrap();
         drop(sub);
-        assert!(bus.inner.router.routes.read().exact.is_empty());
+        assert!(!bus.inner.router.has_route(&topic("/x")));
     }
 }

@@ -26,6 +26,19 @@ pub enum Error {
     /// A message arrived in a form this build cannot read.
     #[error("malformed envelope: {0}")]
     Envelope(String),
+    /// A reliable publication found a reliable subscriber's queue full and no room came
+    /// within the publisher's `max_block`.
+    #[error("reliable publication on `{topic}` gave up after {waited:?}: the queue of {subscriber} ({depth} messages) stayed full (make it keep up, or raise its `depth` or the publisher's `max_block_ms`)")]
+    Blocked {
+        /// The topic.
+        topic: String,
+        /// The subscriber that held it back, by its node's name.
+        subscriber: String,
+        /// How long the publisher waited.
+        waited: std::time::Duration,
+        /// The subscriber's queue size.
+        depth: usize,
+    },
     /// The network transport failed.
     #[error("transport: {0}")]
     Transport(String),

@@ -38,9 +38,11 @@ mod foreign;
 mod gateway;
 mod network;
 mod presence;
+mod qos;
 mod queue;
 #[cfg(m10_shm)]
 mod ring;
+mod router;
 mod topic;
 #[cfg(feature = "zenoh")]
 mod zenoh_link;
@@ -53,6 +55,7 @@ pub use network::{
     SHARED_MEMORY_POOL_BYTES,
 };
 pub use presence::{Direction, Presence};
+pub use qos::{Durability, Qos, Reliability, DEFAULT_MAX_BLOCK};
 pub use queue::QueueOptions;
 pub use topic::{TopicPath, TopicPattern};
 

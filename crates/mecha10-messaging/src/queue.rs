@@ -1,14 +1,18 @@
 //! The bounded queue between the bus and one subscriber.
 //!
 //! A robot would rather act on fresh data than on a backlog, and a slow subscriber must never
-//! hold a publisher back, so a full queue drops its *oldest* message and counts the drop.
+//! hold a publisher back, so a full queue drops its *oldest* message and counts the drop. A
+//! [`reliable`](crate::Reliability::Reliable) queue instead refuses a message when full, and
+//! a reliable publisher waits for the room ([`BoundedQueue::push_within`]).
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
-use parking_lot::Mutex;
+use parking_lot::{Condvar, Mutex};
 use tokio::sync::Notify;
+
+use crate::qos::Qos;
 
 /// What a subscriber's queue does when a message arrives and the queue is full.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,18 +41,108 @@ pub(crate) struct BoundedQueue<T> {
     dropped: Arc<AtomicU64>,
     closed: AtomicBool,
     ready: Notify,
+    /// Refuses when full instead of dropping: see [`push_within`](Self::push_within).
+    reliable: bool,
+    /// Signalled when a reliable queue gives up an item, for publishers waiting for room:
+    /// async ones on `space`, zenoh's receiving threads on `space_cv`.
+    space: Notify,
+    space_cv: Condvar,
 }
 
 impl<T> BoundedQueue<T> {
+    /// A best-effort queue of `options.capacity`.
+    #[cfg(test)]
     pub(crate) fn new(options: QueueOptions) -> Arc<Self> {
-        let capacity = options.capacity.max(1);
+        Self::with_qos(&Qos::from(options))
+    }
+
+    /// A queue of `qos.depth` that drops the oldest, or refuses when `qos` is reliable.
+    pub(crate) fn with_qos(qos: &Qos) -> Arc<Self> {
+        let capacity = qos.depth.max(1);
         Arc::new(Self {
             items: Mutex::new(VecDeque::with_capacity(capacity.min(1024))),
             capacity,
             dropped: Arc::new(AtomicU64::new(0)),
             closed: AtomicBool::new(false),
             ready: Notify::new(),
+            reliable: qos.is_reliable(),
+            space: Notify::new(),
+            space_cv: Condvar::new(),
         })
+    }
+
+    /// Whether a full queue refuses rather than drops.
+    pub(crate) fn is_reliable(&self) -> bool {
+        self.reliable
+    }
+
+    /// Adds `item` if there is room; gives it back when the queue is full.
+    pub(crate) fn try_push(&self, item: T) -> Result<(), T> {
+        {
+            let mut items = self.items.lock();
+            if items.len() >= self.capacity {
+                return Err(item);
+            }
+            items.push_back(item);
+        }
+        self.ready.notify_one();
+        Ok(())
+    }
+
+    /// Adds `item`, waiting for room until `deadline`; gives it back if there is none by
+    /// then, or if the queue is closed (its subscriber is gone: nothing to wait for).
+    pub(crate) async fn push_within(
+        &self,
+        item: T,
+        deadline: tokio::time::Instant,
+    ) -> Result<(), T> {
+        let mut item = item;
+        loop {
+            let room = self.space.notified();
+            tokio::pin!(room);
+            room.as_mut().enable();
+            match self.try_push(item) {
+                Ok(()) => return Ok(()),
+                Err(back) => item = back,
+            }
+            if self.is_closed() {
+                return Err(item);
+            }
+            if tokio::time::timeout_at(deadline, room).await.is_err() {
+                return self.try_push(item);
+            }
+        }
+    }
+
+    /// [`push_within`](Self::push_within) for a thread that may block (zenoh's receiving
+    /// thread, which holds the sender back through the transport meanwhile): waits up to
+    /// `wait` for room, then drops the oldest as a best-effort queue does. Returns whether it
+    /// dropped one.
+    pub(crate) fn push_blocking(&self, item: T, wait: std::time::Duration) -> bool {
+        let deadline = std::time::Instant::now() + wait;
+        {
+            let mut items = self.items.lock();
+            while items.len() >= self.capacity && !self.is_closed() {
+                if self.space_cv.wait_until(&mut items, deadline).timed_out() {
+                    break;
+                }
+            }
+            if items.len() < self.capacity {
+                items.push_back(item);
+                drop(items);
+                self.ready.notify_one();
+                return false;
+            }
+        }
+        self.push(item)
+    }
+
+    /// Tells waiting publishers that a reliable queue has room again.
+    fn made_room(&self) {
+        if self.reliable {
+            self.space.notify_waiters();
+            self.space_cv.notify_all();
+        }
     }
 
     /// Adds `item`, dropping the oldest one if full. Returns whether one was dropped.
@@ -72,14 +166,24 @@ impl<T> BoundedQueue<T> {
     }
 
     pub(crate) fn try_pop(&self) -> Option<T> {
-        self.items.lock().pop_front()
+        let item = self.items.lock().pop_front();
+        if item.is_some() {
+            self.made_room();
+        }
+        item
     }
 
     /// The newest item, discarding everything older.
     pub(crate) fn pop_latest(&self) -> Option<T> {
-        let mut items = self.items.lock();
-        let latest = items.pop_back();
-        items.clear();
+        let latest = {
+            let mut items = self.items.lock();
+            let latest = items.pop_back();
+            items.clear();
+            latest
+        };
+        if latest.is_some() {
+            self.made_room();
+        }
         latest
     }
 
@@ -110,7 +214,6 @@ impl<T> BoundedQueue<T> {
         self.ready.notify_one();
     }
 
-    #[cfg_attr(not(m10_shm), allow(dead_code))]
     pub(crate) fn is_closed(&self) -> bool {
         self.closed.load(Ordering::Acquire)
     }
@@ -119,6 +222,10 @@ impl<T> BoundedQueue<T> {
         self.closed.store(true, Ordering::Release);
         self.ready.notify_waiters();
         self.ready.notify_one();
+        self.space.notify_waiters();
+        // Under the lock, so that a blocked pusher between its check and its wait sees it.
+        let _items = self.items.lock();
+        self.space_cv.notify_all();
     }
 
     /// Counts `n` messages lost before they reached the queue (a lapped shared-memory reader).

@@ -294,11 +294,15 @@ impl ZenohLink {
         pattern: &TopicPattern,
         queue: Arc<BoundedQueue<Envelope>>,
         owner: &str,
+        qos: &crate::Qos,
     ) -> Result<RemoteSubscription> {
+        // A ring laps readers that fall behind: a reliable subscriber takes zenoh's copies,
+        // which its full queue holds back (below) through zenoh's blocking congestion control.
         #[cfg(m10_shm)]
         let reader = self
             .rings
             .as_ref()
+            .filter(|_| !qos.is_reliable())
             .and_then(|rings| rings.reader(pattern, queue.clone()));
         let reads_rings = {
             #[cfg(m10_shm)]
@@ -313,6 +317,7 @@ impl ZenohLink {
         #[cfg(m10_shm)]
         let ring_reader = reader.clone();
         let exact = pattern.exact();
+        let block = qos.is_reliable().then_some(qos.max_block);
         let zenoh = self
             .session
             .declare_subscriber(pattern.bus_key_expr())
@@ -344,7 +349,19 @@ impl ZenohLink {
                             }
                         }
                         let _ = wire;
-                        queue.push(envelope);
+                        match block {
+                            Some(wait) => {
+                                let topic = envelope.topic.clone();
+                                if queue.push_blocking(envelope, wait) {
+                                    tracing::warn!(
+                                        "a reliable subscriber of {topic} had no room for {wait:?}: its oldest message was dropped"
+                                    );
+                                }
+                            }
+                            None => {
+                                queue.push(envelope);
+                            }
+                        }
                     }
                     Err(e) => tracing::warn!("dropped a message: {e}"),
                 }

@@ -1,0 +1,55 @@
+//! Quality of service between two processes' buses joined through zenoh: a reliable topic
+//! loses nothing in a burst to a slow subscriber, on the same machine too (where a
+//! best-effort subscriber would read the publisher's lapping ring).
+#![cfg(feature = "zenoh")]
+
+use std::time::Duration;
+
+mod common;
+
+use mecha10_messaging::{Qos, TopicPath};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reliable_burst_to_a_slow_subscriber_in_another_process_loses_nothing() {
+    const BURST: u32 = 20_000;
+    let mut buses = common::network(1, 0).await;
+    let (b, a) = (buses.pop().expect("peer"), buses.pop().expect("router"));
+    let topic = TopicPath::new("/test/reliable").expect("topic");
+    let sub = b
+        .subscribe_as(topic.clone(), Qos::reliable().depth(16), "slow")
+        .await
+        .expect("sub");
+    let publisher = a
+        .publisher_with(&topic, "burst", Qos::reliable())
+        .await
+        .expect("pub");
+    common::wait_for_routes(&publisher, &[&sub]).await;
+    let sending = tokio::spawn(async move {
+        for i in 0..BURST {
+            publisher.publish_json(&i).await.expect("publish");
+        }
+        publisher
+    });
+    for i in 0..BURST {
+        let e = tokio::time::timeout(Duration::from_secs(20), sub.recv())
+            .await
+            .expect("in time")
+            .expect("open");
+        assert_eq!(
+            e.decode::<u32>().expect("decode"),
+            i,
+            "in order, none missing"
+        );
+        if i % 1000 == 0 {
+            // Slower than the publisher: its queue of 16 fills while this sleeps.
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    }
+    let publisher = sending.await.expect("sender");
+    assert_eq!(sub.dropped(), 0);
+    assert_eq!(
+        publisher.stats().shared_memory,
+        0,
+        "a reliable reader takes no ring"
+    );
+}
