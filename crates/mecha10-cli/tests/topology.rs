@@ -116,6 +116,35 @@ fn json_has_the_nodes_and_edges_including_the_behavior_trees_commands() {
 }
 
 #[test]
+fn a_cmd_vel_entry_in_the_executors_topics_moves_the_trees_commands_in_the_graph() {
+    let project = TestProject::init("robot");
+    let path = "configs/nodes/@mecha10/behavior-executor/config.json";
+    let mut config: Value = serde_json::from_str(&project.read(path)).expect("json");
+    for env in ["dev", "production"] {
+        config[env]["topics"]["publishes"]
+            .as_array_mut()
+            .expect("publishes")
+            .push(json!({"cmd_vel": "/robot2/cmd_vel"}));
+    }
+    project.write(path, &serde_json::to_string_pretty(&config).expect("json"));
+    let doc = topology_json(&project, &[]);
+    let edges: Vec<&Value> = doc["edges"]
+        .as_array()
+        .expect("edges")
+        .iter()
+        .filter(|e| e["node"] == "@mecha10/behavior-executor" && e["direction"] == "publishes")
+        .collect();
+    assert_eq!(
+        edges,
+        [
+            &json!({"node": "@mecha10/behavior-executor", "topic": "/behavior/status", "direction": "publishes", "name": "status", "from": "config"}),
+            &json!({"node": "@mecha10/behavior-executor", "topic": "/robot2/cmd_vel", "direction": "publishes", "name": "idle_wander", "from": "behavior"}),
+        ],
+        "{doc:#}"
+    );
+}
+
+#[test]
 fn motor_added_to_the_simulation_mode_gives_two_odometry_publishers() {
     let project = TestProject::init("robot");
     assert_success(

@@ -14,7 +14,9 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
-use mecha10_behavior_runtime::{register_builtin_actions, BehaviorLoader, NodeRegistry};
+use mecha10_behavior_runtime::{
+    register_builtin_actions, BehaviorLoader, NodeRegistry, CMD_VEL_NAME,
+};
 use mecha10_core::config::{Environment, ResolvedConfig};
 use mecha10_core::TopicsConfig;
 use mecha10_nodes::behavior_executor::BehaviorExecutorConfig;
@@ -178,6 +180,9 @@ fn graph_node(project: &Project, plan: &NodePlan) -> anyhow::Result<GraphNode> {
             };
             node.endpoints = endpoints(&table, Some(&defaults), &via);
             if framework.name == "behavior-executor" {
+                // A `cmd_vel` entry is where the tree's motion actions command, which the
+                // tree's own endpoints show (none for a tree without one).
+                node.endpoints.retain(|e| e.name != CMD_VEL_NAME);
                 let (behavior, mut tree) = behavior_endpoints(project, plan.config.as_ref())?;
                 node.behavior = Some(behavior);
                 node.endpoints.append(&mut tree);
@@ -254,7 +259,8 @@ fn endpoints(table: &TopicsConfig, defaults: Option<&TopicsConfig>, via: &Via) -
 }
 
 /// The behavior an executor's config names, and the topics its tree's built-in actions
-/// command and read, loaded as the executor loads it.
+/// command (through the executor's `topics`, as it publishes them) and read, loaded as the
+/// executor loads it.
 fn behavior_endpoints(
     project: &Project,
     config: Option<&ResolvedConfig>,
@@ -279,9 +285,9 @@ fn behavior_endpoints(
         default: false,
     };
     let mut out: Vec<Endpoint> = tree
-        .commanded_topics()
-        .into_iter()
-        .map(|t| endpoint(t, Direction::Publishes))
+        .commanded_topics_under(&config.topics)
+        .iter()
+        .map(|t| endpoint(t.as_str(), Direction::Publishes))
         .collect();
     out.extend(
         tree.sensed_topics()
