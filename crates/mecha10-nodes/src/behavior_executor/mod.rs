@@ -5,6 +5,9 @@
 //!   batch of ticks (every tick up to 10 Hz, every `ceil(rate / 10)` ticks above) and on
 //!   every change of state.
 //! - Obeys [`BehaviorControl`] commands on `control` (default `/behavior/control`).
+//! - The tree's `move`, `wander` and `stop` command `/motor/cmd_vel`, or the topic of a
+//!   `cmd_vel` entry in `topics.publishes`
+//!   ([`command_topic`](mecha10_behavior_runtime::command_topic)).
 //! - Reloads the tree when one of its files changes (polled every 0.5 s of wall time), at a
 //!   tick boundary; an invalid new file keeps the old tree running, with the error in the
 //!   log and in the status.
