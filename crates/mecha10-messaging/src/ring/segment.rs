@@ -7,15 +7,17 @@
 //! |---|---|
 //! | 0 | magic `M10RING1`, origin (u64), owner pid (u32), publisher name |
 //! | 512 | `head`: entries written so far (u64) |
-//! | 640 | 63 reader slots: the pid of each attached reader, 0 when free |
-//! | 1024 | 63 `waiting` words: set by a reader about to sleep |
-//! | 1536 | 63 doorbell ids (u64): where each reader sleeps |
+//! | 640 | [`MAX_READERS`] reader slots: the pid of each attached reader, 0 when free |
+//! | 1024 | [`MAX_READERS`] `waiting` words: set by a reader about to sleep |
+//! | 1536 | [`MAX_READERS`] doorbell ids (u64): where each reader sleeps |
 //! | 4096 | [`SLOTS`] slots of [`SLOT_BYTES`]: a 64-byte header, then up to [`INLINE_MAX`] bytes |
 //!
 //! Entry `s` lives in slot `s % SLOTS`. Its header's first word is `s + 1` once written and 0
 //! while being written, so a reader that copies a slot and finds the word unchanged knows it
 //! read a whole entry (a seqlock); a changed word means the writer lapped the reader, and the
-//! entries in between are counted as dropped. The writer never waits for readers.
+//! entries in between are counted as dropped. The writer never waits for readers. Every byte
+//! of a ring is read and written as atomic words, so racing the writer is not a data race;
+//! the protocol itself, and why it holds, is in [`protocol`](super::protocol).
 //!
 //! A reader with nothing to read sets its `waiting` word, checks the head once more, and
 //! sleeps on a Unix datagram socket (abstract name `mecha10/bell/<id>`, see [`doorbell`]);
@@ -25,16 +27,19 @@
 //!
 //! A payload larger than a slot lives in a pool chunk. A pool is a file of [`CHUNKS_PER_POOL`]
 //! chunks of one power-of-two size, each with a `pins` word (one bit per attached reader, plus
-//! [`WRITER`] while the publisher fills it) and a generation. The publisher takes a chunk only
-//! when no bit is set; a reader sets its bit and then checks the generation the entry names,
-//! so a chunk is never rewritten while a subscriber holds a view of it.
+//! [`WRITER`](super::protocol::WRITER) while the publisher fills it) and a generation. The
+//! publisher takes a chunk only when no bit is set; a reader sets its bit and then checks the
+//! generation the entry names, so a chunk is never rewritten while a subscriber holds a view
+//! of it. Chunk bytes are plain memory, handed from writer to readers and back by the pins,
+//! never accessed by both at once.
 
 use std::fs::OpenOptions;
 use std::os::fd::AsRawFd;
 use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{fence, AtomicU32, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
+use super::protocol::{load_bytes, store_bytes, ChunkWords, SlotRead, Slots};
 use crate::error::{Error, Result};
 
 const MAGIC: u64 = u64::from_le_bytes(*b"M10RING1");
@@ -43,12 +48,14 @@ pub(crate) const SLOTS: u64 = 1024;
 /// Bytes per slot, header included.
 pub(crate) const SLOT_BYTES: usize = 1024;
 const SLOT_HEADER: usize = 64;
+const SLOT_WORDS: usize = SLOT_BYTES / 8;
+/// Words of a slot's header after its stamp.
+const HEADER_WORDS: usize = SLOT_HEADER / 8 - 1;
 /// The largest payload carried in a slot itself.
 pub(crate) const INLINE_MAX: usize = SLOT_BYTES - SLOT_HEADER;
-/// Readers one ring can have attached at once.
-pub(crate) const MAX_READERS: usize = 63;
-/// The `pins` bit the publisher holds while it fills a chunk.
-pub(crate) const WRITER: u64 = 1 << 63;
+/// Readers one ring can have attached at once: their pin bits are 0 to 61, below the
+/// publishing process's own (62) and [`WRITER`](super::protocol::WRITER) (63).
+pub(crate) const MAX_READERS: usize = 62;
 /// Chunks per pool file.
 pub(crate) const CHUNKS_PER_POOL: usize = 4;
 const NAME_MAX: usize = 400;
@@ -81,8 +88,8 @@ pub(crate) struct Mapping {
     owner: bool,
 }
 
-// The mapping is plain shared memory; every access to words other processes write goes
-// through atomics, and byte ranges are only read under the protocols described above.
+// The mapping is plain shared memory; a ring's and a pool header's words are only accessed
+// atomically, and chunk bytes only by their holder under the pin protocol.
 unsafe impl Send for Mapping {}
 unsafe impl Sync for Mapping {}
 
@@ -165,19 +172,12 @@ impl Mapping {
         unsafe { &*self.ptr.add(off).cast::<AtomicU64>() }
     }
 
-    /// Copies `len` bytes from `off` out. Racing writes give torn bytes, never undefined
-    /// behaviour of this process: the callers validate what they read before using it.
-    fn read_bytes(&self, off: usize, out: &mut [u8]) {
-        assert!(off + out.len() <= self.len);
-        // SAFETY: in bounds; volatile-free copying of shared memory another process may be
-        // writing is how every seqlock reads, and the result is checked afterwards.
-        unsafe { std::ptr::copy_nonoverlapping(self.ptr.add(off), out.as_mut_ptr(), out.len()) }
-    }
-
-    fn write_bytes(&self, off: usize, bytes: &[u8]) {
-        assert!(off + bytes.len() <= self.len);
-        // SAFETY: in bounds; only the owning publisher writes these ranges.
-        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), self.ptr.add(off), bytes.len()) }
+    /// The `count` words at `off`.
+    fn words(&self, off: usize, count: usize) -> &[AtomicU64] {
+        assert!(off % 8 == 0 && off + 8 * count <= self.len);
+        // SAFETY: as for `u32_at`: every process only accesses these words atomically (the
+        // ring's slots and header, never a pool's chunks).
+        unsafe { std::slice::from_raw_parts(self.ptr.add(off).cast::<AtomicU64>(), count) }
     }
 
     /// The bytes at `off..off + len`.
@@ -193,7 +193,8 @@ impl Mapping {
     /// The bytes at `off..off + len`, writable.
     ///
     /// # Safety
-    /// As for [`slice`](Self::slice), and the caller is the publisher holding [`WRITER`].
+    /// As for [`slice`](Self::slice), and the caller is the publisher holding
+    /// [`WRITER`](super::protocol::WRITER).
     #[allow(clippy::mut_from_ref)]
     pub(crate) unsafe fn slice_mut(&self, off: usize, len: usize) -> &mut [u8] {
         assert!(off + len <= self.len);
@@ -324,14 +325,6 @@ pub(crate) struct Ring {
     bell: Option<std::os::unix::net::UnixDatagram>,
 }
 
-/// What a reader got for entry `index`.
-pub(crate) enum Read {
-    /// The entry, with its inline bytes (empty for a chunk entry).
-    Entry(EntryHeader, Vec<u8>),
-    /// The writer lapped the reader: resume at the given index; entries before it are lost.
-    Lapped(u64),
-}
-
 impl Ring {
     /// Creates the ring file `name` for a publisher called `publisher`.
     pub(crate) fn create(name: &str, origin: u64, publisher: &str) -> Result<Ring> {
@@ -342,7 +335,7 @@ impl Ring {
             .store(std::process::id(), Ordering::Relaxed);
         map.u32_at(OFF_NAME_LEN)
             .store(publisher.len() as u32, Ordering::Relaxed);
-        map.write_bytes(OFF_NAME, publisher);
+        store_bytes(map.words(OFF_NAME, NAME_MAX / 8), publisher);
         map.u64_at(OFF_MAGIC).store(MAGIC, Ordering::Release);
         let bell = std::os::unix::net::UnixDatagram::unbound()
             .and_then(|s| s.set_nonblocking(true).map(|()| s))
@@ -384,7 +377,7 @@ impl Ring {
     pub(crate) fn publisher(&self) -> String {
         let len = (self.map.u32_at(OFF_NAME_LEN).load(Ordering::Relaxed) as usize).min(NAME_MAX);
         let mut name = vec![0u8; len];
-        self.map.read_bytes(OFF_NAME, &mut name);
+        load_bytes(self.map.words(OFF_NAME, NAME_MAX / 8), &mut name);
         String::from_utf8_lossy(&name).into_owned()
     }
 
@@ -395,7 +388,7 @@ impl Ring {
 
     /// Entries written so far.
     pub(crate) fn head(&self) -> u64 {
-        self.map.u64_at(OFF_HEAD).load(Ordering::SeqCst)
+        self.slots().head()
     }
 
     fn reader_slot(&self, i: usize) -> &AtomicU32 {
@@ -452,22 +445,24 @@ impl Ring {
         dead
     }
 
-    fn slot_off(index: u64) -> usize {
-        RING_HEADER + (index % SLOTS) as usize * SLOT_BYTES
+    /// The head and the slots, as the seqlock sees them.
+    fn slots(&self) -> Slots<'_, AtomicU64> {
+        Slots {
+            head: self.map.u64_at(OFF_HEAD),
+            words: self.map.words(RING_HEADER, SLOTS as usize * SLOT_WORDS),
+            stride: SLOT_WORDS,
+        }
     }
 
     /// Writes entry number `index` (the ring's head; the publisher's lock ensures one writer)
     /// with `inline` bytes in the slot, then wakes waiting readers.
     pub(crate) fn write(&self, index: u64, header: &EntryHeader, inline: &[u8]) {
         debug_assert!(inline.len() <= INLINE_MAX);
-        let off = Self::slot_off(index);
-        let word = self.map.u64_at(off);
-        word.store(0, Ordering::Relaxed);
-        fence(Ordering::Release);
-        self.map.write_bytes(off + 8, &header.encode());
-        self.map.write_bytes(off + SLOT_HEADER, inline);
-        word.store(index + 1, Ordering::Release);
-        self.map.u64_at(OFF_HEAD).store(index + 1, Ordering::SeqCst);
+        self.slots().write(index, |body| {
+            let (head, bytes) = body.split_at(HEADER_WORDS);
+            store_bytes(head, &header.encode());
+            store_bytes(bytes, inline);
+        });
         let Some(bell) = &self.bell else { return };
         for i in 0..MAX_READERS {
             if !self.is_waiting(i) {
@@ -485,33 +480,28 @@ impl Ring {
         }
     }
 
-    /// Reads entry `index`, which must be below [`head`](Self::head).
-    pub(crate) fn read(&self, index: u64) -> Read {
-        let head = self.head();
-        if head > index + SLOTS {
-            return Read::Lapped(head - SLOTS + 1);
+    /// Reads entry `index`.
+    pub(crate) fn read(&self, index: u64) -> SlotRead<(EntryHeader, Vec<u8>)> {
+        let read = self.slots().read(index, |body| {
+            let (head, bytes) = body.split_at(HEADER_WORDS);
+            let mut h = [0u8; SLOT_HEADER - 8];
+            load_bytes(head, &mut h);
+            let header = EntryHeader::decode(&h);
+            let mut inline = Vec::new();
+            if header.body == Body::Inline {
+                // Clamped: a torn header may name any length.
+                inline = vec![0u8; header.len.min(INLINE_MAX)];
+                load_bytes(bytes, &mut inline);
+            }
+            (header, inline)
+        });
+        match read {
+            // Whole, yet not an entry this writer writes: skip it.
+            SlotRead::Entry((h, _)) if h.body == Body::Inline && h.len > INLINE_MAX => {
+                SlotRead::Lapped(index + 1)
+            }
+            read => read,
         }
-        let off = Self::slot_off(index);
-        let word = self.map.u64_at(off);
-        let lapped = || Read::Lapped(self.head().saturating_sub(SLOTS - 1).max(index + 1));
-        if word.load(Ordering::Acquire) != index + 1 {
-            return lapped();
-        }
-        let mut h = [0u8; SLOT_HEADER - 8];
-        self.map.read_bytes(off + 8, &mut h);
-        let header = EntryHeader::decode(&h);
-        let mut inline = Vec::new();
-        if header.body == Body::Inline {
-            inline = vec![0u8; header.len.min(INLINE_MAX)];
-            self.map.read_bytes(off + SLOT_HEADER, &mut inline);
-        }
-        fence(Ordering::Acquire);
-        if word.load(Ordering::Relaxed) != index + 1
-            || (header.len > INLINE_MAX && header.body == Body::Inline)
-        {
-            return lapped();
-        }
-        Read::Entry(header, inline)
     }
 }
 
@@ -555,49 +545,18 @@ impl Pool {
         1 << self.class
     }
 
-    pub(crate) fn pins(&self, chunk: usize) -> &AtomicU64 {
-        self.map.u64_at(chunk * POOL_META)
-    }
-
-    pub(crate) fn gen(&self, chunk: usize) -> &AtomicU64 {
-        self.map.u64_at(chunk * POOL_META + 8)
-    }
-
-    /// Takes a chunk no reader holds, for the publisher to fill; returns its new generation.
-    pub(crate) fn take(&self, chunk: usize) -> Option<u64> {
-        self.pins(chunk)
-            .compare_exchange(0, WRITER, Ordering::SeqCst, Ordering::SeqCst)
-            .ok()?;
-        Some(self.gen(chunk).fetch_add(1, Ordering::SeqCst) + 1)
-    }
-
-    /// Lets readers pin a chunk the publisher has filled.
-    pub(crate) fn hand_over(&self, chunk: usize) {
-        self.pins(chunk).fetch_and(!WRITER, Ordering::SeqCst);
-    }
-
-    /// A reader's pin on `chunk` at generation `gen` with its bit `bit`: false (and no pin)
-    /// when the publisher has taken the chunk back since.
-    pub(crate) fn pin(&self, chunk: usize, gen: u64, bit: usize) -> bool {
-        let mask = 1u64 << bit;
-        let before = self.pins(chunk).fetch_or(mask, Ordering::SeqCst);
-        if before & WRITER != 0 || self.gen(chunk).load(Ordering::SeqCst) != gen {
-            if before & mask == 0 {
-                self.pins(chunk).fetch_and(!mask, Ordering::SeqCst);
-            }
-            return false;
+    /// The words that say who holds `chunk` (see [`ChunkWords`]).
+    pub(crate) fn words(&self, chunk: usize) -> ChunkWords<'_, AtomicU64> {
+        ChunkWords {
+            pins: self.map.u64_at(chunk * POOL_META),
+            gen: self.map.u64_at(chunk * POOL_META + 8),
         }
-        true
-    }
-
-    pub(crate) fn unpin(&self, chunk: usize, bit: usize) {
-        self.pins(chunk).fetch_and(!(1u64 << bit), Ordering::SeqCst);
     }
 
     /// Clears the pins of readers that died holding them.
     pub(crate) fn clear_bits(&self, dead: u64) {
         for chunk in 0..CHUNKS_PER_POOL {
-            self.pins(chunk).fetch_and(!dead, Ordering::SeqCst);
+            self.words(chunk).clear(dead);
         }
     }
 
@@ -690,11 +649,11 @@ mod tests {
         assert_eq!(r.head(), 10);
         for i in 0..10u64 {
             match r.read(i) {
-                Read::Entry(h, bytes) => {
+                SlotRead::Entry((h, bytes)) => {
                     assert_eq!(h.seq, i);
                     assert_eq!(bytes, i.to_le_bytes());
                 }
-                Read::Lapped(_) => panic!("lapped at {i}"),
+                other => panic!("entry {i}: {other:?}"),
             }
         }
     }
@@ -707,11 +666,11 @@ mod tests {
             w.write(i, &entry(i, 1), &[1]);
         }
         match w.read(3) {
-            Read::Lapped(resume) => {
+            SlotRead::Lapped(resume) => {
                 assert_eq!(resume, SLOTS * 2 + 5 - SLOTS + 1);
-                assert!(matches!(w.read(resume), Read::Entry(h, _) if h.seq == resume));
+                assert!(matches!(w.read(resume), SlotRead::Entry((h, _)) if h.seq == resume));
             }
-            Read::Entry(..) => panic!("entry 3 was overwritten long ago"),
+            other => panic!("entry 3 was overwritten long ago: {other:?}"),
         }
     }
 
@@ -737,19 +696,20 @@ mod tests {
         let ring = unique("pool");
         let pool = Pool::create(&ring, class_for(1), 0).unwrap();
         let reader = Pool::open(&ring, class_for(1), 0).unwrap();
-        let gen = pool.take(0).unwrap();
+        let (writer, reader) = (pool.words(0), reader.words(0));
+        let gen = writer.take().unwrap();
         // Being filled: a reader cannot pin it.
-        assert!(!reader.pin(0, gen, 0));
-        pool.hand_over(0);
-        assert!(reader.pin(0, gen, 0));
-        assert!(pool.take(0).is_none(), "pinned chunks are not reused");
-        reader.unpin(0, 0);
-        let newer = pool.take(0).unwrap();
-        pool.hand_over(0);
-        assert!(!reader.pin(0, gen, 1), "an old entry's generation is stale");
-        assert!(reader.pin(0, newer, 1));
+        assert!(!reader.pin(gen, 0));
+        writer.hand_over(0);
+        assert!(reader.pin(gen, 0));
+        assert!(writer.take().is_none(), "pinned chunks are not reused");
+        reader.unpin(0);
+        let newer = writer.take().unwrap();
+        writer.hand_over(0);
+        assert!(!reader.pin(gen, 1), "an old entry's generation is stale");
+        assert!(reader.pin(newer, 1));
         pool.clear_bits(1 << 1);
-        assert!(pool.take(0).is_some());
+        assert!(writer.take().is_some());
     }
 
     #[test]
@@ -779,20 +739,21 @@ mod tests {
         let alive = ring.claim_reader(std::process::id(), 1).unwrap();
         // A pid far above any pid_max stands for a reader that was killed.
         let dead = ring.claim_reader(2_147_483_000, 2).unwrap();
-        let gen = pool.take(0).unwrap();
-        pool.hand_over(0);
-        assert!(pool.pin(0, gen, alive));
-        assert!(pool.pin(0, gen, dead));
+        let chunk = pool.words(0);
+        let gen = chunk.take().unwrap();
+        chunk.hand_over(0);
+        assert!(chunk.pin(gen, alive));
+        assert!(chunk.pin(gen, dead));
         let reaped = ring.reap_dead_readers();
         assert_eq!(reaped, 1 << dead);
         pool.clear_bits(reaped);
         ring.release_reader(dead);
         assert!(
-            pool.take(0).is_none(),
+            chunk.take().is_none(),
             "the live reader still holds the chunk"
         );
-        pool.unpin(0, alive);
-        assert!(pool.take(0).is_some());
+        chunk.unpin(alive);
+        assert!(chunk.take().is_some());
         assert_eq!(ring.reap_dead_readers(), 0);
     }
 

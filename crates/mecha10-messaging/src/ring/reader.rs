@@ -1,0 +1,298 @@
+//! A subscription's end: reading every matching ring when the subscriber asks for a message.
+
+use std::collections::{HashMap, HashSet};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use parking_lot::{Mutex, RwLock};
+
+use super::lease::{ChunkLease, ReaderClaim, ReaderView};
+use super::protocol::SlotRead;
+use super::segment::{self, Body, EntryHeader, Pool, Ring, CHUNKS_PER_POOL};
+use crate::envelope::{Encoding, Envelope, Payload};
+use crate::queue::BoundedQueue;
+use crate::topic::{TopicPath, TopicPattern};
+use crate::zenoh_link::random_u64;
+
+/// Chunks one reader may hold pinned before it copies further large messages out instead,
+/// so that a subscriber that sits on its queue cannot starve the publisher's pool.
+pub(super) const MAX_PINS_PER_READER: usize = 4;
+
+/// A subscription's reading of every matching ring.
+///
+/// There is no reader thread or task: the subscription's own `recv`, `try_recv` and `latest`
+/// read the rings, so a message costs the subscriber exactly one wake-up, on the thread that
+/// consumes it. Until the subscriber asks, messages wait in the publisher's ring, which drops
+/// the oldest when lapped, as the subscription's queue would.
+pub(crate) struct RingReader {
+    pub(super) pattern: TopicPattern,
+    queue: Arc<BoundedQueue<Envelope>>,
+    bell: tokio::net::UnixDatagram,
+    bell_id: u64,
+    attachments: Mutex<HashMap<String, Attached>>,
+    origins: RwLock<HashSet<u64>>,
+    /// The newest `seq` delivered through zenoh from each publisher whose ring was not read
+    /// yet: when the ring is attached, its entries up to there are duplicates.
+    zenoh_seen: Mutex<HashMap<u64, u64>>,
+}
+
+struct Attached {
+    ring: Arc<Ring>,
+    /// Entries up to this `seq` already came through zenoh.
+    delivered_up_to: Option<u64>,
+    claim: Arc<ReaderClaim>,
+    next: u64,
+    topic: TopicPath,
+    publisher: Arc<str>,
+    pools: HashMap<(u8, u8), Arc<Pool>>,
+}
+
+impl RingReader {
+    pub(super) fn new(
+        pattern: &TopicPattern,
+        queue: Arc<BoundedQueue<Envelope>>,
+    ) -> Option<RingReader> {
+        // The doorbell is registered with the runtime the subscription is made on.
+        tokio::runtime::Handle::try_current().ok()?;
+        let bell_id = random_u64();
+        let bell = segment::doorbell(bell_id)
+            .and_then(|addr| std::os::unix::net::UnixDatagram::bind_addr(&addr))
+            .and_then(|s| s.set_nonblocking(true).map(|()| s))
+            .and_then(tokio::net::UnixDatagram::from_std);
+        match bell {
+            Ok(bell) => Some(RingReader {
+                pattern: pattern.clone(),
+                queue,
+                bell,
+                bell_id,
+                attachments: Mutex::new(HashMap::new()),
+                origins: RwLock::new(HashSet::new()),
+                zenoh_seen: Mutex::new(HashMap::new()),
+            }),
+            Err(e) => {
+                tracing::warn!(%pattern, "no shared-memory doorbell, receiving through zenoh: {e}");
+                None
+            }
+        }
+    }
+
+    /// Whether messages of `origin` reach this subscription through a ring (its zenoh copies
+    /// are then duplicates).
+    pub(crate) fn reads_origin(&self, origin: u64) -> bool {
+        self.origins.read().contains(&origin)
+    }
+
+    /// Notes that a message of `origin` that also went into its ring was delivered through
+    /// zenoh, before this subscription read that ring.
+    pub(crate) fn note_zenoh_copy(&self, origin: u64, seq: u64) {
+        let mut seen = self.zenoh_seen.lock();
+        let newest = seen.entry(origin).or_insert(seq);
+        *newest = (*newest).max(seq);
+    }
+
+    pub(super) fn attach(&self, file: &str, topic: &TopicPath) {
+        let mut attachments = self.attachments.lock();
+        if attachments.contains_key(file) {
+            return;
+        }
+        let ring = match Ring::open(file) {
+            Ok(r) => Arc::new(r),
+            Err(e) => {
+                tracing::warn!(%topic, "cannot read a publisher's shared memory ({e}); its messages will come through zenoh only if it sends them there");
+                return;
+            }
+        };
+        if !segment::pid_alive(ring.owner_pid()) {
+            return;
+        }
+        let Some(index) = ring.claim_reader(std::process::id(), self.bell_id) else {
+            tracing::warn!(%topic, "a publisher's ring has {} readers already; this subscriber will not see its messages through shared memory", segment::MAX_READERS);
+            return;
+        };
+        let claim = Arc::new(ReaderClaim {
+            ring: ring.clone(),
+            index,
+            pinned: AtomicUsize::new(0),
+            views: Mutex::new(HashMap::new()),
+        });
+        self.origins.write().insert(ring.origin());
+        let delivered_up_to = self.zenoh_seen.lock().remove(&ring.origin());
+        attachments.insert(
+            file.to_string(),
+            Attached {
+                next: ring.head(),
+                delivered_up_to,
+                publisher: Arc::from(ring.publisher()),
+                ring,
+                claim,
+                topic: topic.clone(),
+                pools: HashMap::new(),
+            },
+        );
+        drop(attachments);
+        // Wake a receiver already waiting, so that it arms this ring's doorbell too.
+        self.queue.wake();
+    }
+
+    pub(super) fn detach(&self, file: &str) {
+        let removed = self.attachments.lock().remove(file);
+        if let Some(a) = removed {
+            self.origins.write().remove(&a.ring.origin());
+        }
+    }
+
+    /// Moves every entry written since the last call into the queue; returns how many.
+    pub(crate) fn drain(&self) -> usize {
+        let mut moved = 0;
+        let mut attachments = self.attachments.lock();
+        for attached in attachments.values_mut() {
+            moved += attached.drain(&self.queue);
+        }
+        moved
+    }
+
+    /// Asks every ring's writer to ring the doorbell, unless something is already waiting.
+    fn arm(&self) -> bool {
+        let attachments = self.attachments.lock();
+        for a in attachments.values() {
+            a.ring.set_waiting(a.claim.index, true);
+        }
+        let pending = attachments.values().any(|a| a.ring.head() > a.next);
+        if pending {
+            for a in attachments.values() {
+                a.ring.set_waiting(a.claim.index, false);
+            }
+        }
+        !pending
+    }
+
+    fn disarm(&self) {
+        for a in self.attachments.lock().values() {
+            a.ring.set_waiting(a.claim.index, false);
+        }
+    }
+
+    /// Waits for the next message from a ring, zenoh or this process.
+    pub(crate) async fn recv(&self) -> Option<Envelope> {
+        struct Disarm<'a>(&'a RingReader);
+        impl Drop for Disarm<'_> {
+            fn drop(&mut self) {
+                self.0.disarm();
+            }
+        }
+        loop {
+            let notified = self.queue.notified();
+            if let Some(e) = self.queue.try_pop() {
+                return Some(e);
+            }
+            if self.drain() > 0 {
+                continue;
+            }
+            if self.queue.is_closed() {
+                return None;
+            }
+            if !self.arm() {
+                continue;
+            }
+            let _disarm = Disarm(self);
+            let mut bytes = [0u8; 16];
+            tokio::select! {
+                _ = notified => {}
+                ready = self.bell.readable() => {
+                    if ready.is_ok() {
+                        while self.bell.try_recv(&mut bytes).is_ok() {}
+                    } else {
+                        // The runtime the doorbell belongs to is gone: poll instead.
+                        tokio::time::sleep(Duration::from_millis(1)).await;
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl Attached {
+    fn drain(&mut self, queue: &BoundedQueue<Envelope>) -> usize {
+        let head = self.ring.head();
+        let mut moved = 0;
+        while self.next < head {
+            match self.ring.read(self.next) {
+                SlotRead::Pending => break,
+                SlotRead::Lapped(resume) => {
+                    queue.count_dropped(resume - self.next);
+                    self.next = resume;
+                }
+                SlotRead::Entry((header, inline)) => {
+                    self.next += 1;
+                    if self
+                        .delivered_up_to
+                        .is_some_and(|up_to| header.seq <= up_to)
+                    {
+                        continue;
+                    }
+                    let payload = self.payload(&header, inline);
+                    match (payload, Encoding::from_code(header.encoding)) {
+                        (Some(payload), Ok(encoding)) => {
+                            queue.push(Envelope {
+                                topic: self.topic.clone(),
+                                publisher: self.publisher.clone(),
+                                timestamp_ns: header.timestamp_ns,
+                                seq: header.seq,
+                                encoding,
+                                payload,
+                            });
+                            moved += 1;
+                        }
+                        _ => queue.count_dropped(1),
+                    }
+                }
+            }
+        }
+        moved
+    }
+
+    fn payload(&mut self, header: &EntryHeader, inline: Vec<u8>) -> Option<Payload> {
+        let Body::Chunk {
+            class,
+            pool: index,
+            chunk,
+            gen,
+        } = header.body
+        else {
+            return Some(Payload::from(inline));
+        };
+        let chunk = chunk as usize;
+        if chunk >= CHUNKS_PER_POOL {
+            return None;
+        }
+        let pool = match self.pools.get(&(class, index)) {
+            Some(p) => p.clone(),
+            None => {
+                let opened = Arc::new(Pool::open(self.ring.name(), class, index).ok()?);
+                self.pools.insert((class, index), opened.clone());
+                opened
+            }
+        };
+        let key = (class, index, chunk);
+        if header.len > pool.chunk_bytes() || !self.claim.view(&pool, key, gen) {
+            return None;
+        }
+        let lease = ChunkLease {
+            pool,
+            chunk,
+            len: header.len,
+            bit: self.claim.index,
+            reader: Some(ReaderView {
+                claim: self.claim.clone(),
+                key,
+            }),
+            source: None,
+        };
+        if self.claim.pinned.load(Ordering::Relaxed) > MAX_PINS_PER_READER {
+            // This subscriber already holds its share of the pool: it pays for a copy.
+            return Some(Payload::from(lease.bytes()));
+        }
+        Some(Payload::from_chunk(Arc::new(lease)))
+    }
+}
