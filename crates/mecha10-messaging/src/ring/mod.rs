@@ -46,19 +46,24 @@ pub(crate) use reader::RingReader;
 pub(crate) use segment::remove_orphans;
 
 /// What "the same machine" means for shared memory: the same kernel (boot id), the same
-/// `/dev/shm` (containers with their own have a different device or inode), and the same
-/// network namespace, which scopes the abstract sockets readers sleep on.
+/// `/dev/shm` (containers with their own have a different device or inode), the same
+/// network namespace, which scopes the abstract sockets readers sleep on, and the same pid
+/// namespace: a ring's owner and readers are told alive from dead by pid, and a pid from
+/// another namespace would look dead, its pins cleared and its files removed under it.
 pub(crate) fn host_id() -> Option<String> {
     use std::os::unix::fs::MetadataExt;
     let boot = std::fs::read_to_string("/proc/sys/kernel/random/boot_id").ok()?;
     let shm = std::fs::metadata(segment::shm_dir()).ok()?;
     let net = std::fs::metadata("/proc/self/ns/net").ok()?;
+    let pids = std::fs::metadata("/proc/self/ns/pid").ok()?;
     let mut h = std::collections::hash_map::DefaultHasher::new();
     h.write(boot.trim().as_bytes());
     h.write_u64(shm.dev());
     h.write_u64(shm.ino());
     h.write_u64(net.dev());
     h.write_u64(net.ino());
+    h.write_u64(pids.dev());
+    h.write_u64(pids.ino());
     Some(format!("{:016x}", h.finish()))
 }
 

@@ -41,6 +41,18 @@ struct PublisherState {
 struct Classes {
     pools: Vec<Arc<Pool>>,
     cursor: usize,
+    /// Per chunk (`pool * CHUNKS_PER_POOL + chunk`), the last ring entry that named it.
+    named: Vec<Option<u64>>,
+}
+
+impl Classes {
+    /// Whether an attached reader has yet to read the last entry that named chunk `at`.
+    fn unread(&self, at: usize, oldest_unread: Option<u64>) -> bool {
+        match (self.named.get(at).copied().flatten(), oldest_unread) {
+            (Some(entry), Some(oldest)) => entry >= oldest,
+            _ => false,
+        }
+    }
 }
 
 /// A chunk a publisher is filling.
@@ -124,12 +136,19 @@ impl RingPublisher {
         let class = segment::class_for(len);
         let chunk_bytes = 1usize << class;
         let max_pools = (self.pool_bytes / (chunk_bytes * CHUNKS_PER_POOL)).clamp(1, 8);
+        let oldest_unread = self.ring.oldest_unread();
         let mut state = self.state.lock();
         for attempt in 0..2 {
             let classes = state.classes.entry(class).or_default();
             let total = classes.pools.len() * CHUNKS_PER_POOL;
+            let can_grow = classes.pools.len() < max_pools;
             for step in 0..total {
                 let at = (classes.cursor + step) % total;
+                // Unpinned, but a reader that is behind has yet to read it: reusing it would
+                // lose that message, so a new pool comes first.
+                if can_grow && classes.unread(at, oldest_unread) {
+                    continue;
+                }
                 let pool = &classes.pools[at / CHUNKS_PER_POOL];
                 if let Some(gen) = pool.words(at % CHUNKS_PER_POOL).take() {
                     classes.cursor = at + 1;
@@ -150,6 +169,9 @@ impl RingPublisher {
                     Ok(pool) => {
                         classes.cursor = classes.pools.len() * CHUNKS_PER_POOL;
                         classes.pools.push(Arc::new(pool));
+                        classes
+                            .named
+                            .resize(classes.pools.len() * CHUNKS_PER_POOL, None);
                         continue;
                     }
                     Err(e) => {
@@ -222,6 +244,19 @@ impl RingPublisher {
         let mut state = self.state.lock();
         let index = state.next;
         state.next += 1;
+        if let Body::Chunk {
+            class, pool, chunk, ..
+        } = header.body
+        {
+            let at = usize::from(pool) * CHUNKS_PER_POOL + usize::from(chunk);
+            if let Some(named) = state
+                .classes
+                .get_mut(&class)
+                .and_then(|c| c.named.get_mut(at))
+            {
+                *named = Some(index);
+            }
+        }
         if header.body == Body::Inline {
             self.ring.write(index, &header, &envelope.payload.bytes());
         } else {

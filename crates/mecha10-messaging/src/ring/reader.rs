@@ -249,6 +249,7 @@ impl Attached {
                 }
             }
         }
+        self.ring.set_cursor(self.claim.index, self.next);
         moved
     }
 
@@ -263,7 +264,8 @@ impl Attached {
             return Some(Payload::from(inline));
         };
         let chunk = chunk as usize;
-        if chunk >= CHUNKS_PER_POOL {
+        // Another process wrote the entry: a class no pool can have is not used as a shift.
+        if chunk >= CHUNKS_PER_POOL || u32::from(class) >= usize::BITS - 8 {
             return None;
         }
         let pool = match self.pools.get(&(class, index)) {

@@ -10,6 +10,7 @@
 //! | 640 | [`MAX_READERS`] reader slots: the pid of each attached reader, 0 when free |
 //! | 1024 | [`MAX_READERS`] `waiting` words: set by a reader about to sleep |
 //! | 1536 | [`MAX_READERS`] doorbell ids (u64): where each reader sleeps |
+//! | 2048 | [`MAX_READERS`] cursors (u64): the next entry each reader will read |
 //! | 4096 | [`SLOTS`] slots of [`SLOT_BYTES`]: a 64-byte header, then up to [`INLINE_MAX`] bytes |
 //!
 //! Entry `s` lives in slot `s % SLOTS`. Its header's first word is `s + 1` once written and 0
@@ -70,6 +71,7 @@ const OFF_HEAD: usize = 512;
 const OFF_READERS: usize = 640;
 const OFF_WAITING: usize = 1024;
 const OFF_BELLS: usize = 1536;
+const OFF_CURSORS: usize = 2048;
 const RING_BYTES: usize = RING_HEADER + SLOTS as usize * SLOT_BYTES;
 
 const POOL_HEADER: usize = 4096;
@@ -408,10 +410,27 @@ impl Ring {
                 .compare_exchange(0, pid, Ordering::SeqCst, Ordering::SeqCst)
                 .is_ok()
         })?;
+        self.set_cursor(i, self.head());
         self.map
             .u64_at(OFF_BELLS + 8 * i)
             .store(bell, Ordering::SeqCst);
         Some(i)
+    }
+
+    /// Tells the publisher that reader `i` will read entry `next` next. Only a hint, for
+    /// choosing which free chunk to reuse: nothing unsound follows from a stale one.
+    pub(crate) fn set_cursor(&self, i: usize, next: u64) {
+        self.map
+            .u64_at(OFF_CURSORS + 8 * i)
+            .store(next, Ordering::Relaxed);
+    }
+
+    /// The oldest entry an attached reader has yet to read; `None` without readers.
+    pub(crate) fn oldest_unread(&self) -> Option<u64> {
+        (0..MAX_READERS)
+            .filter(|&i| self.reader_slot(i).load(Ordering::Relaxed) != 0)
+            .map(|i| self.map.u64_at(OFF_CURSORS + 8 * i).load(Ordering::Relaxed))
+            .min()
     }
 
     /// Gives a reader slot back.

@@ -151,6 +151,32 @@ async fn a_received_chunk_is_released_when_its_message_is_dropped() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reader_behind_by_more_than_a_pool_of_chunks_loses_no_large_message() {
+    let p = pair(2 * ONE_POOL, 16).await;
+    // Nothing is pinned until the reader reads, yet the publisher makes a second pool rather
+    // than reuse chunks whose messages the reader has still to read.
+    for seq in 0..8 {
+        assert_eq!(p.send(seq, LARGE), Carried::ToReaders);
+    }
+    let got = p.received();
+    assert_eq!(p.queue.dropped(), 0);
+    let seqs: Vec<u64> = got.iter().map(|e| e.seq).collect();
+    assert_eq!(seqs, (0..8).collect::<Vec<_>>());
+    for e in &got {
+        assert_eq!(*e.payload.bytes(), vec![e.seq as u8; LARGE]);
+    }
+    drop(got);
+    // Past both pools, the oldest unread chunk is reused and its message counted as lost.
+    for seq in 8..17 {
+        assert_eq!(p.send(seq, LARGE), Carried::ToReaders);
+    }
+    let got = p.received();
+    assert_eq!(p.queue.dropped(), 1);
+    assert_eq!(got.first().map(|e| e.seq), Some(9));
+    assert_eq!(got.len(), 8);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_reader_holding_its_share_of_chunks_copies_further_ones_out() {
     // Two pools: room for more chunks than one reader may hold.
     let p = pair(2 * ONE_POOL, 16).await;
