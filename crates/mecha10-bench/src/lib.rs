@@ -2,7 +2,7 @@
 //!
 //! | suite | measures | peer |
 //! |---|---|---|
-//! | `pubsub` | one-way latency between processes (8 B, 4 KB, 4 MB), 8 B throughput, in-process delivery | raw zenoh, Redis Streams |
+//! | `pubsub` | one-way latency between processes (8 B, 4 KB, 4 MB), 8 B throughput, in-process delivery, wake-up floors | raw zenoh, iceoryx2, Redis Streams (thread and tokio-task consumers) |
 //! | `bt` | ns per full behavior-tree tick, 10/100/1000 nodes | `bonsai-bt` |
 //! | `sim` | real-time factor of the headless simulator | the targets in `docs/PERFORMANCE.md` |
 //! | `vision` | warm inference latency of tract and ort on two real graphs; the vision nodes end to end | onnxruntime from Python, bare inference |
@@ -12,7 +12,10 @@
 #![warn(missing_docs)]
 
 pub mod bt;
+mod iceoryx2_pubsub;
+mod peer_process;
 pub mod pubsub;
 mod redis_streams;
 pub mod sim;
+mod timestamped_frame;
 pub mod vision;

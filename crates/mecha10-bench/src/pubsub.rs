@@ -1,20 +1,25 @@
 //! `pubsub`: one-way latency and throughput between two processes, Mecha10's bus against raw
-//! zenoh on the same payloads and the same zenoh configuration (and Redis Streams when a
-//! `redis-server` is installed), plus in-process delivery.
+//! zenoh on the same payloads and the same zenoh configuration, against iceoryx2 (zero-copy
+//! shared memory, event-driven) and against Redis Streams when a `redis-server` is installed;
+//! plus in-process delivery, the machine's wake-up floors, and the ratios issue 12's targets
+//! are stated in.
 //!
-//! The subscriber is a child process (this binary, `__pubsub-peer`). Every measured message
-//! carries, in its first 8 bytes, the publisher's wall-clock time taken *before* the buffer was
-//! allocated and filled; the subscriber subtracts it from its own wall clock on arrival. Both
-//! processes read the same kernel clock, so this is one-way latency, filling included.
-//! Warm-up messages carry 0 and are not counted.
+//! The subscriber is a child process (this binary, `__pubsub-peer`, see `peer_process`). Every
+//! measured message carries the publisher's wall-clock time taken *before* the buffer was
+//! allocated and filled, and (16 bytes or more) the time the fill ended; the subscriber
+//! subtracts both from its own wall clock on arrival (`timestamped_frame`). Both processes read
+//! the same kernel clock, so this is one-way latency, filling included, and what the transport
+//! added on top of the fill. Warm-up messages carry 0 and are not counted.
 
-use std::io::{BufRead, BufReader, Write};
-use std::process::{Child, Command, Stdio};
+use std::io::Write;
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context as _, Result};
+use anyhow::{bail, Result};
 use mecha10_messaging::{wall_clock_ns, Bus, NetworkConfig, NetworkMode, QueueOptions, TopicPath};
 use serde_json::{json, Value};
+
+use crate::peer_process::{ready, PeerProcess};
+use crate::timestamped_frame::{stamp, Arrivals};
 
 /// Payload sizes measured.
 const SIZES: [usize; 3] = [8, 4096, 4 * 1024 * 1024];
@@ -43,6 +48,13 @@ pub fn run() -> Result<Value> {
         }
         latency.insert(transport.name().into(), Value::Object(per_size));
     }
+    let mut per_size = serde_json::Map::new();
+    for size in SIZES {
+        let (count, interval) = messages_for(size);
+        let stats = crate::iceoryx2_pubsub::latency(size, count, WARMUP, interval)?;
+        per_size.insert(size_name(size), stats);
+    }
+    latency.insert("iceoryx2".into(), Value::Object(per_size));
     let mut throughput = serde_json::Map::new();
     for transport in [Transport::Mecha10, Transport::Zenoh] {
         throughput.insert(
@@ -51,8 +63,8 @@ pub fn run() -> Result<Value> {
         );
     }
     let redis = match crate::redis_streams::find_server() {
-        Some(server) => rt.block_on(crate::redis_streams::latency(&server))?,
-        None => json!("skipped: redis-server is not installed"),
+        Some(server) => crate::redis_streams::latency(&server)?,
+        None => json!(REDIS_SKIPPED),
     };
     // Nodes of one process share its runtime; both of its shapes are measured.
     let same_thread = tokio::runtime::Builder::new_current_thread()
@@ -66,28 +78,110 @@ pub fn run() -> Result<Value> {
         "blocking_thread": wake_floor(WakeReceiver::Thread)?,
         "tokio_task_2_workers": wake_floor(WakeReceiver::Tokio)?,
     });
-    let p50 = |t: &str, s: usize| {
-        latency[t][size_name(s)]["p50_us"]
-            .as_f64()
-            .unwrap_or(f64::NAN)
-    };
-    let ratios = json!({
-        "mecha10_over_zenoh_p50_8B": p50("mecha10", 8) / p50("zenoh", 8),
-        "mecha10_over_zenoh_p50_4KB": p50("mecha10", 4096) / p50("zenoh", 4096),
-        "mecha10_4MB_p50_us": p50("mecha10", 4 * 1024 * 1024),
-    });
-    Ok(json!({
+    let mut report = json!({
         "suite": "pubsub",
-        "method": "two processes on one machine over zenoh (loopback TCP, shared memory on), one-way latency from the publisher's clock before filling to the subscriber's wall clock on arrival",
+        "method": "two processes on one machine. Mecha10 and raw zenoh: zenoh peers over loopback TCP with shared memory on, the subscriber a task on a 2-worker tokio runtime (Mecha10: where recv() returns; zenoh: its callback), published from a tokio task. iceoryx2: a publish-subscribe service of [u8] and an event service, the subscriber a thread blocked in Listener::timed_wait, the publisher a thread that loans, fills in place, sends and notifies. Every publisher is paced by a sleeping thread at 2 kHz (8 B, 4 KB) or 50 Hz (4 MB): publish_rate_hz is the rate it reached. One-way latency from the publisher's clock before taking the buffer to the subscriber's wall clock on arrival; minus_fill: from the publisher's clock once the buffer was filled",
         "one_way_latency": latency,
         "throughput_8B": throughput,
         "redis_streams": redis,
         "in_process_8B": in_process,
         "in_process_method": "publish on an in-process bus to a subscriber task waiting in recv(); same_thread: a current-thread runtime (the receiver runs when the publisher yields), cross_thread: a 2-worker runtime (the receiver is woken on the other worker)",
-        "ratios": ratios,
         "wake_floor_8B": wake_floor,
         "wake_floor_method": "one datagram over a Unix socket from a thread to a receiver that sleeps until it arrives, every 1 ms; the receiver is a plain thread blocked in recv, or a task on a 2-worker tokio runtime (as a node process runs) awaiting it: the least a wake-up across threads costs on this machine",
-    }))
+    });
+    report["ratios"] = ratios(&report);
+    report["targets"] = targets(&report);
+    Ok(report)
+}
+
+const REDIS_SKIPPED: &str = "skipped: redis-server is not on PATH (apt-get install redis-server)";
+
+/// A p50 of the report, in microseconds (NaN when it was not measured).
+fn p50_at(report: &Value, path: &[&str]) -> f64 {
+    path.iter()
+        .fold(report, |v, key| &v[*key])
+        .get("p50_us")
+        .and_then(Value::as_f64)
+        .unwrap_or(f64::NAN)
+}
+
+fn ratios(report: &Value) -> Value {
+    let p50 = |t: &str, s: &str| p50_at(report, &["one_way_latency", t, s]);
+    json!({
+        "mecha10_over_zenoh_p50_8B": p50("mecha10", "8B") / p50("zenoh", "8B"),
+        "mecha10_over_zenoh_p50_4KB": p50("mecha10", "4KB") / p50("zenoh", "4KB"),
+        "mecha10_over_iceoryx2_p50_8B": p50("mecha10", "8B") / p50("iceoryx2", "8B"),
+        "mecha10_over_iceoryx2_p50_4KB": p50("mecha10", "4KB") / p50("iceoryx2", "4KB"),
+        "mecha10_4MB_p50_us": p50("mecha10", "4MB"),
+    })
+}
+
+/// Issue 12's performance targets, each as its value in this run, the bound, and whether it
+/// was met (null when a peer was not measured).
+fn targets(report: &Value) -> Value {
+    let lat = |path: &[&str]| {
+        let mut full = vec!["one_way_latency"];
+        full.extend_from_slice(path);
+        p50_at(report, &full)
+    };
+    let mecha10_8b = lat(&["mecha10", "8B"]);
+    let blocked_floor = p50_at(report, &["wake_floor_8B", "blocking_thread"]);
+    let redis_task = p50_at(report, &["redis_streams", "consumer_tokio_task_8B"]);
+    let added = |t: &str| lat(&[t, "4MB", "minus_fill"]);
+    let target = |value: f64, bound: f64, at_most: bool| {
+        let met = if value.is_nan() {
+            Value::Null
+        } else {
+            json!(if at_most {
+                value <= bound
+            } else {
+                value >= bound
+            })
+        };
+        let bound_key = if at_most { "at_most" } else { "at_least" };
+        json!({"value": finite_or_null(value), bound_key: bound, "met": met})
+    };
+    json!({
+        "mecha10_8B_p50_over_iceoryx2_8B_p50": target(mecha10_8b / lat(&["iceoryx2", "8B"]), 2.0, true),
+        "mecha10_8B_p50_over_blocked_floor_plus_10us": target(mecha10_8b / (blocked_floor + 10.0), 1.3, true),
+        "redis_tokio_task_p50_over_mecha10_8B_p50": target(redis_task / mecha10_8b, 2.0, false),
+        "mecha10_4MB_added_minus_iceoryx2_4MB_added_us": target(added("mecha10") - added("iceoryx2"), 20.0, true),
+    })
+}
+
+fn finite_or_null(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+/// Paces a publisher at one message every `interval` by the monotonic clock, sleeping its
+/// thread: tokio's timer rounds every sleep up to a whole millisecond, which would turn 2 kHz
+/// into about 600 Hz.
+pub(crate) struct Pacer {
+    interval: Duration,
+    next: Instant,
+}
+
+impl Pacer {
+    pub(crate) fn new(interval: Duration) -> Self {
+        Self {
+            interval,
+            next: Instant::now() + interval,
+        }
+    }
+
+    /// Sleeps until the next message is due.
+    pub(crate) fn wait(&mut self) {
+        let now = Instant::now();
+        if let Some(left) = self.next.checked_duration_since(now) {
+            std::thread::sleep(left);
+        }
+        // A late message does not make the next ones come in a burst.
+        self.next = self.next.max(now) + self.interval;
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -189,41 +283,10 @@ fn network(listen: Option<&str>, connect: Option<&str>) -> NetworkConfig {
     }
 }
 
-/// Starts the subscriber process and waits for it to be subscribed.
-fn spawn_peer(args: &[String]) -> Result<(Child, BufReader<std::process::ChildStdout>)> {
-    let mut child = Command::new(std::env::current_exe()?)
-        .arg("__pubsub-peer")
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .context("starting the subscriber process")?;
-    let mut out = BufReader::new(child.stdout.take().context("peer stdout")?);
-    let mut line = String::new();
-    out.read_line(&mut line)?;
-    if line.trim() != "READY" {
-        bail!("subscriber process said {line:?} instead of READY");
-    }
-    Ok((child, out))
-}
-
-fn read_result(mut child: Child, mut out: BufReader<std::process::ChildStdout>) -> Result<Value> {
-    let mut line = String::new();
-    out.read_line(&mut line)?;
-    let _ = child.wait();
-    serde_json::from_str(&line).with_context(|| format!("subscriber's result {line:?}"))
-}
-
-fn stamp(buf: &mut [u8], t0: u64, fill: u8) {
-    // Touch every byte, as a producer writing a fresh frame would.
-    buf.fill(fill);
-    buf[..8].copy_from_slice(&t0.to_le_bytes());
-}
-
 async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
     let (count, interval) = messages_for(size);
-    let (child, out) = spawn_peer(&[
+    let peer = PeerProcess::spawn(&[
         "latency".into(),
         transport.name().into(),
         endpoint.clone(),
@@ -239,7 +302,12 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
             tokio::time::sleep(Duration::from_millis(500)).await;
             // The publisher's two steps of every measured message, timed apart.
             let (mut fills, mut publishes) = (Vec::new(), Vec::new());
+            let mut measured_since = Instant::now();
+            let mut pacer = Pacer::new(interval);
             for i in 0..WARMUP + count {
+                if i == WARMUP {
+                    measured_since = Instant::now();
+                }
                 let t0 = if i < WARMUP { 0 } else { wall_clock_ns() };
                 let started = Instant::now();
                 let mut buf = publisher.buffer(size);
@@ -250,9 +318,12 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
                     fills.push((filled - started).as_nanos() as u64);
                     publishes.push(filled.elapsed().as_nanos() as u64);
                 }
-                tokio::time::sleep(interval).await;
+                tokio::task::block_in_place(|| pacer.wait());
             }
-            let mut result = tokio::task::spawn_blocking(move || read_result(child, out)).await??;
+            let rate = count as f64 / measured_since.elapsed().as_secs_f64();
+            let mut result = tokio::task::spawn_blocking(move || peer.result()).await??;
+            result["sent"] = json!(count);
+            result["publish_rate_hz"] = json!(rate);
             result["producer_alloc_and_fill_in_run"] = summarize(fills);
             result["publish_buffer_call"] = summarize(publishes);
             // The same work back to back, with warm caches, and no publishing.
@@ -270,13 +341,21 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
         }
         Transport::Zenoh => {
             let (session, publisher) = raw_publisher(&config, "bench/latency").await?;
+            let mut measured_since = Instant::now();
+            let mut pacer = Pacer::new(interval);
             for i in 0..WARMUP + count {
+                if i == WARMUP {
+                    measured_since = Instant::now();
+                }
                 let t0 = if i < WARMUP { 0 } else { wall_clock_ns() };
                 let payload = zenoh_buffer(&session, size, t0, i as u8);
                 publisher.put(payload).await.map_err(anyhow::Error::msg)?;
-                tokio::time::sleep(interval).await;
+                tokio::task::block_in_place(|| pacer.wait());
             }
-            let result = tokio::task::spawn_blocking(move || read_result(child, out)).await??;
+            let rate = count as f64 / measured_since.elapsed().as_secs_f64();
+            let mut result = tokio::task::spawn_blocking(move || peer.result()).await??;
+            result["sent"] = json!(count);
+            result["publish_rate_hz"] = json!(rate);
             let _ = session.close().await;
             Ok(result)
         }
@@ -325,7 +404,7 @@ fn zenoh_buffer(session: &zenoh::Session, size: usize, t0: u64, fill: u8) -> zen
 async fn throughput_case(transport: Transport) -> Result<Value> {
     const MESSAGES: usize = 200_000;
     let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
-    let (child, out) = spawn_peer(&[
+    let peer = PeerProcess::spawn(&[
         "throughput".into(),
         transport.name().into(),
         endpoint.clone(),
@@ -357,7 +436,7 @@ async fn throughput_case(transport: Transport) -> Result<Value> {
         }
     }
     let sent_in = started.elapsed();
-    let mut result = tokio::task::spawn_blocking(move || read_result(child, out)).await??;
+    let mut result = tokio::task::spawn_blocking(move || peer.result()).await??;
     result["sent"] = json!(MESSAGES);
     result["publish_msgs_per_s"] = json!(MESSAGES as f64 / sent_in.as_secs_f64());
     Ok(result)
@@ -399,7 +478,7 @@ async fn in_process_latency() -> Result<Value> {
     Ok(summarize(samples))
 }
 
-/// p50/p99/mean in microseconds.
+/// Count, p50/p90/p99, mean, min and max of nanosecond samples, in microseconds.
 pub(crate) fn summarize(mut ns: Vec<u64>) -> Value {
     if ns.is_empty() {
         return json!({"count": 0});
@@ -407,42 +486,47 @@ pub(crate) fn summarize(mut ns: Vec<u64>) -> Value {
     ns.sort_unstable();
     let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize] as f64 / 1000.0;
     let mean = ns.iter().sum::<u64>() as f64 / ns.len() as f64 / 1000.0;
-    json!({"count": ns.len(), "p50_us": at(0.5), "p99_us": at(0.99), "mean_us": mean, "min_us": at(0.0), "max_us": at(1.0)})
+    json!({"count": ns.len(), "p50_us": at(0.5), "p90_us": at(0.9), "p99_us": at(0.99), "mean_us": mean, "min_us": at(0.0), "max_us": at(1.0)})
 }
 
 /// The subscriber process: `__pubsub-peer <latency|throughput> <transport> <endpoint> <count>`.
+///
+/// For iceoryx2 the endpoint is the run's service name, and the subscriber is this process's
+/// main thread, with no tokio runtime.
 pub fn peer_main(args: &[String]) -> Result<()> {
     let [kind, transport, endpoint, count] = args else {
-        bail!("usage: __pubsub-peer <latency|throughput> <mecha10|zenoh> <endpoint> <count>");
+        bail!(
+            "usage: __pubsub-peer <latency|throughput> <mecha10|zenoh|iceoryx2> <endpoint> <count>"
+        );
     };
-    let transport = Transport::parse(transport)?;
+    crate::peer_process::exit_with_parent();
     let count: usize = count.parse()?;
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()?;
-    let result = rt.block_on(async {
-        let config = network(Some(endpoint), None);
-        match kind.as_str() {
-            "latency" => peer_latency(transport, &config, count).await,
-            "throughput" => peer_throughput(transport, &config, count).await,
-            other => bail!("unknown peer kind `{other}`"),
-        }
-    })?;
+    let result = if (kind.as_str(), transport.as_str()) == ("latency", "iceoryx2") {
+        crate::iceoryx2_pubsub::peer(endpoint, count)?
+    } else {
+        let transport = Transport::parse(transport)?;
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?;
+        rt.block_on(async {
+            let config = network(Some(endpoint), None);
+            match kind.as_str() {
+                "latency" => peer_latency(transport, &config, count).await,
+                "throughput" => peer_throughput(transport, &config, count).await,
+                other => bail!("unknown peer kind `{other}`"),
+            }
+        })?
+    };
     let mut out = std::io::stdout();
     writeln!(out, "{result}")?;
     out.flush()?;
     Ok(())
 }
 
-fn ready() {
-    println!("READY");
-    let _ = std::io::stdout().flush();
-}
-
 async fn peer_latency(transport: Transport, config: &NetworkConfig, count: usize) -> Result<Value> {
-    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<u64>();
     let deadline = Duration::from_secs(30);
+    let mut arrivals = Arrivals::with_capacity(count);
     match transport {
         Transport::Mecha10 => {
             let bus = Bus::connect(config).await?;
@@ -453,25 +537,22 @@ async fn peer_latency(transport: Transport, config: &NetworkConfig, count: usize
                 )
                 .await?;
             ready();
-            let mut samples = Vec::with_capacity(count);
             let started = Instant::now();
-            while samples.len() < count && started.elapsed() < deadline {
+            while arrivals.len() < count && started.elapsed() < deadline {
                 let Ok(Some(e)) = tokio::time::timeout(Duration::from_secs(5), sub.recv()).await
                 else {
                     break;
                 };
                 let now = wall_clock_ns();
-                let bytes = e.payload.bytes();
-                let t0 = u64::from_le_bytes(bytes[..8].try_into()?);
-                if t0 != 0 {
-                    samples.push(now.saturating_sub(t0));
-                }
+                arrivals.record(&e.payload.bytes(), now);
             }
-            let mut result = summarize(samples);
+            let mut result = arrivals.summary();
             result["dropped_by_queue"] = json!(sub.dropped());
             Ok(result)
         }
         Transport::Zenoh => {
+            // The callback passes on each frame's header (its first 16 bytes) and arrival time.
+            let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<(Vec<u8>, u64)>();
             let session = zenoh::open(config.zenoh_config()?)
                 .await
                 .map_err(anyhow::Error::msg)?;
@@ -480,26 +561,19 @@ async fn peer_latency(transport: Transport, config: &NetworkConfig, count: usize
                 .callback(move |sample| {
                     let now = wall_clock_ns();
                     let bytes = sample.payload().to_bytes();
-                    let t0 = bytes
-                        .get(..8)
-                        .and_then(|b| b.try_into().ok())
-                        .map(u64::from_le_bytes)
-                        .unwrap_or(0);
-                    if t0 != 0 {
-                        let _ = tx.send(now.saturating_sub(t0));
-                    }
+                    let header = bytes[..bytes.len().min(16)].to_vec();
+                    let _ = tx.send((header, now));
                 })
                 .await
                 .map_err(anyhow::Error::msg)?;
             ready();
-            let mut samples = Vec::with_capacity(count);
-            while samples.len() < count {
+            while arrivals.len() < count {
                 match tokio::time::timeout(Duration::from_secs(5), rx.recv()).await {
-                    Ok(Some(ns)) => samples.push(ns),
+                    Ok(Some((header, now))) => arrivals.record(&header, now),
                     _ => break,
                 }
             }
-            Ok(summarize(samples))
+            Ok(arrivals.summary())
         }
     }
 }
@@ -561,5 +635,59 @@ async fn peer_throughput(
             let secs = first.map(|f| (last - f).as_secs_f64()).unwrap_or(f64::NAN);
             Ok(json!({"received": received, "msgs_per_s": received as f64 / secs}))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The parts of a report the ratios and targets read, with round numbers.
+    fn report(redis: Value) -> Value {
+        let p50 = |us: f64| json!({"p50_us": us});
+        json!({
+            "one_way_latency": {
+                "mecha10": {"8B": p50(40.0), "4KB": p50(50.0), "4MB": {"p50_us": 400.0, "minus_fill": p50(130.0)}},
+                "zenoh": {"8B": p50(80.0), "4KB": p50(100.0), "4MB": p50(500.0)},
+                "iceoryx2": {"8B": p50(20.0), "4KB": p50(25.0), "4MB": {"p50_us": 300.0, "minus_fill": p50(100.0)}},
+            },
+            "wake_floor_8B": {"blocking_thread": p50(15.0), "tokio_task_2_workers": p50(40.0)},
+            "redis_streams": redis,
+        })
+    }
+
+    #[test]
+    fn targets_state_each_ratio_its_bound_and_whether_it_was_met() {
+        let redis = json!({"consumer_blocking_thread_8B": {"p50_us": 50.0}, "consumer_tokio_task_8B": {"p50_us": 100.0}});
+        let t = targets(&report(redis));
+        let iceoryx2 = &t["mecha10_8B_p50_over_iceoryx2_8B_p50"];
+        assert_eq!(iceoryx2["value"], 2.0);
+        assert_eq!(iceoryx2["at_most"], 2.0);
+        assert_eq!(iceoryx2["met"], true);
+        let floor = &t["mecha10_8B_p50_over_blocked_floor_plus_10us"];
+        assert_eq!(floor["value"], 1.6);
+        assert_eq!(floor["met"], false);
+        let redis = &t["redis_tokio_task_p50_over_mecha10_8B_p50"];
+        assert_eq!(redis["value"], 2.5);
+        assert_eq!(redis["at_least"], 2.0);
+        assert_eq!(redis["met"], true);
+        let large = &t["mecha10_4MB_added_minus_iceoryx2_4MB_added_us"];
+        assert_eq!(large["value"], 30.0);
+        assert_eq!(large["met"], false);
+    }
+
+    #[test]
+    fn a_target_whose_peer_was_skipped_is_neither_met_nor_missed() {
+        let t = targets(&report(json!(REDIS_SKIPPED)));
+        let redis = &t["redis_tokio_task_p50_over_mecha10_8B_p50"];
+        assert_eq!(redis["value"], Value::Null);
+        assert_eq!(redis["met"], Value::Null);
+    }
+
+    #[test]
+    fn ratios_compare_mecha10_with_both_peers() {
+        let r = ratios(&report(Value::Null));
+        assert_eq!(r["mecha10_over_zenoh_p50_8B"], 0.5);
+        assert_eq!(r["mecha10_over_iceoryx2_p50_4KB"], 2.0);
     }
 }

@@ -1,0 +1,294 @@
+//! iceoryx2, the peer for the same-machine transport (issue 12, item 0), used as its
+//! event-driven examples use it: a publish-subscribe service of `[u8]` carries the data, and an
+//! event service of the same name wakes the subscriber. The subscriber (the peer process) is a
+//! thread blocked in `Listener::timed_wait`; the publisher (this process, a plain thread) loans
+//! each message from its shared-memory data segment, fills it in place, sends it and notifies.
+//!
+//! Every case runs in an iceoryx2 domain of its own ([`Domain`]: its own file prefix in
+//! `/dev/shm` and its own root directory), so runs cannot meet and the case can remove all of
+//! it afterwards: the publisher creates both services and the peer opens them; the last node to
+//! drop a service removes its files; dead nodes' files (a peer its guard killed) go with
+//! `Node::try_cleanup_dead_nodes`; and what is left after that (the domain's node counter, the
+//! one file iceoryx2 keeps on purpose) is removed by this module, once no process of the
+//! domain runs, and reported.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context as _, Result};
+use iceoryx2::prelude::*;
+use mecha10_messaging::wall_clock_ns;
+use serde_json::{json, Value};
+
+use crate::peer_process::{ready, PeerProcess};
+use crate::timestamped_frame::{stamp_header, Arrivals};
+
+/// The peer gives up after this long without a notification.
+const IDLE_LIMIT: Duration = Duration::from_secs(5);
+
+/// Where iceoryx2 keeps its shared memory.
+const SHM_DIR: &str = "/dev/shm";
+
+/// Every case's one service name; its [`Domain`] keeps it apart from other cases' and runs'.
+const SERVICE: &str = "mecha10-bench/pubsub";
+
+/// An iceoryx2 domain of this benchmark: one case of one run, named by the publisher's pid and
+/// the payload size, passed to the peer as its endpoint.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct Domain(String);
+
+impl Domain {
+    fn for_case(size: usize) -> Self {
+        Self(format!("m10b-{}-{size}", std::process::id()))
+    }
+
+    fn parse(endpoint: &str) -> Result<Self> {
+        let ok = endpoint.starts_with("m10b-")
+            && endpoint
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'-');
+        anyhow::ensure!(ok, "not an iceoryx2 domain of this benchmark: {endpoint:?}");
+        Ok(Self(endpoint.to_string()))
+    }
+
+    /// What starts the name of each of the domain's files in `/dev/shm`.
+    fn prefix(&self) -> String {
+        format!("iox2_{}_", self.0)
+    }
+
+    /// The directory of its nodes' and services' descriptions.
+    fn root(&self) -> PathBuf {
+        PathBuf::from(format!("/tmp/iceoryx2-{}/", self.0))
+    }
+
+    fn config(&self) -> Result<Config> {
+        let mut config = Config::default();
+        config.global.prefix = FileName::new(self.prefix().as_bytes())
+            .map_err(|e| anyhow::anyhow!("iceoryx2 prefix {:?}: {e:?}", self.prefix()))?;
+        let root = self.root();
+        let root = root.to_string_lossy();
+        config.global.set_root_path(
+            &Path::new(root.as_bytes())
+                .map_err(|e| anyhow::anyhow!("iceoryx2 root {root:?}: {e:?}"))?,
+        );
+        Ok(config)
+    }
+
+    fn node(&self, config: &Config) -> Result<Node<ipc::Service>> {
+        NodeBuilder::new()
+            .config(config)
+            // Left to the default, iceoryx2 would catch Ctrl-C, and this benchmark never asks it.
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .context("creating an iceoryx2 node")
+    }
+
+    /// The names of the domain's files in `/dev/shm`.
+    fn shm_files(&self) -> Vec<String> {
+        let prefix = self.prefix();
+        let Ok(dir) = std::fs::read_dir(SHM_DIR) else {
+            return Vec::new();
+        };
+        let mut names: Vec<String> = dir
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|name| name.starts_with(&prefix))
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// Removes what is left of the domain once none of its processes runs (`node` is the last
+    /// one, and the peer has been reaped), and returns the names of the files iceoryx2 itself
+    /// left in `/dev/shm`: its node counter, which it keeps on purpose, and nothing else.
+    fn remove(&self, node: Node<ipc::Service>) -> Result<Vec<String>> {
+        node.try_cleanup_dead_nodes();
+        drop(node);
+        let left = self.shm_files();
+        for name in &left {
+            let path = std::path::Path::new(SHM_DIR).join(name);
+            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
+        }
+        match std::fs::remove_dir_all(self.root()) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                Err(e).with_context(|| format!("removing {}", self.root().display()))
+            }
+            _ => Ok(left),
+        }
+    }
+}
+
+/// Subscriber buffer: room for a burst at 2 kHz, but only a few 4 MB frames, since the
+/// publisher's data segment holds every frame a subscriber may keep.
+fn buffer_for(size: usize) -> usize {
+    if size >= 1024 * 1024 {
+        4
+    } else {
+        64
+    }
+}
+
+/// One-way latency of `count` messages of `size` bytes, one every `interval`, after `warmup`.
+pub(crate) fn latency(
+    size: usize,
+    count: usize,
+    warmup: usize,
+    interval: Duration,
+) -> Result<Value> {
+    let domain = Domain::for_case(size);
+    let config = domain.config()?;
+    let node = domain.node(&config)?;
+    let measured = measure(&domain, &node, size, count, warmup, interval);
+    let left_by_iceoryx2 = domain.remove(node)?;
+    let mut result = measured?;
+    result["dev_shm_files_left_by_iceoryx2"] = json!(left_by_iceoryx2);
+    result["dev_shm_files_left_after_removal"] = json!(domain.shm_files().len());
+    Ok(result)
+}
+
+fn measure(
+    domain: &Domain,
+    node: &Node<ipc::Service>,
+    size: usize,
+    count: usize,
+    warmup: usize,
+    interval: Duration,
+) -> Result<Value> {
+    let service_name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
+    let service = node
+        .service_builder(&service_name)
+        .publish_subscribe::<[u8]>()
+        .max_publishers(1)
+        .max_subscribers(1)
+        .history_size(0)
+        .subscriber_max_buffer_size(buffer_for(size))
+        .subscriber_max_borrowed_samples(1)
+        .create()
+        .context("creating the iceoryx2 publish-subscribe service")?;
+    let event = node
+        .service_builder(&service_name)
+        .event()
+        .max_notifiers(1)
+        .max_listeners(1)
+        .create()
+        .context("creating the iceoryx2 event service")?;
+    let peer = PeerProcess::spawn(&[
+        "latency".into(),
+        "iceoryx2".into(),
+        domain.0.clone(),
+        count.to_string(),
+    ])?;
+    let publisher = service
+        .publisher_builder()
+        .initial_max_slice_len(size)
+        .create()
+        .context("creating the iceoryx2 publisher")?;
+    let notifier = event
+        .notifier_builder()
+        .create()
+        .context("creating the iceoryx2 notifier")?;
+
+    let (mut fills, mut sends) = (Vec::with_capacity(count), Vec::with_capacity(count));
+    let mut measured_since = Instant::now();
+    let mut pacer = crate::pubsub::Pacer::new(interval);
+    for i in 0..warmup + count {
+        if i == warmup {
+            measured_since = Instant::now();
+        }
+        let t0 = if i < warmup { 0 } else { wall_clock_ns() };
+        let started = Instant::now();
+        let loaned = publisher
+            .loan_slice_uninit(size)
+            .context("loaning an iceoryx2 sample")?;
+        // Touch every byte, as a producer writing a fresh frame would.
+        let mut sample = loaned.write_from_fn(|_| i as u8);
+        stamp_header(sample.payload_mut(), t0);
+        let filled = Instant::now();
+        sample.send().context("sending an iceoryx2 sample")?;
+        notifier
+            .notify()
+            .context("notifying the iceoryx2 listener")?;
+        if i >= warmup {
+            fills.push((filled - started).as_nanos() as u64);
+            sends.push(filled.elapsed().as_nanos() as u64);
+        }
+        pacer.wait();
+    }
+    let rate = count as f64 / measured_since.elapsed().as_secs_f64();
+    let mut result = peer.result()?;
+    result["sent"] = json!(count);
+    result["publish_rate_hz"] = json!(rate);
+    result["producer_alloc_and_fill_in_run"] = crate::pubsub::summarize(fills);
+    result["send_and_notify_call"] = crate::pubsub::summarize(sends);
+    Ok(result)
+}
+
+/// The peer's side: `__pubsub-peer latency iceoryx2 <domain> <count>`.
+pub(crate) fn peer(endpoint: &str, count: usize) -> Result<Value> {
+    let domain = Domain::parse(endpoint)?;
+    let node = domain.node(&domain.config()?)?;
+    let service_name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
+    let service = node
+        .service_builder(&service_name)
+        .publish_subscribe::<[u8]>()
+        .open()
+        .context("opening the iceoryx2 publish-subscribe service")?;
+    let event = node
+        .service_builder(&service_name)
+        .event()
+        .open()
+        .context("opening the iceoryx2 event service")?;
+    let subscriber = service
+        .subscriber_builder()
+        .create()
+        .context("creating the iceoryx2 subscriber")?;
+    let listener = event
+        .listener_builder()
+        .create()
+        .context("creating the iceoryx2 listener")?;
+    ready();
+    let mut arrivals = Arrivals::with_capacity(count);
+    while arrivals.len() < count {
+        let woken = listener
+            .timed_wait(|_| {}, IDLE_LIMIT)
+            .context("waiting in the iceoryx2 listener")?;
+        if woken == 0 {
+            break;
+        }
+        while let Some(sample) = subscriber.receive().context("iceoryx2 receive")? {
+            arrivals.record(sample.payload(), wall_clock_ns());
+        }
+    }
+    Ok(arrivals.summary())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_domain_names_its_files_and_directory_after_itself() {
+        let domain = Domain::parse("m10b-4242-4096").expect("domain");
+        assert_eq!(domain.prefix(), "iox2_m10b-4242-4096_");
+        assert_eq!(
+            domain.root(),
+            PathBuf::from("/tmp/iceoryx2-m10b-4242-4096/")
+        );
+        assert!(domain.config().is_ok());
+    }
+
+    #[test]
+    fn a_domain_endpoint_is_only_this_benchmarks() {
+        assert!(Domain::parse("m10b-1-8").is_ok());
+        assert!(Domain::parse("tcp/127.0.0.1:7447").is_err());
+        assert!(Domain::parse("m10b-1/../x").is_err());
+    }
+
+    #[test]
+    fn a_case_domain_holds_the_pid_and_the_size() {
+        assert_eq!(
+            Domain::for_case(8),
+            Domain(format!("m10b-{}-8", std::process::id()))
+        );
+    }
+}
