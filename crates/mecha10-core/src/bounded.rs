@@ -148,6 +148,8 @@ pub mod ranges {
     pub const FRACTION: Range = Range::new("a fraction", 0.0, 1.0);
     /// A language model's sampling temperature, as chat-completions APIs take it.
     pub const TEMPERATURE: Range = Range::new("a sampling temperature", 0.0, 2.0);
+    /// A topic's queue or history: 1 to 100 000 messages, a whole number.
+    pub const QUEUE_DEPTH: Range = Range::new("a whole number of messages", 1.0, 100_000.0);
 
     /// Every range with its name, for the documentation's table.
     pub const ALL: &[(&str, Range)] = &[
@@ -165,6 +167,7 @@ pub mod ranges {
         ("COEFFICIENT", COEFFICIENT),
         ("FRACTION", FRACTION),
         ("TEMPERATURE", TEMPERATURE),
+        ("QUEUE_DEPTH", QUEUE_DEPTH),
     ];
 }
 
@@ -337,6 +340,45 @@ impl Interval {
     /// As a [`Duration`], at least 1 ms.
     pub fn duration(self) -> Duration {
         Duration::from_secs_f64(self.0)
+    }
+}
+
+/// A topic's queue or history size: [`ranges::QUEUE_DEPTH`], a whole number.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct QueueDepth(usize);
+
+impl QueueDepth {
+    /// The range every value of this type is in.
+    pub const RANGE: Range = ranges::QUEUE_DEPTH;
+
+    /// The number of messages.
+    pub fn get(self) -> usize {
+        self.0
+    }
+}
+
+impl fmt::Display for QueueDepth {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(&self.0, f)
+    }
+}
+
+impl Serialize for QueueDepth {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u64(self.0 as u64)
+    }
+}
+
+impl<'de> Deserialize<'de> for QueueDepth {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let value = deserialize_in(&Self::RANGE, d)?;
+        if value.fract() != 0.0 {
+            return Err(de::Error::invalid_value(
+                Unexpected::Float(value),
+                &Self::RANGE.expected().as_str(),
+            ));
+        }
+        Ok(Self(value as usize))
     }
 }
 

@@ -85,7 +85,8 @@ pub struct ContextBuilder {
     bus: Option<Bus>,
     clock: Clock,
     topics: TopicsConfig,
-    queue: QueueOptions,
+    /// The queue the node's code asked for its inputs, over the topics' default QoS.
+    queue: Option<QueueOptions>,
     shutdown: Option<watch::Receiver<bool>>,
     drop_warning_interval: Duration,
     traffic: Traffic,
@@ -116,9 +117,9 @@ impl ContextBuilder {
         self
     }
 
-    /// Queue of each subscribed input.
+    /// Queue of each subscribed input (a `depth` in its `topics` entry still wins).
     pub fn queue(mut self, queue: QueueOptions) -> Self {
-        self.queue = queue;
+        self.queue = Some(queue);
         self
     }
 
@@ -152,9 +153,15 @@ impl ContextBuilder {
         // node that only publishes on one leaves a bounded queue that drops what it never reads.
         for (name, path) in self.topics.subscribes.iter().chain(&self.topics.named) {
             if !inputs.contains_key(name) {
-                let subscription = bus
-                    .subscribe_as(path.clone(), self.queue, &self.node)
-                    .await?;
+                let mut base = crate::topics::default_qos(path);
+                if let Some(queue) = self.queue {
+                    base.depth = queue.capacity;
+                }
+                let qos = self
+                    .topics
+                    .entry_qos(crate::topics::QosSide::Subscribes, name)
+                    .apply(base);
+                let subscription = bus.subscribe_as(path.clone(), qos, &self.node).await?;
                 let input = Input {
                     drops: drops.track(&subscription),
                     subscription,
@@ -196,7 +203,7 @@ impl Context {
             bus: None,
             clock: Clock::wall(),
             topics: TopicsConfig::default(),
-            queue: QueueOptions::default(),
+            queue: None,
             shutdown: None,
             drop_warning_interval: DEFAULT_WARNING_INTERVAL,
             traffic: Traffic::default(),
@@ -260,12 +267,19 @@ impl Context {
         self.publisher(&topic).await
     }
 
-    /// The reusable publisher for `topic`, declared on first use.
+    /// The reusable publisher for `topic`, declared on first use with the QoS the topic table
+    /// gives it ([`TopicsConfig::publish_qos_on`]).
     pub async fn publisher(&self, topic: &TopicPath) -> Result<Arc<Publisher>> {
         if let Some(p) = self.inner.publishers.read().get(topic) {
             return Ok(p.clone());
         }
-        let created = Arc::new(self.inner.bus.publisher(topic, &self.inner.node).await?);
+        let qos = self.inner.topics.publish_qos_on(topic);
+        let created = Arc::new(
+            self.inner
+                .bus
+                .publisher_with(topic, &self.inner.node, qos)
+                .await?,
+        );
         Ok(self
             .inner
             .publishers

@@ -57,7 +57,7 @@ pub use error::{config_error, invalid_field, Error, Result};
 pub use node::{run_node, Node, NodeEntry, NodeFuture, NodeImpl, NodeLaunch};
 pub use registry::{registered_nodes, registrations, NodeRegistration};
 pub use status::NodeStatus;
-pub use topics::TopicsConfig;
+pub use topics::{default_qos, QosOverride, QosSide, TopicsConfig};
 pub use traffic::{Traffic, TrafficSnapshot};
 
 /// Re-exported for the code `#[derive(Node)]` generates.

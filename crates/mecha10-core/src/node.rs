@@ -130,6 +130,44 @@ impl NodeEntry {
     }
 }
 
+impl Context {
+    /// Starts building the context of node type `N` as [`run_node`] builds it for a config
+    /// without `topics`: named `N::NAME`, with [`NodeImpl::default_topics`]. Tests build a
+    /// node's context this way, so the node needs no fallback of its own for a bare one.
+    ///
+    /// ```
+    /// use mecha10_core::prelude::*;
+    ///
+    /// #[derive(Debug, Node)]
+    /// #[node(name = "echo")]
+    /// pub struct Echo;
+    ///
+    /// #[async_trait]
+    /// impl NodeImpl for Echo {
+    ///     type Config = ();
+    ///     async fn init(_: ()) -> Result<Self> {
+    ///         Ok(Echo)
+    ///     }
+    ///     async fn run(self, _ctx: Context) -> Result<()> {
+    ///         Ok(())
+    ///     }
+    ///     fn default_topics() -> TopicsConfig {
+    ///         TopicsConfig::new(&[("output", "/echo")], &[])
+    ///     }
+    /// }
+    /// # #[tokio::main(flavor = "current_thread")]
+    /// # async fn main() -> anyhow::Result<()> {
+    /// let ctx = Context::builder_for::<Echo>().build().await?;
+    /// assert_eq!(ctx.node_name(), "echo");
+    /// assert_eq!(ctx.published_topic("output")?.as_str(), "/echo");
+    /// # Ok(())
+    /// # }
+    /// ```
+    pub fn builder_for<N: NodeImpl + Node>() -> crate::ContextBuilder {
+        Context::builder(N::NAME).topics(N::default_topics())
+    }
+}
+
 /// Decodes the config, builds the context, then `init` and `run` the node.
 pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
     let config: N::Config = crate::config::decode_config(N::NAME, &launch)?;

@@ -28,7 +28,7 @@ pub enum Error {
     Envelope(String),
     /// A reliable publication found a reliable subscriber's queue full and no room came
     /// within the publisher's `max_block`.
-    #[error("reliable publication on `{topic}` gave up after {waited:?}: the queue of {subscriber} ({depth} messages) stayed full (make it keep up, or raise its `depth` or the publisher's `max_block_ms`)")]
+    #[error("reliable publication on `{topic}` gave up after {waited:?}: the queue of {subscriber} ({depth} messages) stayed full (make it keep up, or raise its `depth` or the publisher's `max_block_secs`)")]
     Blocked {
         /// The topic.
         topic: String,

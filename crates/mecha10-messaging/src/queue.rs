@@ -118,6 +118,7 @@ impl<T> BoundedQueue<T> {
     /// thread, which holds the sender back through the transport meanwhile): waits up to
     /// `wait` for room, then drops the oldest as a best-effort queue does. Returns whether it
     /// dropped one.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
     pub(crate) fn push_blocking(&self, item: T, wait: std::time::Duration) -> bool {
         let deadline = std::time::Instant::now() + wait;
         {

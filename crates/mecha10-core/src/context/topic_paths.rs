@@ -6,13 +6,13 @@
 
 use std::marker::PhantomData;
 
-use mecha10_messaging::{QueueOptions, TopicPath};
+use mecha10_messaging::{Qos, QueueOptions, Reliability, TopicPath};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
 use super::{Context, Receiver, Result, Watch, WatchInner};
 use crate::error::Error;
-use crate::topics::TopicsConfig;
+use crate::topics::{default_qos, QosSide, TopicsConfig};
 
 impl Context {
     /// The topic the published semantic name `semantic` goes to (`topics.publishes`, then the
@@ -58,16 +58,22 @@ impl Context {
         Ok(())
     }
 
-    /// Subscribes to `topic` with a typed receiver of its own and the queue `queue`.
+    /// Subscribes to `topic` with a typed receiver of its own and the queue `queue`, with the
+    /// QoS the topic table gives it (its entry's `depth` wins over `queue`).
     pub async fn subscribe_topic<T: DeserializeOwned>(
         &self,
         topic: &TopicPath,
         queue: QueueOptions,
     ) -> Result<Receiver<T>> {
+        let qos = self
+            .inner
+            .topics
+            .entry_qos_on(QosSide::Subscribes, topic)
+            .apply(default_qos(topic).depth(queue.capacity));
         let subscription = self
             .inner
             .bus
-            .subscribe_as(topic.clone(), queue, &self.inner.node)
+            .subscribe_as(topic.clone(), qos, &self.inner.node)
             .await?;
         Ok(Receiver {
             drops: self.inner.drops.track(&subscription),
@@ -80,14 +86,27 @@ impl Context {
 
     /// A handle on the latest message of `topic`; the first call for a topic subscribes to
     /// it, later calls return the same handle at the cost of one map look-up.
+    ///
+    /// A watch keeps one message and never holds a publisher back (best effort), whatever
+    /// the topic's reliability; it takes the topic's durability, so a watch of a
+    /// `transient_local` topic such as `/behavior/status` has its last message at once.
     pub async fn watch_topic(&self, topic: &TopicPath) -> Result<Watch> {
         if let Some(w) = self.inner.watches.read().get(topic) {
             return Ok(w.clone());
         }
+        let qos = Qos {
+            reliability: Reliability::BestEffort,
+            depth: 1,
+            ..self
+                .inner
+                .topics
+                .entry_qos_on(QosSide::Subscribes, topic)
+                .apply(default_qos(topic))
+        };
         let subscription = self
             .inner
             .bus
-            .subscribe_as(topic.clone(), QueueOptions::latest(), &self.inner.node)
+            .subscribe_as(topic.clone(), qos, &self.inner.node)
             .await?;
         let created = Watch {
             inner: std::sync::Arc::new(WatchInner {
