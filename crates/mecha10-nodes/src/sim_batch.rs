@@ -363,10 +363,9 @@ async fn contexts(
         .topics(bridge)
         .build()
         .await?;
-    let behavior_ctx = Context::builder(BehaviorExecutor::NAME)
+    let behavior_ctx = Context::builder_for::<BehaviorExecutor>()
         .bus(bus)
         .clock(clock.clone())
-        .topics(BehaviorExecutor::default_topics())
         .build()
         .await?;
     Ok((bridge_ctx, behavior_ctx))

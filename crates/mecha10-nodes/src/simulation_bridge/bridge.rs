@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use mecha10_core::messages::{Image, Twist};
 use mecha10_core::messaging::{Publisher, TopicPath};
-use mecha10_core::{Context, Watch};
+use mecha10_core::Context;
 use mecha10_sim::{StepInfo, World};
 
 /// The publishers of the simulator's outputs.
@@ -24,11 +24,12 @@ struct Outputs {
 pub(crate) struct Bridge {
     world: World,
     outputs: Outputs,
-    cmd_vel: Watch,
+    /// Where the commands come from: the context's `cmd_vel` input, drained every step. (A
+    /// second subscription of its own would leave that input unread, and a reliable
+    /// `cmd_vel` would then hold its publishers back.)
+    ctx: Context,
     /// The topic of `cmd_vel`, for the log.
     cmd_vel_topic: TopicPath,
-    /// The publisher and sequence number of the last command taken.
-    last_seen: Option<(Arc<str>, u64)>,
     command: Twist,
     /// Simulated time the last command arrived.
     command_at: Option<f64>,
@@ -63,11 +64,10 @@ impl Bridge {
         };
         let cmd_vel_topic = ctx.subscribed_topic("cmd_vel")?.clone();
         Ok(Bridge {
-            cmd_vel: ctx.watch_topic(&cmd_vel_topic).await?,
+            ctx: ctx.clone(),
             cmd_vel_topic,
             world,
             outputs,
-            last_seen: None,
             command: Twist::ZERO,
             command_at: None,
             command_timeout,
@@ -92,17 +92,18 @@ impl Bridge {
     /// not leave the rover driving).
     pub(crate) fn command(&mut self) -> Twist {
         let now = self.world.time();
-        if let Some(envelope) = self.cmd_vel.latest() {
-            let key = (envelope.publisher.clone(), envelope.seq);
-            if self.last_seen.as_ref() != Some(&key) {
-                self.last_seen = Some(key);
-                match envelope.decode::<Twist>() {
-                    Ok(twist) => {
-                        self.command = twist;
-                        self.command_at = Some(now);
-                        self.timed_out = false;
-                    }
-                    Err(e) => tracing::warn!("ignoring a bad {}: {e}", self.cmd_vel_topic),
+        loop {
+            match self.ctx.try_recv::<Twist>("cmd_vel") {
+                Ok(Some(twist)) => {
+                    self.command = twist;
+                    self.command_at = Some(now);
+                    self.timed_out = false;
+                }
+                Ok(None) => break,
+                // The rest waits for the next step: an error never loops here.
+                Err(e) => {
+                    tracing::warn!("ignoring a bad {}: {e}", self.cmd_vel_topic);
+                    break;
                 }
             }
         }

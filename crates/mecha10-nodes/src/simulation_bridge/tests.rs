@@ -150,10 +150,9 @@ async fn node_steps_on_its_clock_and_publishes_raw_camera_frames() {
         )
         .await
         .unwrap();
-    let ctx = Context::builder("simulation-bridge")
+    let ctx = Context::builder_for::<SimulationBridge>()
         .bus(bus.clone())
         .clock(clock.clone())
-        .topics(SimulationBridge::default_topics())
         .build()
         .await
         .unwrap();
