@@ -234,10 +234,11 @@ mod tests {
     use loom::sync::atomic::AtomicU64;
     use loom::sync::Arc;
 
-    /// Small enough that each model finishes in well under a second in a debug build.
-    fn model(f: impl Fn() + Sync + Send + 'static) {
+    /// Every interleaving of `f`'s threads, or those with at most `preemptions` preemptions.
+    /// Each model below finishes in under two seconds in a debug build.
+    fn model(preemptions: Option<usize>, f: impl Fn() + Sync + Send + 'static) {
         let mut builder = loom::model::Builder::new();
-        builder.preemption_bound = Some(3);
+        builder.preemption_bound = preemptions;
         builder.check(f);
     }
 
@@ -280,7 +281,8 @@ mod tests {
 
     #[test]
     fn a_reader_never_accepts_a_torn_slot() {
-        model(|| {
+        // Three preemptions take half a second; unbounded, minutes.
+        model(Some(3), || {
             // One slot: every entry after the first overwrites the one being read.
             let ring = TestRing::new(1);
             let writer = {
@@ -300,7 +302,7 @@ mod tests {
 
     #[test]
     fn a_lapped_reader_is_detected() {
-        model(|| {
+        model(None, || {
             let ring = TestRing::new(2);
             write_entry(&ring, 0);
             let writer = {
@@ -370,7 +372,7 @@ mod tests {
 
     #[test]
     fn a_chunk_cannot_be_retaken_while_pinned() {
-        model(|| {
+        model(None, || {
             let chunk = TestChunk::new();
             let first = chunk.fill().unwrap();
             let reader = {
@@ -392,7 +394,7 @@ mod tests {
 
     #[test]
     fn a_pin_of_a_stale_generation_fails() {
-        model(|| {
+        model(None, || {
             let chunk = TestChunk::new();
             let first = chunk.fill().unwrap();
             let writer = {
@@ -419,7 +421,7 @@ mod tests {
 
     #[test]
     fn a_failed_pin_keeps_other_holders_bits() {
-        model(|| {
+        model(None, || {
             let chunk = TestChunk::new();
             let gen = chunk.fill().unwrap();
             assert!(chunk.words().pin(gen, 2));
