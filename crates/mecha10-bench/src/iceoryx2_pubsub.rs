@@ -42,6 +42,25 @@ impl Domain {
         Self(format!("m10b-{}-{size}", std::process::id()))
     }
 
+    /// The domain a `/dev/shm` file or a root directory's name belongs to, if it is one of ours.
+    fn of_file(name: &str) -> Option<Self> {
+        let rest = name
+            .strip_prefix("iox2_")
+            .or_else(|| name.strip_prefix("iceoryx2-"))?;
+        let domain = rest.split('_').next()?;
+        Self::parse(domain).ok()
+    }
+
+    /// The pid of the benchmark process the domain was made for.
+    fn pid(&self) -> Option<u32> {
+        self.0
+            .strip_prefix("m10b-")?
+            .split('-')
+            .next()?
+            .parse()
+            .ok()
+    }
+
     fn parse(endpoint: &str) -> Result<Self> {
         let ok = endpoint.starts_with("m10b-")
             && endpoint
@@ -116,6 +135,43 @@ impl Domain {
             _ => Ok(left),
         }
     }
+}
+
+/// Removes the domains of benchmark runs that died without removing their own (a run killed
+/// during an iceoryx2 case), and returns how many it removed. A domain's pid names the run's
+/// parent, whose peer exits with it.
+pub(crate) fn remove_domains_of_dead_runs() -> Result<usize> {
+    let mut dead = std::collections::BTreeSet::new();
+    for dir in [SHM_DIR, "/tmp"] {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        for entry in entries.filter_map(|e| e.ok()) {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if let Some(domain) = Domain::of_file(&name) {
+                let alive = domain
+                    .pid()
+                    .is_some_and(|pid| std::path::Path::new(&format!("/proc/{pid}")).exists());
+                if !alive {
+                    dead.insert(domain.0);
+                }
+            }
+        }
+    }
+    for domain in &dead {
+        let domain = Domain(domain.clone());
+        for name in domain.shm_files() {
+            let path = std::path::Path::new(SHM_DIR).join(name);
+            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
+        }
+        match std::fs::remove_dir_all(domain.root()) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(e).with_context(|| format!("removing {}", domain.root().display()))
+            }
+            _ => {}
+        }
+    }
+    Ok(dead.len())
 }
 
 /// Subscriber buffer: room for a burst at 2 kHz, but only a few 4 MB frames, since the
@@ -282,6 +338,25 @@ mod tests {
         assert!(Domain::parse("m10b-1-8").is_ok());
         assert!(Domain::parse("tcp/127.0.0.1:7447").is_err());
         assert!(Domain::parse("m10b-1/../x").is_err());
+    }
+
+    #[test]
+    fn a_domain_is_found_from_its_files_and_gives_its_pid() {
+        let shm =
+            "iox2_m10b-4242-8_9204dd183d1c4d8e1ff592a30766ffa6765aa8b5_node.0_10_0.global_mgmt";
+        let root = "iceoryx2-m10b-4242-8";
+        for name in [shm, root] {
+            let domain = Domain::of_file(name).expect(name);
+            assert_eq!(domain, Domain("m10b-4242-8".into()));
+            assert_eq!(domain.pid(), Some(4242));
+        }
+        assert_eq!(
+            Domain::of_file(
+                "iox2_9204dd183d1c4d8e1ff592a30766ffa6765aa8b5_node.0_10_0.global_mgmt"
+            ),
+            None
+        );
+        assert_eq!(Domain::of_file("1065249559.zenoh"), None);
     }
 
     #[test]

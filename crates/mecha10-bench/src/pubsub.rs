@@ -48,6 +48,7 @@ pub fn run() -> Result<Value> {
         }
         latency.insert(transport.name().into(), Value::Object(per_size));
     }
+    let iceoryx2_dead_runs_removed = crate::iceoryx2_pubsub::remove_domains_of_dead_runs()?;
     let mut per_size = serde_json::Map::new();
     for size in SIZES {
         let (count, interval) = messages_for(size);
@@ -82,6 +83,7 @@ pub fn run() -> Result<Value> {
         "suite": "pubsub",
         "method": "two processes on one machine. Mecha10 and raw zenoh: zenoh peers over loopback TCP with shared memory on, the subscriber a task on a 2-worker tokio runtime (Mecha10: where recv() returns; zenoh: its callback), published from a tokio task. iceoryx2: a publish-subscribe service of [u8] and an event service, the subscriber a thread blocked in Listener::timed_wait, the publisher a thread that loans, fills in place, sends and notifies. Every publisher is paced by a sleeping thread at 2 kHz (8 B, 4 KB) or 50 Hz (4 MB): publish_rate_hz is the rate it reached. One-way latency from the publisher's clock before taking the buffer to the subscriber's wall clock on arrival; minus_fill: from the publisher's clock once the buffer was filled",
         "one_way_latency": latency,
+        "iceoryx2_domains_of_dead_runs_removed": iceoryx2_dead_runs_removed,
         "throughput_8B": throughput,
         "redis_streams": redis,
         "in_process_8B": in_process,
