@@ -41,24 +41,32 @@ impl NodeImpl for Listener {
 
     async fn run(self, ctx: Context) -> Result<()> {
         let mut readers = Vec::new();
+        let mut names: Vec<String> = Vec::new();
+        // Each name is read from the context's own input: a second subscription would leave
+        // that input unread, and a reliable topic's publisher would wait on it.
         for (name, path) in ctx.topics().subscribes.clone() {
-            let mut receiver = ctx
-                .subscribe_topic::<serde_json::Value>(&path, Default::default())
-                .await?;
+            if names.contains(&name) {
+                continue;
+            }
+            names.push(name.clone());
             tracing::info!("listening on {path}");
             let prefix = match name.as_str() {
                 "input" => "heard".to_string(),
                 _ => format!("heard on {path}"),
             };
+            let ctx = ctx.clone();
             // In the node's span, so the robot binary's log names the node on these lines.
             readers.push(tokio::spawn(
                 async move {
-                    while let Some(message) = receiver.recv().await {
-                        match message {
-                            Ok(message) => match message.get("message").and_then(|m| m.as_str()) {
-                                Some(text) => tracing::info!("{prefix}: {text}"),
-                                None => tracing::info!("{prefix}: {message}"),
-                            },
+                    loop {
+                        match ctx.recv::<serde_json::Value>(&name).await {
+                            Ok(Some(message)) => {
+                                match message.get("message").and_then(|m| m.as_str()) {
+                                    Some(text) => tracing::info!("{prefix}: {text}"),
+                                    None => tracing::info!("{prefix}: {message}"),
+                                }
+                            }
+                            Ok(None) => return,
                             Err(e) => tracing::warn!("{prefix} something that is not JSON: {e}"),
                         }
                     }

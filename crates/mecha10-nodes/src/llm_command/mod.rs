@@ -41,7 +41,7 @@ use tokio::task::JoinHandle;
 pub use self::action::LlmAction;
 use self::action::{decide, excerpt, system_prompt, Limits};
 use self::client::Client;
-use self::routes::{Route, Routes};
+use self::routes::{Route, Routes, TeleopStatus};
 
 /// Which API dialect and default endpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -404,13 +404,8 @@ impl NodeImpl for LlmCommand {
 
     async fn run(self, ctx: Context) -> Result<()> {
         let routes = Routes::of(ctx.topics(), &default_topics())?;
-        let mut teleop_status = match self.config.drive {
-            Drive::Auto => Some(
-                ctx.subscribe_topic::<Value>(&routes.teleop_status, Default::default())
-                    .await?,
-            ),
-            _ => None,
-        };
+        let mut teleop_status =
+            TeleopStatus::open(&ctx, &routes, self.config.drive == Drive::Auto).await?;
         tracing::info!(
             "asking `{}` at {} (limits {} m/s, {} rad/s, {} s)",
             self.config.llm_model,
@@ -468,7 +463,7 @@ impl NodeImpl for LlmCommand {
                         Err(e) => tracing::warn!("ignored a command that is not JSON: {e}"),
                     }
                 }
-                Some(_) = next_status(teleop_status.as_mut()), if teleop_status.is_some() => {
+                Some(_) = next_status(teleop_status.as_mut(), &ctx), if teleop_status.is_some() => {
                     teleop_seen = Some(clock.now());
                 }
                 _ = sleep_until(&clock, wake), if wake.is_some() => {
@@ -659,9 +654,9 @@ async fn finish(pending: Option<&mut Pending>) -> Result<String, String> {
     }
 }
 
-async fn next_status(rx: Option<&mut mecha10_core::Receiver<Value>>) -> Option<()> {
-    match rx {
-        Some(rx) => rx.recv().await.map(|_| ()),
+async fn next_status(status: Option<&mut TeleopStatus>, ctx: &Context) -> Option<()> {
+    match status {
+        Some(status) => status.next(ctx).await,
         None => std::future::pending().await,
     }
 }
