@@ -272,7 +272,9 @@ fn measure(
     }
     let rate = count as f64 / measured_since.elapsed().as_secs_f64();
     let mut result = peer.result()?;
+    let received = result["count"].as_u64().unwrap_or(0) as usize;
     result["sent"] = json!(count);
+    result["lost"] = json!(count.saturating_sub(received));
     result["publish_rate_hz"] = json!(rate);
     result["producer_alloc_and_fill_in_run"] = crate::pubsub::summarize(fills);
     result["send_and_notify_call"] = crate::pubsub::summarize(sends);
@@ -304,15 +306,16 @@ pub(crate) fn peer(endpoint: &str, count: usize) -> Result<Value> {
         .context("creating the iceoryx2 listener")?;
     ready();
     let mut arrivals = Arrivals::with_capacity(count);
-    while arrivals.len() < count {
-        let woken = listener
+    // Not the listener's count of notifications: it can wake with none, and its notifications
+    // are not one per sample.
+    let mut last_sample = Instant::now();
+    while arrivals.len() < count && last_sample.elapsed() < IDLE_LIMIT {
+        listener
             .timed_wait(|_| {}, IDLE_LIMIT)
             .context("waiting in the iceoryx2 listener")?;
-        if woken == 0 {
-            break;
-        }
         while let Some(sample) = subscriber.receive().context("iceoryx2 receive")? {
             arrivals.record(sample.payload(), wall_clock_ns());
+            last_sample = Instant::now();
         }
     }
     Ok(arrivals.summary())
