@@ -120,12 +120,23 @@ impl Bus {
         publisher: &str,
         qos: Qos,
     ) -> Result<Publisher> {
+        let entry = self.inner.router.add_publisher(topic, publisher, &qos);
         #[cfg(feature = "zenoh")]
         let remote = match &self.inner.remote {
-            Some(link) => Some(link.declare_publisher(topic, publisher).await?),
+            Some(link) => {
+                let declared = link
+                    .declare_publisher(topic, publisher, entry.history())
+                    .await;
+                match declared {
+                    Ok(remote) => Some(remote),
+                    Err(e) => {
+                        self.inner.router.remove_publisher(&entry);
+                        return Err(e);
+                    }
+                }
+            }
             None => None,
         };
-        let entry = self.inner.router.add_publisher(topic, publisher, &qos);
         Ok(Publisher {
             bus: self.clone(),
             topic: topic.clone(),

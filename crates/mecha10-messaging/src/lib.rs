@@ -36,6 +36,8 @@ mod error;
 mod foreign;
 #[cfg(feature = "zenoh")]
 mod gateway;
+#[cfg(feature = "zenoh")]
+mod history;
 mod network;
 mod presence;
 mod qos;

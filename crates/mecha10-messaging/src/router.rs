@@ -42,8 +42,37 @@ pub(crate) struct PublisherEntry {
     topic: TopicPath,
     name: Arc<str>,
     reliable: bool,
-    /// The last `depth` messages of a `transient_local` publisher.
-    history: Option<(usize, Mutex<VecDeque<Envelope>>)>,
+    /// The last messages of a `transient_local` publisher.
+    history: Option<Arc<History>>,
+}
+
+/// The last `depth` messages of a `transient_local` publisher.
+pub(crate) struct History {
+    depth: usize,
+    items: Mutex<VecDeque<Envelope>>,
+}
+
+impl History {
+    fn new(depth: usize) -> Self {
+        let depth = depth.max(1);
+        Self {
+            depth,
+            items: Mutex::new(VecDeque::with_capacity(depth.min(1024))),
+        }
+    }
+
+    fn push(&self, envelope: &Envelope) {
+        let mut items = self.items.lock();
+        if items.len() >= self.depth {
+            items.pop_front();
+        }
+        items.push_back(envelope.clone());
+    }
+
+    /// The kept messages, oldest first.
+    pub(crate) fn snapshot(&self) -> Vec<Envelope> {
+        self.items.lock().iter().cloned().collect()
+    }
 }
 
 /// How warnings and errors name a subscriber.
@@ -68,6 +97,12 @@ impl PublisherEntry {
     /// Whether it keeps a history, which every message must reach, audience or not.
     pub(crate) fn keeps_history(&self) -> bool {
         self.history.is_some()
+    }
+
+    /// Its history, if it keeps one (for the zenoh link to serve).
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn history(&self) -> Option<Arc<History>> {
+        self.history.clone()
     }
 }
 
@@ -103,9 +138,9 @@ impl LocalRouter {
             if qos.is_reliable() && !publisher.reliable {
                 warn_mismatch(owner, pattern, publisher);
             }
-            if let (true, Some((_, history))) = (qos.keeps_history(), &publisher.history) {
-                for envelope in history.lock().iter() {
-                    queue.push(envelope.clone());
+            if let (true, Some(history)) = (qos.keeps_history(), &publisher.history) {
+                for envelope in history.snapshot() {
+                    queue.push(envelope);
                 }
             }
         }
@@ -143,10 +178,9 @@ impl LocalRouter {
             topic: topic.clone(),
             name: Arc::from(name),
             reliable: qos.is_reliable(),
-            history: qos.keeps_history().then(|| {
-                let depth = qos.depth.max(1);
-                (depth, Mutex::new(VecDeque::with_capacity(depth.min(1024))))
-            }),
+            history: qos
+                .keeps_history()
+                .then(|| Arc::new(History::new(qos.depth))),
         });
         let mut routes = self.routes.write();
         if !entry.reliable {
@@ -186,12 +220,8 @@ impl LocalRouter {
     /// waits for those ([`BoundedQueue::push_within`]).
     pub(crate) fn deliver(&self, envelope: &Envelope, publisher: &PublisherEntry) -> Vec<Waiting> {
         let routes = self.routes.read();
-        if let Some((depth, history)) = &publisher.history {
-            let mut history = history.lock();
-            if history.len() >= *depth {
-                history.pop_front();
-            }
-            history.push_back(envelope.clone());
+        if let Some(history) = &publisher.history {
+            history.push(envelope);
         }
         let mut full = Vec::new();
         for route in routes.matching(&envelope.topic) {

@@ -216,8 +216,16 @@ impl ZenohLink {
         &self,
         topic: &TopicPath,
         name: &str,
+        history: Option<Arc<crate::router::History>>,
     ) -> Result<RemotePublisher> {
         let (zenoh, matching) = self.declare_zenoh_publisher(topic.bus_key_expr()).await?;
+        let history = match history {
+            Some(history) => {
+                let key = crate::history::key(self.bus, random_u64(), topic);
+                Some(crate::history::serve(&self.session, key, history).await?)
+            }
+            None => None,
+        };
         let (public, public_matching) = self.declare_zenoh_publisher(topic.key_expr()).await?;
         #[cfg(m10_shm)]
         let ring = match &self.rings {
@@ -245,6 +253,7 @@ impl ZenohLink {
             .map_err(transport)?;
         Ok(RemotePublisher {
             _presence: presence,
+            _history: history,
             zenoh,
             public,
             topic: topic.clone(),
@@ -298,11 +307,13 @@ impl ZenohLink {
     ) -> Result<RemoteSubscription> {
         // A ring laps readers that fall behind: a reliable subscriber takes zenoh's copies,
         // which its full queue holds back (below) through zenoh's blocking congestion control.
+        // A subscriber that loads history takes them too, so that one fence (below) orders
+        // its history before its live messages.
         #[cfg(m10_shm)]
         let reader = self
             .rings
             .as_ref()
-            .filter(|_| !qos.is_reliable())
+            .filter(|_| !qos.is_reliable() && !qos.keeps_history())
             .and_then(|rings| rings.reader(pattern, queue.clone()));
         let reads_rings = {
             #[cfg(m10_shm)]
@@ -318,6 +329,9 @@ impl ZenohLink {
         let ring_reader = reader.clone();
         let exact = pattern.exact();
         let block = qos.is_reliable().then_some(qos.max_block);
+        let fence = qos.keeps_history().then(crate::history::Fence::closed);
+        let held = fence.clone();
+        let live_queue = queue.clone();
         let zenoh = self
             .session
             .declare_subscriber(pattern.bus_key_expr())
@@ -349,6 +363,14 @@ impl ZenohLink {
                             }
                         }
                         let _ = wire;
+                        let envelope = match &held {
+                            Some(fence) => match fence.hold(envelope) {
+                                Some(e) => e,
+                                None => return,
+                            },
+                            None => envelope,
+                        };
+                        let queue = &live_queue;
                         match block {
                             Some(wait) => {
                                 let topic = envelope.topic.clone();
@@ -382,6 +404,10 @@ impl ZenohLink {
             ))
             .await
             .map_err(transport)?;
+        if let Some(fence) = fence {
+            let history = crate::history::fetch(&self.session, pattern).await;
+            fence.open(history, &queue);
+        }
         Ok(RemoteSubscription {
             _zenoh: zenoh,
             _token: token,
@@ -460,6 +486,8 @@ impl RemoteSubscription {
 pub(crate) struct RemotePublisher {
     /// `m10/@pub/<host>/<bus>/<topic hex>/<owner hex>/<id>`, for `mecha10 topics list`.
     _presence: zenoh::liveliness::LivelinessToken,
+    /// Answers for a `transient_local` publisher's history.
+    _history: Option<zenoh::query::Queryable<()>>,
     /// On the topic's bus key, for Mecha10 subscribers.
     zenoh: zenoh::pubsub::Publisher<'static>,
     /// On the topic's public key, for the others.

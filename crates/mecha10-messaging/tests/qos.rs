@@ -53,3 +53,45 @@ async fn a_reliable_burst_to_a_slow_subscriber_in_another_process_loses_nothing(
         "a reliable reader takes no ring"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_late_transient_local_subscriber_in_another_process_gets_the_history_then_live() {
+    let mut buses = common::network(1, 0).await;
+    let (b, a) = (buses.pop().expect("peer"), buses.pop().expect("router"));
+    let topic = TopicPath::new("/test/status").expect("topic");
+    let publisher = a
+        .publisher_with(&topic, "executor", Qos::reliable().transient_local(3))
+        .await
+        .expect("pub");
+    for i in 0..10u32 {
+        publisher.publish_json(&i).await.expect("publish");
+    }
+    // Joins after the fact, on the other bus: the last three come first.
+    let late = b
+        .subscribe(topic.clone(), Qos::reliable().transient_local(16))
+        .await
+        .expect("sub");
+    let volatile = b
+        .subscribe(topic.clone(), Qos::reliable())
+        .await
+        .expect("sub");
+    let mut got = Vec::new();
+    for _ in 0..3 {
+        let e = tokio::time::timeout(Duration::from_secs(10), late.recv())
+            .await
+            .expect("in time")
+            .expect("open");
+        got.push(e.decode::<u32>().expect("decode"));
+    }
+    assert_eq!(got, [7, 8, 9]);
+    assert!(volatile.try_recv().is_none(), "volatile: no history");
+    // Live messages follow, once each, in order.
+    common::wait_for_routes(&publisher, &[&volatile]).await;
+    while late.try_recv().is_some() {}
+    publisher.publish_json(&100u32).await.expect("publish");
+    let next = tokio::time::timeout(Duration::from_secs(10), late.recv())
+        .await
+        .expect("in time")
+        .expect("open");
+    assert_eq!(next.decode::<u32>().expect("decode"), 100);
+}
