@@ -27,14 +27,15 @@ pub enum Error {
     #[error("malformed envelope: {0}")]
     Envelope(String),
     /// A reliable publication found a reliable subscriber's queue full and no room came
-    /// within the publisher's `max_block`.
-    #[error("reliable publication on `{topic}` gave up after {waited:?}: the queue of {subscriber} ({depth} messages) stayed full (make it keep up, or raise its `depth` or the publisher's `max_block_secs`)")]
+    /// within the publisher's `max_block` (or, once that happened, before the subscriber
+    /// took a message again: then it fails at once).
+    #[error("reliable publication on `{topic}` not delivered: the queue of {subscriber} ({depth} messages) stayed full for {waited:?} (make it keep up, or raise its `depth` or the publisher's `max_block_secs`)")]
     Blocked {
         /// The topic.
         topic: String,
         /// The subscriber that held it back, by its node's name.
         subscriber: String,
-        /// How long the publisher waited.
+        /// The publisher's `max_block`.
         waited: std::time::Duration,
         /// The subscriber's queue size.
         depth: usize,

@@ -47,6 +47,10 @@ pub(crate) struct BoundedQueue<T> {
     /// async ones on `space`, zenoh's receiving threads on `space_cv`.
     space: Notify,
     space_cv: Condvar,
+    /// A wait for room timed out and the subscriber has taken nothing since: further pushes
+    /// do not wait (a subscriber that stopped reading costs one `max_block`, not one per
+    /// message). Cleared when it takes a message.
+    stalled: AtomicBool,
 }
 
 impl<T> BoundedQueue<T> {
@@ -68,6 +72,7 @@ impl<T> BoundedQueue<T> {
             reliable: qos.is_reliable(),
             space: Notify::new(),
             space_cv: Condvar::new(),
+            stalled: AtomicBool::new(false),
         })
     }
 
@@ -90,13 +95,18 @@ impl<T> BoundedQueue<T> {
     }
 
     /// Adds `item`, waiting for room until `deadline`; gives it back if there is none by
-    /// then, or if the queue is closed (its subscriber is gone: nothing to wait for).
+    /// then, or if the queue is closed (its subscriber is gone: nothing to wait for). A
+    /// stalled queue (an earlier wait timed out and the subscriber took nothing since) gives
+    /// it back at once.
     pub(crate) async fn push_within(
         &self,
         item: T,
         deadline: tokio::time::Instant,
     ) -> Result<(), T> {
         let mut item = item;
+        if self.stalled.load(Ordering::Acquire) {
+            return self.try_push(item);
+        }
         loop {
             let room = self.space.notified();
             tokio::pin!(room);
@@ -109,22 +119,30 @@ impl<T> BoundedQueue<T> {
                 return Err(item);
             }
             if tokio::time::timeout_at(deadline, room).await.is_err() {
-                return self.try_push(item);
+                let pushed = self.try_push(item);
+                if pushed.is_err() {
+                    self.stalled.store(true, Ordering::Release);
+                }
+                return pushed;
             }
         }
     }
 
     /// [`push_within`](Self::push_within) for a thread that may block (zenoh's receiving
     /// thread, which holds the sender back through the transport meanwhile): waits up to
-    /// `wait` for room, then drops the oldest as a best-effort queue does. Returns whether it
-    /// dropped one.
+    /// `wait` for room, then drops the oldest as a best-effort queue does; a stalled queue
+    /// does not wait. Returns whether it dropped one.
     #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
     pub(crate) fn push_blocking(&self, item: T, wait: std::time::Duration) -> bool {
         let deadline = std::time::Instant::now() + wait;
         {
             let mut items = self.items.lock();
-            while items.len() >= self.capacity && !self.is_closed() {
+            while items.len() >= self.capacity
+                && !self.is_closed()
+                && !self.stalled.load(Ordering::Acquire)
+            {
                 if self.space_cv.wait_until(&mut items, deadline).timed_out() {
+                    self.stalled.store(true, Ordering::Release);
                     break;
                 }
             }
@@ -141,6 +159,7 @@ impl<T> BoundedQueue<T> {
     /// Tells waiting publishers that a reliable queue has room again.
     fn made_room(&self) {
         if self.reliable {
+            self.stalled.store(false, Ordering::Release);
             self.space.notify_waiters();
             self.space_cv.notify_all();
         }
@@ -276,6 +295,32 @@ mod tests {
         }
         assert_eq!(q.pop_latest(), Some(4));
         assert_eq!(q.len(), 0);
+    }
+
+    #[tokio::test]
+    async fn a_reliable_queue_that_stopped_being_read_costs_one_wait_not_one_per_message() {
+        let q = BoundedQueue::with_qos(&Qos::reliable().depth(1));
+        q.try_push(1).unwrap();
+        let wait = std::time::Duration::from_millis(30);
+        let started = std::time::Instant::now();
+        let deadline = tokio::time::Instant::now() + wait;
+        assert_eq!(q.push_within(2, deadline).await, Err(2));
+        assert!(started.elapsed() >= wait);
+        // Stalled: no more waiting, for async publishers or zenoh's thread.
+        let started = std::time::Instant::now();
+        let far = tokio::time::Instant::now() + std::time::Duration::from_secs(60);
+        assert_eq!(q.push_within(3, far).await, Err(3));
+        assert!(q.push_blocking(4, std::time::Duration::from_secs(60)));
+        assert!(started.elapsed() < std::time::Duration::from_secs(30));
+        // Read again, it holds publishers back again.
+        assert_eq!(q.try_pop(), Some(4));
+        assert_eq!(q.try_push(5), Ok(()));
+        let q2 = q.clone();
+        let waiting = tokio::spawn(async move { q2.push_within(6, far).await });
+        tokio::task::yield_now().await;
+        assert_eq!(q.try_pop(), Some(5));
+        assert_eq!(waiting.await.unwrap(), Ok(()));
+        assert_eq!(q.try_pop(), Some(6));
     }
 
     #[tokio::test]

@@ -296,6 +296,10 @@ mod tests {
         let before = std::time::Instant::now();
         let err = publisher.publish_json(&3).await.unwrap_err();
         assert!(before.elapsed() >= Duration::from_millis(50));
+        // It stopped reading: the next publication fails without waiting again.
+        let before = std::time::Instant::now();
+        assert!(publisher.publish_json(&4).await.is_err());
+        assert!(before.elapsed() < Duration::from_millis(50));
         assert!(matches!(err, Error::Blocked { .. }), "{err}");
         let text = err.to_string();
         assert!(text.contains("/cmd") && text.contains("`motor`"), "{text}");
