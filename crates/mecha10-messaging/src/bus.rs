@@ -125,7 +125,7 @@ impl Bus {
         let remote = match &self.inner.remote {
             Some(link) => {
                 let declared = link
-                    .declare_publisher(topic, publisher, entry.history())
+                    .declare_publisher(topic, publisher, qos.is_reliable(), entry.history())
                     .await;
                 match declared {
                     Ok(remote) => Some(remote),

@@ -30,6 +30,8 @@
 #![warn(missing_docs, unreachable_pub)]
 
 mod bus;
+#[cfg(feature = "zenoh")]
+mod directory;
 mod envelope;
 mod error;
 #[cfg(feature = "zenoh")]

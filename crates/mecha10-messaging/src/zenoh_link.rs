@@ -4,7 +4,7 @@
 //! goes out on the topic's public key (`mecha10/<topic>`) while a program that is not Mecha10
 //! subscribes to it, as the router's [gateway](crate::gateway) announces.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
 use std::sync::Arc;
 
@@ -13,6 +13,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
 use zenoh::Wait;
 
+use crate::directory::{SubscriberDirectory, SubscriberFlags};
 use crate::envelope::{Envelope, Payload, PayloadBuf, Wire};
 use crate::error::{Error, Result};
 use crate::gateway::{ForeignListenerKey, Gateway, GatewayKey};
@@ -71,81 +72,6 @@ pub(crate) fn unhex(s: &str) -> Option<String> {
         .map(|i| u8::from_str_radix(s.get(i..i + 2)?, 16).ok())
         .collect();
     String::from_utf8(bytes?).ok()
-}
-
-/// Every Mecha10 subscription on the network, from their liveliness tokens
-/// (`m10/@sub/<host>/<bus>/<reads rings: 0|1>/<pattern hex>/<id>/<owner hex or ->`), and the
-/// gateways' word on foreign subscribers.
-#[derive(Default)]
-struct SubscriberDirectory {
-    entries: Mutex<HashMap<String, SubscriberAd>>,
-    /// Announcement key → the topic a gateway says a foreign subscriber listens to.
-    foreign: Mutex<HashMap<String, TopicPath>>,
-    /// The gateways' announcement keys.
-    gateways: Mutex<HashSet<String>>,
-    generation: AtomicU64,
-}
-
-struct SubscriberAd {
-    host: String,
-    bus: u64,
-    reads_rings: bool,
-    pattern: TopicPattern,
-}
-
-impl SubscriberDirectory {
-    fn on_token(&self, sample: &zenoh::sample::Sample) {
-        let key = sample.key_expr().as_str().to_string();
-        match sample.kind() {
-            zenoh::sample::SampleKind::Put => {
-                let parts: Vec<&str> = key.split('/').collect();
-                let [_, _, host, bus, rings, pattern, _, ..] = parts[..] else {
-                    return;
-                };
-                let (Ok(bus), Some(pattern)) = (
-                    u64::from_str_radix(bus, 16),
-                    unhex(pattern).and_then(|p| TopicPattern::new(&p).ok()),
-                ) else {
-                    return;
-                };
-                let ad = SubscriberAd {
-                    host: host.to_string(),
-                    bus,
-                    reads_rings: rings == "1",
-                    pattern,
-                };
-                self.entries.lock().insert(key, ad);
-            }
-            zenoh::sample::SampleKind::Delete => {
-                self.entries.lock().remove(&key);
-            }
-        }
-        self.generation.fetch_add(1, Ordering::Release);
-    }
-
-    fn on_foreign_token(&self, sample: &zenoh::sample::Sample) {
-        let key = sample.key_expr().as_str();
-        let Some(ad) = ForeignListenerKey::decode(key) else {
-            return;
-        };
-        match sample.kind() {
-            zenoh::sample::SampleKind::Put => self.foreign.lock().insert(key.to_owned(), ad.topic),
-            zenoh::sample::SampleKind::Delete => self.foreign.lock().remove(key),
-        };
-        self.generation.fetch_add(1, Ordering::Release);
-    }
-
-    fn on_gateway_token(&self, sample: &zenoh::sample::Sample) {
-        let key = sample.key_expr().as_str();
-        if GatewayKey::decode(key).is_none() {
-            return;
-        }
-        match sample.kind() {
-            zenoh::sample::SampleKind::Put => self.gateways.lock().insert(key.to_owned()),
-            zenoh::sample::SampleKind::Delete => self.gateways.lock().remove(key),
-        };
-        self.generation.fetch_add(1, Ordering::Release);
-    }
 }
 
 impl ZenohLink {
@@ -216,6 +142,7 @@ impl ZenohLink {
         &self,
         topic: &TopicPath,
         name: &str,
+        reliable: bool,
         history: Option<Arc<crate::router::History>>,
     ) -> Result<RemotePublisher> {
         let (zenoh, matching) = self.declare_zenoh_publisher(topic.bus_key_expr()).await?;
@@ -254,6 +181,9 @@ impl ZenohLink {
         Ok(RemotePublisher {
             _presence: presence,
             _history: history,
+            name: Arc::from(name),
+            reliable,
+            warned: Mutex::new(HashSet::new()),
             zenoh,
             public,
             topic: topic.clone(),
@@ -397,7 +327,11 @@ impl ZenohLink {
                 "m10/@sub/{}/{:x}/{}/{}/{:x}/{}",
                 self.host,
                 self.bus,
-                u8::from(reads_rings),
+                SubscriberFlags {
+                    reads_rings,
+                    reliable: qos.is_reliable(),
+                }
+                .encode(),
                 hex(pattern.as_str()),
                 random_u64(),
                 owner_chunk(owner)
@@ -488,6 +422,12 @@ pub(crate) struct RemotePublisher {
     _presence: zenoh::liveliness::LivelinessToken,
     /// Answers for a `transient_local` publisher's history.
     _history: Option<zenoh::query::Queryable<()>>,
+    /// Its node's name, for warnings.
+    name: Arc<str>,
+    /// Whether it publishes reliably.
+    reliable: bool,
+    /// The announcements of reliable subscribers it warned about, being best effort.
+    warned: Mutex<HashSet<String>>,
     /// On the topic's bus key, for Mecha10 subscribers.
     zenoh: zenoh::pubsub::Publisher<'static>,
     /// On the topic's public key, for the others.
@@ -560,13 +500,22 @@ impl RemotePublisher {
     fn compute_need(&self) -> u8 {
         let has_ring = self.has_ring();
         let mut need = 0;
-        for ad in self.directory.entries.lock().values() {
+        for (key, ad) in self.directory.entries.lock().iter() {
             if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
                 continue;
             }
             need |= NEED_KNOWN;
             if !has_ring || !ad.reads_rings || ad.host != self.host {
                 need |= NEED_BUS;
+            }
+            if ad.reliable && !self.reliable && self.warned.lock().insert(key.clone()) {
+                tracing::warn!(
+                    "{} of {} (another process) asks for reliable delivery, but publisher `{}` of {} is best_effort: it gets best effort (messages may be dropped)",
+                    crate::router::subscriber_name(ad.owner.as_deref().unwrap_or_default()),
+                    ad.pattern,
+                    self.name,
+                    self.topic
+                );
             }
         }
         if self
