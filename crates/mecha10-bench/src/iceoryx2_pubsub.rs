@@ -23,7 +23,7 @@ use serde_json::{json, Value};
 use crate::peer_process::{ready, PeerProcess};
 use crate::timestamped_frame::{stamp_header, Arrivals};
 
-/// The peer gives up after this long without a notification.
+/// The peer gives up after this long without a sample.
 const IDLE_LIMIT: Duration = Duration::from_secs(5);
 
 /// Where iceoryx2 keeps its shared memory.
