@@ -62,6 +62,8 @@ pub trait NodeImpl: Sized + Send + 'static {
 
     /// The topic table the node's [`Context`] gets when its config has no `topics` field
     /// (or there is no config at all). Nodes with documented default topics return them here.
+    /// A config's `topics` is laid over this table ([`TopicsConfig::with_defaults`]): a name
+    /// the file leaves out keeps its default topic.
     fn default_topics() -> TopicsConfig {
         TopicsConfig::default()
     }
@@ -171,7 +173,10 @@ impl Context {
 /// Decodes the config, builds the context, then `init` and `run` the node.
 pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
     let config: N::Config = crate::config::decode_config(N::NAME, &launch)?;
-    let topics = topics_of(&launch)?.unwrap_or_else(N::default_topics);
+    let topics = match topics_of(&launch)? {
+        Some(table) => table.with_defaults(&N::default_topics()),
+        None => N::default_topics(),
+    };
     let ctx = Context::builder(N::NAME)
         .bus(launch.bus.clone())
         .clock(launch.clock.clone())

@@ -595,3 +595,112 @@ mod tests {
         assert_eq!(back, t);
     }
 }
+
+impl TopicsConfig {
+    /// This table with `defaults`' entries for the names it leaves out: what a node runs on
+    /// when its config's `topics` names only the entries it changes.
+    ///
+    /// A `publishes` default is added when [`publish_path`](Self::publish_path) finds no entry
+    /// of its name (in `publishes` or the flat entries), a `subscribes` default when
+    /// [`subscribe_path`](Self::subscribe_path) finds none; an added entry keeps the QoS its
+    /// default sets. The table's own entries, and their order, are kept.
+    ///
+    /// ```
+    /// use mecha10_core::TopicsConfig;
+    ///
+    /// let defaults = TopicsConfig::new(
+    ///     &[("output", "/vision/classification"), ("status", "/vision/classifier/status")],
+    ///     &[("input", "/camera/rgb")],
+    /// );
+    /// let file = TopicsConfig::new(&[("output", "/front/labels")], &[]);
+    /// let table = file.with_defaults(&defaults);
+    /// assert_eq!(table.publish_path("output").unwrap().as_str(), "/front/labels");
+    /// assert_eq!(table.publish_path("status").unwrap().as_str(), "/vision/classifier/status");
+    /// assert_eq!(table.subscribe_path("input").unwrap().as_str(), "/camera/rgb");
+    /// ```
+    #[must_use]
+    pub fn with_defaults(mut self, defaults: &TopicsConfig) -> TopicsConfig {
+        let mut added = Vec::new();
+        for (name, path) in &defaults.publishes {
+            if self.publish_path(name).is_none() {
+                added.push((QosSide::Publishes, name.clone(), path.clone()));
+            }
+        }
+        for (name, path) in &defaults.subscribes {
+            if self.subscribe_path(name).is_none() {
+                added.push((QosSide::Subscribes, name.clone(), path.clone()));
+            }
+        }
+        for (side, name, path) in added {
+            let qos = defaults.qos_exactly(side, &name);
+            if !qos.is_empty() {
+                self.qos.push((side, name.clone(), qos));
+            }
+            match side {
+                QosSide::Publishes => self.publishes.push((name, path)),
+                _ => self.subscribes.push((name, path)),
+            }
+        }
+        self
+    }
+}
+
+#[cfg(test)]
+mod with_defaults_tests {
+    use super::*;
+    use serde_json::json;
+
+    fn table(value: serde_json::Value) -> TopicsConfig {
+        serde_json::from_value(value).unwrap()
+    }
+
+    #[test]
+    fn the_files_entries_win_and_the_defaults_fill_in_with_their_qos() {
+        let defaults = table(json!({
+            "publishes": [{ "output": "/o" }, { "status": { "topic": "/s", "depth": 3 } }],
+            "subscribes": [{ "input": "/i" }, { "control": "/c" }]
+        }));
+        let merged = table(json!({
+            "publishes": [{ "output": { "topic": "/mine", "reliability": "reliable" } }],
+            "subscribes": [{ "input": "/mine/in" }]
+        }))
+        .with_defaults(&defaults);
+        assert_eq!(
+            merged,
+            table(json!({
+                "publishes": [
+                    { "output": { "topic": "/mine", "reliability": "reliable" } },
+                    { "status": { "topic": "/s", "depth": 3 } }
+                ],
+                "subscribes": [{ "input": "/mine/in" }, { "control": "/c" }]
+            }))
+        );
+    }
+
+    #[test]
+    fn a_flat_entry_stands_for_its_name_in_both_directions() {
+        let defaults = table(json!({
+            "publishes": [{ "response_out": "/ai/response" }, { "cmd_vel": "/motor/cmd_vel" }],
+            "subscribes": [{ "command_in": "/ai/command" }]
+        }));
+        let merged =
+            table(json!({ "command_in": "/robot2/command", "response_out": "/robot2/response" }))
+                .with_defaults(&defaults);
+        assert!(merged.subscribes.is_empty(), "{merged:?}");
+        assert_eq!(merged.publishes.len(), 1);
+        assert_eq!(
+            merged.publish_path("cmd_vel").unwrap().as_str(),
+            "/motor/cmd_vel"
+        );
+        assert_eq!(
+            merged.subscribe_path("command_in").unwrap().as_str(),
+            "/robot2/command"
+        );
+    }
+
+    #[test]
+    fn an_empty_table_becomes_the_defaults() {
+        let defaults = TopicsConfig::new(&[("output", "/chatter")], &[("input", "/in")]);
+        assert_eq!(TopicsConfig::default().with_defaults(&defaults), defaults);
+    }
+}

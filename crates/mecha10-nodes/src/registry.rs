@@ -22,10 +22,8 @@ pub struct FrameworkNode {
     /// that config names (a behavior tree, the simulation). `mecha10 dev`, `run` and `build`
     /// call it with the project's root, so a mistake is reported before anything starts.
     pub check_config: fn(&Path, Environment, Option<&ResolvedConfig>) -> anyhow::Result<()>,
-    /// Semantic names of its default topics that a `topics` field may leave out, the node
-    /// then using the default (llm-command's `cmd_vel`, ...): `mecha10 topology` draws them.
-    pub optional_topics: fn() -> &'static [&'static str],
-    /// The topic table it runs on when its config has no `topics`.
+    /// The topic table it runs on when its config has no `topics`; a `topics` field is laid
+    /// over it ([`TopicsConfig::with_defaults`]), so a file names only what it changes.
     pub default_topics: fn() -> TopicsConfig,
 }
 
@@ -39,13 +37,6 @@ pub(crate) trait Preflight: NodeImpl + Node {
         _config: &Self::Config,
     ) -> anyhow::Result<()> {
         Ok(())
-    }
-
-    /// Semantic names of its default topics that a `topics` field may leave out: the node
-    /// falls back to their defaults (llm-command's file has only `command_in` and
-    /// `response_out`, as the spec writes it).
-    fn optional_topics() -> &'static [&'static str] {
-        &[]
     }
 }
 
@@ -67,7 +58,7 @@ fn check<N: Preflight>(
 ) -> anyhow::Result<()> {
     let decoded: N::Config = decode_node_config(N::NAME, config)?;
     if let Some(config) = config {
-        check_topic_names::<N>(config, N::optional_topics())?;
+        check_topic_names::<N>(config)?;
     }
     N::preflight(root, environment, &decoded).map_err(|e| {
         let value = config.map(ResolvedConfig::value).unwrap_or_default();
@@ -75,52 +66,88 @@ fn check<N: Preflight>(
     })
 }
 
-/// A `topics` field that leaves out a semantic name the node's code uses (every name of its
-/// default topics) is a mistake in the file, found here rather than when the node first
-/// publishes or receives.
-fn check_topic_names<N: NodeImpl + Node>(
-    config: &ResolvedConfig,
-    optional: &[&str],
-) -> anyhow::Result<()> {
+/// A `topics` entry whose name is not one of the node's but is close to one the file leaves
+/// out is a misspelling (`"ouput"` for `"output"`): the node would run on the default topic
+/// of the name it meant and never read the entry. Other names are the node's to use (the
+/// listener reads any `subscribes` entry, the executor a `cmd_vel` one).
+fn check_topic_names<N: NodeImpl + Node>(config: &ResolvedConfig) -> anyhow::Result<()> {
     let path = config.section.clone().key("topics");
-    if config
-        .document
-        .get(&path)
-        .is_none_or(serde_json::Value::is_null)
-    {
+    let Some(written) = config.document.get(&path).filter(|v| !v.is_null()) else {
         return Ok(());
-    }
+    };
     let given: TopicsConfig = config.document.deserialize_at(&path)?;
-    let wanted = N::default_topics();
-    let lists = [
-        ("publishes", "publishes on", &wanted.publishes),
-        ("subscribes", "subscribes to", &wanted.subscribes),
-    ];
-    for (direction, verb, names) in lists {
-        for (name, default) in names {
-            let present = match direction {
-                "publishes" => given.publish_path(name).is_some(),
-                _ => given.subscribe_path(name).is_some(),
-            };
-            if present || optional.contains(&name.as_str()) {
-                continue;
-            }
-            let at = match config.document.get(&path.clone().key(direction)) {
-                Some(_) => path.clone().key(direction),
-                None => path.clone(),
-            };
-            return Err(mecha10_jsonc::Error::at(
-                &config.document,
-                &at,
-                format!("no `{name}` topic: `{}` {verb} it", N::NAME),
-                Some(format!(
-                    "add {{ \"{name}\": \"{default}\" }} to `topics.{direction}`"
-                )),
-            )
-            .into());
+    let defaults = N::default_topics();
+    let known = |name: &str| {
+        defaults.publish_path(name).is_some() || defaults.subscribe_path(name).is_some()
+    };
+    let left_out: Vec<&str> = defaults
+        .publishes
+        .iter()
+        .filter(|(name, _)| given.publish_path(name).is_none())
+        .chain(
+            defaults
+                .subscribes
+                .iter()
+                .filter(|(name, _)| given.subscribe_path(name).is_none()),
+        )
+        .map(|(name, _)| name.as_str())
+        .collect();
+    for (name, at) in entry_names(written, &path) {
+        if known(&name) {
+            continue;
         }
+        let Some(meant) = mecha10_jsonc::suggest(&name, left_out.iter().copied()) else {
+            continue;
+        };
+        let default = defaults
+            .publish_path(meant)
+            .or_else(|| defaults.subscribe_path(meant))
+            .map(|p| p.to_string())
+            .unwrap_or_default();
+        return Err(mecha10_jsonc::Error::at_key(
+            &config.document,
+            &at,
+            format!(
+                "`{}` has no topic named `{name}`; did you mean `{meant}`?",
+                N::NAME
+            ),
+            Some(format!(
+                "a name the file leaves out keeps its default topic (`{meant}`: {default})"
+            )),
+        )
+        .into());
     }
     Ok(())
+}
+
+/// Every entry of a written `topics` value with the path of its key: `publishes` and
+/// `subscribes` as lists of one-entry objects or as one object, and the flat entries.
+fn entry_names(
+    topics: &serde_json::Value,
+    path: &mecha10_jsonc::JsonPath,
+) -> Vec<(String, mecha10_jsonc::JsonPath)> {
+    let mut out = Vec::new();
+    let Some(members) = topics.as_object() else {
+        return out;
+    };
+    let object = |out: &mut Vec<_>, value: &serde_json::Value, at: mecha10_jsonc::JsonPath| {
+        for name in value.as_object().into_iter().flat_map(|o| o.keys()) {
+            out.push((name.clone(), at.clone().key(name)));
+        }
+    };
+    for (key, value) in members {
+        let at = path.clone().key(key);
+        match (key.as_str(), value) {
+            ("publishes" | "subscribes", serde_json::Value::Array(list)) => {
+                for (i, entry) in list.iter().enumerate() {
+                    object(&mut out, entry, at.clone().index(i));
+                }
+            }
+            ("publishes" | "subscribes", _) => object(&mut out, value, at),
+            _ => out.push((key.clone(), at)),
+        }
+    }
+    out
 }
 
 /// `{"dev": config, "production": config}` from one default.
@@ -139,7 +166,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::behavior_executor::BehaviorExecutor>,
             default_config: crate::behavior_executor::default_config_file,
             check_config: check::<crate::behavior_executor::BehaviorExecutor>,
-            optional_topics: <crate::behavior_executor::BehaviorExecutor as Preflight>::optional_topics,
             default_topics: <crate::behavior_executor::BehaviorExecutor as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -148,7 +174,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::camera::Camera>,
             default_config: || both_environments(crate::camera::CameraConfig::default()),
             check_config: check::<crate::camera::Camera>,
-            optional_topics: <crate::camera::Camera as Preflight>::optional_topics,
             default_topics: <crate::camera::Camera as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -157,7 +182,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::vision::ImageClassifier>,
             default_config: crate::vision::classifier_config_file,
             check_config: check::<crate::vision::ImageClassifier>,
-            optional_topics: <crate::vision::ImageClassifier as Preflight>::optional_topics,
             default_topics: <crate::vision::ImageClassifier as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -166,7 +190,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<listener::Listener>,
             default_config: || both_environments(listener::ListenerConfig::default()),
             check_config: check::<listener::Listener>,
-            optional_topics: <listener::Listener as Preflight>::optional_topics,
             default_topics: <listener::Listener as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -175,7 +198,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::llm_command::LlmCommand>,
             default_config: crate::llm_command::default_config_file,
             check_config: check::<crate::llm_command::LlmCommand>,
-            optional_topics: <crate::llm_command::LlmCommand as Preflight>::optional_topics,
             default_topics: <crate::llm_command::LlmCommand as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -184,7 +206,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::motor::Motor>,
             default_config: crate::motor::default_config_file,
             check_config: check::<crate::motor::Motor>,
-            optional_topics: <crate::motor::Motor as Preflight>::optional_topics,
             default_topics: <crate::motor::Motor as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -193,7 +214,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::vision::ObjectDetector>,
             default_config: crate::vision::detector_config_file,
             check_config: check::<crate::vision::ObjectDetector>,
-            optional_topics: <crate::vision::ObjectDetector as Preflight>::optional_topics,
             default_topics: <crate::vision::ObjectDetector as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -204,7 +224,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
                 both_environments(simulation_bridge::SimulationBridgeConfig::default())
             },
             check_config: check::<simulation_bridge::SimulationBridge>,
-            optional_topics: <simulation_bridge::SimulationBridge as Preflight>::optional_topics,
             default_topics: <simulation_bridge::SimulationBridge as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -222,7 +241,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
                 })
             },
             check_config: check::<speaker::Speaker>,
-            optional_topics: <speaker::Speaker as Preflight>::optional_topics,
             default_topics: <speaker::Speaker as NodeImpl>::default_topics,
         },
         FrameworkNode {
@@ -231,7 +249,6 @@ pub fn framework_nodes() -> &'static [FrameworkNode] {
             entry: entry::<crate::teleop::Teleop>,
             default_config: || both_environments(crate::teleop::TeleopConfig::default()),
             check_config: check::<crate::teleop::Teleop>,
-            optional_topics: <crate::teleop::Teleop as Preflight>::optional_topics,
             default_topics: <crate::teleop::Teleop as NodeImpl>::default_topics,
         },
     ]
@@ -256,6 +273,58 @@ mod tests {
             assert_eq!((node.entry)().name, node.name);
             let config = (node.default_config)();
             assert!(config.get("dev").is_some() && config.get("production").is_some());
+        }
+    }
+
+    fn dev_section(text: &str) -> ResolvedConfig {
+        let document = mecha10_jsonc::Document::parse("config.json", text).unwrap();
+        ResolvedConfig {
+            file: "config.json".into(),
+            document: std::sync::Arc::new(document),
+            section: mecha10_jsonc::JsonPath::root().key("dev"),
+            environment: Environment::Dev,
+        }
+    }
+
+    #[test]
+    fn a_topics_field_may_name_only_the_entries_it_changes() {
+        for text in [
+            // The spec's classifier file: no `status`.
+            r#"{"dev": {"topics": {"publishes": [{"output": "/vision/classification"}], "subscribes": [{"input": "/camera/rgb"}]}}}"#,
+            r#"{"dev": {"topics": {"subscribes": []}}}"#,
+            r#"{"dev": {"topics": {"publishes": {"status": "/front/status"}}}}"#,
+        ] {
+            check_topic_names::<crate::vision::ImageClassifier>(&dev_section(text))
+                .unwrap_or_else(|e| panic!("{text}: {e:#}"));
+        }
+        // Names the node does not know are its own business, unless they look like a typo.
+        check_topic_names::<crate::listener::Listener>(&dev_section(
+            r#"{"dev": {"topics": {"subscribes": [{"detections": "/vision/object/detections"}]}}}"#,
+        ))
+        .unwrap();
+    }
+
+    #[test]
+    fn a_misspelt_topic_name_is_a_located_error_with_the_name_it_meant() {
+        let cases = [
+            (
+                r#"{"dev": {"topics": {"publishes": [{"ouput": "/x"}]}}}"#,
+                "config.json:1:36: dev.topics.publishes[0].ouput: `image-classifier` has no topic named `ouput`; did you mean `output`?",
+            ),
+            (
+                r#"{"dev": {"topics": {"subscribes": {"inptu": "/x"}}}}"#,
+                "config.json:1:36: dev.topics.subscribes.inptu: `image-classifier` has no topic named `inptu`; did you mean `input`?",
+            ),
+            (
+                r#"{"dev": {"topics": {"stauts": "/x"}}}"#,
+                "config.json:1:21: dev.topics.stauts: `image-classifier` has no topic named `stauts`; did you mean `status`?",
+            ),
+        ];
+        for (text, expected) in cases {
+            let err = check_topic_names::<crate::vision::ImageClassifier>(&dev_section(text))
+                .unwrap_err();
+            let err = format!("{err:#}");
+            assert!(err.starts_with(expected), "{err}");
         }
     }
 }

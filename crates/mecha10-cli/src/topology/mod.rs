@@ -168,10 +168,10 @@ fn graph_node(project: &Project, plan: &NodePlan) -> anyhow::Result<GraphNode> {
             node.kind = NodeKind::Framework;
             let defaults = framework_defaults(framework);
             let (table, via) = match (given, file) {
-                (Some(mut given), Some(file)) => {
+                (Some(given), Some(file)) => {
                     node.source = TopicsSource::File(file);
-                    with_optional_defaults(&mut given, &defaults, (framework.optional_topics)());
-                    (given, Via::Config)
+                    // What the node runs on: the file's entries over its defaults.
+                    (given.with_defaults(&defaults), Via::Config)
                 }
                 _ => {
                     node.source = TopicsSource::Defaults;
@@ -196,21 +196,6 @@ fn graph_node(project: &Project, plan: &NodePlan) -> anyhow::Result<GraphNode> {
         }
     }
     Ok(node)
-}
-
-/// `table` with the default entries of `optional` names it leaves out: the node falls back
-/// to them (llm-command's file names only `command_in` and `response_out`).
-fn with_optional_defaults(table: &mut TopicsConfig, defaults: &TopicsConfig, optional: &[&str]) {
-    for (name, path) in &defaults.publishes {
-        if optional.contains(&name.as_str()) && table.publish_path(name).is_none() {
-            table.publishes.push((name.clone(), path.clone()));
-        }
-    }
-    for (name, path) in &defaults.subscribes {
-        if optional.contains(&name.as_str()) && table.subscribe_path(name).is_none() {
-            table.subscribes.push((name.clone(), path.clone()));
-        }
-    }
 }
 
 /// The endpoints of a topic table. A flat entry's direction is the one its name has in the

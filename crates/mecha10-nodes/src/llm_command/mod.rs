@@ -352,10 +352,6 @@ impl crate::registry::Preflight for LlmCommand {
         config.limits(root, environment)?;
         Ok(())
     }
-
-    fn optional_topics() -> &'static [&'static str] {
-        &["cmd_vel", "teleop_cmd", "behavior_control", "teleop_status"]
-    }
 }
 
 #[async_trait]
