@@ -63,6 +63,7 @@ pub fn run() -> Result<Value> {
             rt.block_on(throughput_case(transport))?,
         );
     }
+    let reliable = rt.block_on(reliable_throughput_case())?;
     let redis = match crate::redis_streams::find_server() {
         Some(server) => crate::redis_streams::latency(&server)?,
         None => json!(REDIS_SKIPPED),
@@ -85,6 +86,8 @@ pub fn run() -> Result<Value> {
         "one_way_latency": latency,
         "iceoryx2_domains_of_dead_runs_removed": iceoryx2_dead_runs_removed,
         "throughput_8B": throughput,
+        "reliable_8B": reliable,
+        "reliable_method": "Mecha10 only: 200000 × 8 B as fast as the publisher can, both sides reliable (the subscriber's queue of 1024 holds the publisher back instead of dropping); lost counts the sequence numbers that never arrived, msgs_per_s is the subscriber's rate from its first message to its last",
         "redis_streams": redis,
         "in_process_8B": in_process,
         "in_process_method": "publish on an in-process bus to a subscriber task waiting in recv(); same_thread: a current-thread runtime (the receiver runs when the publisher yields), cross_thread: a 2-worker runtime (the receiver is woken on the other worker)",
@@ -130,6 +133,12 @@ fn targets(report: &Value) -> Value {
     let blocked_floor = p50_at(report, &["wake_floor_8B", "blocking_thread"]);
     let redis_task = p50_at(report, &["redis_streams", "consumer_tokio_task_8B"]);
     let added = |t: &str| lat(&[t, "4MB", "minus_fill"]);
+    let number = |path: &[&str]| {
+        path.iter()
+            .try_fold(report, |v, k| v.get(k))
+            .and_then(Value::as_f64)
+            .unwrap_or(f64::NAN)
+    };
     let target = |value: f64, bound: f64, at_most: bool| {
         let met = if value.is_nan() {
             Value::Null
@@ -148,6 +157,8 @@ fn targets(report: &Value) -> Value {
         "mecha10_8B_p50_over_blocked_floor_plus_10us": target(mecha10_8b / (blocked_floor + 10.0), 1.3, true),
         "redis_tokio_task_p50_over_mecha10_8B_p50": target(redis_task / mecha10_8b, 2.0, false),
         "mecha10_4MB_added_minus_iceoryx2_4MB_added_us": target(added("mecha10") - added("iceoryx2"), 20.0, true),
+        "reliable_8B_lost": target(number(&["reliable_8B", "lost"]), 0.0, true),
+        "reliable_8B_received_msgs_per_s": target(number(&["reliable_8B", "msgs_per_s"]), 1e6, false),
     })
 }
 
@@ -444,6 +455,78 @@ async fn throughput_case(transport: Transport) -> Result<Value> {
     Ok(result)
 }
 
+/// 200 000 × 8 B, reliable on both sides, as fast as possible: what arrives, in order, and
+/// how fast.
+async fn reliable_throughput_case() -> Result<Value> {
+    const MESSAGES: usize = 200_000;
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
+    let peer = PeerProcess::spawn(&[
+        "reliable".into(),
+        "mecha10".into(),
+        endpoint.clone(),
+        MESSAGES.to_string(),
+    ])?;
+    let config = network(None, Some(&endpoint));
+    let bus = Bus::connect(&config).await?;
+    let publisher = bus
+        .publisher_with(
+            &TopicPath::new("/bench/reliable")?,
+            "bench",
+            mecha10_messaging::Qos::reliable(),
+        )
+        .await?;
+    if !publisher.wait_for_audience(Duration::from_secs(10)).await {
+        bail!("the reliable subscriber was not matched within 10 s");
+    }
+    let started = Instant::now();
+    for i in 0..MESSAGES as u64 {
+        publisher.publish_raw(i.to_le_bytes().to_vec()).await?;
+    }
+    let sent_in = started.elapsed();
+    let mut result = tokio::task::spawn_blocking(move || peer.result()).await??;
+    result["sent"] = json!(MESSAGES);
+    result["publish_msgs_per_s"] = json!(MESSAGES as f64 / sent_in.as_secs_f64());
+    Ok(result)
+}
+
+async fn peer_reliable(config: &NetworkConfig, count: usize) -> Result<Value> {
+    let bus = Bus::connect(config).await?;
+    let sub = bus
+        .subscribe(
+            TopicPath::new("/bench/reliable")?,
+            mecha10_messaging::Qos::reliable().depth(1024),
+        )
+        .await?;
+    ready();
+    let (mut received, mut out_of_order, mut next) = (0usize, 0usize, 0u64);
+    let mut first = None;
+    let mut last = Instant::now();
+    while received < count {
+        let Ok(Some(e)) = tokio::time::timeout(Duration::from_secs(5), sub.recv()).await else {
+            break;
+        };
+        first.get_or_insert_with(Instant::now);
+        let bytes = e.payload.bytes();
+        let seq = <[u8; 8]>::try_from(&bytes[..])
+            .map(u64::from_le_bytes)
+            .unwrap_or(u64::MAX);
+        if seq != next {
+            out_of_order += 1;
+        }
+        next = seq.wrapping_add(1);
+        received += 1;
+        last = Instant::now();
+    }
+    let secs = first.map(|f| (last - f).as_secs_f64()).unwrap_or(f64::NAN);
+    Ok(json!({
+        "received": received,
+        "lost": count - received,
+        "out_of_order": out_of_order,
+        "dropped_by_queue": sub.dropped(),
+        "msgs_per_s": received as f64 / secs,
+    }))
+}
+
 async fn in_process_latency() -> Result<Value> {
     let bus = Bus::in_process();
     let topic = TopicPath::new("/bench/local")?;
@@ -516,6 +599,7 @@ pub fn peer_main(args: &[String]) -> Result<()> {
             match kind.as_str() {
                 "latency" => peer_latency(transport, &config, count).await,
                 "throughput" => peer_throughput(transport, &config, count).await,
+                "reliable" => peer_reliable(&config, count).await,
                 other => bail!("unknown peer kind `{other}`"),
             }
         })?
