@@ -109,6 +109,36 @@ fn the_specs_vision_configs_are_accepted_and_want_only_their_models() {
     assert_success(&out, "mecha10 build in production");
 }
 
+/// "Using Custom ML Models", step 2: the section the spec writes, verbatim.
+const SPEC_CUSTOM_MODEL: &str = r#"{
+"model_path": "models/my-custom-model/model.onnx",
+"labels_path": "models/my-custom-model/labels.txt",
+"input_size": [224, 224],
+"preprocessing": {
+"mean": [0.485, 0.456, 0.406],
+"std": [0.229, 0.224, 0.225],
+"channel_order": "RGB"
+}
+}"#;
+
+#[test]
+fn the_specs_custom_model_section_is_accepted_without_a_model_name() {
+    let project = TestProject::init("robot");
+    let out = project.run(&["add", "image-classifier", "--mode", "simulation"]);
+    assert_success(&out, "mecha10 add image-classifier");
+    project.write(
+        CLASSIFIER_FILE,
+        &format!("{{ \"dev\": {SPEC_CUSTOM_MODEL}, \"production\": {SPEC_CUSTOM_MODEL} }}"),
+    );
+    // Step 1 downloads the files; any bytes do for the checks `build` makes.
+    let out = project.run(&["build"]);
+    assert_fails_with(&out, 1, &["models/my-custom-model/model.onnx"]);
+    project.write("models/my-custom-model/model.onnx", "graph");
+    project.write("models/my-custom-model/labels.txt", "cat\ndog\n");
+    let out = project.run(&["build"]);
+    assert_success(&out, "mecha10 build with the spec's custom model");
+}
+
 #[test]
 fn the_specs_vision_configs_run_and_keep_the_default_status_topics() {
     let project = spec_project();

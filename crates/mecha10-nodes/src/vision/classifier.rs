@@ -1,71 +1,35 @@
 //! `@mecha10/image-classifier`: one label per frame, with the runners-up.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use mecha10_core::bounded::Hz;
 use mecha10_core::config::Environment;
 use mecha10_core::invalid_field;
 use mecha10_core::messages::topics;
 use mecha10_core::prelude::*;
-use mecha10_vision::{BackendKind, ClassScore, Classifier, Frame, ModelRef, Preprocessing, Task};
+use mecha10_vision::{ClassScore, Classifier, Frame, Task};
 
-use super::{
-    check_model, config_error, model_fields_of, named, off_the_runtime, FrameIntake, VisionStatus,
-};
+use super::config::{vision_config, ModelFields};
+use super::{check_model, config_error, off_the_runtime, FrameIntake, VisionStatus};
 
-/// Config of the image classifier (`configs/nodes/@mecha10/image-classifier/config.json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ImageClassifierConfig {
-    /// Frames classified per second at most; default 5. Frames in between are dropped.
-    pub processing_rate_hz: Hz,
-    /// A model from `models/<name>/`; default `mobilenet-v2`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub model: Option<ModelRef>,
-    /// A custom `.onnx` file, relative to the project (instead of `model`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub model_path: Option<PathBuf>,
-    /// A custom labels file, one label a line, in class order.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub labels_path: Option<PathBuf>,
-    /// `[width, height]` of the model's input; a named model's manifest gives it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub input_size: Option<[u32; 2]>,
-    /// Mean, std, channel order and resize mode; a named model's manifest gives them.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub preprocessing: Option<Preprocessing>,
-    /// `tract` (default, pure Rust) or `onnxruntime` (the library `mecha10 setup` installs).
-    pub backend: BackendKind,
-    /// Threads for one inference on onnxruntime, 1 to 256; default: its own choice.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub threads: Option<u32>,
-    /// How many of the best classes each message lists, 1 to 100; default 5.
-    pub top_k: u32,
-    /// `subscribes: [{ "input": "/camera/rgb" }]`, `publishes: [{ "output":
-    /// "/vision/classification" }, { "status": "/vision/classifier/status" }]`.
-    pub topics: TopicsConfig,
-}
-
-impl Default for ImageClassifierConfig {
-    fn default() -> Self {
-        ImageClassifierConfig {
-            processing_rate_hz: Hz::literal(5.0),
-            model: named("mobilenet-v2"),
-            model_path: None,
-            labels_path: None,
-            input_size: None,
-            preprocessing: None,
-            backend: BackendKind::Tract,
-            threads: None,
-            top_k: 5,
-            topics: TopicsConfig::new(
-                &[
-                    ("output", topics::VISION_CLASSIFICATION),
-                    ("status", topics::VISION_CLASSIFIER_STATUS),
-                ],
-                &[("input", topics::CAMERA_RGB)],
-            ),
-        }
+vision_config! {
+    /// Config of the image classifier (`configs/nodes/@mecha10/image-classifier/config.json`);
+    /// its model defaults to `models/mobilenet-v2/`.
+    pub struct ImageClassifierConfig {
+        /// Frames classified per second at most; default 5. Frames in between are dropped.
+        pub processing_rate_hz: Hz = Hz::literal(5.0),
+        ..ModelFields = ModelFields::named("mobilenet-v2"),
+        /// How many of the best classes each message lists, 1 to 100; default 5.
+        pub top_k: u32 = 5,
+        /// `subscribes: [{ "input": "/camera/rgb" }]`, `publishes: [{ "output":
+        /// "/vision/classification" }, { "status": "/vision/classifier/status" }]`.
+        pub topics: TopicsConfig = TopicsConfig::new(
+            &[
+                ("output", topics::VISION_CLASSIFICATION),
+                ("status", topics::VISION_CLASSIFIER_STATUS),
+            ],
+            &[("input", topics::CAMERA_RGB)],
+        ),
     }
 }
 
@@ -106,7 +70,7 @@ pub struct ImageClassifier {
 impl crate::registry::Preflight for ImageClassifier {
     fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
         config.check_top_k()?;
-        check_model(root, &model_fields_of!(config), Task::Classification)
+        check_model(root, &config.model_fields(), Task::Classification)
     }
 }
 
@@ -117,7 +81,7 @@ impl NodeImpl for ImageClassifier {
     async fn init(config: Self::Config) -> Result<Self> {
         config.check_top_k()?;
         let root = crate::project_root();
-        let fields = model_fields_of!(config);
+        let fields = config.model_fields();
         let options = fields.backend_options(&root)?;
         let model = fields
             .model_config()

@@ -1,77 +1,39 @@
 //! `@mecha10/object-detector`: YOLOv8 boxes per frame, in the frame's pixels.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use mecha10_core::bounded::Fraction;
 use mecha10_core::bounded::Hz;
 use mecha10_core::config::Environment;
 use mecha10_core::messages::topics;
 use mecha10_core::prelude::*;
-use mecha10_vision::{
-    BackendKind, Detection, DetectionThresholds, Detector, Frame, ModelRef, Preprocessing, Task,
-};
+use mecha10_vision::{Detection, DetectionThresholds, Detector, Frame, Task};
 
-use super::{
-    check_model, config_error, model_fields_of, named, off_the_runtime, FrameIntake, VisionStatus,
-};
+use super::config::{vision_config, ModelFields};
+use super::{check_model, config_error, off_the_runtime, FrameIntake, VisionStatus};
 
-/// Config of the object detector (`configs/nodes/@mecha10/object-detector/config.json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ObjectDetectorConfig {
-    /// Frames searched per second at most; default 5. Frames in between are dropped.
-    pub processing_rate_hz: Hz,
-    /// A YOLOv8 model from `models/<name>/`; default `yolov8n`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub model: Option<ModelRef>,
-    /// A custom YOLOv8 `.onnx` file, relative to the project (instead of `model`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub model_path: Option<PathBuf>,
-    /// A custom labels file, one label a line, in class order.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub labels_path: Option<PathBuf>,
-    /// `[width, height]` of the model's input; a named model's manifest gives it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub input_size: Option<[u32; 2]>,
-    /// Mean, std, channel order and resize mode (letterbox unless said otherwise).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub preprocessing: Option<Preprocessing>,
-    /// `tract` (default, pure Rust) or `onnxruntime` (the library `mecha10 setup` installs).
-    pub backend: BackendKind,
-    /// Threads for one inference on onnxruntime, 1 to 256; default: its own choice.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub threads: Option<u32>,
-    /// Boxes whose best class score is not above this are dropped; 0 to 1, default 0.5.
-    pub confidence_threshold: Fraction,
-    /// Of two boxes of one class that overlap by more than this (intersection over union),
-    /// the less confident is dropped; 0 to 1, default 0.45.
-    pub iou_threshold: Fraction,
-    /// `subscribes: [{ "input": "/camera/rgb" }]`, `publishes: [{ "output":
-    /// "/vision/object/detections" }, { "status": "/vision/detector/status" }]`.
-    pub topics: TopicsConfig,
-}
-
-impl Default for ObjectDetectorConfig {
-    fn default() -> Self {
-        ObjectDetectorConfig {
-            processing_rate_hz: Hz::literal(5.0),
-            model: named("yolov8n"),
-            model_path: None,
-            labels_path: None,
-            input_size: None,
-            preprocessing: None,
-            backend: BackendKind::Tract,
-            threads: None,
-            confidence_threshold: Fraction::literal(0.5),
-            iou_threshold: Fraction::literal(0.45),
-            topics: TopicsConfig::new(
-                &[
-                    ("output", topics::VISION_DETECTIONS),
-                    ("status", topics::VISION_DETECTOR_STATUS),
-                ],
-                &[("input", topics::CAMERA_RGB)],
-            ),
-        }
+vision_config! {
+    /// Config of the object detector (`configs/nodes/@mecha10/object-detector/config.json`);
+    /// its YOLOv8 model defaults to `models/yolov8n/`, letterboxed unless `preprocessing`
+    /// says otherwise.
+    pub struct ObjectDetectorConfig {
+        /// Frames searched per second at most; default 5. Frames in between are dropped.
+        pub processing_rate_hz: Hz = Hz::literal(5.0),
+        ..ModelFields = ModelFields::named("yolov8n"),
+        /// Boxes whose best class score is not above this are dropped; 0 to 1, default 0.5.
+        pub confidence_threshold: Fraction = Fraction::literal(0.5),
+        /// Of two boxes of one class that overlap by more than this (intersection over
+        /// union), the less confident is dropped; 0 to 1, default 0.45.
+        pub iou_threshold: Fraction = Fraction::literal(0.45),
+        /// `subscribes: [{ "input": "/camera/rgb" }]`, `publishes: [{ "output":
+        /// "/vision/object/detections" }, { "status": "/vision/detector/status" }]`.
+        pub topics: TopicsConfig = TopicsConfig::new(
+            &[
+                ("output", topics::VISION_DETECTIONS),
+                ("status", topics::VISION_DETECTOR_STATUS),
+            ],
+            &[("input", topics::CAMERA_RGB)],
+        ),
     }
 }
 
@@ -100,7 +62,7 @@ pub struct ObjectDetector {
 
 impl crate::registry::Preflight for ObjectDetector {
     fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
-        check_model(root, &model_fields_of!(config), Task::Detection)
+        check_model(root, &config.model_fields(), Task::Detection)
     }
 }
 
@@ -110,7 +72,7 @@ impl NodeImpl for ObjectDetector {
 
     async fn init(config: Self::Config) -> Result<Self> {
         let root = crate::project_root();
-        let fields = model_fields_of!(config);
+        let fields = config.model_fields();
         let options = fields.backend_options(&root)?;
         let model = fields
             .model_config()

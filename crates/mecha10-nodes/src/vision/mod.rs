@@ -14,9 +14,10 @@
 //! restarted, and the message names the file and the command that gets the model.
 
 mod classifier;
+mod config;
 mod detector;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 use mecha10_core::bounded::Hz;
@@ -25,7 +26,8 @@ use mecha10_core::messages::Image;
 use mecha10_core::messaging::{Envelope, QueueOptions};
 use mecha10_core::prelude::*;
 use mecha10_core::Receiver;
-use mecha10_vision::{BackendKind, BackendOptions, ModelConfig, ModelRef, Preprocessing};
+
+use self::config::ModelFields;
 
 pub use self::classifier::{ClassificationMessage, ImageClassifier, ImageClassifierConfig};
 pub use self::detector::{DetectionsMessage, ObjectDetector, ObjectDetectorConfig};
@@ -61,71 +63,6 @@ fn environments(dev: impl Serialize, production: impl Serialize) -> serde_json::
 
 /// How often the status goes out, on the node's clock.
 const STATUS_INTERVAL: Duration = Duration::from_secs(2);
-
-/// The model fields both nodes' configs have (serde cannot flatten them into a config that
-/// denies unknown fields, so each config repeats them and [`model_fields_of`] gathers them).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub(crate) struct ModelFields {
-    pub(crate) model: Option<ModelRef>,
-    pub(crate) model_path: Option<PathBuf>,
-    pub(crate) labels_path: Option<PathBuf>,
-    pub(crate) input_size: Option<[u32; 2]>,
-    pub(crate) preprocessing: Option<Preprocessing>,
-    pub(crate) backend: BackendKind,
-    pub(crate) threads: Option<u32>,
-}
-
-/// A model from `models/<name>/`.
-fn named(name: &str) -> Option<ModelRef> {
-    Some(ModelRef {
-        name: name.to_string(),
-        use_int8: false,
-    })
-}
-
-impl ModelFields {
-    fn model_config(&self) -> ModelConfig {
-        ModelConfig {
-            model: self.model.clone(),
-            model_path: self.model_path.clone(),
-            labels_path: self.labels_path.clone(),
-            input_size: self.input_size,
-            preprocessing: self.preprocessing.clone(),
-            backend: self.backend,
-        }
-    }
-
-    fn backend_options(&self, root: &Path) -> mecha10_core::Result<BackendOptions> {
-        let threads = match self.threads {
-            None => None,
-            Some(n @ 1..=256) => Some(n as usize),
-            Some(n) => {
-                return Err(invalid_field("threads", format!("{n} threads: use 1 to 256")).into())
-            }
-        };
-        Ok(BackendOptions {
-            project_root: root.to_path_buf(),
-            onnxruntime_library: None,
-            threads,
-        })
-    }
-}
-
-/// The [`ModelFields`] of a node config.
-macro_rules! model_fields_of {
-    ($config:expr) => {
-        $crate::vision::ModelFields {
-            model: $config.model.clone(),
-            model_path: $config.model_path.clone(),
-            labels_path: $config.labels_path.clone(),
-            input_size: $config.input_size,
-            preprocessing: $config.preprocessing.clone(),
-            backend: $config.backend,
-            threads: $config.threads,
-        }
-    };
-}
-pub(crate) use model_fields_of;
 
 /// A vision error as the node reports it: a config error at its field, when it has one.
 fn config_error(e: mecha10_vision::Error) -> anyhow::Error {
