@@ -34,7 +34,8 @@ const TEMPLATE: &[(&str, &str)] = template![
     "nodes/.gitkeep",
     "drivers/.gitkeep",
     "types/.gitkeep",
-    "simulation/.gitkeep",
+    "simulation/models/model.json",
+    "simulation/environments/basic_arena/environment.json",
     "logs/.gitkeep",
 ];
 
