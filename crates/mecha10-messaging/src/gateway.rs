@@ -76,13 +76,9 @@ impl ForeignListenerKey {
     }
 }
 
-/// The topic of a publisher's announcement, `m10/@pub/<host>/<bus>/<topic hex>/<owner>/<id>`.
+/// The topic of a publisher's announcement ([`PublicationKey`](crate::announce::PublicationKey)).
 fn announced_topic(key: &str) -> Option<TopicPath> {
-    let parts: Vec<&str> = key.split('/').collect();
-    let [_, _, _, _, topic, _, _] = parts[..] else {
-        return None;
-    };
-    TopicPath::new(&unhex(topic)?).ok()
+    crate::announce::PublicationKey::decode(key).map(|k| k.topic)
 }
 
 fn transport(e: impl std::fmt::Display) -> Error {
@@ -124,7 +120,7 @@ impl Gateway {
         let on_publisher = events.clone();
         let publishers = session
             .liveliness()
-            .declare_subscriber("m10/@pub/**")
+            .declare_subscriber(crate::announce::PublicationKey::SPACE)
             .history(true)
             .callback(move |sample| {
                 let put = sample.kind() == SampleKind::Put;

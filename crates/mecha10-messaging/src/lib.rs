@@ -29,6 +29,8 @@
 //! ```
 #![warn(missing_docs, unreachable_pub)]
 
+#[cfg(feature = "zenoh")]
+mod announce;
 mod bus;
 #[cfg(feature = "zenoh")]
 mod directory;

@@ -27,27 +27,25 @@ pub struct Presence {
 
 #[cfg(feature = "zenoh")]
 impl Presence {
-    /// `m10/@pub/<host>/<bus>/<topic hex>/<owner>/<id>` or
-    /// `m10/@sub/<host>/<bus>/<rings>/<pattern hex>/<id>/<owner>`.
+    /// A publisher's ([`PublicationKey`](crate::announce::PublicationKey)) or a
+    /// subscription's ([`SubscriptionKey`](crate::announce::SubscriptionKey)) announcement.
     pub(crate) fn parse(direction: Direction, key: &str) -> Option<Presence> {
-        let parts: Vec<&str> = key.split('/').collect();
-        let (host, bus, topic, owner) = match (direction, &parts[..]) {
-            (Direction::Publishes, [_, _, host, bus, topic, owner, _]) => {
-                (host, bus, topic, Some(*owner))
+        let (topic, node, host, bus) = match direction {
+            Direction::Publishes => {
+                let k = crate::announce::PublicationKey::decode(key)?;
+                (k.topic.to_string(), k.owner, k.host, k.bus)
             }
-            (Direction::Subscribes, [_, _, host, bus, _, pattern, _, rest @ ..]) => {
-                (host, bus, pattern, rest.first().copied())
+            Direction::Subscribes => {
+                let k = crate::announce::SubscriptionKey::decode(key)?;
+                (k.pattern.to_string(), k.owner, k.host, k.bus)
             }
-            _ => return None,
         };
         Some(Presence {
-            topic: crate::zenoh_link::unhex(topic)?,
+            topic,
             direction,
-            node: owner
-                .filter(|o| *o != "-")
-                .and_then(crate::zenoh_link::unhex),
-            host: (*host).to_owned(),
-            bus: u64::from_str_radix(bus, 16).ok()?,
+            node,
+            host,
+            bus,
         })
     }
 }

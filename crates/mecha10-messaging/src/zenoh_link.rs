@@ -13,7 +13,8 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
 use zenoh::Wait;
 
-use crate::directory::{SubscriberDirectory, SubscriberFlags};
+use crate::announce::{PublicationKey, SubscriberFlags, SubscriptionKey};
+use crate::directory::SubscriberDirectory;
 use crate::envelope::{Envelope, Payload, PayloadBuf, Wire};
 use crate::error::{Error, Result};
 use crate::gateway::{ForeignListenerKey, Gateway, GatewayKey};
@@ -54,15 +55,6 @@ pub(crate) fn hex(s: &str) -> String {
     s.bytes().map(|b| format!("{b:02x}")).collect()
 }
 
-/// A node's name as one key-expression chunk: its hex, or `-` for none.
-fn owner_chunk(owner: &str) -> String {
-    if owner.is_empty() {
-        "-".to_owned()
-    } else {
-        hex(owner)
-    }
-}
-
 pub(crate) fn unhex(s: &str) -> Option<String> {
     if s.len() % 2 != 0 {
         return None;
@@ -89,7 +81,7 @@ impl ZenohLink {
         let watcher = directory.clone();
         let directory_watch = session
             .liveliness()
-            .declare_subscriber("m10/@sub/**")
+            .declare_subscriber(SubscriptionKey::SPACE)
             .history(true)
             .callback(move |sample| watcher.on_token(&sample))
             .await
@@ -168,14 +160,16 @@ impl ZenohLink {
         let presence = self
             .session
             .liveliness()
-            .declare_token(format!(
-                "m10/@pub/{}/{:x}/{}/{}/{:x}",
-                self.host,
-                self.bus,
-                hex(topic.as_str()),
-                owner_chunk(name),
-                random_u64()
-            ))
+            .declare_token(
+                PublicationKey {
+                    host: self.host.clone(),
+                    bus: self.bus,
+                    topic: topic.clone(),
+                    owner: Some(name.to_owned()),
+                    id: random_u64(),
+                }
+                .encode(),
+            )
             .await
             .map_err(transport)?;
         Ok(RemotePublisher {
@@ -323,19 +317,20 @@ impl ZenohLink {
         let token = self
             .session
             .liveliness()
-            .declare_token(format!(
-                "m10/@sub/{}/{:x}/{}/{}/{:x}/{}",
-                self.host,
-                self.bus,
-                SubscriberFlags {
-                    reads_rings,
-                    reliable: qos.is_reliable(),
+            .declare_token(
+                SubscriptionKey {
+                    host: self.host.clone(),
+                    bus: self.bus,
+                    flags: SubscriberFlags {
+                        reads_rings,
+                        reliable: qos.is_reliable(),
+                    },
+                    pattern: pattern.clone(),
+                    id: random_u64(),
+                    owner: Some(owner.to_owned()),
                 }
                 .encode(),
-                hex(pattern.as_str()),
-                random_u64(),
-                owner_chunk(owner)
-            ))
+            )
             .await
             .map_err(transport)?;
         if let Some(fence) = fence {
@@ -355,8 +350,8 @@ impl ZenohLink {
     pub(crate) async fn presence(&self, timeout: std::time::Duration) -> Result<Vec<Presence>> {
         let mut found = Vec::new();
         for (direction, key) in [
-            (Direction::Publishes, "m10/@pub/**"),
-            (Direction::Subscribes, "m10/@sub/**"),
+            (Direction::Publishes, PublicationKey::SPACE),
+            (Direction::Subscribes, SubscriptionKey::SPACE),
         ] {
             let replies = self
                 .session

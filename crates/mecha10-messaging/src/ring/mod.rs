@@ -2,10 +2,10 @@
 //! publisher's shared-memory ring instead of through zenoh.
 //!
 //! zenoh stays the control plane and the path to other machines. Each publisher announces its
-//! ring with a liveliness token (`m10/@ring/<host>/<bus>/<topic>/<file>`); subscribers on the
+//! ring with a liveliness token ([`RingKey`]); subscribers on the
 //! same host attach to the rings of matching topics and read them when the subscriber asks
 //! for its next message. Each subscription also announces itself
-//! (`m10/@sub/<host>/<bus>/<ring?>/<pattern>/<id>`), so a publisher knows whether anyone needs
+//! ([`SubscriptionKey`](crate::announce::SubscriptionKey)), so a publisher knows whether anyone needs
 //! the zenoh copy of a message: a subscriber on another machine, one without shared memory, or
 //! a zenoh subscriber that is not Mecha10's. When nobody does, a message costs one slot write
 //! and, if a reader sleeps, one futex wake.
@@ -33,11 +33,12 @@ use std::sync::{Arc, Weak};
 
 use parking_lot::Mutex;
 
+use crate::announce::RingKey;
 use crate::envelope::Envelope;
 use crate::error::{Error, Result};
 use crate::queue::BoundedQueue;
 use crate::topic::{TopicPath, TopicPattern};
-use crate::zenoh_link::{hex, random_u64, unhex};
+use crate::zenoh_link::random_u64;
 use segment::Ring;
 
 pub(crate) use lease::ChunkLease;
@@ -107,7 +108,7 @@ impl LocalRings {
         let watcher = shared.clone();
         let announcements = session
             .liveliness()
-            .declare_subscriber(format!("m10/@ring/{host}/**"))
+            .declare_subscriber(RingKey::space(&host))
             .history(true)
             .callback(move |sample| watcher.on_announcement(&sample))
             .await
@@ -145,12 +146,15 @@ impl LocalRings {
         let token = self
             .session
             .liveliness()
-            .declare_token(format!(
-                "m10/@ring/{}/{:x}/{}/{file}",
-                self.host,
-                self.bus,
-                hex(topic.as_str())
-            ))
+            .declare_token(
+                RingKey {
+                    host: self.host.clone(),
+                    bus: self.bus,
+                    topic: topic.clone(),
+                    file: file.clone(),
+                }
+                .encode(),
+            )
             .await
             .map_err(|e| Error::Transport(e.to_string()))?;
         Ok(Arc::new(RingPublisher::new(
@@ -192,18 +196,16 @@ impl LocalRings {
 
 impl Shared {
     fn on_announcement(&self, sample: &zenoh::sample::Sample) {
-        // m10/@ring/<host>/<bus>/<topic hex>/<file>
-        let key = sample.key_expr().as_str();
-        let parts: Vec<&str> = key.split('/').collect();
-        let [_, _, _, bus, topic, file] = parts[..] else {
+        let Some(RingKey {
+            bus, topic, file, ..
+        }) = RingKey::decode(sample.key_expr().as_str())
+        else {
             return;
         };
-        if u64::from_str_radix(bus, 16).ok() == Some(self.bus) {
+        if bus == self.bus {
             return;
         }
-        let Some(topic) = unhex(topic).and_then(|t| TopicPath::new(&t).ok()) else {
-            return;
-        };
+        let file = file.as_str();
         let readers: Vec<Arc<RingReader>> = self
             .readers
             .lock()
