@@ -467,7 +467,9 @@ mod tests {
     use super::*;
     use crate::messages::Twist;
 
-    async fn ctx_with(bus: &Bus, topics: serde_json::Value) -> Context {
+    /// A context named `n` on `bus` with the topic table `topics` (also for the tests of
+    /// `context`'s submodules).
+    pub(super) async fn ctx_with(bus: &Bus, topics: serde_json::Value) -> Context {
         Context::builder("n")
             .bus(bus.clone())
             .topics(serde_json::from_value(topics).unwrap())

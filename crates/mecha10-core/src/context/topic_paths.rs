@@ -128,16 +128,8 @@ impl Context {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::context::tests::ctx_with as ctx;
     use mecha10_messaging::Bus;
-
-    async fn ctx(bus: &Bus, topics: serde_json::Value) -> Context {
-        Context::builder("n")
-            .bus(bus.clone())
-            .topics(serde_json::from_value(topics).unwrap())
-            .build()
-            .await
-            .unwrap()
-    }
 
     #[tokio::test]
     async fn resolved_topics_carry_messages_like_semantic_names() {
