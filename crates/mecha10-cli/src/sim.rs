@@ -93,7 +93,10 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
         Some(name) => name.clone(),
         None => configured_behavior(root, environment)?,
     };
-    let tree = sim_batch::load_behavior(&behaviors_dir, &behavior, args.seed)?;
+    // The seed the report gives also seeds the wanders, so a report's run repeats: the
+    // simulation's `seed` (0 unless set) when `--seed` is not given.
+    let seed = args.seed.unwrap_or(setup.settings.seed);
+    let tree = sim_batch::load_behavior(&behaviors_dir, &behavior, Some(seed))?;
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     if !args.headless {
         mecha10_runtime::init_logging();

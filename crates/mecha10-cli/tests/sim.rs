@@ -237,6 +237,26 @@ fn same_seed_same_run() {
     let b = run_report(&project, &args);
     assert_eq!(a["final_pose"], b["final_pose"]);
     assert_eq!(a["distance_m"], b["distance_m"]);
+    // Without --seed, the simulation's seed (0 in a new project) is the report's, and the run
+    // repeats too, as the one with that seed given.
+    let unseeded: Vec<String> = args
+        .iter()
+        .map(|a| if a == "7" { "0".to_string() } else { a.clone() })
+        .collect();
+    let given = run_report(&project, &unseeded);
+    let mut unseeded = unseeded;
+    let at = unseeded.iter().position(|a| a == "--seed").unwrap();
+    unseeded.drain(at..at + 2);
+    let (c, d) = (
+        run_report(&project, &unseeded),
+        run_report(&project, &unseeded),
+    );
+    assert_eq!(c["seed"], 0);
+    assert_eq!(
+        (&c["final_pose"], &c["distance_m"]),
+        (&d["final_pose"], &d["distance_m"])
+    );
+    assert_eq!(c["final_pose"], given["final_pose"]);
 }
 
 #[test]
