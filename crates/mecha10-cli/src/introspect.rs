@@ -553,7 +553,11 @@ async fn publish(
         anyhow::anyhow!("the message is not JSON: {e}\n  = hint: quote it for the shell, e.g. '{{\"linear\": 0.2}}' or '\"text\"'")
     })?;
     let (bus, how) = join(args).await?;
-    let publisher = bus.publisher(&path, TOOL).await?;
+    // With the topic's default QoS, as a node publishing it would have (reliable on
+    // `/behavior/control`, `/teleop/estop`, `/ai/command` and status topics).
+    let publisher = bus
+        .publisher_with(&path, TOOL, mecha10_core::default_qos(&path))
+        .await?;
     if !publisher.wait_for_audience(Duration::from_secs(3)).await {
         eprintln!("mecha10: nobody subscribes to {topic} on {how}; publishing anyway");
     }

@@ -51,14 +51,14 @@ async fn next_state(
 }
 
 async fn join_teleop(bus: &Bus) -> Option<Teleop> {
-    let cmd = bus
-        .publisher(&TopicPath::new(topics::TELEOP_CMD).ok()?, "dashboard")
-        .await
-        .ok()?;
-    let estop = bus
-        .publisher(&TopicPath::new(topics::TELEOP_ESTOP).ok()?, "dashboard")
-        .await
-        .ok()?;
+    // With the topics' default QoS, as teleop's other sources have (the stop is reliable).
+    let publisher = |path: &'static str| async move {
+        let topic = TopicPath::new(path).ok()?;
+        let qos = mecha10_core::default_qos(&topic);
+        bus.publisher_with(&topic, "dashboard", qos).await.ok()
+    };
+    let cmd = publisher(topics::TELEOP_CMD).await?;
+    let estop = publisher(topics::TELEOP_ESTOP).await?;
     Some(Teleop { cmd, estop })
 }
 
