@@ -151,11 +151,23 @@ impl ContextBuilder {
         let mut inputs = HashMap::new();
         // Flat named entries may be read too, so they are subscribed like `subscribes`; a
         // node that only publishes on one leaves a bounded queue that drops what it never reads.
-        for (name, path) in self.topics.subscribes.iter().chain(&self.topics.named) {
+        let flat = self.topics.subscribes.len();
+        for (i, (name, path)) in self
+            .topics
+            .subscribes
+            .iter()
+            .chain(&self.topics.named)
+            .enumerate()
+        {
             if !inputs.contains_key(name) {
                 let mut base = crate::topics::default_qos(path);
                 if let Some(queue) = self.queue {
                     base.depth = queue.capacity;
+                }
+                if i >= flat {
+                    // The node may only publish on a flat entry: its own unread input must
+                    // not hold reliable publishers back (the entry may still ask for it).
+                    base.reliability = mecha10_messaging::Reliability::BestEffort;
                 }
                 let qos = self
                     .topics
@@ -476,6 +488,19 @@ mod tests {
             .build()
             .await
             .unwrap()
+    }
+
+    #[tokio::test]
+    async fn a_flat_entry_the_node_only_publishes_on_never_holds_it_back() {
+        // `/n/status` is reliable by default; the node's own input of its flat entry is not.
+        let bus = Bus::in_process();
+        let node = ctx_with(&bus, serde_json::json!({"status": "/n/status"})).await;
+        let started = std::time::Instant::now();
+        for i in 0..100u32 {
+            node.publish("status", i).await.unwrap();
+        }
+        assert!(started.elapsed() < Duration::from_secs(5));
+        assert_eq!(node.dropped()[0].dropped, 90, "its unread input drops the oldest");
     }
 
     #[tokio::test]
