@@ -500,7 +500,11 @@ mod tests {
             node.publish("status", i).await.unwrap();
         }
         assert!(started.elapsed() < Duration::from_secs(5));
-        assert_eq!(node.dropped()[0].dropped, 90, "its unread input drops the oldest");
+        assert_eq!(
+            node.dropped()[0].dropped,
+            90,
+            "its unread input drops the oldest"
+        );
     }
 
     #[tokio::test]
