@@ -30,7 +30,7 @@ const IDLE_LIMIT: Duration = Duration::from_secs(5);
 const SHM_DIR: &str = "/dev/shm";
 
 /// Every case's one service name; its [`Domain`] keeps it apart from other cases' and runs'.
-const SERVICE: &str = "mecha10-bench/pubsub";
+pub(crate) const SERVICE: &str = "mecha10-bench/pubsub";
 
 /// An iceoryx2 domain of this benchmark: one case of one run, named by the publisher's pid and
 /// the payload size, passed to the peer as its endpoint.
@@ -40,6 +40,16 @@ pub(crate) struct Domain(String);
 impl Domain {
     fn for_case(size: usize) -> Self {
         Self(format!("m10b-{}-{size}", std::process::id()))
+    }
+
+    /// The domain of another case of this run, e.g. `burst` of 4096-byte messages.
+    pub(crate) fn for_tagged_case(tag: &str, size: usize) -> Self {
+        Self(format!("m10b-{}-{tag}-{size}", std::process::id()))
+    }
+
+    /// Its name, as passed to a peer process.
+    pub(crate) fn name(&self) -> &str {
+        &self.0
     }
 
     /// The domain a `/dev/shm` file or a root directory's name belongs to, if it is one of ours.
@@ -61,7 +71,7 @@ impl Domain {
             .ok()
     }
 
-    fn parse(endpoint: &str) -> Result<Self> {
+    pub(crate) fn parse(endpoint: &str) -> Result<Self> {
         let ok = endpoint.starts_with("m10b-")
             && endpoint
                 .bytes()
@@ -71,16 +81,16 @@ impl Domain {
     }
 
     /// What starts the name of each of the domain's files in `/dev/shm`.
-    fn prefix(&self) -> String {
+    pub(crate) fn prefix(&self) -> String {
         format!("iox2_{}_", self.0)
     }
 
     /// The directory of its nodes' and services' descriptions.
-    fn root(&self) -> PathBuf {
+    pub(crate) fn root(&self) -> PathBuf {
         PathBuf::from(format!("/tmp/iceoryx2-{}/", self.0))
     }
 
-    fn config(&self) -> Result<Config> {
+    pub(crate) fn config(&self) -> Result<Config> {
         let mut config = Config::default();
         config.global.prefix = FileName::new(self.prefix().as_bytes())
             .map_err(|e| anyhow::anyhow!("iceoryx2 prefix {:?}: {e:?}", self.prefix()))?;
@@ -93,7 +103,7 @@ impl Domain {
         Ok(config)
     }
 
-    fn node(&self, config: &Config) -> Result<Node<ipc::Service>> {
+    pub(crate) fn node(&self, config: &Config) -> Result<Node<ipc::Service>> {
         NodeBuilder::new()
             .config(config)
             // Left to the default, iceoryx2 would catch Ctrl-C, and this benchmark never asks it.
@@ -120,9 +130,15 @@ impl Domain {
     /// Removes what is left of the domain once none of its processes runs (`node` is the last
     /// one, and the peer has been reaped), and returns the names of the files iceoryx2 itself
     /// left in `/dev/shm`: its node counter, which it keeps on purpose, and nothing else.
-    fn remove(&self, node: Node<ipc::Service>) -> Result<Vec<String>> {
+    pub(crate) fn remove(&self, node: Node<ipc::Service>) -> Result<Vec<String>> {
         node.try_cleanup_dead_nodes();
         drop(node);
+        self.remove_files()
+    }
+
+    /// Removes every file of the domain, in `/dev/shm` and its root directory, and returns the
+    /// names it removed from `/dev/shm`; only once no process of the domain runs.
+    pub(crate) fn remove_files(&self) -> Result<Vec<String>> {
         let left = self.shm_files();
         for name in &left {
             let path = std::path::Path::new(SHM_DIR).join(name);
@@ -159,17 +175,7 @@ pub(crate) fn remove_domains_of_dead_runs() -> Result<usize> {
         }
     }
     for domain in &dead {
-        let domain = Domain(domain.clone());
-        for name in domain.shm_files() {
-            let path = std::path::Path::new(SHM_DIR).join(name);
-            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
-        }
-        match std::fs::remove_dir_all(domain.root()) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(e).with_context(|| format!("removing {}", domain.root().display()))
-            }
-            _ => {}
-        }
+        Domain(domain.clone()).remove_files()?;
     }
     Ok(dead.len())
 }
@@ -177,7 +183,7 @@ pub(crate) fn remove_domains_of_dead_runs() -> Result<usize> {
 /// Subscriber buffer: room for a burst at 2 kHz, but only a few 4 MB frames, since the
 /// publisher's data segment holds every frame a subscriber may keep.
 fn buffer_for(size: usize) -> usize {
-    if size >= 1024 * 1024 {
+    if size >= 64 * 1024 {
         4
     } else {
         64
@@ -360,6 +366,18 @@ mod tests {
             None
         );
         assert_eq!(Domain::of_file("1065249559.zenoh"), None);
+    }
+
+    #[test]
+    fn a_tagged_case_domain_is_found_from_its_files_and_gives_its_pid() {
+        let domain = Domain::for_tagged_case("burst", 4096);
+        assert_eq!(
+            domain.name(),
+            format!("m10b-{}-burst-4096", std::process::id())
+        );
+        let file = format!("{}abc_node.0_10_0.global_mgmt", domain.prefix());
+        assert_eq!(Domain::of_file(&file), Some(domain.clone()));
+        assert_eq!(domain.pid(), Some(std::process::id()));
     }
 
     #[test]

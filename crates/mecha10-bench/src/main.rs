@@ -1,33 +1,35 @@
-//! `mecha10-bench <suite> [--json]`.
+//! `mecha10-bench <suite> [--json] [--load <threads>]`; see `mecha10_bench::bench_args`.
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: mecha10-bench <pubsub|bt|sim|vision|all> [--json]\n\nPrints one JSON object per suite (pretty-printed without --json).";
+use mecha10_bench::bench_args::{BenchArgs, USAGE};
+use mecha10_bench::load::{no_load_report, Load};
 
 /// A suite: runs and returns its one JSON object.
 type Suite = fn() -> anyhow::Result<serde_json::Value>;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if args.first().map(String::as_str) == Some("__pubsub-peer") {
-        return match mecha10_bench::pubsub::peer_main(&args[1..]) {
+    if let Some(result) = mecha10_bench::child_main(&args) {
+        return match result {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
-                eprintln!("mecha10-bench peer: {e:#}");
+                eprintln!("mecha10-bench {}: {e:#}", args[0]);
                 ExitCode::from(1)
             }
         };
     }
-    let json = args.iter().any(|a| a == "--json");
-    let suites: Vec<&str> = args
-        .iter()
-        .map(String::as_str)
-        .filter(|a| !a.starts_with("--"))
-        .collect();
-    let [suite] = suites.as_slice() else {
-        eprintln!("{USAGE}");
-        return ExitCode::from(2);
+    let args = match BenchArgs::parse(&args) {
+        Ok(args) => args,
+        Err(e) => {
+            eprintln!("mecha10-bench: {e}\n\n{USAGE}");
+            return ExitCode::from(2);
+        }
     };
-    let run: Vec<(&str, Suite)> = match *suite {
+    if args.help {
+        println!("{USAGE}");
+        return ExitCode::SUCCESS;
+    }
+    let run: Vec<(&str, Suite)> = match args.suite.as_str() {
         "pubsub" => vec![("pubsub", mecha10_bench::pubsub::run)],
         "bt" => vec![("bt", mecha10_bench::bt::run)],
         "sim" => vec![("sim", mecha10_bench::sim::run)],
@@ -43,11 +45,24 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let load = match args.load_threads {
+        0 => None,
+        threads => match Load::start(threads) {
+            Ok(load) => Some(load),
+            Err(e) => {
+                eprintln!("mecha10-bench: {e:#}");
+                return ExitCode::from(1);
+            }
+        },
+    };
     for (name, suite) in run {
+        let load_average_at_start = load_average();
         match suite() {
             Ok(mut value) => {
                 value["machine"] = machine();
-                let text = if json {
+                value["machine"]["load_average_at_start"] = load_average_at_start;
+                value["load"] = load.as_ref().map_or_else(no_load_report, Load::report);
+                let text = if args.json {
                     serde_json::to_string(&value)
                 } else {
                     serde_json::to_string_pretty(&value)
@@ -61,6 +76,17 @@ fn main() -> ExitCode {
         }
     }
     ExitCode::SUCCESS
+}
+
+/// `/proc/loadavg`'s 1, 5 and 15 minute load averages, null where it cannot be read.
+fn load_average() -> serde_json::Value {
+    let averages: Option<Vec<f64>> = std::fs::read_to_string("/proc/loadavg").ok().and_then(|t| {
+        t.split_whitespace()
+            .take(3)
+            .map(|x| x.parse().ok())
+            .collect()
+    });
+    serde_json::json!(averages)
 }
 
 /// What the numbers were measured on.
@@ -77,5 +103,6 @@ fn machine() -> serde_json::Value {
         "cpu": cpu,
         "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0),
         "os": std::env::consts::OS,
+        "load_average_at_end": load_average(),
     })
 }

@@ -1,5 +1,6 @@
-//! The pubsub suite's second process: this binary started as `__pubsub-peer <args>`, which
-//! prints `READY` once subscribed and one JSON line with its measurements at the end.
+//! The pubsub suite's other processes: this binary started as a hidden subcommand
+//! (`__pubsub-peer <args>`, `__shm-peer <args>`, `__load <threads>`), which prints `READY`
+//! once subscribed (or started) and one JSON line with its measurements at the end.
 //!
 //! A [`PeerProcess`] kills its child when dropped, so a parent that fails half-way (a `?`
 //! between spawning and reading the result) leaves no subscriber behind. A child whose parent
@@ -20,15 +21,56 @@ pub(crate) struct PeerProcess {
 impl PeerProcess {
     /// Starts `__pubsub-peer <args>` and waits for it to say it is subscribed.
     pub(crate) fn spawn(args: &[String]) -> Result<Self> {
+        Self::spawn_as("__pubsub-peer", args)
+    }
+
+    /// Starts this binary as `<subcommand> <args>` and waits for it to say `READY`.
+    pub(crate) fn spawn_as(subcommand: &str, args: &[String]) -> Result<Self> {
         let mut command = Command::new(std::env::current_exe()?);
-        command.arg("__pubsub-peer").args(args);
-        let mut peer = Self::start(command).context("starting the subscriber process")?;
-        let mut line = String::new();
-        peer.out.read_line(&mut line)?;
-        if line.trim() != "READY" {
-            bail!("subscriber process said {line:?} instead of READY");
+        command.arg(subcommand).args(args);
+        let mut peer =
+            Self::start(command).with_context(|| format!("starting `{subcommand}` process"))?;
+        let line = peer.read_line()?;
+        if line != "READY" {
+            bail!("`{subcommand}` process said {line:?} instead of READY");
         }
         Ok(peer)
+    }
+
+    /// The child's next line of output, without its line end; an error once it has closed
+    /// its output.
+    pub(crate) fn read_line(&mut self) -> Result<String> {
+        let mut line = String::new();
+        if self.out.read_line(&mut line)? == 0 {
+            bail!("the child process closed its output");
+        }
+        Ok(line.trim_end().to_string())
+    }
+
+    /// The child's process id.
+    pub(crate) fn id(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Kills the child with SIGKILL (`Child::kill` on Unix), as `kill -9` would, and reaps it.
+    pub(crate) fn kill_9(&mut self) -> Result<()> {
+        self.child.kill().context("killing the child process")?;
+        self.child
+            .wait()
+            .context("reaping the killed child process")?;
+        Ok(())
+    }
+
+    /// Asks a child that reads its stdin for `stop` to finish cleanly, then reads its result.
+    pub(crate) fn stop(mut self) -> Result<Value> {
+        let stdin = self
+            .child
+            .stdin
+            .as_mut()
+            .context("the child process has no stdin")?;
+        writeln!(stdin, "stop")?;
+        stdin.flush()?;
+        self.result()
     }
 
     /// Starts `command` with its stdout read here and its stdin held open by this guard.
@@ -59,11 +101,6 @@ impl PeerProcess {
         let _ = self.child.wait();
         serde_json::from_str(&line).with_context(|| format!("subscriber's result {line:?}"))
     }
-
-    #[cfg(test)]
-    fn id(&self) -> u32 {
-        self.child.id()
-    }
 }
 
 impl Drop for PeerProcess {
@@ -79,6 +116,18 @@ impl Drop for PeerProcess {
 pub(crate) fn ready() {
     println!("READY");
     let _ = std::io::stdout().flush();
+}
+
+/// In a child that [`PeerProcess::stop`] stops: blocks until the parent asks it to stop, or
+/// its end of stdin closes (the parent is gone).
+pub(crate) fn wait_for_stop() {
+    let mut line = String::new();
+    while let Ok(n) = std::io::stdin().read_line(&mut line) {
+        if n == 0 || line.trim() == "stop" {
+            return;
+        }
+        line.clear();
+    }
 }
 
 /// In the peer: exits as soon as the parent's end of stdin closes, i.e. when the parent is gone

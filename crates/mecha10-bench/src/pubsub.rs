@@ -2,7 +2,9 @@
 //! zenoh on the same payloads and the same zenoh configuration, against iceoryx2 (zero-copy
 //! shared memory, event-driven) and against Redis Streams when a `redis-server` is installed;
 //! plus in-process delivery, the machine's wake-up floors, and the ratios issue 12's targets
-//! are stated in.
+//! are stated in. The two same-machine transports, Mecha10's ring and iceoryx2, are also
+//! compared on bursts (`pubsub_burst`) and on what they leave in shared memory after
+//! `kill -9` and whether the next start removes it (`shm_cleanup`).
 //!
 //! The subscriber is a child process (this binary, `__pubsub-peer`, see `peer_process`). Every
 //! measured message carries the publisher's wall-clock time taken *before* the buffer was
@@ -20,14 +22,19 @@ use serde_json::{json, Value};
 
 use crate::peer_process::{ready, PeerProcess};
 use crate::timestamped_frame::{stamp, Arrivals};
+use crate::wake_floor::{wake_floor, WakeReceiver};
 
-/// Payload sizes measured.
-const SIZES: [usize; 3] = [8, 4096, 4 * 1024 * 1024];
+/// Payload sizes measured: small, a page, a 640x480 RGB camera frame, a large frame.
+const SIZES: [usize; 4] = [8, 4096, CAMERA_FRAME, 4 * 1024 * 1024];
+/// 640 x 480 x 3 bytes, sent at a camera's 30 Hz.
+const CAMERA_FRAME: usize = 640 * 480 * 3;
 const WARMUP: usize = 50;
 
 fn messages_for(size: usize) -> (usize, Duration) {
     if size >= 1024 * 1024 {
         (200, Duration::from_millis(20))
+    } else if size == CAMERA_FRAME {
+        (200, Duration::from_micros(33_333))
     } else {
         (2000, Duration::from_micros(500))
     }
@@ -80,9 +87,11 @@ pub fn run() -> Result<Value> {
         "blocking_thread": wake_floor(WakeReceiver::Thread)?,
         "tokio_task_2_workers": wake_floor(WakeReceiver::Tokio)?,
     });
+    let burst = crate::pubsub_burst::run(&rt)?;
+    let cleanup_after_kill_9 = crate::shm_cleanup::run()?;
     let mut report = json!({
         "suite": "pubsub",
-        "method": "two processes on one machine. Mecha10 and raw zenoh: zenoh peers over loopback TCP with shared memory on, the subscriber a task on a 2-worker tokio runtime (Mecha10: where recv() returns; zenoh: its callback), published from a tokio task. iceoryx2: a publish-subscribe service of [u8] and an event service, the subscriber a thread blocked in Listener::timed_wait, the publisher a thread that loans, fills in place, sends and notifies. Every publisher is paced by a sleeping thread at 2 kHz (8 B, 4 KB) or 50 Hz (4 MB): publish_rate_hz is the rate it reached. One-way latency from the publisher's clock before taking the buffer to the subscriber's wall clock on arrival; minus_fill: from the publisher's clock once the buffer was filled",
+        "method": "two processes on one machine. Mecha10 and raw zenoh: zenoh peers over loopback TCP with shared memory on, the subscriber a task on a 2-worker tokio runtime (Mecha10: where recv() returns; zenoh: its callback), published from a tokio task. iceoryx2: a publish-subscribe service of [u8] and an event service, the subscriber a thread blocked in Listener::timed_wait, the publisher a thread that loans, fills in place, sends and notifies. Every publisher is paced by a sleeping thread at 2 kHz (8 B, 4 KB), 30 Hz (900 KB: a 640x480x3 camera frame) or 50 Hz (4 MB): publish_rate_hz is the rate it reached. One-way latency from the publisher's clock before taking the buffer to the subscriber's wall clock on arrival; minus_fill: from the publisher's clock once the buffer was filled",
         "one_way_latency": latency,
         "iceoryx2_domains_of_dead_runs_removed": iceoryx2_dead_runs_removed,
         "throughput_8B": throughput,
@@ -92,6 +101,10 @@ pub fn run() -> Result<Value> {
         "in_process_8B": in_process,
         "in_process_method": "publish on an in-process bus to a subscriber task waiting in recv(); same_thread: a current-thread runtime (the receiver runs when the publisher yields), cross_thread: a 2-worker runtime (the receiver is woken on the other worker)",
         "wake_floor_8B": wake_floor,
+        "burst": burst,
+        "burst_method": crate::pubsub_burst::METHOD,
+        "cleanup_after_kill_9": cleanup_after_kill_9,
+        "cleanup_method": crate::shm_cleanup::METHOD,
         "wake_floor_method": "one datagram over a Unix socket from a thread to a receiver that sleeps until it arrives, every 1 ms; the receiver is a plain thread blocked in recv, or a task on a 2-worker tokio runtime (as a node process runs) awaiting it: the least a wake-up across threads costs on this machine",
     });
     report["ratios"] = ratios(&report);
@@ -197,62 +210,11 @@ impl Pacer {
     }
 }
 
-#[derive(Clone, Copy)]
-enum WakeReceiver {
-    Thread,
-    Tokio,
-}
-
-/// One-way wake-up latency across threads through a Unix datagram socket: the floor under
-/// any transport that wakes a sleeping subscriber.
-fn wake_floor(receiver: WakeReceiver) -> Result<Value> {
-    use std::os::unix::net::UnixDatagram;
-    const SAMPLES: usize = 1000;
-    let (tx, rx) = UnixDatagram::pair()?;
-    let sender = std::thread::spawn(move || -> Result<()> {
-        std::thread::sleep(Duration::from_millis(100));
-        for _ in 0..SAMPLES + 20 {
-            tx.send(&wall_clock_ns().to_le_bytes())?;
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        Ok(())
-    });
-    let mut samples = Vec::with_capacity(SAMPLES + 20);
-    let mut buf = [0u8; 8];
-    match receiver {
-        WakeReceiver::Thread => {
-            while samples.len() < SAMPLES + 20 {
-                rx.recv(&mut buf)?;
-                samples.push(wall_clock_ns().saturating_sub(u64::from_le_bytes(buf)));
-            }
-        }
-        WakeReceiver::Tokio => {
-            let rt = tokio::runtime::Builder::new_multi_thread()
-                .worker_threads(2)
-                .enable_all()
-                .build()?;
-            samples = rt.block_on(async move {
-                rx.set_nonblocking(true)?;
-                let rx = tokio::net::UnixDatagram::from_std(rx)?;
-                let mut samples = Vec::with_capacity(SAMPLES + 20);
-                while samples.len() < SAMPLES + 20 {
-                    rx.recv(&mut buf).await?;
-                    samples.push(wall_clock_ns().saturating_sub(u64::from_le_bytes(buf)));
-                }
-                Ok::<_, anyhow::Error>(samples)
-            })?;
-        }
-    }
-    sender
-        .join()
-        .map_err(|_| anyhow::anyhow!("sender panicked"))??;
-    Ok(summarize(samples.split_off(20)))
-}
-
 fn size_name(size: usize) -> String {
     match size {
         8 => "8B".into(),
         4096 => "4KB".into(),
+        CAMERA_FRAME => "900KB".into(),
         s if s == 4 * 1024 * 1024 => "4MB".into(),
         s => format!("{s}B"),
     }
@@ -281,13 +243,13 @@ impl Transport {
     }
 }
 
-fn free_port() -> Result<u16> {
+pub(crate) fn free_port() -> Result<u16> {
     Ok(std::net::TcpListener::bind("127.0.0.1:0")?
         .local_addr()?
         .port())
 }
 
-fn network(listen: Option<&str>, connect: Option<&str>) -> NetworkConfig {
+pub(crate) fn network(listen: Option<&str>, connect: Option<&str>) -> NetworkConfig {
     NetworkConfig {
         mode: NetworkMode::Peer,
         listen: listen.into_iter().map(String::from).collect(),
@@ -586,8 +548,12 @@ pub fn peer_main(args: &[String]) -> Result<()> {
     };
     crate::peer_process::exit_with_parent();
     let count: usize = count.parse()?;
-    let result = if (kind.as_str(), transport.as_str()) == ("latency", "iceoryx2") {
-        crate::iceoryx2_pubsub::peer(endpoint, count)?
+    let result = if transport == "iceoryx2" {
+        match kind.as_str() {
+            "latency" => crate::iceoryx2_pubsub::peer(endpoint, count)?,
+            "burst" => crate::pubsub_burst::iceoryx2_peer(endpoint, count)?,
+            other => bail!("unknown iceoryx2 peer kind `{other}`"),
+        }
     } else {
         let transport = Transport::parse(transport)?;
         let rt = tokio::runtime::Builder::new_multi_thread()
@@ -600,6 +566,7 @@ pub fn peer_main(args: &[String]) -> Result<()> {
                 "latency" => peer_latency(transport, &config, count).await,
                 "throughput" => peer_throughput(transport, &config, count).await,
                 "reliable" => peer_reliable(&config, count).await,
+                "burst" => crate::pubsub_burst::mecha10_peer(&config, count).await,
                 other => bail!("unknown peer kind `{other}`"),
             }
         })?
