@@ -11,8 +11,36 @@
 //! Topics and patterns are hex so that each is one chunk of the key expression. A gateway's
 //! keys are in `gateway.rs`, beside the gateway.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use crate::topic::{TopicPath, TopicPattern};
-use crate::zenoh_link::{hex, unhex};
+
+/// A random 64-bit number, different in every call: the ids in announcements and the origin
+/// in envelope headers.
+pub(crate) fn random_u64() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
+    h.write_u32(std::process::id());
+    h.finish()
+}
+
+/// Hex of `s`: topic names and patterns as single key-expression chunks.
+pub(crate) fn hex(s: &str) -> String {
+    s.bytes().map(|b| format!("{b:02x}")).collect()
+}
+
+pub(crate) fn unhex(s: &str) -> Option<String> {
+    if s.len() % 2 != 0 {
+        return None;
+    }
+    let bytes: Option<Vec<u8>> = (0..s.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(s.get(i..i + 2)?, 16).ok())
+        .collect();
+    String::from_utf8(bytes?).ok()
+}
 
 fn owner_chunk(owner: Option<&str>) -> String {
     match owner {

@@ -3,8 +3,9 @@
 //! Messages between nodes of one process take the in-process path (an `Arc` handed to each
 //! subscriber's queue, no encoding of the envelope). When the bus is connected to zenoh, the
 //! same publication also goes to other processes: through the publisher's shared-memory ring
-//! to those on this machine (Linux), through zenoh to the rest. Samples from other processes
-//! come in the same two ways; nothing is delivered twice.
+//! to those on this machine (Linux), through zenoh to the rest. A publisher's
+//! [`Fanout`](crate::transport::Fanout) decides once per message which of these it takes.
+//! Samples from other processes come in the same two ways; nothing is delivered twice.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Weak};
@@ -16,8 +17,9 @@ use crate::envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
 use crate::error::{Error, Result};
 use crate::qos::Qos;
 use crate::queue::BoundedQueue;
-use crate::router::{LocalRouter, PublisherEntry};
+use crate::router::{LocalOutlet, LocalRouter};
 use crate::topic::{TopicPath, TopicPattern};
+use crate::transport::{Fanout, Outlet, Plan};
 
 /// A handle on the process's bus. Cloning it is cheap; all clones are the same bus.
 #[derive(Clone)]
@@ -26,11 +28,14 @@ pub struct Bus {
 }
 
 pub(crate) struct BusInner {
-    router: LocalRouter,
+    router: Arc<LocalRouter>,
     /// Topics whose subscribers a first publication waits for, and until when.
     expected: RwLock<Option<(std::collections::HashSet<TopicPath>, std::time::Instant)>>,
     #[cfg(feature = "zenoh")]
     pub(crate) remote: Option<crate::zenoh_link::ZenohLink>,
+    /// This machine's rings, when shared memory is on.
+    #[cfg(m10_shm)]
+    rings: Option<crate::ring::LocalRings>,
 }
 
 impl std::fmt::Debug for Bus {
@@ -47,10 +52,12 @@ impl Bus {
     pub fn in_process() -> Bus {
         Bus {
             inner: Arc::new(BusInner {
-                router: LocalRouter::default(),
+                router: Arc::default(),
                 expected: RwLock::new(None),
                 #[cfg(feature = "zenoh")]
                 remote: None,
+                #[cfg(m10_shm)]
+                rings: None,
             }),
         }
     }
@@ -58,12 +65,32 @@ impl Bus {
     /// A bus that also reaches other processes and machines through zenoh.
     #[cfg(feature = "zenoh")]
     pub async fn connect(network: &crate::NetworkConfig) -> Result<Bus> {
-        let remote = crate::zenoh_link::ZenohLink::open(network).await?;
+        #[cfg(m10_shm)]
+        let host = network.shared_memory.then(crate::ring::host_id).flatten();
+        #[cfg(not(m10_shm))]
+        let host: Option<String> = None;
+        let remote =
+            crate::zenoh_link::ZenohLink::open(network, host.clone().unwrap_or("-".into())).await?;
+        #[cfg(m10_shm)]
+        let rings = match host {
+            Some(host) => Some(
+                crate::ring::LocalRings::start(
+                    remote.session(),
+                    remote.bus(),
+                    network.shared_memory_pool_bytes,
+                    host,
+                )
+                .await?,
+            ),
+            None => None,
+        };
         Ok(Bus {
             inner: Arc::new(BusInner {
-                router: LocalRouter::default(),
+                router: Arc::default(),
                 expected: RwLock::new(None),
                 remote: Some(remote),
+                #[cfg(m10_shm)]
+                rings,
             }),
         })
     }
@@ -121,22 +148,36 @@ impl Bus {
         qos: Qos,
     ) -> Result<Publisher> {
         let entry = self.inner.router.add_publisher(topic, publisher, &qos);
-        #[cfg(feature = "zenoh")]
-        let remote = match &self.inner.remote {
-            Some(link) => {
-                let declared = link
-                    .declare_publisher(topic, publisher, qos.is_reliable(), entry.history())
-                    .await;
-                match declared {
-                    Ok(remote) => Some(remote),
-                    Err(e) => {
-                        self.inner.router.remove_publisher(&entry);
-                        return Err(e);
-                    }
+        // Dropped on an error below, which takes the publisher out of the router again.
+        let local = LocalOutlet::new(self.inner.router.clone(), entry.clone());
+        #[cfg(m10_shm)]
+        let ring: Option<Box<dyn Outlet>> = match &self.inner.rings {
+            Some(rings) => match rings.publisher(topic, publisher).await {
+                Ok(ring) => Some(Box::new(ring)),
+                Err(e) => {
+                    tracing::warn!(%topic, "no shared-memory ring, using zenoh only: {e}");
+                    None
                 }
+            },
+            None => None,
+        };
+        #[cfg(not(m10_shm))]
+        let ring: Option<Box<dyn Outlet>> = None;
+        #[cfg(feature = "zenoh")]
+        let zenoh: Option<Box<dyn Outlet>> = match &self.inner.remote {
+            Some(link) => {
+                let (reliable, history) = (qos.is_reliable(), entry.history());
+                let outlet = link
+                    .declare_publisher(topic, publisher, reliable, history, ring.is_some())
+                    .await?;
+                Some(Box::new(outlet))
             }
             None => None,
         };
+        #[cfg(not(feature = "zenoh"))]
+        let zenoh: Option<Box<dyn Outlet>> = None;
+        let local: Box<dyn Outlet> = Box::new(local);
+        let outlets = ring.into_iter().chain(zenoh).chain([local]).collect();
         Ok(Publisher {
             bus: self.clone(),
             topic: topic.clone(),
@@ -144,9 +185,7 @@ impl Bus {
             seq: AtomicU64::new(0),
             first: std::sync::atomic::AtomicBool::new(true),
             qos,
-            entry,
-            #[cfg(feature = "zenoh")]
-            remote,
+            fanout: Fanout::new(outlets),
         })
     }
 
@@ -173,22 +212,44 @@ impl Bus {
         let qos = options.into();
         let queue = BoundedQueue::with_qos(&qos);
         let id = self.inner.router.add(&pattern, queue.clone(), owner, &qos);
-        #[cfg(feature = "zenoh")]
-        let remote = match &self.inner.remote {
-            Some(link) => Some(
-                link.declare_subscriber(&pattern, queue.clone(), owner, &qos)
-                    .await?,
-            ),
-            None => None,
-        };
-        Ok(Subscription {
+        // Built first, so that an error below drops it, which removes its route again.
+        #[cfg_attr(not(feature = "zenoh"), allow(unused_mut))]
+        let mut subscription = Subscription {
             pattern,
             queue,
             id,
             bus: Arc::downgrade(&self.inner),
+            #[cfg(m10_shm)]
+            ring: None,
             #[cfg(feature = "zenoh")]
-            remote,
-        })
+            _remote: None,
+        };
+        // A ring laps readers that fall behind: a reliable subscriber takes zenoh's copies,
+        // which its full queue holds back through zenoh's blocking congestion control. A
+        // subscriber that loads history takes them too, so that one fence orders its
+        // history before its live messages.
+        #[cfg(m10_shm)]
+        if !qos.is_reliable() && !qos.keeps_history() {
+            subscription.ring =
+                self.inner.rings.as_ref().and_then(|rings| {
+                    rings.reader(&subscription.pattern, subscription.queue.clone())
+                });
+        }
+        #[cfg(feature = "zenoh")]
+        if let Some(link) = &self.inner.remote {
+            let remote = link
+                .declare_subscriber(
+                    &subscription.pattern,
+                    subscription.queue.clone(),
+                    owner,
+                    &qos,
+                    #[cfg(m10_shm)]
+                    subscription.ring.clone(),
+                )
+                .await?;
+            subscription._remote = Some(remote);
+        }
+        Ok(subscription)
     }
 
     /// Every Mecha10 publisher and subscription the network knows of, in every process it
@@ -229,16 +290,8 @@ pub struct Publisher {
     /// Nothing published yet: the first publication may wait for expected subscribers.
     first: std::sync::atomic::AtomicBool,
     qos: Qos,
-    /// This publisher in the router's table (its history, for `transient_local`).
-    entry: Arc<PublisherEntry>,
-    #[cfg(feature = "zenoh")]
-    remote: Option<crate::zenoh_link::RemotePublisher>,
-}
-
-impl Drop for Publisher {
-    fn drop(&mut self) {
-        self.bus.inner.router.remove_publisher(&self.entry);
-    }
+    /// Its outlets: the ring, zenoh, this process.
+    fanout: Fanout,
 }
 
 impl std::fmt::Debug for Publisher {
@@ -266,7 +319,8 @@ impl Publisher {
     /// simulator can publish every sensor at full rate for free.
     pub async fn publish_json<T: Serialize + ?Sized>(&self, value: &T) -> Result<()> {
         self.settle_first().await;
-        if !self.has_audience() && !self.entry.keeps_history() {
+        let plan = self.fanout.plan();
+        if plan.is_empty() {
             self.seq.fetch_add(1, Ordering::Relaxed);
             return Ok(());
         }
@@ -275,7 +329,7 @@ impl Publisher {
             action: "encoded",
             source,
         })?;
-        self.publish(Encoding::Json, Payload::from(bytes)).await
+        self.send(Encoding::Json, Payload::from(bytes), plan).await
     }
 
     /// A buffer of `len` bytes to fill and hand to
@@ -285,13 +339,9 @@ impl Publisher {
     /// A shared-memory buffer is reused: it may still hold an earlier message's bytes, so
     /// write all of it (a heap buffer starts zeroed).
     pub fn buffer(&self, len: usize) -> PayloadBuf {
-        #[cfg(feature = "zenoh")]
-        if let (Some(remote), Some(link)) = (&self.remote, self.bus.link()) {
-            if let Some(buf) = remote.buffer(link, len) {
-                return buf;
-            }
-        }
-        PayloadBuf::heap(len)
+        self.fanout
+            .buffer(len)
+            .unwrap_or_else(|| PayloadBuf::heap(len))
     }
 
     /// Publishes a filled [`buffer`](Publisher::buffer) as raw bytes, without copying it.
@@ -307,6 +357,12 @@ impl Publisher {
     /// Publishes a payload already encoded as `encoding`.
     pub async fn publish(&self, encoding: Encoding, payload: Payload) -> Result<()> {
         self.settle_first().await;
+        let plan = self.fanout.plan();
+        self.send(encoding, payload, plan).await
+    }
+
+    /// Sends one message as `plan` says.
+    async fn send(&self, encoding: Encoding, payload: Payload, mut plan: Plan) -> Result<()> {
         let envelope = Envelope {
             topic: self.topic.clone(),
             publisher: self.name.clone(),
@@ -315,17 +371,13 @@ impl Publisher {
             encoding,
             payload,
         };
-        #[cfg(feature = "zenoh")]
-        if let Some(remote) = &self.remote {
-            remote.send(&envelope).await?;
-        }
-        let full = self.bus.inner.router.deliver(&envelope, &self.entry);
-        if full.is_empty() {
+        self.fanout.send(&envelope, &mut plan)?;
+        if plan.full.is_empty() {
             return Ok(());
         }
         // Reliable, and some reliable subscribers have no room: wait for it, bounded.
         let deadline = tokio::time::Instant::now() + self.qos.max_block;
-        for (queue, owner) in full {
+        for (queue, owner) in plan.full {
             if queue.push_within(envelope.clone(), deadline).await.is_err() && !queue.is_closed() {
                 return Err(Error::Blocked {
                     topic: self.topic.to_string(),
@@ -357,11 +409,7 @@ impl Publisher {
     /// Whether anyone could receive a publication: a subscriber in this process, a reader of
     /// this publisher's ring, or a subscriber zenoh knows of.
     pub fn has_audience(&self) -> bool {
-        #[cfg(feature = "zenoh")]
-        if self.remote.as_ref().is_some_and(|r| r.has_audience()) {
-            return true;
-        }
-        self.bus.inner.router.has_route(&self.topic)
+        self.fanout.plan().has_audience()
     }
 
     /// Waits until someone could receive a publication ([`has_audience`]'s test), at most
@@ -388,11 +436,7 @@ impl Publisher {
     async fn wait_until_matched(&self, timeout: std::time::Duration) -> bool {
         let deadline = tokio::time::Instant::now() + timeout;
         loop {
-            #[cfg(feature = "zenoh")]
-            let remote = self.remote.as_ref().is_some_and(|r| r.fully_matched());
-            #[cfg(not(feature = "zenoh"))]
-            let remote = false;
-            if remote || self.bus.inner.router.has_route(&self.topic) {
+            if self.fanout.matched() {
                 return true;
             }
             if tokio::time::Instant::now() >= deadline {
@@ -409,10 +453,7 @@ impl Publisher {
 
     /// Which paths this publisher's messages took so far.
     pub fn stats(&self) -> PublisherStats {
-        #[cfg(feature = "zenoh")]
-        let (shared_memory, network) = self.remote.as_ref().map_or((0, 0), |r| r.counts());
-        #[cfg(not(feature = "zenoh"))]
-        let (shared_memory, network) = (0, 0);
+        let (shared_memory, network) = self.fanout.counts();
         PublisherStats {
             sent: self.sent(),
             shared_memory,
@@ -442,10 +483,12 @@ pub struct Subscription {
     queue: Arc<BoundedQueue<Envelope>>,
     id: u64,
     bus: Weak<BusInner>,
-    /// Held for its zenoh declarations; read only for its ring reader.
+    /// Its reading of this machine's rings, which its `recv` does.
+    #[cfg(m10_shm)]
+    ring: Option<Arc<crate::ring::RingReader>>,
+    /// Held for its zenoh declarations.
     #[cfg(feature = "zenoh")]
-    #[cfg_attr(not(m10_shm), allow(dead_code))]
-    remote: Option<crate::zenoh_link::RemoteSubscription>,
+    _remote: Option<crate::zenoh_link::RemoteSubscription>,
 }
 
 impl std::fmt::Debug for Subscription {
@@ -467,7 +510,7 @@ impl Subscription {
     /// Waits for the next message.
     pub async fn recv(&self) -> Option<Envelope> {
         #[cfg(m10_shm)]
-        if let Some(reader) = self.ring_reader() {
+        if let Some(reader) = &self.ring {
             return reader.recv().await;
         }
         self.queue.pop().await
@@ -485,15 +528,10 @@ impl Subscription {
         self.queue.pop_latest()
     }
 
-    #[cfg(m10_shm)]
-    fn ring_reader(&self) -> Option<&crate::ring::RingReader> {
-        self.remote.as_ref().and_then(|r| r.reader())
-    }
-
     /// Moves what waits in publishers' rings into the queue.
     fn drain_rings(&self) {
         #[cfg(m10_shm)]
-        if let Some(reader) = self.ring_reader() {
+        if let Some(reader) = &self.ring {
             reader.drain();
         }
     }

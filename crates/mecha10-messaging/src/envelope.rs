@@ -63,8 +63,24 @@ enum PayloadBytes {
     Heap(bytes::Bytes),
     #[cfg(feature = "zenoh")]
     Zenoh(zenoh::bytes::ZBytes),
-    #[cfg(m10_shm)]
-    Chunk(Arc<crate::ring::ChunkLease>),
+    Shared(Arc<dyn SharedBytes>),
+}
+
+/// Bytes a same-machine transport lends a payload: they stay in its shared memory, and out
+/// of its reuse, until the last clone of the payload is dropped. The transport recognises
+/// its own (a publisher resending a chunk it filled) by downcasting.
+#[cfg_attr(not(m10_shm), allow(dead_code))]
+pub(crate) trait SharedBytes: std::any::Any + Send + Sync {
+    fn bytes(&self) -> &[u8];
+}
+
+/// A buffer a same-machine transport lends a publisher to fill.
+#[cfg_attr(not(m10_shm), allow(dead_code))]
+pub(crate) trait SharedBuf: Send {
+    fn bytes(&self) -> &[u8];
+    fn bytes_mut(&mut self) -> &mut [u8];
+    /// The filled buffer, handed over as a payload's bytes.
+    fn into_shared(self: Box<Self>) -> Arc<dyn SharedBytes>;
 }
 
 impl Payload {
@@ -74,8 +90,7 @@ impl Payload {
             PayloadBytes::Heap(b) => Cow::Borrowed(b),
             #[cfg(feature = "zenoh")]
             PayloadBytes::Zenoh(z) => z.to_bytes(),
-            #[cfg(m10_shm)]
-            PayloadBytes::Chunk(c) => Cow::Borrowed(c.bytes()),
+            PayloadBytes::Shared(c) => Cow::Borrowed(c.bytes()),
         }
     }
 
@@ -85,8 +100,7 @@ impl Payload {
             PayloadBytes::Heap(b) => b.len(),
             #[cfg(feature = "zenoh")]
             PayloadBytes::Zenoh(z) => z.len(),
-            #[cfg(m10_shm)]
-            PayloadBytes::Chunk(c) => c.bytes().len(),
+            PayloadBytes::Shared(c) => c.bytes().len(),
         }
     }
 
@@ -102,8 +116,7 @@ impl Payload {
             PayloadBytes::Heap(_) => false,
             #[cfg(feature = "zenoh")]
             PayloadBytes::Zenoh(z) => z.as_shm().is_some(),
-            #[cfg(m10_shm)]
-            PayloadBytes::Chunk(_) => true,
+            PayloadBytes::Shared(_) => true,
         }
     }
 
@@ -112,8 +125,7 @@ impl Payload {
         match &self.0 {
             PayloadBytes::Heap(b) => zenoh::bytes::ZBytes::from(b.clone()),
             PayloadBytes::Zenoh(z) => z.clone(),
-            #[cfg(m10_shm)]
-            PayloadBytes::Chunk(c) => zenoh::bytes::ZBytes::from(c.bytes().to_vec()),
+            PayloadBytes::Shared(c) => zenoh::bytes::ZBytes::from(c.bytes().to_vec()),
         }
     }
 
@@ -122,16 +134,16 @@ impl Payload {
         Self(PayloadBytes::Zenoh(z))
     }
 
-    #[cfg(m10_shm)]
-    pub(crate) fn from_chunk(c: Arc<crate::ring::ChunkLease>) -> Self {
-        Self(PayloadBytes::Chunk(c))
+    #[cfg_attr(not(m10_shm), allow(dead_code))]
+    pub(crate) fn from_shared(c: Arc<dyn SharedBytes>) -> Self {
+        Self(PayloadBytes::Shared(c))
     }
 
-    /// The shared-memory chunk holding these bytes, if they are in one.
-    #[cfg(m10_shm)]
-    pub(crate) fn chunk(&self) -> Option<&Arc<crate::ring::ChunkLease>> {
+    /// The same-machine transport's memory holding these bytes, if they are in some.
+    #[cfg_attr(not(m10_shm), allow(dead_code))]
+    pub(crate) fn shared(&self) -> Option<&dyn SharedBytes> {
         match &self.0 {
-            PayloadBytes::Chunk(c) => Some(c),
+            PayloadBytes::Shared(c) => Some(&**c),
             _ => None,
         }
     }
@@ -166,8 +178,7 @@ enum BufBytes {
     Heap(Vec<u8>),
     #[cfg(feature = "zenoh")]
     Shm(zenoh::shm::ZShmMut),
-    #[cfg(m10_shm)]
-    Ring(crate::ring::RingBuf),
+    Shared(Box<dyn SharedBuf>),
 }
 
 impl PayloadBuf {
@@ -180,9 +191,9 @@ impl PayloadBuf {
         Self(BufBytes::Shm(buf))
     }
 
-    #[cfg(m10_shm)]
-    pub(crate) fn ring(buf: crate::ring::RingBuf) -> Self {
-        Self(BufBytes::Ring(buf))
+    #[cfg_attr(not(m10_shm), allow(dead_code))]
+    pub(crate) fn shared(buf: Box<dyn SharedBuf>) -> Self {
+        Self(BufBytes::Shared(buf))
     }
 
     /// Whether the buffer is in shared memory.
@@ -191,8 +202,7 @@ impl PayloadBuf {
             BufBytes::Heap(_) => false,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(_) => true,
-            #[cfg(m10_shm)]
-            BufBytes::Ring(_) => true,
+            BufBytes::Shared(_) => true,
         }
     }
 }
@@ -204,8 +214,7 @@ impl std::ops::Deref for PayloadBuf {
             BufBytes::Heap(v) => v,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => s,
-            #[cfg(m10_shm)]
-            BufBytes::Ring(r) => r.bytes(),
+            BufBytes::Shared(r) => r.bytes(),
         }
     }
 }
@@ -216,8 +225,7 @@ impl std::ops::DerefMut for PayloadBuf {
             BufBytes::Heap(v) => v,
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => s,
-            #[cfg(m10_shm)]
-            BufBytes::Ring(r) => r.bytes_mut(),
+            BufBytes::Shared(r) => r.bytes_mut(),
         }
     }
 }
@@ -228,8 +236,7 @@ impl From<PayloadBuf> for Payload {
             BufBytes::Heap(v) => Payload::from(v),
             #[cfg(feature = "zenoh")]
             BufBytes::Shm(s) => Payload::from_zbytes(zenoh::bytes::ZBytes::from(s)),
-            #[cfg(m10_shm)]
-            BufBytes::Ring(r) => Payload::from_chunk(r.into_lease()),
+            BufBytes::Shared(r) => Payload::from_shared(r.into_shared()),
         }
     }
 }

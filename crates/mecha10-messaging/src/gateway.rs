@@ -20,11 +20,11 @@ use tokio::sync::mpsc;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::{Locality, Sample, SampleKind};
 
+use crate::announce::{hex, unhex};
 use crate::envelope::{wall_clock_ns, Envelope, Payload, Wire};
 use crate::error::{Error, Result};
 use crate::foreign::{ForeignDecoder, ForeignMeta};
 use crate::topic::{TopicPath, TopicPattern};
-use crate::zenoh_link::{hex, unhex};
 
 /// The key a gateway announces itself with: `m10/@gateway/<bus hex>`. While one is known,
 /// publishers leave the question "does a foreign subscriber listen" to it.

@@ -50,6 +50,7 @@ mod queue;
 mod ring;
 mod router;
 mod topic;
+mod transport;
 #[cfg(feature = "zenoh")]
 mod zenoh_link;
 

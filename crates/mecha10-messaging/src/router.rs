@@ -9,12 +9,11 @@ use std::sync::Arc;
 use parking_lot::{Mutex, RwLock};
 
 use crate::envelope::Envelope;
+use crate::error::Result;
 use crate::qos::Qos;
 use crate::queue::BoundedQueue;
 use crate::topic::{TopicPath, TopicPattern};
-
-/// A full reliable queue a reliable publication must wait for, and its subscriber's name.
-pub(crate) type Waiting = (Arc<BoundedQueue<Envelope>>, Arc<str>);
+use crate::transport::{Outlet, Plan, Waiting};
 
 #[derive(Default)]
 pub(crate) struct LocalRouter {
@@ -103,6 +102,39 @@ impl PublisherEntry {
     #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
     pub(crate) fn history(&self) -> Option<Arc<History>> {
         self.history.clone()
+    }
+}
+
+/// A publisher's outlet to the subscribers of its own process: hands each of them the
+/// envelope itself, with no encoding. Dropping it removes the publisher from the router.
+pub(crate) struct LocalOutlet {
+    router: Arc<LocalRouter>,
+    entry: Arc<PublisherEntry>,
+}
+
+impl LocalOutlet {
+    pub(crate) fn new(router: Arc<LocalRouter>, entry: Arc<PublisherEntry>) -> Self {
+        Self { router, entry }
+    }
+}
+
+impl Drop for LocalOutlet {
+    fn drop(&mut self) {
+        self.router.remove_publisher(&self.entry);
+    }
+}
+
+impl Outlet for LocalOutlet {
+    fn reach(&self, plan: &mut Plan) {
+        plan.local = self.router.has_route(&self.entry.topic);
+        plan.history = self.entry.keeps_history();
+    }
+
+    fn send(&self, envelope: &Envelope, plan: &mut Plan) -> Result<()> {
+        // Not skipped when the plan saw no route: the router's lookup is the check, and a
+        // subscriber that came since gets the message.
+        plan.full = self.router.deliver(envelope, &self.entry);
+        Ok(())
     }
 }
 
@@ -206,7 +238,7 @@ impl LocalRouter {
         entry
     }
 
-    pub(crate) fn remove_publisher(&self, entry: &PublisherEntry) {
+    fn remove_publisher(&self, entry: &PublisherEntry) {
         self.routes.write().publishers.retain(|p| p.id != entry.id);
     }
 
@@ -218,7 +250,7 @@ impl LocalRouter {
     /// Hands `envelope` to every matching queue and to its publisher's history. Returns the
     /// reliable queues that had no room, when the publisher is reliable too: the publisher
     /// waits for those ([`BoundedQueue::push_within`]).
-    pub(crate) fn deliver(&self, envelope: &Envelope, publisher: &PublisherEntry) -> Vec<Waiting> {
+    fn deliver(&self, envelope: &Envelope, publisher: &PublisherEntry) -> Vec<Waiting> {
         let routes = self.routes.read();
         if let Some(history) = &publisher.history {
             history.push(envelope);

@@ -13,7 +13,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
 use zenoh::Wait;
 
-use crate::announce::{PublicationKey, SubscriberFlags, SubscriptionKey};
+use crate::announce::{random_u64, PublicationKey, SubscriberFlags, SubscriptionKey};
 use crate::directory::SubscriberDirectory;
 use crate::envelope::{Envelope, Payload, PayloadBuf, Wire};
 use crate::error::{Error, Result};
@@ -22,6 +22,7 @@ use crate::network::{NetworkConfig, NetworkMode};
 use crate::presence::{Direction, Presence};
 use crate::queue::BoundedQueue;
 use crate::topic::{TopicPath, TopicPattern};
+use crate::transport::{Outlet, Plan};
 
 pub(crate) struct ZenohLink {
     session: zenoh::Session,
@@ -29,8 +30,6 @@ pub(crate) struct ZenohLink {
     bus: u64,
     /// This machine's identity, `-` where shared memory is not used.
     host: String,
-    #[cfg(m10_shm)]
-    rings: Option<crate::ring::LocalRings>,
     directory: Arc<SubscriberDirectory>,
     _directory_watch: [zenoh::pubsub::Subscriber<()>; 3],
     _gateway: Option<Gateway>,
@@ -40,34 +39,11 @@ fn transport(e: impl std::fmt::Display) -> Error {
     Error::Transport(e.to_string())
 }
 
-/// A random 64-bit number, different in every call.
-pub(crate) fn random_u64() -> u64 {
-    use std::hash::{BuildHasher, Hasher};
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-    h.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
-    h.write_u32(std::process::id());
-    h.finish()
-}
-
-/// Hex of `s`: topic names and patterns as single key-expression chunks.
-pub(crate) fn hex(s: &str) -> String {
-    s.bytes().map(|b| format!("{b:02x}")).collect()
-}
-
-pub(crate) fn unhex(s: &str) -> Option<String> {
-    if s.len() % 2 != 0 {
-        return None;
-    }
-    let bytes: Option<Vec<u8>> = (0..s.len())
-        .step_by(2)
-        .map(|i| u8::from_str_radix(s.get(i..i + 2)?, 16).ok())
-        .collect();
-    String::from_utf8(bytes?).ok()
-}
-
 impl ZenohLink {
-    pub(crate) async fn open(network: &NetworkConfig) -> Result<Self> {
+    /// Opens the session. `host` is this machine's identity for the same-machine transport
+    /// ([`host_id`](crate::ring::host_id)), `-` without one: announcements carry it, and a
+    /// publisher leaves the subscribers of its own host to its ring.
+    pub(crate) async fn open(network: &NetworkConfig, host: String) -> Result<Self> {
         if network.shared_memory {
             // A node killed by a signal leaves its shared-memory segments behind; a restart
             // would otherwise add a new set each time. zenoh removes segments no live process
@@ -106,37 +82,32 @@ impl ZenohLink {
             NetworkMode::Router => Some(Gateway::start(&session, bus).await?),
             _ => None,
         };
-        #[cfg(m10_shm)]
-        let rings = if network.shared_memory {
-            crate::ring::LocalRings::start(&session, bus, network.shared_memory_pool_bytes).await?
-        } else {
-            None
-        };
-        #[cfg(m10_shm)]
-        let host = rings
-            .as_ref()
-            .map_or_else(|| "-".to_string(), |r| r.host().to_string());
-        #[cfg(not(m10_shm))]
-        let host = "-".to_string();
         Ok(Self {
             session,
             bus,
             host,
-            #[cfg(m10_shm)]
-            rings,
             directory,
             _directory_watch: [directory_watch, foreign_watch, gateway_watch],
             _gateway: gateway,
         })
     }
 
+    /// This bus's identity in announcements.
+    #[cfg(m10_shm)]
+    pub(crate) fn bus(&self) -> u64 {
+        self.bus
+    }
+
+    /// A publisher's zenoh outlet. `beside_ring`: the publisher also has a ring, which
+    /// Mecha10 subscribers of this machine read instead.
     pub(crate) async fn declare_publisher(
         &self,
         topic: &TopicPath,
         name: &str,
         reliable: bool,
         history: Option<Arc<crate::router::History>>,
-    ) -> Result<RemotePublisher> {
+        beside_ring: bool,
+    ) -> Result<ZenohOutlet> {
         let (zenoh, matching) = self.declare_zenoh_publisher(topic.bus_key_expr()).await?;
         let history = match history {
             Some(history) => {
@@ -146,17 +117,6 @@ impl ZenohLink {
             None => None,
         };
         let (public, public_matching) = self.declare_zenoh_publisher(topic.key_expr()).await?;
-        #[cfg(m10_shm)]
-        let ring = match &self.rings {
-            Some(rings) => match rings.publisher(topic, name).await {
-                Ok(ring) => Some(ring),
-                Err(e) => {
-                    tracing::warn!(%topic, "no shared-memory ring, using zenoh only: {e}");
-                    None
-                }
-            },
-            None => None,
-        };
         let presence = self
             .session
             .liveliness()
@@ -172,7 +132,9 @@ impl ZenohLink {
             )
             .await
             .map_err(transport)?;
-        Ok(RemotePublisher {
+        Ok(ZenohOutlet {
+            session: self.session.clone(),
+            beside_ring,
             _presence: presence,
             _history: history,
             name: Arc::from(name),
@@ -188,10 +150,6 @@ impl ZenohLink {
             public_matching,
             cached_generation: AtomicU64::new(u64::MAX),
             cached_need: AtomicU8::new(0),
-            #[cfg(m10_shm)]
-            ring,
-            via_ring: AtomicU64::new(0),
-            via_zenoh: AtomicU64::new(0),
         })
     }
 
@@ -222,35 +180,20 @@ impl ZenohLink {
         Ok((publisher, matching))
     }
 
+    /// A subscription's zenoh side. `ring_reader`: its reading of this machine's rings, if
+    /// it reads them; the zenoh copies of what it reads there are then dropped.
     pub(crate) async fn declare_subscriber(
         &self,
         pattern: &TopicPattern,
         queue: Arc<BoundedQueue<Envelope>>,
         owner: &str,
         qos: &crate::Qos,
+        #[cfg(m10_shm)] ring_reader: Option<Arc<crate::ring::RingReader>>,
     ) -> Result<RemoteSubscription> {
-        // A ring laps readers that fall behind: a reliable subscriber takes zenoh's copies,
-        // which its full queue holds back (below) through zenoh's blocking congestion control.
-        // A subscriber that loads history takes them too, so that one fence (below) orders
-        // its history before its live messages.
         #[cfg(m10_shm)]
-        let reader = self
-            .rings
-            .as_ref()
-            .filter(|_| !qos.is_reliable() && !qos.keeps_history())
-            .and_then(|rings| rings.reader(pattern, queue.clone()));
-        let reads_rings = {
-            #[cfg(m10_shm)]
-            {
-                reader.is_some()
-            }
-            #[cfg(not(m10_shm))]
-            {
-                false
-            }
-        };
-        #[cfg(m10_shm)]
-        let ring_reader = reader.clone();
+        let reads_rings = ring_reader.is_some();
+        #[cfg(not(m10_shm))]
+        let reads_rings = false;
         let exact = pattern.exact();
         let block = qos.is_reliable().then_some(qos.max_block);
         let fence = qos.keeps_history().then(crate::history::Fence::closed);
@@ -340,8 +283,6 @@ impl ZenohLink {
         Ok(RemoteSubscription {
             _zenoh: zenoh,
             _token: token,
-            #[cfg(m10_shm)]
-            reader,
         })
     }
 
@@ -376,43 +317,23 @@ impl ZenohLink {
         }
     }
 
-    /// A shared-memory buffer from zenoh's pool; `None` while the pool is still being set up,
-    /// when shared memory is off, or when the pool is full.
-    pub(crate) fn alloc_shm(&self, len: usize) -> Option<PayloadBuf> {
-        use zenoh::shm::{BlockOn, GarbageCollect};
-        let provider = self.session.get_shm_provider().into_option()?;
-        provider
-            .alloc(len)
-            .with_policy::<BlockOn<GarbageCollect>>()
-            .wait()
-            .ok()
-            .map(PayloadBuf::shm)
-    }
-
     pub(crate) fn session(&self) -> &zenoh::Session {
         &self.session
     }
 }
 
-/// A subscription's network side: its zenoh subscriber, its announcement, and its reading of
-/// this machine's rings.
+/// A subscription's network side: its zenoh subscriber and its announcement.
 pub(crate) struct RemoteSubscription {
     _zenoh: zenoh::pubsub::Subscriber<()>,
     _token: zenoh::liveliness::LivelinessToken,
-    #[cfg(m10_shm)]
-    reader: Option<Arc<crate::ring::RingReader>>,
 }
 
-impl RemoteSubscription {
-    /// The subscription's reading of this machine's rings, if it reads them.
-    #[cfg(m10_shm)]
-    pub(crate) fn reader(&self) -> Option<&crate::ring::RingReader> {
-        self.reader.as_deref()
-    }
-}
-
-/// A publisher's network side: its zenoh publisher and, on Linux, its ring.
-pub(crate) struct RemotePublisher {
+/// A publisher's zenoh outlet: to Mecha10 subscribers on the bus key that do not read its
+/// ring, and to the others on the public key.
+pub(crate) struct ZenohOutlet {
+    session: zenoh::Session,
+    /// The publisher also has a ring, which Mecha10 subscribers of this host read instead.
+    beside_ring: bool,
     /// `m10/@pub/<host>/<bus>/<topic hex>/<owner hex>/<id>`, for `mecha10 topics list`.
     _presence: zenoh::liveliness::LivelinessToken,
     /// Answers for a `transient_local` publisher's history.
@@ -439,10 +360,6 @@ pub(crate) struct RemotePublisher {
     cached_generation: AtomicU64,
     /// The `NEED_*` bits of what the announcements say.
     cached_need: AtomicU8,
-    #[cfg(m10_shm)]
-    ring: Option<Arc<crate::ring::RingPublisher>>,
-    via_ring: AtomicU64,
-    via_zenoh: AtomicU64,
 }
 
 /// A known Mecha10 subscriber needs the copy on the bus key.
@@ -454,22 +371,13 @@ const NEED_PUBLIC: u8 = 4;
 /// A gateway is known, so its word decides about foreign subscribers.
 const NEED_GATEWAY: u8 = 8;
 
-/// Where a message must go besides the ring.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Audience {
-    /// On the bus key, to Mecha10 subscribers that do not read this publisher's ring.
-    pub(crate) bus: bool,
-    /// On the public key, to subscribers that are not Mecha10.
-    pub(crate) public: bool,
-}
-
-impl RemotePublisher {
-    /// Where this message must go through zenoh. On the bus key: when a matching subscriber
-    /// is on another machine or does not read rings, or when zenoh has a subscriber whose
-    /// announcement has not come yet. On the public key: when the gateway says a foreign
-    /// subscriber listens or, with no gateway on the network, when zenoh sees any subscriber
-    /// of the public key (then none is a Mecha10 one).
-    pub(crate) fn audience(&self) -> Audience {
+impl Outlet for ZenohOutlet {
+    /// On the bus key: when a matching subscriber is on another machine, does not read
+    /// rings or the publisher has none, or when zenoh has a subscriber whose announcement has
+    /// not come yet. On the public key: when the gateway says a foreign subscriber listens
+    /// or, with no gateway on the network, when zenoh sees any subscriber of the public key
+    /// (then none is a Mecha10 one).
+    fn reach(&self, plan: &mut Plan) {
         let generation = self.directory.generation.load(Ordering::Acquire);
         let need = if self.cached_generation.load(Ordering::Acquire) == generation {
             self.cached_need.load(Ordering::Acquire)
@@ -479,28 +387,93 @@ impl RemotePublisher {
             self.cached_generation.store(generation, Ordering::Release);
             need
         };
-        Audience {
-            bus: need & NEED_BUS != 0
-                || (need & NEED_KNOWN == 0 && self.matching.load(Ordering::Acquire)),
-            public: need & NEED_PUBLIC != 0
-                || (need & NEED_GATEWAY == 0 && self.public_matching.load(Ordering::Acquire)),
-        }
+        plan.bus = need & NEED_BUS != 0
+            || (need & NEED_KNOWN == 0 && self.matching.load(Ordering::Acquire));
+        plan.public = need & NEED_PUBLIC != 0
+            || (need & NEED_GATEWAY == 0 && self.public_matching.load(Ordering::Acquire));
     }
 
-    fn needs_zenoh(&self) -> bool {
-        let audience = self.audience();
-        audience.bus || audience.public
+    fn send(&self, e: &Envelope, plan: &mut Plan) -> Result<()> {
+        // Readers of the ring that it could not carry to get the bus copy instead.
+        let bus = plan.bus || (plan.same_machine && !plan.in_ring);
+        if !bus && !plan.public {
+            return Ok(());
+        }
+        plan.networked = true;
+        let wire = Wire {
+            origin: plan.origin,
+            flags: if plan.in_ring { 0 } else { Wire::NOT_IN_RING },
+        };
+        let header = e.encode_header(wire);
+        let payload = e.payload.to_zbytes();
+        // `wait` rather than `.await`: the synchronous path saves a future per message.
+        if plan.public {
+            self.public
+                .put(payload.clone())
+                .attachment(header.clone())
+                .wait()
+                .map_err(transport)?;
+        }
+        if bus {
+            self.zenoh
+                .put(payload)
+                .attachment(header)
+                .wait()
+                .map_err(transport)?;
+        }
+        Ok(())
+    }
+
+    /// Whether a Mecha10 subscriber in another process is matched on every path it reads:
+    /// its announcement is known, zenoh has a route to it when it needs the zenoh copy, and
+    /// when it reads the publisher's ring, it has attached to the ring. Stricter than a
+    /// plan's audience, which zenoh's matching status alone satisfies while a ring reader is
+    /// still attaching (and would then drop the zenoh copy as one its ring delivers).
+    fn matched(&self, plan: &Plan) -> bool {
+        let (mut known, mut via_zenoh, mut via_ring) = (false, false, false);
+        for ad in self.directory.entries.lock().values() {
+            if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
+                continue;
+            }
+            known = true;
+            if self.reads_ring(ad) {
+                via_ring = true;
+            } else {
+                via_zenoh = true;
+            }
+        }
+        let zenoh_ok = !via_zenoh || self.matching.load(Ordering::Acquire);
+        known && zenoh_ok && (!via_ring || plan.same_machine)
+    }
+
+    /// A buffer from zenoh's shared-memory pool; `None` while the pool is still being set
+    /// up, when shared memory is off, or when the pool is full.
+    fn buffer(&self, len: usize) -> Option<PayloadBuf> {
+        use zenoh::shm::{BlockOn, GarbageCollect};
+        let provider = self.session.get_shm_provider().into_option()?;
+        provider
+            .alloc(len)
+            .with_policy::<BlockOn<GarbageCollect>>()
+            .wait()
+            .ok()
+            .map(PayloadBuf::shm)
+    }
+}
+
+impl ZenohOutlet {
+    /// Whether the subscriber `ad` reads this publisher's messages from its ring.
+    fn reads_ring(&self, ad: &crate::directory::SubscriberAd) -> bool {
+        self.beside_ring && ad.reads_rings && ad.host == self.host
     }
 
     fn compute_need(&self) -> u8 {
-        let has_ring = self.has_ring();
         let mut need = 0;
         for (key, ad) in self.directory.entries.lock().iter() {
             if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
                 continue;
             }
             need |= NEED_KNOWN;
-            if !has_ring || !ad.reads_rings || ad.host != self.host {
+            if !self.reads_ring(ad) {
                 need |= NEED_BUS;
             }
             if ad.reliable && !self.reliable && self.warned.lock().insert(key.clone()) {
@@ -526,124 +499,6 @@ impl RemotePublisher {
             need |= NEED_GATEWAY;
         }
         need
-    }
-
-    fn has_ring(&self) -> bool {
-        #[cfg(m10_shm)]
-        {
-            self.ring.is_some()
-        }
-        #[cfg(not(m10_shm))]
-        {
-            false
-        }
-    }
-
-    /// Messages sent so far: (to readers of the ring, through zenoh).
-    pub(crate) fn counts(&self) -> (u64, u64) {
-        (
-            self.via_ring.load(Ordering::Relaxed),
-            self.via_zenoh.load(Ordering::Relaxed),
-        )
-    }
-
-    /// Whether a Mecha10 subscriber in another process is matched on every path it reads:
-    /// its announcement is known, zenoh has a route to it when it needs the zenoh copy, and
-    /// when it reads this publisher's ring, it has attached to the ring. Stricter than
-    /// [`has_audience`](Self::has_audience), which zenoh's matching status alone satisfies
-    /// while a ring reader is still attaching (and would then drop the zenoh copy as one its
-    /// ring delivers): for the first message of a topic the session expects subscribers on.
-    pub(crate) fn fully_matched(&self) -> bool {
-        let has_ring = self.has_ring();
-        let (mut known, mut via_zenoh, mut via_ring) = (false, false, false);
-        for ad in self.directory.entries.lock().values() {
-            if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
-                continue;
-            }
-            known = true;
-            if has_ring && ad.reads_rings && ad.host == self.host {
-                via_ring = true;
-            } else {
-                via_zenoh = true;
-            }
-        }
-        if !known {
-            return false;
-        }
-        let zenoh_ok = !via_zenoh || self.matching.load(Ordering::Acquire);
-        #[cfg(m10_shm)]
-        let ring_ok = !via_ring || self.ring.as_ref().is_some_and(|r| r.has_readers());
-        #[cfg(not(m10_shm))]
-        let ring_ok = !via_ring;
-        zenoh_ok && ring_ok
-    }
-
-    /// Whether anyone in another process could receive a message now.
-    pub(crate) fn has_audience(&self) -> bool {
-        #[cfg(m10_shm)]
-        if self.ring.as_ref().is_some_and(|r| r.has_readers()) {
-            return true;
-        }
-        self.needs_zenoh()
-    }
-
-    /// A buffer in this publisher's shared memory: its ring's chunk pool, else zenoh's.
-    pub(crate) fn buffer(&self, link: &ZenohLink, len: usize) -> Option<PayloadBuf> {
-        #[cfg(m10_shm)]
-        if let Some(ring) = &self.ring {
-            if let Some(buf) = ring.buffer(len) {
-                return Some(PayloadBuf::ring(buf));
-            }
-        }
-        link.alloc_shm(len)
-    }
-
-    /// Sends `e` to the other processes that should have it: through the ring to readers on
-    /// this machine, through zenoh to everyone else.
-    pub(crate) async fn send(&self, e: &Envelope) -> Result<()> {
-        #[cfg(m10_shm)]
-        let (in_ring, origin) = match &self.ring {
-            Some(ring) => {
-                let carried = ring.send(e);
-                if carried == crate::ring::Carried::ToReaders {
-                    self.via_ring.fetch_add(1, Ordering::Relaxed);
-                }
-                (carried != crate::ring::Carried::No, ring.origin())
-            }
-            None => (false, 0),
-        };
-        #[cfg(not(m10_shm))]
-        let (in_ring, origin) = (false, 0);
-        let audience = self.audience();
-        // Without the ring, the bus copy is the only one, also for subscribers that would
-        // have read the ring.
-        let bus = audience.bus || !in_ring;
-        if !bus && !audience.public {
-            return Ok(());
-        }
-        self.via_zenoh.fetch_add(1, Ordering::Relaxed);
-        let wire = Wire {
-            origin,
-            flags: if in_ring { 0 } else { Wire::NOT_IN_RING },
-        };
-        let header = e.encode_header(wire);
-        let payload = e.payload.to_zbytes();
-        // `wait` rather than `.await`: the synchronous path saves a future per message.
-        if audience.public {
-            self.public
-                .put(payload.clone())
-                .attachment(header.clone())
-                .wait()
-                .map_err(transport)?;
-        }
-        if bus {
-            self.zenoh
-                .put(payload)
-                .attachment(header)
-                .wait()
-                .map_err(transport)?;
-        }
-        Ok(())
     }
 }
 

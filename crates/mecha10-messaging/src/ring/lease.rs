@@ -43,8 +43,8 @@ pub(super) struct ReaderView {
     pub(super) key: ChunkKey,
 }
 
-impl ChunkLease {
-    pub(crate) fn bytes(&self) -> &[u8] {
+impl crate::envelope::SharedBytes for ChunkLease {
+    fn bytes(&self) -> &[u8] {
         // SAFETY: the pin this lease holds keeps the publisher off the chunk, and the fill
         // happened before the pin (see `protocol`).
         unsafe { self.pool.chunk(self.chunk, self.len) }

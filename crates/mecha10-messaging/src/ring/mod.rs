@@ -33,16 +33,15 @@ use std::sync::{Arc, Weak};
 
 use parking_lot::Mutex;
 
+use crate::announce::random_u64;
 use crate::announce::RingKey;
 use crate::envelope::Envelope;
 use crate::error::{Error, Result};
 use crate::queue::BoundedQueue;
 use crate::topic::{TopicPath, TopicPattern};
-use crate::zenoh_link::random_u64;
 use segment::Ring;
 
-pub(crate) use lease::ChunkLease;
-pub(crate) use publisher::{Carried, RingBuf, RingPublisher};
+pub(crate) use publisher::RingPublisher;
 pub(crate) use reader::RingReader;
 pub(crate) use segment::remove_orphans;
 
@@ -88,15 +87,14 @@ struct Shared {
 }
 
 impl LocalRings {
-    /// Starts watching for rings on this machine; `None` where shared memory cannot be used.
+    /// Starts watching for the rings of `host` (this machine's [`host_id`]), announced on
+    /// `session`.
     pub(crate) async fn start(
         session: &zenoh::Session,
         bus: u64,
         pool_bytes: usize,
-    ) -> Result<Option<LocalRings>> {
-        let Some(host) = host_id() else {
-            return Ok(None);
-        };
+        host: String,
+    ) -> Result<LocalRings> {
         let removed = remove_orphans();
         if removed > 0 {
             tracing::debug!("removed {removed} shared-memory files of processes that died");
@@ -113,7 +111,7 @@ impl LocalRings {
             .callback(move |sample| watcher.on_announcement(&sample))
             .await
             .map_err(|e| Error::Transport(e.to_string()))?;
-        Ok(Some(LocalRings {
+        Ok(LocalRings {
             host,
             bus,
             session: session.clone(),
@@ -121,12 +119,7 @@ impl LocalRings {
             pool_bytes,
             shared,
             _announcements: announcements,
-        }))
-    }
-
-    /// This machine's identity.
-    pub(crate) fn host(&self) -> &str {
-        &self.host
+        })
     }
 
     /// A ring for a publisher named `publisher` on `topic`, announced to the machine.
@@ -134,7 +127,7 @@ impl LocalRings {
         &self,
         topic: &TopicPath,
         publisher: &str,
-    ) -> Result<Arc<RingPublisher>> {
+    ) -> Result<RingPublisher> {
         let file = format!(
             "mecha10-{}-{:x}-{}",
             std::process::id(),
@@ -157,12 +150,7 @@ impl LocalRings {
             )
             .await
             .map_err(|e| Error::Transport(e.to_string()))?;
-        Ok(Arc::new(RingPublisher::new(
-            ring,
-            origin,
-            self.pool_bytes,
-            token,
-        )))
+        Ok(RingPublisher::new(ring, origin, self.pool_bytes, token))
     }
 
     /// Feeds `queue` from every ring on this machine whose topic `pattern` matches, now and

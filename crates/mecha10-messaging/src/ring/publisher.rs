@@ -8,7 +8,11 @@ use parking_lot::Mutex;
 use super::lease::{ChunkLease, ChunkSource, LOCAL_BIT};
 use super::protocol::WRITER;
 use super::segment::{self, Body, EntryHeader, Pool, Ring, CHUNKS_PER_POOL, INLINE_MAX};
-use crate::envelope::Envelope;
+use std::any::Any;
+
+use crate::envelope::{Envelope, PayloadBuf, SharedBuf, SharedBytes};
+use crate::error::Result;
+use crate::transport::{Outlet, Plan};
 
 /// What [`RingPublisher::send`] did with a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,17 +70,23 @@ pub(crate) struct RingBuf {
     handed: bool,
 }
 
-impl RingBuf {
-    pub(crate) fn bytes(&self) -> &[u8] {
+impl SharedBuf for RingBuf {
+    fn bytes(&self) -> &[u8] {
         // SAFETY: the publisher holds the writer bit until `into_lease`.
         unsafe { self.pool.chunk(self.chunk, self.len) }
     }
 
-    pub(crate) fn bytes_mut(&mut self) -> &mut [u8] {
+    fn bytes_mut(&mut self) -> &mut [u8] {
         // SAFETY: as above; `&mut self` makes the slice unique.
         unsafe { self.pool.chunk_mut(self.chunk, self.len) }
     }
 
+    fn into_shared(self: Box<Self>) -> Arc<dyn SharedBytes> {
+        self.into_lease()
+    }
+}
+
+impl RingBuf {
     /// The filled chunk as a payload: pinned for holders in this process, open to readers.
     pub(crate) fn into_lease(mut self) -> Arc<ChunkLease> {
         self.pool.words(self.chunk).hand_over(1 << LOCAL_BIT);
@@ -121,12 +131,8 @@ impl RingPublisher {
         }
     }
 
-    /// The origin this publisher's zenoh headers carry.
-    pub(crate) fn origin(&self) -> u64 {
-        self.origin
-    }
-
     /// Whether a subscriber of another process on this machine reads the ring.
+    #[cfg(test)]
     pub(crate) fn has_readers(&self) -> bool {
         self.ring.has_readers()
     }
@@ -202,7 +208,7 @@ impl RingPublisher {
     }
 
     /// Writes `envelope` into the ring for its readers, if it has any.
-    pub(crate) fn send(&self, envelope: &Envelope) -> Carried {
+    pub(crate) fn write(&self, envelope: &Envelope) -> Carried {
         if !self.ring.has_readers() {
             return Carried::NoReaders;
         }
@@ -214,7 +220,8 @@ impl RingPublisher {
             len,
             body: Body::Inline,
         };
-        let own_chunk = envelope.payload.chunk().and_then(|lease| {
+        let own_chunk = envelope.payload.shared().and_then(|shared| {
+            let lease = (shared as &dyn Any).downcast_ref::<ChunkLease>()?;
             let source = lease.source.as_ref()?;
             (source.ring == self.ring.name()).then_some((lease, source))
         });
@@ -265,5 +272,25 @@ impl RingPublisher {
         drop(state);
         drop(copied);
         Carried::ToReaders
+    }
+}
+
+/// The ring as a publisher's outlet: to the subscribers of other processes on this machine.
+impl Outlet for RingPublisher {
+    fn reach(&self, plan: &mut Plan) {
+        plan.same_machine = self.ring.has_readers();
+        plan.origin = self.origin;
+    }
+
+    fn send(&self, envelope: &Envelope, plan: &mut Plan) -> Result<()> {
+        if plan.same_machine {
+            // Not carried (a large payload and a full pool): zenoh carries it for everyone.
+            plan.in_ring = self.write(envelope) == Carried::ToReaders;
+        }
+        Ok(())
+    }
+
+    fn buffer(&self, len: usize) -> Option<PayloadBuf> {
+        RingPublisher::buffer(self, len).map(|buf| PayloadBuf::shared(Box::new(buf)))
     }
 }

@@ -10,10 +10,10 @@ use parking_lot::{Mutex, RwLock};
 use super::lease::{ChunkLease, ReaderClaim, ReaderView};
 use super::protocol::SlotRead;
 use super::segment::{self, Body, EntryHeader, Pool, Ring, CHUNKS_PER_POOL};
-use crate::envelope::{Encoding, Envelope, Payload};
+use crate::announce::random_u64;
+use crate::envelope::{Encoding, Envelope, Payload, SharedBytes};
 use crate::queue::BoundedQueue;
 use crate::topic::{TopicPath, TopicPattern};
-use crate::zenoh_link::random_u64;
 
 /// Chunks one reader may hold pinned before it copies further large messages out instead,
 /// so that a subscriber that sits on its queue cannot starve the publisher's pool.
@@ -106,7 +106,7 @@ impl RingReader {
         if !segment::pid_alive(ring.owner_pid()) {
             return;
         }
-        let Some(index) = ring.claim_reader(std::process::id(), self.bell_id) else {
+        let Some((index, start)) = ring.claim_reader(std::process::id(), self.bell_id) else {
             tracing::warn!(%topic, "a publisher's ring has {} readers already; this subscriber will not see its messages through shared memory", segment::MAX_READERS);
             return;
         };
@@ -121,7 +121,7 @@ impl RingReader {
         attachments.insert(
             file.to_string(),
             Attached {
-                next: ring.head(),
+                next: start,
                 delivered_up_to,
                 publisher: Arc::from(ring.publisher()),
                 ring,
@@ -295,6 +295,6 @@ impl Attached {
             // This subscriber already holds its share of the pool: it pays for a copy.
             return Some(Payload::from(lease.bytes()));
         }
-        Some(Payload::from_chunk(Arc::new(lease)))
+        Some(Payload::from_shared(Arc::new(lease)))
     }
 }

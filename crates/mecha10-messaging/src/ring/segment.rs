@@ -402,19 +402,23 @@ impl Ring {
         (0..MAX_READERS).any(|i| self.reader_slot(i).load(Ordering::SeqCst) != 0)
     }
 
-    /// Claims a reader slot for process `pid` sleeping on doorbell `bell`; the slot's index
-    /// is the reader's pin bit.
-    pub(crate) fn claim_reader(&self, pid: u32, bell: u64) -> Option<usize> {
+    /// Claims a reader slot for process `pid` sleeping on doorbell `bell`. Returns the slot's
+    /// index, which is the reader's pin bit, and the first entry it is to read: the head as
+    /// it was *before* the claim. A writer that sees the claim writes after that, so the
+    /// reader misses nothing it was counted in for (read after the claim, the head could
+    /// already be past the first entry written for it).
+    pub(crate) fn claim_reader(&self, pid: u32, bell: u64) -> Option<(usize, u64)> {
+        let start = self.head();
         let i = (0..MAX_READERS).find(|&i| {
             self.reader_slot(i)
                 .compare_exchange(0, pid, Ordering::SeqCst, Ordering::SeqCst)
                 .is_ok()
         })?;
-        self.set_cursor(i, self.head());
+        self.set_cursor(i, start);
         self.map
             .u64_at(OFF_BELLS + 8 * i)
             .store(bell, Ordering::SeqCst);
-        Some(i)
+        Some((i, start))
     }
 
     /// Tells the publisher that reader `i` will read entry `next` next. Only a hint, for
@@ -737,7 +741,7 @@ mod tests {
         let w = Ring::create(&name, 1, "p").unwrap();
         let r = Ring::open(&name).unwrap();
         let bell = 0x5eed_0000_0000_0000 | u64::from(std::process::id());
-        let slot = r.claim_reader(std::process::id(), bell).unwrap();
+        let (slot, _) = r.claim_reader(std::process::id(), bell).unwrap();
         let sock = std::os::unix::net::UnixDatagram::bind_addr(&doorbell(bell).unwrap()).unwrap();
         sock.set_nonblocking(true).unwrap();
         let mut buf = [0u8; 8];
@@ -751,13 +755,32 @@ mod tests {
     }
 
     #[test]
+    fn a_reader_starts_at_the_head_it_claimed_at_so_the_writers_next_entry_is_its_first() {
+        let name = unique("start");
+        let w = Ring::create(&name, 1, "p").unwrap();
+        let r = Ring::open(&name).unwrap();
+        w.write(0, &entry(0, 1), &[1]);
+        let (slot, start) = r.claim_reader(std::process::id(), 7).unwrap();
+        // The writer sees the reader and writes entry 1 before the reader looks again.
+        assert!(w.has_readers());
+        w.write(1, &entry(1, 1), &[2]);
+        assert_eq!(
+            start, 1,
+            "the head before the claim, not the head after entry 1"
+        );
+        assert_eq!(w.oldest_unread(), Some(1));
+        assert!(matches!(r.read(start), SlotRead::Entry((h, _)) if h.seq == 1));
+        r.release_reader(slot);
+    }
+
+    #[test]
     fn readers_of_dead_processes_are_found_and_their_pins_cleared() {
         let name = unique("reap");
         let ring = Ring::create(&name, 1, "p").unwrap();
         let pool = Pool::create(&name, class_for(1), 0).unwrap();
-        let alive = ring.claim_reader(std::process::id(), 1).unwrap();
+        let (alive, _) = ring.claim_reader(std::process::id(), 1).unwrap();
         // A pid far above any pid_max stands for a reader that was killed.
-        let dead = ring.claim_reader(2_147_483_000, 2).unwrap();
+        let (dead, _) = ring.claim_reader(2_147_483_000, 2).unwrap();
         let chunk = pool.words(0);
         let gen = chunk.take().unwrap();
         chunk.hand_over(0);

@@ -4,9 +4,10 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+use super::publisher::Carried;
 use super::segment::{INLINE_MAX, SLOTS};
 use super::*;
-use crate::envelope::{Encoding, Payload};
+use crate::envelope::{Encoding, Payload, SharedBuf};
 use crate::network::NetworkConfig;
 use crate::queue::QueueOptions;
 
@@ -16,7 +17,7 @@ const LARGE: usize = INLINE_MAX + 1;
 
 struct Pair {
     topic: TopicPath,
-    publisher: Arc<RingPublisher>,
+    publisher: RingPublisher,
     queue: Arc<BoundedQueue<Envelope>>,
     reader: Arc<RingReader>,
     // Kept for the announcements; dropped last.
@@ -31,9 +32,10 @@ async fn pair(pool_bytes: usize, capacity: usize) -> Pair {
         ..NetworkConfig::default()
     };
     let session = zenoh::open(config.zenoh_config().unwrap()).await.unwrap();
-    let start = |bus| LocalRings::start(&session, bus, pool_bytes);
-    let writing = start(random_u64()).await.unwrap().expect("shared memory");
-    let reading = start(random_u64()).await.unwrap().expect("shared memory");
+    let host = host_id().expect("shared memory");
+    let start = |bus| LocalRings::start(&session, bus, pool_bytes, host.clone());
+    let writing = start(random_u64()).await.unwrap();
+    let reading = start(random_u64()).await.unwrap();
     let topic = TopicPath::new("/ring/unit").unwrap();
     let publisher = writing.publisher(&topic, "speaker").await.unwrap();
     let queue = BoundedQueue::new(QueueOptions { capacity });
@@ -75,7 +77,7 @@ impl Pair {
     /// Sends `len` bytes of `seq`'s value.
     fn send(&self, seq: u64, len: usize) -> Carried {
         let payload = Payload::from(vec![seq as u8; len]);
-        self.publisher.send(&self.envelope(seq, payload))
+        self.publisher.write(&self.envelope(seq, payload))
     }
 
     fn received(&self) -> Vec<Envelope> {
@@ -204,10 +206,10 @@ async fn one_buffer_sent_twice_stays_held_until_both_of_its_messages_are_dropped
     let p = pair(ONE_POOL, 16).await;
     let mut buf = p.publisher.buffer(LARGE).unwrap();
     buf.bytes_mut().fill(9);
-    let payload = Payload::from_chunk(buf.into_lease());
+    let payload = Payload::from_shared(buf.into_lease());
     for seq in 0..2 {
         assert_eq!(
-            p.publisher.send(&p.envelope(seq, payload.clone())),
+            p.publisher.write(&p.envelope(seq, payload.clone())),
             Carried::ToReaders
         );
     }
