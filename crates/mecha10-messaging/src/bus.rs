@@ -152,7 +152,7 @@ impl Bus {
         let local = LocalOutlet::new(self.inner.router.clone(), entry.clone());
         #[cfg(m10_shm)]
         let ring: Option<Box<dyn Outlet>> = match &self.inner.rings {
-            Some(rings) => match rings.publisher(topic, publisher).await {
+            Some(rings) => match rings.publisher(topic, publisher, qos.is_reliable()).await {
                 Ok(ring) => Some(Box::new(ring)),
                 Err(e) => {
                     tracing::warn!(%topic, "no shared-memory ring, using zenoh only: {e}");
@@ -224,16 +224,15 @@ impl Bus {
             #[cfg(feature = "zenoh")]
             _remote: None,
         };
-        // A ring laps readers that fall behind: a reliable subscriber takes zenoh's copies,
-        // which its full queue holds back through zenoh's blocking congestion control. A
-        // subscriber that loads history takes them too, so that one fence orders its
-        // history before its live messages.
+        // A subscriber that loads history takes zenoh's copies, so that one fence orders its
+        // history before its live messages. A reliable one reads rings, and a reliable
+        // writer waits for it.
         #[cfg(m10_shm)]
-        if !qos.is_reliable() && !qos.keeps_history() {
-            subscription.ring =
-                self.inner.rings.as_ref().and_then(|rings| {
-                    rings.reader(&subscription.pattern, subscription.queue.clone())
-                });
+        if !qos.keeps_history() {
+            subscription.ring = self.inner.rings.as_ref().and_then(|rings| {
+                let queue = subscription.queue.clone();
+                rings.reader(&subscription.pattern, queue, qos.is_reliable())
+            });
         }
         #[cfg(feature = "zenoh")]
         if let Some(link) = &self.inner.remote {
@@ -371,6 +370,9 @@ impl Publisher {
             encoding,
             payload,
         };
+        if self.qos.is_reliable() && plan.same_machine {
+            self.fanout.room(self.qos.max_block).await;
+        }
         self.fanout.send(&envelope, &mut plan)?;
         if plan.full.is_empty() {
             return Ok(());

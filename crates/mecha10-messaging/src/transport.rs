@@ -15,8 +15,11 @@
 //! (`router.rs`) → the subscriber's queue (`queue.rs`), or for the ring its reader
 //! (`ring/reader.rs`) → `Subscription::recv` (`bus.rs`).
 
+use std::future::Future;
+use std::pin::Pin;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+use std::time::Duration;
 
 use crate::envelope::{Envelope, PayloadBuf};
 use crate::error::Result;
@@ -83,6 +86,14 @@ pub(crate) trait Outlet: Send + Sync {
         let _ = len;
         None
     }
+
+    /// For a reliable publisher, before a send: when the transport cannot take a message
+    /// now without losing one a reliable subscriber has yet to read, a wait (at most
+    /// `max_block`) for room. `None` when it can.
+    fn room(&self, max_block: Duration) -> Option<Pin<Box<dyn Future<Output = ()> + Send + '_>>> {
+        let _ = max_block;
+        None
+    }
 }
 
 /// A publisher's outlets, in the order they send.
@@ -125,6 +136,15 @@ impl Fanout {
             self.via_network.fetch_add(1, Ordering::Relaxed);
         }
         Ok(())
+    }
+
+    /// Waits until every outlet has room for a reliable message, each at most `max_block`.
+    pub(crate) async fn room(&self, max_block: Duration) {
+        for outlet in &self.outlets {
+            if let Some(wait) = outlet.room(max_block) {
+                wait.await;
+            }
+        }
     }
 
     /// Whether a first message would reach a subscriber on every path it reads.

@@ -1,6 +1,6 @@
 //! Quality of service between two processes' buses joined through zenoh: a reliable topic
-//! loses nothing in a burst to a slow subscriber, on the same machine too (where a
-//! best-effort subscriber would read the publisher's lapping ring).
+//! loses nothing in a burst to a slow subscriber, on the same machine too (where the
+//! publisher's ring, which laps a best-effort reader, waits for a reliable one).
 #![cfg(feature = "zenoh")]
 
 use std::time::Duration;
@@ -24,6 +24,7 @@ async fn a_reliable_burst_to_a_slow_subscriber_in_another_process_loses_nothing(
         .await
         .expect("pub");
     common::wait_for_routes(&publisher, &[&sub]).await;
+    let before = publisher.stats();
     let sending = tokio::spawn(async move {
         for i in 0..BURST {
             publisher.publish_json(&i).await.expect("publish");
@@ -47,10 +48,18 @@ async fn a_reliable_burst_to_a_slow_subscriber_in_another_process_loses_nothing(
     }
     let publisher = sending.await.expect("sender");
     assert_eq!(sub.dropped(), 0);
+    let after = publisher.stats();
     assert_eq!(
-        publisher.stats().shared_memory,
-        0,
-        "a reliable reader takes no ring"
+        (
+            after.shared_memory - before.shared_memory,
+            after.network - before.network
+        ),
+        if cfg!(all(feature = "shm", target_os = "linux")) {
+            (u64::from(BURST), 0)
+        } else {
+            (0, u64::from(BURST))
+        },
+        "with shared memory, a reliable reader reads the ring, whose reliable writer waits for it"
     );
 }
 

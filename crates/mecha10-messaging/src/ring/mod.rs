@@ -8,7 +8,7 @@
 //! ([`SubscriptionKey`](crate::announce::SubscriptionKey)), so a publisher knows whether anyone needs
 //! the zenoh copy of a message: a subscriber on another machine, one without shared memory, or
 //! a zenoh subscriber that is not Mecha10's. When nobody does, a message costs one slot write
-//! and, if a reader sleeps, one futex wake.
+//! and, if a reader sleeps, one doorbell datagram.
 //!
 //! Subscribers that get a publisher's messages from its ring ignore that publisher's zenoh
 //! copies (the envelope header names its origin), so nothing arrives twice.
@@ -16,8 +16,10 @@
 //! Where things are: `segment` lays out the shared memory (a ring of slots, pools of chunks);
 //! `protocol` is the seqlock over the slots and the pin protocol over the chunks, both written
 //! once and model-checked with `loom`; `publisher` and `reader` are the two ends of a ring;
-//! `lease` is who holds a chunk inside this process.
+//! `flow` is how a reliable writer waits for its reliable readers; `lease` is who holds a
+//! chunk inside this process.
 
+mod flow;
 mod lease;
 mod protocol;
 mod publisher;
@@ -122,11 +124,13 @@ impl LocalRings {
         })
     }
 
-    /// A ring for a publisher named `publisher` on `topic`, announced to the machine.
+    /// A ring for a publisher named `publisher` on `topic`, announced to the machine. A
+    /// `reliable` one waits for its reliable readers rather than lap them.
     pub(crate) async fn publisher(
         &self,
         topic: &TopicPath,
         publisher: &str,
+        reliable: bool,
     ) -> Result<RingPublisher> {
         let file = format!(
             "mecha10-{}-{:x}-{}",
@@ -135,7 +139,9 @@ impl LocalRings {
             self.files.fetch_add(1, Ordering::Relaxed)
         );
         let origin = random_u64();
-        let ring = Ring::create(&file, origin, publisher)?;
+        let bell = random_u64();
+        let ring = Ring::create(&file, origin, publisher, bell)?;
+        let flow = reliable.then(|| flow::Flow::new(bell, topic, publisher));
         let token = self
             .session
             .liveliness()
@@ -150,17 +156,25 @@ impl LocalRings {
             )
             .await
             .map_err(|e| Error::Transport(e.to_string()))?;
-        Ok(RingPublisher::new(ring, origin, self.pool_bytes, token))
+        Ok(RingPublisher::new(
+            ring,
+            origin,
+            self.pool_bytes,
+            token,
+            flow,
+        ))
     }
 
     /// Feeds `queue` from every ring on this machine whose topic `pattern` matches, now and
     /// as they appear, until the returned reader is dropped; `None` outside a tokio runtime.
+    /// A `reliable` reader is waited for by reliable writers.
     pub(crate) fn reader(
         &self,
         pattern: &TopicPattern,
         queue: Arc<BoundedQueue<Envelope>>,
+        reliable: bool,
     ) -> Option<Arc<RingReader>> {
-        let reader = Arc::new(RingReader::new(pattern, queue)?);
+        let reader = Arc::new(RingReader::new(pattern, queue, reliable)?);
         {
             let mut readers = self.shared.readers.lock();
             readers.retain(|r| r.strong_count() > 0);

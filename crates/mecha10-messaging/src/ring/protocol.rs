@@ -29,6 +29,18 @@
 //! A `pins` bit is a flag, not a count: one holder must not set it twice, or its first unpin
 //! would release the chunk under its second view. The ring's readers count their own views of
 //! a chunk (`ReaderClaim` in `mod.rs`) and pin it once.
+//!
+//! **Reliable readers: cursors and a waiting writer.** A reader posts its cursor, the next
+//! entry it will read, after it has read the ones before ([`post_cursor`]); a reliable writer
+//! writes entry `h` only while no reliable reader's cursor [`laps`] at `h`. A writer without
+//! room sets its `waiting` word ([`set_writer_waiting`]), looks at the cursors once more, and
+//! only then sleeps; a reader posts, then loads `waiting` and rings the writer when it is set.
+//! A sequentially consistent fence sits between the store and the load on each side, so of a
+//! post and a flag at least one sees the other: the writer never sleeps through the post that
+//! gave it room. (Fences rather than sequentially consistent accesses: they say the same here,
+//! and `loom` models the fences exactly.) And the post, a release store, follows the reader's
+//! loads of the slot, which the writer's load of the cursor (an acquire) orders before its
+//! overwrite.
 
 use std::sync::atomic::Ordering::{self, Acquire, Relaxed, Release, SeqCst};
 
@@ -169,6 +181,27 @@ impl<W: Word> Slots<'_, W> {
         }
         SlotRead::Entry(value)
     }
+}
+
+/// A reader's post: every entry before `next` has been read. Returns whether the writer
+/// waits, and is to be rung.
+pub(crate) fn post_cursor<W: Word>(cursor: &W, writer_waiting: &W, next: u64) -> bool {
+    cursor.store(next, Release);
+    W::fence(SeqCst);
+    writer_waiting.load(Relaxed) != 0
+}
+
+/// Whether writing entry `head` into a ring of `slots` slots would overwrite an entry the
+/// reader with `cursor` has yet to read.
+pub(crate) fn laps<W: Word>(cursor: &W, head: u64, slots: u64) -> bool {
+    head.saturating_sub(cursor.load(Acquire)) >= slots
+}
+
+/// The writer is about to sleep until a reader posts (or is awake again); a look at the
+/// cursors after this sees every post made before a reader could see the flag.
+pub(crate) fn set_writer_waiting<W: Word>(writer_waiting: &W, waiting: bool) {
+    writer_waiting.store(u64::from(waiting), Relaxed);
+    W::fence(SeqCst);
 }
 
 /// The two words that govern one chunk: its `pins` and its generation.
@@ -435,6 +468,85 @@ mod tests {
             assert_eq!(chunk.pins.load(Relaxed), 1 << 2);
             chunk.words().unpin(2);
             assert!(chunk.words().take().is_some());
+        });
+    }
+
+    /// A doorbell that keeps one pending ring, like the datagram socket it stands for.
+    struct Bell {
+        rung: loom::sync::Mutex<bool>,
+        cv: loom::sync::Condvar,
+    }
+
+    impl Bell {
+        fn ring(&self) {
+            *self.rung.lock().unwrap() = true;
+            self.cv.notify_one();
+        }
+
+        fn wait(&self) {
+            let mut rung = self.rung.lock().unwrap();
+            while !*rung {
+                rung = self.cv.wait(rung).unwrap();
+            }
+            *rung = false;
+        }
+    }
+
+    #[test]
+    fn a_reliable_writer_never_laps_its_reader_nor_sleeps_through_its_post() {
+        // A writer asleep for good would be a deadlock, which loom reports.
+        model(Some(3), || {
+            let ring = TestRing::new(2);
+            let cursor = Arc::new(AtomicU64::new(0));
+            let waiting = Arc::new(AtomicU64::new(0));
+            let bell = || {
+                Arc::new(Bell {
+                    rung: loom::sync::Mutex::new(false),
+                    cv: loom::sync::Condvar::new(),
+                })
+            };
+            // The writer's doorbell, and the reader's (which the real writer rings only when
+            // the reader waits: that half is not modelled here).
+            let (bell, reader_bell) = (bell(), bell());
+            let writer = {
+                let (ring, cursor, waiting, bell, reader_bell) = (
+                    ring.clone(),
+                    cursor.clone(),
+                    waiting.clone(),
+                    bell.clone(),
+                    reader_bell.clone(),
+                );
+                loom::thread::spawn(move || {
+                    for i in 0..3 {
+                        // `Flow::room`'s loop.
+                        while laps(&*cursor, i, 2) {
+                            set_writer_waiting(&*waiting, true);
+                            if laps(&*cursor, i, 2) {
+                                bell.wait();
+                            }
+                            set_writer_waiting(&*waiting, false);
+                        }
+                        write_entry(&ring, i);
+                        reader_bell.ring();
+                    }
+                })
+            };
+            for i in 0..3 {
+                loop {
+                    match read_entry(&ring, i) {
+                        SlotRead::Entry(words) => {
+                            assert_eq!(words, [100 + i, 100 + i]);
+                            break;
+                        }
+                        SlotRead::Pending => reader_bell.wait(),
+                        SlotRead::Lapped(_) => panic!("the writer lapped a reliable reader"),
+                    }
+                }
+                if post_cursor(&*cursor, &*waiting, i + 1) {
+                    bell.ring();
+                }
+            }
+            writer.join().unwrap();
         });
     }
 }

@@ -5,10 +5,15 @@ use std::sync::Arc;
 
 use parking_lot::Mutex;
 
+use std::any::Any;
+use std::future::Future;
+use std::pin::Pin;
+use std::time::Duration;
+
+use super::flow::Flow;
 use super::lease::{ChunkLease, ChunkSource, LOCAL_BIT};
 use super::protocol::WRITER;
 use super::segment::{self, Body, EntryHeader, Pool, Ring, CHUNKS_PER_POOL, INLINE_MAX};
-use std::any::Any;
 
 use crate::envelope::{Envelope, PayloadBuf, SharedBuf, SharedBytes};
 use crate::error::Result;
@@ -21,8 +26,8 @@ pub(crate) enum Carried {
     ToReaders,
     /// Nobody on this machine reads the ring, so there was nothing to write.
     NoReaders,
-    /// Not carried (a large payload and a full pool): the caller sends it through zenoh for
-    /// everyone, ring readers included.
+    /// Not carried (a large payload and a full pool, or a reliable reader not yet past the
+    /// slot): the caller sends it through zenoh for everyone, ring readers included.
     No,
 }
 
@@ -32,6 +37,8 @@ pub(crate) struct RingPublisher {
     origin: u64,
     state: Mutex<PublisherState>,
     pool_bytes: usize,
+    /// A reliable publisher's view of its reliable readers, whom it waits for.
+    flow: Option<Flow>,
     _token: zenoh::liveliness::LivelinessToken,
 }
 
@@ -121,12 +128,14 @@ impl RingPublisher {
         origin: u64,
         pool_bytes: usize,
         token: zenoh::liveliness::LivelinessToken,
+        flow: Option<Flow>,
     ) -> RingPublisher {
         RingPublisher {
             ring,
             origin,
             state: Mutex::new(PublisherState::default()),
             pool_bytes,
+            flow,
             _token: token,
         }
     }
@@ -249,6 +258,13 @@ impl RingPublisher {
             copied = Some(buf.into_lease());
         }
         let mut state = self.state.lock();
+        // Two sends at once on one publisher may both have waited for one free slot: the
+        // second does not take it from a reliable reader, zenoh carries it instead.
+        if let Some(flow) = &self.flow {
+            if flow.lagging(&self.ring).is_some() {
+                return Carried::No;
+            }
+        }
         let index = state.next;
         state.next += 1;
         if let Body::Chunk {
@@ -292,5 +308,11 @@ impl Outlet for RingPublisher {
 
     fn buffer(&self, len: usize) -> Option<PayloadBuf> {
         RingPublisher::buffer(self, len).map(|buf| PayloadBuf::shared(Box::new(buf)))
+    }
+
+    fn room(&self, max_block: Duration) -> Option<Pin<Box<dyn Future<Output = ()> + Send + '_>>> {
+        let flow = self.flow.as_ref()?;
+        flow.lagging(&self.ring)?;
+        Some(Box::pin(flow.room(&self.ring, max_block)))
     }
 }

@@ -24,10 +24,13 @@ pub(super) const MAX_PINS_PER_READER: usize = 4;
 /// There is no reader thread or task: the subscription's own `recv`, `try_recv` and `latest`
 /// read the rings, so a message costs the subscriber exactly one wake-up, on the thread that
 /// consumes it. Until the subscriber asks, messages wait in the publisher's ring, which drops
-/// the oldest when lapped, as the subscription's queue would.
+/// the oldest when lapped, as the subscription's queue would; for a reliable subscriber, a
+/// reliable publisher's ring waits instead (see `flow`), and the reader moves no more into
+/// the queue than it has room for.
 pub(crate) struct RingReader {
     pub(super) pattern: TopicPattern,
     queue: Arc<BoundedQueue<Envelope>>,
+    reliable: bool,
     bell: tokio::net::UnixDatagram,
     bell_id: u64,
     attachments: Mutex<HashMap<String, Attached>>,
@@ -52,18 +55,16 @@ impl RingReader {
     pub(super) fn new(
         pattern: &TopicPattern,
         queue: Arc<BoundedQueue<Envelope>>,
+        reliable: bool,
     ) -> Option<RingReader> {
         // The doorbell is registered with the runtime the subscription is made on.
         tokio::runtime::Handle::try_current().ok()?;
         let bell_id = random_u64();
-        let bell = segment::doorbell(bell_id)
-            .and_then(|addr| std::os::unix::net::UnixDatagram::bind_addr(&addr))
-            .and_then(|s| s.set_nonblocking(true).map(|()| s))
-            .and_then(tokio::net::UnixDatagram::from_std);
-        match bell {
+        match segment::bind_doorbell(bell_id) {
             Ok(bell) => Some(RingReader {
                 pattern: pattern.clone(),
                 queue,
+                reliable,
                 bell,
                 bell_id,
                 attachments: Mutex::new(HashMap::new()),
@@ -106,7 +107,8 @@ impl RingReader {
         if !segment::pid_alive(ring.owner_pid()) {
             return;
         }
-        let Some((index, start)) = ring.claim_reader(std::process::id(), self.bell_id) else {
+        let claimed = ring.claim_reader(std::process::id(), self.bell_id, self.reliable);
+        let Some((index, start)) = claimed else {
             tracing::warn!(%topic, "a publisher's ring has {} readers already; this subscriber will not see its messages through shared memory", segment::MAX_READERS);
             return;
         };
@@ -147,7 +149,7 @@ impl RingReader {
         let mut moved = 0;
         let mut attachments = self.attachments.lock();
         for attached in attachments.values_mut() {
-            moved += attached.drain(&self.queue);
+            moved += attached.drain(&self.queue, self.reliable);
         }
         moved
     }
@@ -213,7 +215,9 @@ impl RingReader {
 }
 
 impl Attached {
-    fn drain(&mut self, queue: &BoundedQueue<Envelope>) -> usize {
+    /// Moves the entries written since the last call into `queue`; a `reliable` reader stops
+    /// where the queue is full, and goes on from there next time.
+    fn drain(&mut self, queue: &BoundedQueue<Envelope>, reliable: bool) -> usize {
         let head = self.ring.head();
         let mut moved = 0;
         while self.next < head {
@@ -224,31 +228,39 @@ impl Attached {
                     self.next = resume;
                 }
                 SlotRead::Entry((header, inline)) => {
-                    self.next += 1;
                     if self
                         .delivered_up_to
                         .is_some_and(|up_to| header.seq <= up_to)
                     {
+                        self.next += 1;
                         continue;
                     }
                     let payload = self.payload(&header, inline);
                     match (payload, Encoding::from_code(header.encoding)) {
                         (Some(payload), Ok(encoding)) => {
-                            queue.push(Envelope {
+                            let envelope = Envelope {
                                 topic: self.topic.clone(),
                                 publisher: self.publisher.clone(),
                                 timestamp_ns: header.timestamp_ns,
                                 seq: header.seq,
                                 encoding,
                                 payload,
-                            });
+                            };
+                            if !reliable {
+                                queue.push(envelope);
+                            } else if queue.try_push(envelope).is_err() {
+                                // Read again once there is room; the writer waits meanwhile.
+                                break;
+                            }
                             moved += 1;
                         }
                         _ => queue.count_dropped(1),
                     }
+                    self.next += 1;
                 }
             }
         }
+        // Posted after the reads; a writer waiting for it is rung.
         self.ring.set_cursor(self.claim.index, self.next);
         moved
     }

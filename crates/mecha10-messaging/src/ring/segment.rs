@@ -11,12 +11,17 @@
 //! | 1024 | [`MAX_READERS`] `waiting` words: set by a reader about to sleep |
 //! | 1536 | [`MAX_READERS`] doorbell ids (u64): where each reader sleeps |
 //! | 2048 | [`MAX_READERS`] cursors (u64): the next entry each reader will read |
+//! | 2560 | [`MAX_READERS`] `reliable` words (u32): set by a reader a reliable writer waits for |
+//! | 3072 | `writer waiting` (u64): set by a reliable writer about to sleep |
+//! | 3080 | the writer's doorbell id (u64) |
+//! | 3088 | readers' generation (u64): counts claims and releases of reader slots |
 //! | 4096 | [`SLOTS`] slots of [`SLOT_BYTES`]: a 64-byte header, then up to [`INLINE_MAX`] bytes |
 //!
 //! Entry `s` lives in slot `s % SLOTS`. Its header's first word is `s + 1` once written and 0
 //! while being written, so a reader that copies a slot and finds the word unchanged knows it
 //! read a whole entry (a seqlock); a changed word means the writer lapped the reader, and the
-//! entries in between are counted as dropped. The writer never waits for readers. Every byte
+//! entries in between are counted as dropped. A best-effort writer never waits for readers; a
+//! reliable one waits for its reliable readers (below). Every byte
 //! of a ring is read and written as atomic words, so racing the writer is not a data race;
 //! the protocol itself, and why it holds, is in [`protocol`](super::protocol).
 //!
@@ -25,6 +30,13 @@
 //! the writer, after moving the head, sends one byte to each waiting reader's doorbell. The
 //! socket sits in the subscriber's async runtime, so the byte wakes the very task that asked
 //! for the next message: one wake-up from publisher to subscriber.
+//!
+//! A reliable reader (a `reliable` subscription) marks its slot, and its cursor is then a
+//! promise rather than a hint: it posts the cursor (sequentially consistent) only after it
+//! has read the entries before it, and a reliable writer does not write entry `h` while such a
+//! reader's cursor is `SLOTS` or more behind `h`. The writer waits instead: it sets `writer
+//! waiting`, checks the cursors once more, and sleeps on its own doorbell; a reader that posts
+//! its cursor and sees the flag rings it. The same handshake as a reader's, the other way.
 //!
 //! A payload larger than a slot lives in a pool chunk. A pool is a file of [`CHUNKS_PER_POOL`]
 //! chunks of one power-of-two size, each with a `pins` word (one bit per attached reader, plus
@@ -40,7 +52,7 @@ use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
-use super::protocol::{load_bytes, store_bytes, ChunkWords, SlotRead, Slots};
+use super::protocol::{self, load_bytes, store_bytes, ChunkWords, SlotRead, Slots};
 use crate::error::{Error, Result};
 
 const MAGIC: u64 = u64::from_le_bytes(*b"M10RING1");
@@ -72,6 +84,10 @@ const OFF_READERS: usize = 640;
 const OFF_WAITING: usize = 1024;
 const OFF_BELLS: usize = 1536;
 const OFF_CURSORS: usize = 2048;
+const OFF_RELIABLE: usize = 2560;
+const OFF_WRITER_WAITING: usize = 3072;
+const OFF_WRITER_BELL: usize = 3080;
+const OFF_READERS_GEN: usize = 3088;
 const RING_BYTES: usize = RING_HEADER + SLOTS as usize * SLOT_BYTES;
 
 const POOL_HEADER: usize = 4096;
@@ -221,6 +237,13 @@ pub(crate) fn doorbell(id: u64) -> std::io::Result<std::os::unix::net::SocketAdd
     std::os::unix::net::SocketAddr::from_abstract_name(format!("mecha10/bell/{id:016x}"))
 }
 
+/// Binds doorbell `id` in the current tokio runtime, for its owner to sleep on.
+pub(crate) fn bind_doorbell(id: u64) -> std::io::Result<tokio::net::UnixDatagram> {
+    let socket = std::os::unix::net::UnixDatagram::bind_addr(&doorbell(id)?)?;
+    socket.set_nonblocking(true)?;
+    tokio::net::UnixDatagram::from_std(socket)
+}
+
 /// Whether process `pid` is alive (or at least exists and is not ours to signal).
 pub(crate) fn pid_alive(pid: u32) -> bool {
     if pid == 0 {
@@ -323,13 +346,33 @@ impl EntryHeader {
 pub(crate) struct Ring {
     map: Mapping,
     name: String,
-    /// The writer's socket for ringing readers' doorbells.
-    bell: Option<std::os::unix::net::UnixDatagram>,
+    /// A socket for ringing doorbells: the writer rings readers', a reader the writer's.
+    bell: std::os::unix::net::UnixDatagram,
+    /// The writer's end: it rings readers after each entry.
+    writer: bool,
+}
+
+fn ringer() -> Result<std::os::unix::net::UnixDatagram> {
+    std::os::unix::net::UnixDatagram::unbound()
+        .and_then(|s| s.set_nonblocking(true).map(|()| s))
+        .map_err(|e| Error::Transport(format!("a socket to ring doorbells: {e}")))
+}
+
+/// Sends one byte to doorbell `id`; false when nobody listens there any more.
+fn ring_bell(socket: &std::os::unix::net::UnixDatagram, id: u64) -> bool {
+    let Ok(addr) = doorbell(id) else { return true };
+    // A full socket buffer means wake-ups are pending already; a refused one, that the
+    // sleeper is gone.
+    !matches!(
+        socket.send_to_addr(&[1], &addr),
+        Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused
+    )
 }
 
 impl Ring {
-    /// Creates the ring file `name` for a publisher called `publisher`.
-    pub(crate) fn create(name: &str, origin: u64, publisher: &str) -> Result<Ring> {
+    /// Creates the ring file `name` for a publisher called `publisher`, which sleeps on
+    /// doorbell `bell` when it waits for reliable readers.
+    pub(crate) fn create(name: &str, origin: u64, publisher: &str, bell: u64) -> Result<Ring> {
         let map = Mapping::create(name, RING_BYTES)?;
         let publisher = &publisher.as_bytes()[..publisher.len().min(NAME_MAX)];
         map.u64_at(OFF_ORIGIN).store(origin, Ordering::Relaxed);
@@ -338,14 +381,13 @@ impl Ring {
         map.u32_at(OFF_NAME_LEN)
             .store(publisher.len() as u32, Ordering::Relaxed);
         store_bytes(map.words(OFF_NAME, NAME_MAX / 8), publisher);
+        map.u64_at(OFF_WRITER_BELL).store(bell, Ordering::Relaxed);
         map.u64_at(OFF_MAGIC).store(MAGIC, Ordering::Release);
-        let bell = std::os::unix::net::UnixDatagram::unbound()
-            .and_then(|s| s.set_nonblocking(true).map(|()| s))
-            .map_err(|e| Error::Transport(format!("a socket to wake readers: {e}")))?;
         Ok(Ring {
             map,
             name: name.to_string(),
-            bell: Some(bell),
+            bell: ringer()?,
+            writer: true,
         })
     }
 
@@ -361,7 +403,8 @@ impl Ring {
         Ok(Ring {
             map,
             name: name.to_string(),
-            bell: None,
+            bell: ringer()?,
+            writer: false,
         })
     }
 
@@ -402,44 +445,103 @@ impl Ring {
         (0..MAX_READERS).any(|i| self.reader_slot(i).load(Ordering::SeqCst) != 0)
     }
 
-    /// Claims a reader slot for process `pid` sleeping on doorbell `bell`. Returns the slot's
+    /// Claims a reader slot for process `pid` sleeping on doorbell `bell`, a `reliable` one
+    /// when a reliable writer is to wait for it. Returns the slot's
     /// index, which is the reader's pin bit, and the first entry it is to read: the head as
     /// it was *before* the claim. A writer that sees the claim writes after that, so the
     /// reader misses nothing it was counted in for (read after the claim, the head could
     /// already be past the first entry written for it).
-    pub(crate) fn claim_reader(&self, pid: u32, bell: u64) -> Option<(usize, u64)> {
+    pub(crate) fn claim_reader(&self, pid: u32, bell: u64, reliable: bool) -> Option<(usize, u64)> {
         let start = self.head();
         let i = (0..MAX_READERS).find(|&i| {
             self.reader_slot(i)
                 .compare_exchange(0, pid, Ordering::SeqCst, Ordering::SeqCst)
                 .is_ok()
         })?;
+        // Marked after the claim, but before the reader reads anything: a writer cannot be
+        // `SLOTS` ahead of `start` yet, so it has nothing to overwrite meanwhile.
         self.set_cursor(i, start);
+        self.reliable_word(i)
+            .store(u32::from(reliable), Ordering::SeqCst);
+        self.readers_changed();
         self.map
             .u64_at(OFF_BELLS + 8 * i)
             .store(bell, Ordering::SeqCst);
         Some((i, start))
     }
 
-    /// Tells the publisher that reader `i` will read entry `next` next. Only a hint, for
-    /// choosing which free chunk to reuse: nothing unsound follows from a stale one.
+    /// Tells the publisher that reader `i` has read every entry before `next`, and rings the
+    /// writer if it waits for that. For a best-effort reader the cursor is only a hint, for
+    /// choosing which free chunk to reuse; for a reliable one, what a reliable writer waits
+    /// for. Posted after the reads it vouches for (see [`protocol`]).
     pub(crate) fn set_cursor(&self, i: usize, next: u64) {
+        if protocol::post_cursor(self.cursor_word(i), self.writer_waiting(), next) {
+            let id = self.map.u64_at(OFF_WRITER_BELL).load(Ordering::Relaxed);
+            ring_bell(&self.bell, id);
+        }
+    }
+
+    fn cursor_word(&self, i: usize) -> &AtomicU64 {
+        self.map.u64_at(OFF_CURSORS + 8 * i)
+    }
+
+    /// Where reader `i` is.
+    pub(crate) fn cursor(&self, i: usize) -> u64 {
+        self.cursor_word(i).load(Ordering::SeqCst)
+    }
+
+    /// Whether writing entry `head` would overwrite one reader `i` has yet to read.
+    pub(crate) fn laps(&self, i: usize, head: u64) -> bool {
+        protocol::laps(self.cursor_word(i), head, SLOTS)
+    }
+
+    fn writer_waiting(&self) -> &AtomicU64 {
+        self.map.u64_at(OFF_WRITER_WAITING)
+    }
+
+    /// The reliable readers: (slot, pid) of each.
+    pub(crate) fn reliable_readers(&self) -> impl Iterator<Item = (usize, u32)> + '_ {
+        (0..MAX_READERS).filter_map(|i| {
+            let pid = self.reader_slot(i).load(Ordering::SeqCst);
+            (pid != 0 && self.reliable_word(i).load(Ordering::SeqCst) != 0).then_some((i, pid))
+        })
+    }
+
+    /// Marks the writer as about to sleep until a reliable reader moves on (or awake again);
+    /// see [`protocol`].
+    pub(crate) fn set_writer_waiting(&self, waiting: bool) {
+        protocol::set_writer_waiting(self.writer_waiting(), waiting);
+    }
+
+    fn readers_changed(&self) {
         self.map
-            .u64_at(OFF_CURSORS + 8 * i)
-            .store(next, Ordering::Relaxed);
+            .u64_at(OFF_READERS_GEN)
+            .fetch_add(1, Ordering::SeqCst);
+    }
+
+    /// Counts the claims and releases of reader slots: a writer that caches what it saw of
+    /// its readers looks again when this moves.
+    pub(crate) fn readers_generation(&self) -> u64 {
+        self.map.u64_at(OFF_READERS_GEN).load(Ordering::SeqCst)
+    }
+
+    fn reliable_word(&self, i: usize) -> &AtomicU32 {
+        self.map.u32_at(OFF_RELIABLE + 4 * i)
     }
 
     /// The oldest entry an attached reader has yet to read; `None` without readers.
     pub(crate) fn oldest_unread(&self) -> Option<u64> {
         (0..MAX_READERS)
             .filter(|&i| self.reader_slot(i).load(Ordering::Relaxed) != 0)
-            .map(|i| self.map.u64_at(OFF_CURSORS + 8 * i).load(Ordering::Relaxed))
+            .map(|i| self.cursor(i))
             .min()
     }
 
     /// Gives a reader slot back.
     pub(crate) fn release_reader(&self, i: usize) {
         self.set_waiting(i, false);
+        self.reliable_word(i).store(0, Ordering::SeqCst);
+        self.readers_changed();
         self.reader_slot(i).store(0, Ordering::SeqCst);
     }
 
@@ -486,19 +588,16 @@ impl Ring {
             store_bytes(head, &header.encode());
             store_bytes(bytes, inline);
         });
-        let Some(bell) = &self.bell else { return };
+        if !self.writer {
+            return;
+        }
         for i in 0..MAX_READERS {
             if !self.is_waiting(i) {
                 continue;
             }
             let id = self.map.u64_at(OFF_BELLS + 8 * i).load(Ordering::SeqCst);
-            let Ok(addr) = doorbell(id) else { continue };
-            // A full socket buffer means the reader has wake-ups pending already; a refused
-            // one, that the reader is gone.
-            if let Err(e) = bell.send_to_addr(&[1], &addr) {
-                if e.kind() == std::io::ErrorKind::ConnectionRefused {
-                    self.set_waiting(i, false);
-                }
+            if !ring_bell(&self.bell, id) {
+                self.set_waiting(i, false);
             }
         }
     }
@@ -636,182 +735,5 @@ pub(crate) fn owner_pid(name: &str) -> Option<u32> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn unique(tag: &str) -> String {
-        use std::sync::atomic::AtomicUsize;
-        static N: AtomicUsize = AtomicUsize::new(0);
-        format!(
-            "mecha10-{}-t{tag}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        )
-    }
-
-    fn entry(seq: u64, len: usize) -> EntryHeader {
-        EntryHeader {
-            seq,
-            timestamp_ns: 7,
-            encoding: 2,
-            len,
-            body: Body::Inline,
-        }
-    }
-
-    #[test]
-    fn entries_written_are_read_back_in_order() {
-        let name = unique("order");
-        let w = Ring::create(&name, 42, "speaker").unwrap();
-        let r = Ring::open(&name).unwrap();
-        assert_eq!((r.origin(), r.publisher().as_str()), (42, "speaker"));
-        for i in 0..10u64 {
-            let body = i.to_le_bytes();
-            w.write(i, &entry(i, 8), &body);
-        }
-        assert_eq!(r.head(), 10);
-        for i in 0..10u64 {
-            match r.read(i) {
-                SlotRead::Entry((h, bytes)) => {
-                    assert_eq!(h.seq, i);
-                    assert_eq!(bytes, i.to_le_bytes());
-                }
-                other => panic!("entry {i}: {other:?}"),
-            }
-        }
-    }
-
-    #[test]
-    fn a_lapped_reader_is_told_where_to_resume() {
-        let name = unique("lap");
-        let w = Ring::create(&name, 1, "p").unwrap();
-        for i in 0..SLOTS * 2 + 5 {
-            w.write(i, &entry(i, 1), &[1]);
-        }
-        match w.read(3) {
-            SlotRead::Lapped(resume) => {
-                assert_eq!(resume, SLOTS * 2 + 5 - SLOTS + 1);
-                assert!(matches!(w.read(resume), SlotRead::Entry((h, _)) if h.seq == resume));
-            }
-            other => panic!("entry 3 was overwritten long ago: {other:?}"),
-        }
-    }
-
-    #[test]
-    fn chunk_headers_round_trip() {
-        let h = EntryHeader {
-            seq: 9,
-            timestamp_ns: 10,
-            encoding: 1,
-            len: 5_000_000,
-            body: Body::Chunk {
-                class: 23,
-                pool: 1,
-                chunk: 3,
-                gen: 77,
-            },
-        };
-        assert_eq!(EntryHeader::decode(&h.encode()), h);
-    }
-
-    #[test]
-    fn a_pinned_chunk_is_not_taken_and_a_retaken_chunk_cannot_be_pinned() {
-        let ring = unique("pool");
-        let pool = Pool::create(&ring, class_for(1), 0).unwrap();
-        let reader = Pool::open(&ring, class_for(1), 0).unwrap();
-        let (writer, reader) = (pool.words(0), reader.words(0));
-        let gen = writer.take().unwrap();
-        // Being filled: a reader cannot pin it.
-        assert!(!reader.pin(gen, 0));
-        writer.hand_over(0);
-        assert!(reader.pin(gen, 0));
-        assert!(writer.take().is_none(), "pinned chunks are not reused");
-        reader.unpin(0);
-        let newer = writer.take().unwrap();
-        writer.hand_over(0);
-        assert!(!reader.pin(gen, 1), "an old entry's generation is stale");
-        assert!(reader.pin(newer, 1));
-        pool.clear_bits(1 << 1);
-        assert!(writer.take().is_some());
-    }
-
-    #[test]
-    fn the_writer_rings_only_waiting_readers() {
-        let name = unique("bell");
-        let w = Ring::create(&name, 1, "p").unwrap();
-        let r = Ring::open(&name).unwrap();
-        let bell = 0x5eed_0000_0000_0000 | u64::from(std::process::id());
-        let (slot, _) = r.claim_reader(std::process::id(), bell).unwrap();
-        let sock = std::os::unix::net::UnixDatagram::bind_addr(&doorbell(bell).unwrap()).unwrap();
-        sock.set_nonblocking(true).unwrap();
-        let mut buf = [0u8; 8];
-        w.write(0, &entry(0, 1), &[5]);
-        assert!(sock.recv(&mut buf).is_err(), "an awake reader is not rung");
-        r.set_waiting(slot, true);
-        w.write(1, &entry(1, 1), &[6]);
-        assert_eq!(sock.recv(&mut buf).unwrap(), 1);
-        r.release_reader(slot);
-        assert!(!r.has_readers());
-    }
-
-    #[test]
-    fn a_reader_starts_at_the_head_it_claimed_at_so_the_writers_next_entry_is_its_first() {
-        let name = unique("start");
-        let w = Ring::create(&name, 1, "p").unwrap();
-        let r = Ring::open(&name).unwrap();
-        w.write(0, &entry(0, 1), &[1]);
-        let (slot, start) = r.claim_reader(std::process::id(), 7).unwrap();
-        // The writer sees the reader and writes entry 1 before the reader looks again.
-        assert!(w.has_readers());
-        w.write(1, &entry(1, 1), &[2]);
-        assert_eq!(
-            start, 1,
-            "the head before the claim, not the head after entry 1"
-        );
-        assert_eq!(w.oldest_unread(), Some(1));
-        assert!(matches!(r.read(start), SlotRead::Entry((h, _)) if h.seq == 1));
-        r.release_reader(slot);
-    }
-
-    #[test]
-    fn readers_of_dead_processes_are_found_and_their_pins_cleared() {
-        let name = unique("reap");
-        let ring = Ring::create(&name, 1, "p").unwrap();
-        let pool = Pool::create(&name, class_for(1), 0).unwrap();
-        let (alive, _) = ring.claim_reader(std::process::id(), 1).unwrap();
-        // A pid far above any pid_max stands for a reader that was killed.
-        let (dead, _) = ring.claim_reader(2_147_483_000, 2).unwrap();
-        let chunk = pool.words(0);
-        let gen = chunk.take().unwrap();
-        chunk.hand_over(0);
-        assert!(chunk.pin(gen, alive));
-        assert!(chunk.pin(gen, dead));
-        let reaped = ring.reap_dead_readers();
-        assert_eq!(reaped, 1 << dead);
-        pool.clear_bits(reaped);
-        ring.release_reader(dead);
-        assert!(
-            chunk.take().is_none(),
-            "the live reader still holds the chunk"
-        );
-        chunk.unpin(alive);
-        assert!(chunk.take().is_some());
-        assert_eq!(ring.reap_dead_readers(), 0);
-    }
-
-    #[test]
-    fn files_are_removed_with_their_owner_and_orphans_of_dead_processes_too() {
-        let name = unique("gone");
-        let ring = Ring::create(&name, 1, "p").unwrap();
-        assert!(shm_dir().join(&name).exists());
-        drop(ring);
-        assert!(!shm_dir().join(&name).exists());
-        // A pid far above any pid_max stands for a dead process.
-        let orphan = shm_dir().join("mecha10-2147483000-1-1");
-        std::fs::write(&orphan, b"x").unwrap();
-        assert_eq!(owner_pid("mecha10-2147483000-1-1"), Some(2147483000));
-        remove_orphans();
-        assert!(!orphan.exists());
-        assert_eq!(owner_pid("other-file"), None);
-    }
-}
+#[path = "segment_tests.rs"]
+mod tests;

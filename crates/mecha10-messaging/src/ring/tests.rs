@@ -17,9 +17,11 @@ const LARGE: usize = INLINE_MAX + 1;
 
 struct Pair {
     topic: TopicPath,
-    publisher: RingPublisher,
+    publisher: Arc<RingPublisher>,
     queue: Arc<BoundedQueue<Envelope>>,
     reader: Arc<RingReader>,
+    /// Told when a reliable writer waits (see `write_reliably`).
+    waiting: tokio::sync::Notify,
     // Kept for the announcements; dropped last.
     _rings: (LocalRings, LocalRings),
 }
@@ -27,6 +29,11 @@ struct Pair {
 /// A publisher's ring with `pool_bytes` of chunks, and a reader of another bus attached to it,
 /// feeding a queue of `capacity`.
 async fn pair(pool_bytes: usize, capacity: usize) -> Pair {
+    pair_with(pool_bytes, capacity, false).await
+}
+
+/// [`pair`], with both ends `reliable` or both best effort.
+async fn pair_with(pool_bytes: usize, capacity: usize, reliable: bool) -> Pair {
     let config = NetworkConfig {
         shared_memory: false,
         ..NetworkConfig::default()
@@ -37,10 +44,19 @@ async fn pair(pool_bytes: usize, capacity: usize) -> Pair {
     let writing = start(random_u64()).await.unwrap();
     let reading = start(random_u64()).await.unwrap();
     let topic = TopicPath::new("/ring/unit").unwrap();
-    let publisher = writing.publisher(&topic, "speaker").await.unwrap();
-    let queue = BoundedQueue::new(QueueOptions { capacity });
+    let publisher = Arc::new(
+        writing
+            .publisher(&topic, "speaker", reliable)
+            .await
+            .unwrap(),
+    );
+    let queue = if reliable {
+        BoundedQueue::with_qos(&crate::Qos::reliable().depth(capacity))
+    } else {
+        BoundedQueue::new(QueueOptions { capacity })
+    };
     let pattern = TopicPattern::new("/ring/**").unwrap();
-    let reader = reading.reader(&pattern, queue.clone()).unwrap();
+    let reader = reading.reader(&pattern, queue.clone(), reliable).unwrap();
     until("the reader attaches to the announced ring", || {
         publisher.has_readers()
     })
@@ -50,6 +66,7 @@ async fn pair(pool_bytes: usize, capacity: usize) -> Pair {
         publisher,
         queue,
         reader,
+        waiting: tokio::sync::Notify::new(),
         _rings: (writing, reading),
     }
 }
@@ -226,4 +243,58 @@ async fn one_buffer_sent_twice_stays_held_until_both_of_its_messages_are_dropped
     got.clear();
     let free: Vec<_> = std::iter::from_fn(|| p.publisher.buffer(LARGE)).collect();
     assert_eq!(free.len(), 4);
+}
+
+/// Writes `count` entries from `first` as a reliable publisher does: waiting for room first,
+/// and telling `waiting` each time it waits. Returns how many times it waited.
+async fn write_reliably(p: &Pair, first: u64, count: u64, max_block: Duration) -> usize {
+    let mut waits = 0;
+    for seq in first..first + count {
+        if let Some(wait) = crate::transport::Outlet::room(&*p.publisher, max_block) {
+            waits += 1;
+            p.waiting.notify_one();
+            wait.await;
+        }
+        assert_eq!(p.send(seq, 8), Carried::ToReaders, "entry {seq}");
+    }
+    waits
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reliable_writer_waits_for_its_slow_reliable_reader_and_nothing_is_lost() {
+    let p = Arc::new(pair_with(ONE_POOL, 16, true).await);
+    let total = 3 * SLOTS + 7;
+    let writer = {
+        let p = p.clone();
+        tokio::spawn(async move { write_reliably(&p, 0, total, Duration::from_secs(30)).await })
+    };
+    // The reader starts once the writer waits for it: a whole ring and a queue behind.
+    p.waiting.notified().await;
+    let mut next = 0;
+    while next < total {
+        let e = p.reader.recv().await.expect("the queue stays open");
+        assert_eq!(e.seq, next, "in order, none lost");
+        next += 1;
+        if next % 7 == 0 {
+            tokio::task::yield_now().await;
+        }
+    }
+    let waits = writer.await.unwrap();
+    assert!(waits >= 1);
+    assert_eq!(p.queue.dropped(), 0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reliable_writer_waits_once_for_a_reader_that_stalls_then_laps_it_until_it_reads() {
+    let p = pair_with(ONE_POOL, 4, true).await;
+    let block = Duration::from_millis(50);
+    // The reader reads nothing: one wait of `block`, then the writer goes on without it.
+    assert_eq!(write_reliably(&p, 0, SLOTS + 100, block).await, 1);
+    let got = p.received();
+    assert_eq!(got.len(), 4, "what its queue holds");
+    assert!(p.queue.dropped() > 0, "the entries lapped are counted");
+    // It read again, so it is waited for again.
+    let before = p.queue.len();
+    assert_eq!(before, 0);
+    assert_eq!(write_reliably(&p, SLOTS + 100, SLOTS + 8, block).await, 1);
 }
