@@ -333,7 +333,8 @@ impl Publisher {
 
     /// A buffer of `len` bytes to fill and hand to
     /// [`publish_buffer`](Publisher::publish_buffer): in shared memory when the bus reaches
-    /// other processes and the publisher's pool has room, else on the heap.
+    /// other processes, the publisher's pool has room and `len` is 1 KiB or more (a smaller
+    /// payload is copied into the ring's slot anyway), else on the heap.
     ///
     /// A shared-memory buffer is reused: it may still hold an earlier message's bytes, so
     /// write all of it (a heap buffer starts zeroed).

@@ -25,6 +25,11 @@ use crate::envelope::{Envelope, PayloadBuf};
 use crate::error::Result;
 use crate::queue::BoundedQueue;
 
+/// Payloads smaller than this get heap buffers: a ring copies them into its slot anyway (up
+/// to 960 bytes), and shared memory would cost a chunk or zenoh's allocator per message. A
+/// 64 KiB chunk per 8-byte message also ran the ring's pool dry in bursts.
+pub(crate) const SHARED_MEMORY_MIN: usize = 1024;
+
 /// A reliable subscriber in this process whose queue had no room: its queue and its owner.
 pub(crate) type Waiting = (Arc<BoundedQueue<Envelope>>, Arc<str>);
 
@@ -153,8 +158,12 @@ impl Fanout {
         plan.local || self.outlets.iter().any(|o| o.matched(&plan))
     }
 
-    /// A buffer in the first outlet's shared memory that has one free.
+    /// A buffer in the first outlet's shared memory that has one free; none for a payload
+    /// under [`SHARED_MEMORY_MIN`].
     pub(crate) fn buffer(&self, len: usize) -> Option<PayloadBuf> {
+        if len < SHARED_MEMORY_MIN {
+            return None;
+        }
         self.outlets.iter().find_map(|o| o.buffer(len))
     }
 

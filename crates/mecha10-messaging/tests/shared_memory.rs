@@ -101,6 +101,10 @@ async fn large_payloads_stay_intact_while_held_and_arrive_without_a_copy() {
     // the subscriber before its Mecha10 announcement says that it reads rings).
     let before = publisher.stats();
     const FRAME: usize = 1024 * 1024 + 17;
+    // A payload that fits a ring slot is copied there anyway: its buffer is on the heap, and
+    // takes no chunk of the pool.
+    assert!(!publisher.buffer(8).is_shared_memory());
+    assert!(!publisher.buffer(1023).is_shared_memory());
     let mut held = Vec::new();
     for i in 0..24u8 {
         let mut buf = publisher.buffer(FRAME);
