@@ -41,7 +41,7 @@ pub(crate) struct BusArgs {
 /// `mecha10 topics ...`.
 #[derive(Debug, Subcommand)]
 pub(crate) enum TopicsCommand {
-    /// Every topic on the bus: rate, publishers and subscribers.
+    /// Every topic on the bus: rate, publishers and subscribers, and their QoS.
     List {
         /// Seconds to count messages for the rates, 0.001 to 604800.
         #[arg(long, value_name = "SECONDS", default_value = "2")]
@@ -312,6 +312,40 @@ async fn join(args: &BusArgs) -> anyhow::Result<(Bus, String)> {
     Ok((bus, how))
 }
 
+/// A presence's QoS as `topics list` names it: (`reliable`|`best_effort`,
+/// `transient_local`|`volatile`).
+fn qos_of(p: &Presence) -> (&'static str, &'static str) {
+    (
+        match p.reliability {
+            mecha10_messaging::Reliability::Reliable => "reliable",
+            _ => "best_effort",
+        },
+        match p.durability {
+            mecha10_messaging::Durability::TransientLocal => "transient_local",
+            _ => "volatile",
+        },
+    )
+}
+
+/// `node`, or `node [reliable, transient_local]` when its QoS is not the default.
+fn endpoint_label(entry: &Value) -> String {
+    let node = entry["node"].as_str().unwrap_or_default();
+    let marks: Vec<&str> = [
+        entry["reliability"]
+            .as_str()
+            .filter(|r| *r != "best_effort"),
+        entry["durability"].as_str().filter(|d| *d != "volatile"),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if marks.is_empty() {
+        node.to_owned()
+    } else {
+        format!("{node} [{}]", marks.join(", "))
+    }
+}
+
 fn pattern(text: &str) -> anyhow::Result<TopicPattern> {
     TopicPattern::new(text).map_err(|e| anyhow::anyhow!("{e}"))
 }
@@ -351,8 +385,9 @@ async fn list(args: &BusArgs, window: Duration, json: bool) -> anyhow::Result<()
         .map(|topic| {
             let (messages, bytes) = counts.get(topic).copied().unwrap_or_default();
             let path = TopicPath::new(topic).ok();
-            let by = |direction: Direction| -> Vec<String> {
-                let mut names: Vec<String> = presence
+            // Each endpoint: its name (with a wildcard's pattern), and its QoS.
+            let by = |direction: Direction| -> Vec<(String, &Presence)> {
+                let mut found: Vec<(String, &Presence)> = presence
                     .iter()
                     .filter(|p| p.direction == direction)
                     .filter(|p| match &path {
@@ -364,23 +399,40 @@ async fn list(args: &BusArgs, window: Duration, json: bool) -> anyhow::Result<()
                     .map(|p| {
                         let node = p.node.clone().unwrap_or_else(|| "(unnamed)".into());
                         if p.topic.contains('*') {
-                            format!("{node} ({})", p.topic)
+                            (format!("{node} ({})", p.topic), p)
                         } else {
-                            node
+                            (node, p)
                         }
                     })
                     .collect();
-                names.sort();
+                found.sort_by(|a, b| (&a.0, a.1.reliability, a.1.durability).cmp(&(&b.0, b.1.reliability, b.1.durability)));
+                found.dedup_by(|a, b| a.0 == b.0 && qos_of(a.1) == qos_of(b.1));
+                found
+            };
+            let names = |found: &[(String, &Presence)]| -> Vec<String> {
+                let mut names: Vec<String> = found.iter().map(|(n, _)| n.clone()).collect();
                 names.dedup();
                 names
             };
+            let qos = |found: &[(String, &Presence)]| -> Vec<Value> {
+                found
+                    .iter()
+                    .map(|(name, p)| {
+                        let (reliability, durability) = qos_of(p);
+                        json!({ "node": name, "reliability": reliability, "durability": durability })
+                    })
+                    .collect()
+            };
+            let (publishers, subscribers) = (by(Direction::Publishes), by(Direction::Subscribes));
             json!({
                 "topic": topic,
                 "rate_hz": messages as f64 / window.as_secs_f64(),
                 "messages": messages,
                 "bytes": bytes,
-                "publishers": by(Direction::Publishes),
-                "subscribers": by(Direction::Subscribes),
+                "publishers": names(&publishers),
+                "subscribers": names(&subscribers),
+                "publisher_qos": qos(&publishers),
+                "subscriber_qos": qos(&subscribers),
             })
         })
         .collect();
@@ -398,10 +450,11 @@ async fn list(args: &BusArgs, window: Duration, json: bool) -> anyhow::Result<()
         "TOPIC", "RATE"
     );
     for row in &rows {
+        // A name with the QoS it differs from the default by: `motor [reliable]`.
         let names = |key: &str| -> String {
-            let list: Vec<&str> = row[key]
+            let list: Vec<String> = row[key]
                 .as_array()
-                .map(|a| a.iter().filter_map(Value::as_str).collect())
+                .map(|a| a.iter().map(endpoint_label).collect())
                 .unwrap_or_default();
             if list.is_empty() {
                 "-".into()
@@ -413,9 +466,18 @@ async fn list(args: &BusArgs, window: Duration, json: bool) -> anyhow::Result<()
             "{:<width$}  {:>6.1} Hz  {} -> {}",
             row["topic"].as_str().unwrap_or_default(),
             row["rate_hz"].as_f64().unwrap_or_default(),
-            names("publishers"),
-            names("subscribers")
+            names("publisher_qos"),
+            names("subscriber_qos")
         );
+    }
+    if rows.iter().any(|row| {
+        ["publisher_qos", "subscriber_qos"].iter().any(|key| {
+            row[key]
+                .as_array()
+                .is_some_and(|a| a.iter().any(|e| endpoint_label(e).contains('[')))
+        })
+    }) {
+        println!("[...]: the endpoint's QoS where it is not best_effort, volatile (see docs/architecture/CONFIGURATION.md)");
     }
     Ok(())
 }

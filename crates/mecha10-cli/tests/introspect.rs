@@ -59,8 +59,10 @@ fn start(project: &TestProject) -> Session {
 #[test]
 fn topics_nodes_and_status_see_the_running_session() {
     let project = TestProject::init("robot");
-    let both = r#"{ "dev": { "interval_secs": 0.1 }, "production": { "interval_secs": 0.1 } }"#;
-    project.write("configs/nodes/@mecha10/speaker/config.json", both);
+    // At 10 Hz, and publishing reliably, which `topics list` shows.
+    let env = r#"{ "interval_secs": 0.1, "topics": { "publishes": [{ "output": { "topic": "/chatter", "reliability": "reliable" } }] } }"#;
+    let both = format!(r#"{{ "dev": {env}, "production": {env} }}"#);
+    project.write("configs/nodes/@mecha10/speaker/config.json", &both);
     let session = start(&project);
 
     // echo: the speaker's messages, with who sent them.
@@ -115,6 +117,23 @@ fn topics_nodes_and_status_see_the_running_session() {
     assert_eq!(chatter["subscribers"], serde_json::json!(["listener"]));
     let rate = chatter["rate_hz"].as_f64().unwrap_or_default();
     assert!((rate - 10.0).abs() <= 2.0, "{chatter}");
+    // Each endpoint's QoS, as its announcement says.
+    assert_eq!(
+        chatter["publisher_qos"],
+        serde_json::json!([{ "node": "speaker", "reliability": "reliable", "durability": "volatile" }])
+    );
+    assert_eq!(
+        chatter["subscriber_qos"],
+        serde_json::json!([{ "node": "listener", "reliability": "best_effort", "durability": "volatile" }])
+    );
+    let out = project.run(&["topics", "list"]);
+    assert_success(&out, "topics list");
+    assert!(
+        text(&out).contains("speaker [reliable] -> listener")
+            && text(&out).contains("[...]: the endpoint's QoS"),
+        "{}",
+        text(&out)
+    );
 
     // nodes list and status: the supervisor's view.
     let out = project.run(&["nodes", "list", "--json"]);

@@ -3,7 +3,7 @@
 //!
 //! | key | who |
 //! |---|---|
-//! | `m10/@pub/<host>/<bus>/<topic hex>/<owner>/<id>` | a publisher ([`PublicationKey`]) |
+//! | `m10/@pub/<host>/<bus>/<topic hex>/<owner>/<id>/<qos>` | a publisher ([`PublicationKey`]) |
 //! | `m10/@sub/<host>/<bus>/<flags>/<pattern hex>/<id>/<owner>` | a subscription ([`SubscriptionKey`]) |
 //! | `m10/@ring/<host>/<bus>/<topic hex>/<file>` | a publisher's shared-memory ring ([`RingKey`]) |
 //!
@@ -60,6 +60,42 @@ fn bus_of(chunk: &str) -> Option<u64> {
     u64::from_str_radix(chunk, 16).ok()
 }
 
+/// A publisher's quality of service, the `<qos>` chunk of its announcement: `b` (best effort)
+/// or `r` (reliable), then `v` (volatile) or `t` (transient local). For `mecha10 topics list`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct QosFlags {
+    pub(crate) reliable: bool,
+    pub(crate) transient_local: bool,
+}
+
+impl QosFlags {
+    fn encode(self) -> String {
+        format!(
+            "{}{}",
+            if self.reliable { 'r' } else { 'b' },
+            if self.transient_local { 't' } else { 'v' }
+        )
+    }
+
+    fn decode(chunk: &str) -> Option<Self> {
+        let mut chars = chunk.chars();
+        let reliable = match chars.next()? {
+            'b' => false,
+            'r' => true,
+            _ => return None,
+        };
+        let transient_local = match chars.next()? {
+            'v' => false,
+            't' => true,
+            _ => return None,
+        };
+        chars.next().is_none().then_some(Self {
+            reliable,
+            transient_local,
+        })
+    }
+}
+
 /// A publisher's announcement.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct PublicationKey {
@@ -68,6 +104,7 @@ pub(crate) struct PublicationKey {
     pub(crate) topic: TopicPath,
     pub(crate) owner: Option<String>,
     pub(crate) id: u64,
+    pub(crate) qos: QosFlags,
 }
 
 impl PublicationKey {
@@ -75,19 +112,26 @@ impl PublicationKey {
 
     pub(crate) fn encode(&self) -> String {
         format!(
-            "m10/@pub/{}/{:x}/{}/{}/{:x}",
+            "m10/@pub/{}/{:x}/{}/{}/{:x}/{}",
             self.host,
             self.bus,
             hex(self.topic.as_str()),
             owner_chunk(self.owner.as_deref()),
-            self.id
+            self.id,
+            self.qos.encode()
         )
     }
 
+    /// Also reads an announcement without the QoS chunk (older builds): best effort,
+    /// volatile.
     pub(crate) fn decode(key: &str) -> Option<Self> {
         let parts: Vec<&str> = key.strip_prefix("m10/@pub/")?.split('/').collect();
-        let [host, bus, topic, owner, id] = parts[..] else {
-            return None;
+        let (host, bus, topic, owner, id, qos) = match parts[..] {
+            [host, bus, topic, owner, id] => (host, bus, topic, owner, id, QosFlags::default()),
+            [host, bus, topic, owner, id, qos] => {
+                (host, bus, topic, owner, id, QosFlags::decode(qos)?)
+            }
+            _ => return None,
         };
         Some(Self {
             host: host.to_owned(),
@@ -95,32 +139,37 @@ impl PublicationKey {
             topic: TopicPath::new(&unhex(topic)?).ok()?,
             owner: owner_of(owner)?,
             id: bus_of(id)?,
+            qos,
         })
     }
 }
 
 /// The `<flags>` chunk of a subscription's announcement: `1` when it reads this machine's
-/// rings, `0` when not, then `r` when it asked for reliable delivery. A build that knows only
-/// `0`/`1` reads `0r` as "no rings", which holds: reliable subscribers read none.
+/// rings, `0` when not, then `r` when it asked for reliable delivery and `t` when it asked
+/// for the publishers' histories (`transient_local`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(crate) struct SubscriberFlags {
     pub(crate) reads_rings: bool,
     pub(crate) reliable: bool,
+    pub(crate) transient_local: bool,
 }
 
 impl SubscriberFlags {
     pub(crate) fn encode(self) -> String {
         format!(
-            "{}{}",
+            "{}{}{}",
             u8::from(self.reads_rings),
-            if self.reliable { "r" } else { "" }
+            if self.reliable { "r" } else { "" },
+            if self.transient_local { "t" } else { "" }
         )
     }
 
     pub(crate) fn decode(chunk: &str) -> Self {
+        let rest = chunk.get(1..).unwrap_or_default();
         Self {
             reads_rings: chunk.starts_with('1'),
-            reliable: chunk.ends_with('r'),
+            reliable: rest.contains('r'),
+            transient_local: rest.contains('t'),
         }
     }
 }
@@ -224,18 +273,40 @@ mod tests {
             topic: TopicPath::new("/chatter").unwrap(),
             owner: Some("speaker".into()),
             id: 0x9,
+            qos: QosFlags {
+                reliable: true,
+                transient_local: true,
+            },
         };
-        let text = "m10/@pub/00ff/1f/2f63686174746572/737065616b6572/9";
+        let text = "m10/@pub/00ff/1f/2f63686174746572/737065616b6572/9/rt";
         assert_eq!(key.encode(), text);
         assert_eq!(PublicationKey::decode(text), Some(key.clone()));
-        let anonymous = PublicationKey { owner: None, ..key };
-        assert_eq!(anonymous.encode(), "m10/@pub/00ff/1f/2f63686174746572/-/9");
-        assert_eq!(PublicationKey::decode(&anonymous.encode()), Some(anonymous));
+        let anonymous = PublicationKey {
+            owner: None,
+            qos: QosFlags::default(),
+            ..key
+        };
+        assert_eq!(
+            anonymous.encode(),
+            "m10/@pub/00ff/1f/2f63686174746572/-/9/bv"
+        );
+        assert_eq!(
+            PublicationKey::decode(&anonymous.encode()),
+            Some(anonymous.clone())
+        );
+        let older = "m10/@pub/00ff/1f/2f63686174746572/-/9";
+        assert_eq!(
+            PublicationKey::decode(older),
+            Some(anonymous),
+            "best effort, volatile"
+        );
         for bad in [
             "m10/@pub/00ff/1f/2f63",
             "m10/@pub/00ff/zz/2f63686174746572/-/9",
             "m10/@sub/00ff/1f/0/2f63686174746572/9/-",
             "m10/@pub/00ff/1f/6e6f2d736c617368/-/9",
+            "m10/@pub/00ff/1f/2f63686174746572/-/9/rx",
+            "m10/@pub/00ff/1f/2f63686174746572/-/9/rtt",
         ] {
             assert_eq!(PublicationKey::decode(bad), None, "{bad}");
         }
@@ -249,6 +320,7 @@ mod tests {
             flags: SubscriberFlags {
                 reads_rings: false,
                 reliable: true,
+                transient_local: false,
             },
             pattern: TopicPattern::new("/sensors/*").unwrap(),
             id: 0x10,
@@ -268,15 +340,18 @@ mod tests {
 
     #[test]
     fn subscriber_flags_are_byte_exact_and_round_trip() {
-        for (reads_rings, reliable, text) in [
-            (false, false, "0"),
-            (true, false, "1"),
-            (false, true, "0r"),
-            (true, true, "1r"),
+        for (reads_rings, reliable, transient_local, text) in [
+            (false, false, false, "0"),
+            (true, false, false, "1"),
+            (false, true, false, "0r"),
+            (true, true, false, "1r"),
+            (false, true, true, "0rt"),
+            (false, false, true, "0t"),
         ] {
             let flags = SubscriberFlags {
                 reads_rings,
                 reliable,
+                transient_local,
             };
             assert_eq!(flags.encode(), text);
             assert_eq!(SubscriberFlags::decode(text), flags);

@@ -23,6 +23,10 @@ pub struct Presence {
     pub host: String,
     /// The bus (process) it belongs to.
     pub bus: u64,
+    /// Whether it publishes or asked for delivery reliably.
+    pub reliability: crate::Reliability,
+    /// Whether it keeps a history for late subscribers, or asked for one.
+    pub durability: crate::Durability,
 }
 
 #[cfg(feature = "zenoh")]
@@ -30,14 +34,25 @@ impl Presence {
     /// A publisher's ([`PublicationKey`](crate::announce::PublicationKey)) or a
     /// subscription's ([`SubscriptionKey`](crate::announce::SubscriptionKey)) announcement.
     pub(crate) fn parse(direction: Direction, key: &str) -> Option<Presence> {
-        let (topic, node, host, bus) = match direction {
+        let (topic, node, host, bus, reliable, transient_local) = match direction {
             Direction::Publishes => {
                 let k = crate::announce::PublicationKey::decode(key)?;
-                (k.topic.to_string(), k.owner, k.host, k.bus)
+                let q = k.qos;
+                let topic = k.topic.to_string();
+                (topic, k.owner, k.host, k.bus, q.reliable, q.transient_local)
             }
             Direction::Subscribes => {
                 let k = crate::announce::SubscriptionKey::decode(key)?;
-                (k.pattern.to_string(), k.owner, k.host, k.bus)
+                let f = k.flags;
+                let pattern = k.pattern.to_string();
+                (
+                    pattern,
+                    k.owner,
+                    k.host,
+                    k.bus,
+                    f.reliable,
+                    f.transient_local,
+                )
             }
         };
         Some(Presence {
@@ -46,6 +61,16 @@ impl Presence {
             node,
             host,
             bus,
+            reliability: if reliable {
+                crate::Reliability::Reliable
+            } else {
+                crate::Reliability::BestEffort
+            },
+            durability: if transient_local {
+                crate::Durability::TransientLocal
+            } else {
+                crate::Durability::Volatile
+            },
         })
     }
 }

@@ -18,7 +18,9 @@ use serde::{Deserialize, Serialize};
 use crate::queue::QueueOptions;
 
 /// Whether a full subscriber queue drops or holds back the publisher.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Reliability {
     /// A full queue drops its oldest message and counts the drop: for sensor streams, where
@@ -31,7 +33,9 @@ pub enum Reliability {
 }
 
 /// Whether a late subscriber gets messages published before it joined.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Durability {
     /// Only messages published after the subscription.

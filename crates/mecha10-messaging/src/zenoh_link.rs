@@ -13,7 +13,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
 use zenoh::Wait;
 
-use crate::announce::{random_u64, PublicationKey, SubscriberFlags, SubscriptionKey};
+use crate::announce::{random_u64, PublicationKey, QosFlags, SubscriberFlags, SubscriptionKey};
 use crate::directory::SubscriberDirectory;
 use crate::envelope::{Envelope, Payload, PayloadBuf, Wire};
 use crate::error::{Error, Result};
@@ -109,6 +109,10 @@ impl ZenohLink {
         beside_ring: bool,
     ) -> Result<ZenohOutlet> {
         let (zenoh, matching) = self.declare_zenoh_publisher(topic.bus_key_expr()).await?;
+        let qos = QosFlags {
+            reliable,
+            transient_local: history.is_some(),
+        };
         let history = match history {
             Some(history) => {
                 let key = crate::history::key(self.bus, random_u64(), topic);
@@ -127,6 +131,7 @@ impl ZenohLink {
                     topic: topic.clone(),
                     owner: Some(name.to_owned()),
                     id: random_u64(),
+                    qos,
                 }
                 .encode(),
             )
@@ -267,6 +272,7 @@ impl ZenohLink {
                     flags: SubscriberFlags {
                         reads_rings,
                         reliable: qos.is_reliable(),
+                        transient_local: qos.keeps_history(),
                     },
                     pattern: pattern.clone(),
                     id: random_u64(),
