@@ -153,6 +153,67 @@ impl Domain {
     }
 }
 
+/// One case's two services: the publish-subscribe one and its event one.
+pub(crate) type Services = (
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], ()>,
+    iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+);
+
+/// A sending process's ports: a publisher of slices up to `size` bytes, and its notifier.
+pub(crate) type Sender = (
+    iceoryx2::port::publisher::Publisher<ipc::Service, [u8], ()>,
+    iceoryx2::port::notifier::Notifier<ipc::Service>,
+);
+
+/// A receiving process's ports: a subscriber, and the listener it sleeps in.
+pub(crate) type Receiver = (
+    iceoryx2::port::subscriber::Subscriber<ipc::Service, [u8], ()>,
+    iceoryx2::port::listener::Listener<ipc::Service>,
+);
+
+/// The two services another process of the case created.
+pub(crate) fn open_services(node: &Node<ipc::Service>) -> Result<Services> {
+    let name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
+    let data = node
+        .service_builder(&name)
+        .publish_subscribe::<[u8]>()
+        .open()
+        .context("opening the iceoryx2 publish-subscribe service")?;
+    let event = node
+        .service_builder(&name)
+        .event()
+        .open()
+        .context("opening the iceoryx2 event service")?;
+    Ok((data, event))
+}
+
+/// The sender's ports on `services`.
+pub(crate) fn sender((data, event): &Services, size: usize) -> Result<Sender> {
+    let publisher = data
+        .publisher_builder()
+        .initial_max_slice_len(size)
+        .create()
+        .context("creating the iceoryx2 publisher")?;
+    let notifier = event
+        .notifier_builder()
+        .create()
+        .context("creating the iceoryx2 notifier")?;
+    Ok((publisher, notifier))
+}
+
+/// The receiver's ports on `services`.
+pub(crate) fn receiver((data, event): &Services) -> Result<Receiver> {
+    let subscriber = data
+        .subscriber_builder()
+        .create()
+        .context("creating the iceoryx2 subscriber")?;
+    let listener = event
+        .listener_builder()
+        .create()
+        .context("creating the iceoryx2 listener")?;
+    Ok((subscriber, listener))
+}
+
 /// Removes the domains of benchmark runs that died without removing their own (a run killed
 /// during an iceoryx2 case), and returns how many it removed. A domain's pid names the run's
 /// parent, whose peer exits with it.
@@ -240,15 +301,7 @@ fn measure(
         domain.0.clone(),
         count.to_string(),
     ])?;
-    let publisher = service
-        .publisher_builder()
-        .initial_max_slice_len(size)
-        .create()
-        .context("creating the iceoryx2 publisher")?;
-    let notifier = event
-        .notifier_builder()
-        .create()
-        .context("creating the iceoryx2 notifier")?;
+    let (publisher, notifier) = sender(&(service, event), size)?;
 
     let (mut fills, mut sends) = (Vec::with_capacity(count), Vec::with_capacity(count));
     let mut measured_since = Instant::now();
@@ -291,25 +344,7 @@ fn measure(
 pub(crate) fn peer(endpoint: &str, count: usize) -> Result<Value> {
     let domain = Domain::parse(endpoint)?;
     let node = domain.node(&domain.config()?)?;
-    let service_name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
-    let service = node
-        .service_builder(&service_name)
-        .publish_subscribe::<[u8]>()
-        .open()
-        .context("opening the iceoryx2 publish-subscribe service")?;
-    let event = node
-        .service_builder(&service_name)
-        .event()
-        .open()
-        .context("opening the iceoryx2 event service")?;
-    let subscriber = service
-        .subscriber_builder()
-        .create()
-        .context("creating the iceoryx2 subscriber")?;
-    let listener = event
-        .listener_builder()
-        .create()
-        .context("creating the iceoryx2 listener")?;
+    let (subscriber, listener) = receiver(&open_services(&node)?)?;
     ready();
     let mut arrivals = Arrivals::with_capacity(count);
     // Not the listener's count of notifications: it can wake with none, and its notifications

@@ -247,15 +247,7 @@ fn iceoryx2_publish_burst(
         domain.name().into(),
         BURST.to_string(),
     ])?;
-    let publisher = service
-        .publisher_builder()
-        .initial_max_slice_len(size)
-        .create()
-        .context("creating the iceoryx2 publisher")?;
-    let notifier = event
-        .notifier_builder()
-        .create()
-        .context("creating the iceoryx2 notifier")?;
+    let (publisher, notifier) = crate::iceoryx2_pubsub::sender(&(service, event), size)?;
     let started = Instant::now();
     for seq in 0..BURST as u64 {
         let loaned = publisher
@@ -281,25 +273,8 @@ fn iceoryx2_publish_burst(
 pub(crate) fn iceoryx2_peer(endpoint: &str, count: usize) -> Result<Value> {
     let domain = Domain::parse(endpoint)?;
     let node = domain.node(&domain.config()?)?;
-    let service_name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
-    let service = node
-        .service_builder(&service_name)
-        .publish_subscribe::<[u8]>()
-        .open()
-        .context("opening the iceoryx2 publish-subscribe service")?;
-    let event = node
-        .service_builder(&service_name)
-        .event()
-        .open()
-        .context("opening the iceoryx2 event service")?;
-    let subscriber = service
-        .subscriber_builder()
-        .create()
-        .context("creating the iceoryx2 subscriber")?;
-    let listener = event
-        .listener_builder()
-        .create()
-        .context("creating the iceoryx2 listener")?;
+    let services = crate::iceoryx2_pubsub::open_services(&node)?;
+    let (subscriber, listener) = crate::iceoryx2_pubsub::receiver(&services)?;
     ready();
     let mut tally = BurstTally::new(count);
     let mut last = Instant::now();

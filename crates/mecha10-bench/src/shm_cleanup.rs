@@ -35,7 +35,7 @@ use iceoryx2::prelude::*;
 use mecha10_messaging::{Bus, QueueOptions, TopicPath};
 use serde_json::{json, Value};
 
-use crate::iceoryx2_pubsub::{Domain, SERVICE};
+use crate::iceoryx2_pubsub::{receiver, sender, Domain, Services, SERVICE};
 use crate::peer_process::{ready, wait_for_stop, PeerProcess};
 use crate::pubsub::{free_port, network};
 
@@ -443,11 +443,6 @@ fn dead_nodes(config: &Config) -> Result<usize> {
     Ok(dead)
 }
 
-type Services = (
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], ()>,
-    iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
-);
-
 /// The case's two services, opened or created as an application that may start first does.
 fn iceoryx2_services(node: &Node<ipc::Service>) -> Result<Services> {
     let name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
@@ -472,16 +467,7 @@ fn iceoryx2_publish(endpoint: &str, size: usize, stopped: &dyn Fn() -> bool) -> 
     let dead_before = dead_nodes(&config)?;
     let node = domain.node(&config)?;
     let dead_after = dead_nodes(&config)?;
-    let (data, event) = iceoryx2_services(&node)?;
-    let publisher = data
-        .publisher_builder()
-        .initial_max_slice_len(size)
-        .create()
-        .context("creating the iceoryx2 publisher")?;
-    let notifier = event
-        .notifier_builder()
-        .create()
-        .context("creating the iceoryx2 notifier")?;
+    let (publisher, notifier) = sender(&iceoryx2_services(&node)?, size)?;
     ready();
     let mut sent = 0u64;
     while !stopped() {
@@ -508,15 +494,7 @@ fn iceoryx2_publish(endpoint: &str, size: usize, stopped: &dyn Fn() -> bool) -> 
 fn iceoryx2_read(endpoint: &str, stopped: &dyn Fn() -> bool) -> Result<Value> {
     let domain = Domain::parse(endpoint)?;
     let node = domain.node(&domain.config()?)?;
-    let (data, event) = iceoryx2_services(&node)?;
-    let subscriber = data
-        .subscriber_builder()
-        .create()
-        .context("creating the iceoryx2 subscriber")?;
-    let listener = event
-        .listener_builder()
-        .create()
-        .context("creating the iceoryx2 listener")?;
+    let (subscriber, listener) = receiver(&iceoryx2_services(&node)?)?;
     ready();
     let mut report = ReadReport::new();
     let mut received = 0usize;
