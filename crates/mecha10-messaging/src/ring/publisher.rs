@@ -1,14 +1,13 @@
 //! A publisher's end of its ring: writing entries, and filling chunks from its pools.
 
-use std::collections::HashMap;
-use std::sync::Arc;
-
-use parking_lot::Mutex;
-
 use std::any::Any;
+use std::collections::HashMap;
 use std::future::Future;
 use std::pin::Pin;
+use std::sync::Arc;
 use std::time::Duration;
+
+use parking_lot::Mutex;
 
 use super::flow::Flow;
 use super::lease::{ChunkLease, ChunkSource, LOCAL_BIT};
@@ -19,13 +18,11 @@ use crate::envelope::{Envelope, PayloadBuf, SharedBuf, SharedBytes};
 use crate::error::Result;
 use crate::transport::{Outlet, Plan};
 
-/// What [`RingPublisher::send`] did with a message.
+/// What [`RingPublisher::write`] did with a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Carried {
     /// Written to the ring, which readers of this machine read.
     ToReaders,
-    /// Nobody on this machine reads the ring, so there was nothing to write.
-    NoReaders,
     /// Not carried (a large payload and a full pool, or a reliable reader not yet past the
     /// slot): the caller sends it through zenoh for everyone, ring readers included.
     No,
@@ -216,11 +213,9 @@ impl RingPublisher {
         None
     }
 
-    /// Writes `envelope` into the ring for its readers, if it has any.
+    /// Writes `envelope` into the ring for its readers. Whether it has any is the caller's
+    /// question, asked once per message (the fan-out's plan).
     pub(crate) fn write(&self, envelope: &Envelope) -> Carried {
-        if !self.ring.has_readers() {
-            return Carried::NoReaders;
-        }
         let len = envelope.payload.len();
         let mut header = EntryHeader {
             seq: envelope.seq,
