@@ -8,8 +8,11 @@
 //! an [`Envelope`] (`publisher`, `timestamp_ns`, `seq`, payload); payloads are JSON for typed
 //! messages and raw bytes for images and other large data.
 //!
-//! Subscribers read from bounded queues: a slow subscriber never blocks a publisher; when its
-//! queue is full the oldest message is dropped and counted ([`Subscription::dropped`]).
+//! Subscribers read from bounded queues. A slow best-effort subscriber never blocks a
+//! publisher: when its queue is full the oldest message is dropped and counted
+//! ([`Subscription::dropped`]). When both ends are `reliable` ([`Qos`]), the publisher waits
+//! for room instead, for at most `max_block`. A [`Publisher`] sends each message
+//! by every transport that reaches someone, deciding that once per message.
 //!
 //! ```
 //! use mecha10_messaging::{Bus, QueueOptions, TopicPath};
