@@ -171,6 +171,30 @@ pub(crate) type Receiver = (
     iceoryx2::port::listener::Listener<ipc::Service>,
 );
 
+/// A case's two services, created for one publisher and one subscriber whose queue holds
+/// `buffer` samples, with no history and one sample borrowed at a time.
+pub(crate) fn create_services(node: &Node<ipc::Service>, buffer: usize) -> Result<Services> {
+    let name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
+    let data = node
+        .service_builder(&name)
+        .publish_subscribe::<[u8]>()
+        .max_publishers(1)
+        .max_subscribers(1)
+        .history_size(0)
+        .subscriber_max_buffer_size(buffer)
+        .subscriber_max_borrowed_samples(1)
+        .create()
+        .context("creating the iceoryx2 publish-subscribe service")?;
+    let event = node
+        .service_builder(&name)
+        .event()
+        .max_notifiers(1)
+        .max_listeners(1)
+        .create()
+        .context("creating the iceoryx2 event service")?;
+    Ok((data, event))
+}
+
 /// The two services another process of the case created.
 pub(crate) fn open_services(node: &Node<ipc::Service>) -> Result<Services> {
     let name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
@@ -277,31 +301,14 @@ fn measure(
     warmup: usize,
     interval: Duration,
 ) -> Result<Value> {
-    let service_name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
-    let service = node
-        .service_builder(&service_name)
-        .publish_subscribe::<[u8]>()
-        .max_publishers(1)
-        .max_subscribers(1)
-        .history_size(0)
-        .subscriber_max_buffer_size(buffer_for(size))
-        .subscriber_max_borrowed_samples(1)
-        .create()
-        .context("creating the iceoryx2 publish-subscribe service")?;
-    let event = node
-        .service_builder(&service_name)
-        .event()
-        .max_notifiers(1)
-        .max_listeners(1)
-        .create()
-        .context("creating the iceoryx2 event service")?;
+    let services = create_services(node, buffer_for(size))?;
     let peer = PeerProcess::spawn(&[
         "latency".into(),
         "iceoryx2".into(),
         domain.0.clone(),
         count.to_string(),
     ])?;
-    let (publisher, notifier) = sender(&(service, event), size)?;
+    let (publisher, notifier) = sender(&services, size)?;
 
     let (mut fills, mut sends) = (Vec::with_capacity(count), Vec::with_capacity(count));
     let mut measured_since = Instant::now();

@@ -15,7 +15,7 @@ use iceoryx2::prelude::*;
 use mecha10_messaging::{Bus, NetworkConfig, QueueOptions, TopicPath};
 use serde_json::{json, Value};
 
-use crate::iceoryx2_pubsub::{Domain, SERVICE};
+use crate::iceoryx2_pubsub::Domain;
 use crate::peer_process::{ready, PeerProcess};
 use crate::pubsub::{free_port, network};
 
@@ -223,31 +223,14 @@ fn iceoryx2_publish_burst(
     node: &Node<ipc::Service>,
     size: usize,
 ) -> Result<Value> {
-    let service_name = ServiceName::new(SERVICE).context("iceoryx2 service name")?;
-    let service = node
-        .service_builder(&service_name)
-        .publish_subscribe::<[u8]>()
-        .max_publishers(1)
-        .max_subscribers(1)
-        .history_size(0)
-        .subscriber_max_buffer_size(QUEUE)
-        .subscriber_max_borrowed_samples(1)
-        .create()
-        .context("creating the iceoryx2 publish-subscribe service")?;
-    let event = node
-        .service_builder(&service_name)
-        .event()
-        .max_notifiers(1)
-        .max_listeners(1)
-        .create()
-        .context("creating the iceoryx2 event service")?;
+    let services = crate::iceoryx2_pubsub::create_services(node, QUEUE)?;
     let peer = PeerProcess::spawn(&[
         "burst".into(),
         "iceoryx2".into(),
         domain.name().into(),
         BURST.to_string(),
     ])?;
-    let (publisher, notifier) = crate::iceoryx2_pubsub::sender(&(service, event), size)?;
+    let (publisher, notifier) = crate::iceoryx2_pubsub::sender(&services, size)?;
     let started = Instant::now();
     for seq in 0..BURST as u64 {
         let loaned = publisher
