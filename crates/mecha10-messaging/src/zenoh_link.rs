@@ -438,7 +438,7 @@ impl Outlet for ZenohOutlet {
     fn matched(&self, plan: &Plan) -> bool {
         let (mut known, mut via_zenoh, mut via_ring) = (false, false, false);
         for ad in self.directory.entries.lock().values() {
-            if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
+            if !self.reaches(ad) {
                 continue;
             }
             known = true;
@@ -467,6 +467,12 @@ impl Outlet for ZenohOutlet {
 }
 
 impl ZenohOutlet {
+    /// Whether the subscriber `ad` is one of this publisher's: in another bus, and matching
+    /// its topic.
+    fn reaches(&self, ad: &crate::directory::SubscriberAd) -> bool {
+        ad.bus != self.bus && ad.pattern.matches(&self.topic)
+    }
+
     /// Whether the subscriber `ad` reads this publisher's messages from its ring.
     fn reads_ring(&self, ad: &crate::directory::SubscriberAd) -> bool {
         self.beside_ring && ad.reads_rings && ad.host == self.host
@@ -475,7 +481,7 @@ impl ZenohOutlet {
     fn compute_need(&self) -> u8 {
         let mut need = 0;
         for (key, ad) in self.directory.entries.lock().iter() {
-            if ad.bus == self.bus || !ad.pattern.matches(&self.topic) {
+            if !self.reaches(ad) {
                 continue;
             }
             need |= NEED_KNOWN;
