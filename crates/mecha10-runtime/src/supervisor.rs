@@ -9,6 +9,7 @@
 
 mod events;
 mod output;
+mod spawner;
 
 pub use events::{event_channel, EventReceiver, EventSender};
 
@@ -26,6 +27,7 @@ use crate::error::{Error, Result};
 use crate::node_process::{env, EXIT_CONFIG};
 use crate::plan::{NodeKind, NodePlan, RunPlan};
 use crate::project::Project;
+use spawner::Spawner;
 
 /// How to start node processes.
 #[derive(Debug, Clone)]
@@ -232,6 +234,7 @@ pub async fn supervise(
         options: options.clone(),
         env: base_env,
         events: events.clone(),
+        spawner: Spawner::start().map_err(Error::io("starting the node spawner thread"))?,
     };
 
     let mut keepers: BTreeMap<String, Keeper> = BTreeMap::new();
@@ -364,6 +367,7 @@ struct KeeperContext {
     options: SupervisorOptions,
     env: Vec<(String, String)>,
     events: EventSender,
+    spawner: Spawner,
 }
 
 struct Keeper {
@@ -416,7 +420,7 @@ async fn keep_running(
     let console = ctx.events.output(&name);
     let send = |e: SupervisorEvent| ctx.events.send(e);
     loop {
-        let mut child = match spawn(ctx, node) {
+        let mut child = match spawn(ctx, node).await {
             Ok(c) => c,
             Err(e) => {
                 let reason = format!("cannot start: {e}");
@@ -498,7 +502,7 @@ pub(crate) fn backoff(options: &SupervisorOptions, crashes_in_a_row: u32) -> Dur
         .min(options.backoff_max)
 }
 
-fn spawn(ctx: &KeeperContext, node: &NodePlan) -> std::io::Result<Child> {
+async fn spawn(ctx: &KeeperContext, node: &NodePlan) -> std::io::Result<Child> {
     let (program, args): (PathBuf, Vec<OsString>) = match &node.kind {
         NodeKind::Framework(_) => {
             let (program, prefix) = &ctx.launchers.framework;
@@ -524,20 +528,30 @@ fn spawn(ctx: &KeeperContext, node: &NodePlan) -> std::io::Result<Child> {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .kill_on_drop(true);
+    let supervisor = std::process::id() as libc::pid_t;
     // SAFETY: the closure runs in the child between fork and exec and only makes
-    // async-signal-safe calls (setpgid, prctl).
+    // async-signal-safe calls (setpgid, prctl, getppid, _exit).
     unsafe {
-        command.pre_exec(|| {
+        command.pre_exec(move || {
             // Own process group: a Ctrl-C in the terminal reaches the supervisor, which stops
             // the nodes in order, rather than every node at once.
             libc::setpgid(0, 0);
-            // And if the supervisor dies without stopping them, the kernel stops them.
+            // And if the supervisor dies without stopping them, the kernel stops them: when
+            // the thread that forked them ends, which is why `Spawner` forks on a thread that
+            // lives as long as the supervisor.
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            // If it died before prctl, nobody is left to send that signal.
+            if libc::getppid() != supervisor {
+                libc::_exit(EXIT_ORPHANED);
+            }
             Ok(())
         });
     }
-    command.spawn()
+    ctx.spawner.spawn(command).await
 }
+
+/// A node forked after the supervisor died exits at once, with this code.
+const EXIT_ORPHANED: i32 = 70;
 
 type Pumps = Vec<tokio::task::JoinHandle<()>>;
 
