@@ -47,7 +47,11 @@ pub fn run() -> Result<Value> {
         .enable_all()
         .build()?;
     let mut latency = serde_json::Map::new();
-    for transport in [Transport::Mecha10, Transport::Zenoh] {
+    for transport in [
+        Transport::Mecha10,
+        Transport::Mecha10Iceoryx2,
+        Transport::Zenoh,
+    ] {
         let mut per_size = serde_json::Map::new();
         for size in SIZES {
             let stats = rt.block_on(latency_case(transport, size))?;
@@ -55,6 +59,8 @@ pub fn run() -> Result<Value> {
         }
         latency.insert(transport.name().into(), Value::Object(per_size));
     }
+    // The cases after this one measure the ring.
+    mecha10_messaging::use_iceoryx2(false);
     let iceoryx2_dead_runs_removed = crate::iceoryx2_pubsub::remove_domains_of_dead_runs()?;
     let mut per_size = serde_json::Map::new();
     for size in SIZES {
@@ -131,6 +137,12 @@ fn ratios(report: &Value) -> Value {
         "mecha10_over_iceoryx2_p50_8B": p50("mecha10", "8B") / p50("iceoryx2", "8B"),
         "mecha10_over_iceoryx2_p50_4KB": p50("mecha10", "4KB") / p50("iceoryx2", "4KB"),
         "mecha10_4MB_p50_us": p50("mecha10", "4MB"),
+        "mecha10_ring_over_mecha10_iceoryx2_p50": {
+            "8B": p50("mecha10", "8B") / p50("mecha10_iceoryx2", "8B"),
+            "4KB": p50("mecha10", "4KB") / p50("mecha10_iceoryx2", "4KB"),
+            "900KB": p50("mecha10", "900KB") / p50("mecha10_iceoryx2", "900KB"),
+            "4MB": p50("mecha10", "4MB") / p50("mecha10_iceoryx2", "4MB"),
+        },
     })
 }
 
@@ -170,6 +182,9 @@ fn targets(report: &Value) -> Value {
         "mecha10_8B_p50_over_blocked_floor_plus_10us": target(mecha10_8b / (blocked_floor + 10.0), 1.3, true),
         "redis_tokio_task_p50_over_mecha10_8B_p50": target(redis_task / mecha10_8b, 2.0, false),
         "mecha10_4MB_added_minus_iceoryx2_4MB_added_us": target(added("mecha10") - added("iceoryx2"), 20.0, true),
+        "mecha10_ring_4MB_added_minus_mecha10_iceoryx2_4MB_added_us": {
+            "value": finite_or_null(added("mecha10") - added("mecha10_iceoryx2")),
+        },
         "reliable_8B_lost": target(number(&["reliable_8B", "lost"]), 0.0, true),
         "reliable_8B_received_msgs_per_s": target(number(&["reliable_8B", "msgs_per_s"]), 1e6, false),
     })
@@ -223,6 +238,8 @@ fn size_name(size: usize) -> String {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Transport {
     Mecha10,
+    /// Mecha10's API with iceoryx2 in its ring's place (feature `iceoryx2` of the bus).
+    Mecha10Iceoryx2,
     Zenoh,
 }
 
@@ -230,6 +247,7 @@ impl Transport {
     fn name(self) -> &'static str {
         match self {
             Transport::Mecha10 => "mecha10",
+            Transport::Mecha10Iceoryx2 => "mecha10_iceoryx2",
             Transport::Zenoh => "zenoh",
         }
     }
@@ -237,9 +255,15 @@ impl Transport {
     fn parse(s: &str) -> Result<Self> {
         match s {
             "mecha10" => Ok(Transport::Mecha10),
+            "mecha10_iceoryx2" => Ok(Transport::Mecha10Iceoryx2),
             "zenoh" => Ok(Transport::Zenoh),
             other => bail!("unknown transport `{other}`"),
         }
+    }
+
+    /// For the Mecha10 ones, chooses this process's same-machine transport accordingly.
+    fn choose(self) {
+        mecha10_messaging::use_iceoryx2(self == Transport::Mecha10Iceoryx2);
     }
 }
 
@@ -269,7 +293,8 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
     ])?;
     let config = network(None, Some(&endpoint));
     match transport {
-        Transport::Mecha10 => {
+        Transport::Mecha10 | Transport::Mecha10Iceoryx2 => {
+            transport.choose();
             let bus = Bus::connect(&config).await?;
             let publisher = bus
                 .publisher(&TopicPath::new("/bench/latency")?, "bench")
@@ -388,7 +413,7 @@ async fn throughput_case(transport: Transport) -> Result<Value> {
     let config = network(None, Some(&endpoint));
     let started;
     match transport {
-        Transport::Mecha10 => {
+        Transport::Mecha10 | Transport::Mecha10Iceoryx2 => {
             let bus = Bus::connect(&config).await?;
             let publisher = bus
                 .publisher(&TopicPath::new("/bench/throughput")?, "bench")
@@ -543,7 +568,7 @@ pub(crate) fn summarize(mut ns: Vec<u64>) -> Value {
 pub fn peer_main(args: &[String]) -> Result<()> {
     let [kind, transport, endpoint, count] = args else {
         bail!(
-            "usage: __pubsub-peer <latency|throughput> <mecha10|zenoh|iceoryx2> <endpoint> <count>"
+            "usage: __pubsub-peer <latency|throughput|reliable|burst> <mecha10|mecha10_iceoryx2|zenoh|iceoryx2> <endpoint> <count>"
         );
     };
     crate::peer_process::exit_with_parent();
@@ -566,7 +591,10 @@ pub fn peer_main(args: &[String]) -> Result<()> {
                 "latency" => peer_latency(transport, &config, count).await,
                 "throughput" => peer_throughput(transport, &config, count).await,
                 "reliable" => peer_reliable(&config, count).await,
-                "burst" => crate::pubsub_burst::mecha10_peer(&config, count).await,
+                "burst" => {
+                    let iceoryx2 = transport == Transport::Mecha10Iceoryx2;
+                    crate::pubsub_burst::mecha10_peer(&config, count, iceoryx2).await
+                }
                 other => bail!("unknown peer kind `{other}`"),
             }
         })?
@@ -581,7 +609,8 @@ async fn peer_latency(transport: Transport, config: &NetworkConfig, count: usize
     let deadline = Duration::from_secs(30);
     let mut arrivals = Arrivals::with_capacity(count);
     match transport {
-        Transport::Mecha10 => {
+        Transport::Mecha10 | Transport::Mecha10Iceoryx2 => {
+            transport.choose();
             let bus = Bus::connect(config).await?;
             let sub = bus
                 .subscribe(
@@ -640,7 +669,7 @@ async fn peer_throughput(
     let mut first = None;
     let mut last = Instant::now();
     match transport {
-        Transport::Mecha10 => {
+        Transport::Mecha10 | Transport::Mecha10Iceoryx2 => {
             let bus = Bus::connect(config).await?;
             let sub = bus
                 .subscribe(
