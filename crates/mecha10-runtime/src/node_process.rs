@@ -55,18 +55,31 @@ pub fn init_logging() {
 /// process's exit code.
 pub fn node_process_main(entries: &[NodeEntry], name: &str) -> ExitCode {
     init_logging();
-    let runtime = match tokio::runtime::Builder::new_multi_thread()
+    // Two runtimes. The bus (zenoh, which refuses to be opened or closed from a
+    // current-thread runtime, and the bus's own tasks) runs on a multi-thread one. The node's
+    // code runs on a current-thread runtime in this thread: a message for it then wakes this
+    // thread's own event loop, where on a multi-thread runtime it would wake another worker
+    // first. That halved the 8 B latency from one process to the next (17 µs against 33,
+    // docs/PERFORMANCE.md).
+    let runtimes = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
+        .thread_name("mecha10-bus")
         .enable_all()
         .build()
-    {
-        Ok(rt) => rt,
+        .and_then(|bus| {
+            let node = tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()?;
+            Ok((bus, node))
+        });
+    let (bus_runtime, node_runtime) = match runtimes {
+        Ok(runtimes) => runtimes,
         Err(e) => {
             eprintln!("mecha10: cannot start the async runtime: {e}");
             return ExitCode::from(1);
         }
     };
-    runtime.block_on(run_node_process(entries, name))
+    run_node_process(entries, name, bus_runtime, node_runtime)
 }
 
 /// The flag of the node host that checks a node's config instead of running the node.
@@ -157,7 +170,12 @@ fn check_config_main(entries: &[NodeEntry], name: &str) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
+fn run_node_process(
+    entries: &[NodeEntry],
+    name: &str,
+    bus_runtime: tokio::runtime::Runtime,
+    node_runtime: tokio::runtime::Runtime,
+) -> ExitCode {
     let (node, entry) = match find_entry(entries, name) {
         Ok(found) => found,
         Err(code) => return code,
@@ -186,7 +204,7 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
         );
         return ExitCode::from(EXIT_CONFIG);
     }
-    let bus = match Bus::connect(&network).await {
+    let bus = match bus_runtime.block_on(Bus::connect(&network)) {
         Ok(bus) => bus,
         Err(e) => {
             eprintln!("mecha10: node {}: cannot join the bus: {e}", node.name);
@@ -196,7 +214,7 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
     await_subscribers(&bus);
     let (stop_tx, stop_rx) = watch::channel(false);
     let traffic = mecha10_core::Traffic::default();
-    let _answering = crate::traffic::serve(&bus, vec![traffic.clone()]).await;
+    let _answering = bus_runtime.block_on(crate::traffic::serve(&bus, vec![traffic.clone()]));
     let launch = NodeLaunch {
         config: launch_config
             .as_ref()
@@ -209,17 +227,25 @@ async fn run_node_process(entries: &[NodeEntry], name: &str) -> ExitCode {
         traffic,
     };
     tracing::debug!(node = entry.name, "starting");
-    let run = tokio::spawn((entry.run)(launch));
-    let code = tokio::select! {
-        joined = run => exit_code_of(entry.name, joined),
-        signal = stop_signal() => {
-            tracing::debug!("received {signal}, stopping");
-            let _ = stop_tx.send(true);
-            ExitCode::SUCCESS
+    let code = node_runtime.block_on(async {
+        let run = tokio::spawn((entry.run)(launch));
+        tokio::select! {
+            joined = run => exit_code_of(entry.name, joined),
+            signal = stop_signal() => {
+                tracing::debug!("received {signal}, stopping");
+                let _ = stop_tx.send(true);
+                ExitCode::SUCCESS
+            }
         }
-    };
+    });
     // Give zenoh a moment to say goodbye, but never hang the stop on it.
-    let _ = tokio::time::timeout(Duration::from_millis(500), bus.close()).await;
+    let _ = bus_runtime
+        .block_on(async { tokio::time::timeout(Duration::from_millis(500), bus.close()).await });
+    // The node's task, if it is still there, goes with its runtime, and its clones of the
+    // bus with it. This one is the last, dropped on the bus's runtime: zenoh's session, when
+    // dropped, closes itself in a way a current-thread runtime is not allowed to.
+    drop(node_runtime);
+    bus_runtime.block_on(async move { drop(bus) });
     code
 }
 

@@ -44,7 +44,7 @@ impl Flow {
     /// The flow of a writer whose doorbell is `bell_id`.
     pub(super) fn new(bell_id: u64, topic: &TopicPath, name: &str) -> Flow {
         let bell = tokio::runtime::Handle::try_current().ok().and_then(|_| {
-            match segment::bind_doorbell(bell_id) {
+            match segment::bind_doorbell(bell_id).and_then(tokio::net::UnixDatagram::from_std) {
                 Ok(bell) => Some(bell),
                 Err(e) => {
                     tracing::debug!(%topic, "no doorbell for a reliable writer, it polls: {e}");

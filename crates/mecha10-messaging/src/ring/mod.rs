@@ -214,7 +214,7 @@ impl LocalRings {
     }
 
     /// Feeds `queue` from every ring on this machine whose topic `pattern` matches, now and
-    /// as they appear, until the returned reader is dropped; `None` outside a tokio runtime.
+    /// as they appear, until the returned reader is dropped; `None` when it has no doorbell.
     /// A `reliable` reader is waited for by reliable writers.
     pub(crate) fn reader(
         &self,

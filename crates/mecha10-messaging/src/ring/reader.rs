@@ -2,7 +2,7 @@
 
 use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use parking_lot::{Mutex, RwLock};
@@ -31,7 +31,11 @@ pub(crate) struct RingReader {
     pub(super) pattern: TopicPattern,
     queue: Arc<BoundedQueue<Envelope>>,
     reliable: bool,
-    bell: tokio::net::UnixDatagram,
+    /// The socket writers ring when this reader sleeps, registered with the runtime of the
+    /// first `recv` that waits (not the one the subscription was made on: node code may
+    /// wait on a runtime of its own, woken by its own thread's event loop).
+    bell: std::os::unix::net::UnixDatagram,
+    registered: OnceLock<Option<tokio::net::UnixDatagram>>,
     bell_id: u64,
     attachments: Mutex<HashMap<String, Attached>>,
     origins: RwLock<HashSet<u64>>,
@@ -64,8 +68,6 @@ impl RingReader {
         reliable: bool,
         #[cfg(feature = "iceoryx2")] iox: Option<Arc<super::iox::IoxNode>>,
     ) -> Option<RingReader> {
-        // The doorbell is registered with the runtime the subscription is made on.
-        tokio::runtime::Handle::try_current().ok()?;
         let bell_id = random_u64();
         match segment::bind_doorbell(bell_id) {
             Ok(bell) => Some(RingReader {
@@ -73,6 +75,7 @@ impl RingReader {
                 queue,
                 reliable,
                 bell,
+                registered: OnceLock::new(),
                 bell_id,
                 attachments: Mutex::new(HashMap::new()),
                 origins: RwLock::new(HashSet::new()),
@@ -237,6 +240,15 @@ impl RingReader {
             }
             let _disarm = Disarm(self);
             let mut bytes = [0u8; 16];
+            let bell = self.registered.get_or_init(|| {
+                let registered = self
+                    .bell
+                    .try_clone()
+                    .and_then(tokio::net::UnixDatagram::from_std);
+                registered
+                    .inspect_err(|e| tracing::warn!(pattern = %self.pattern, "the shared-memory doorbell cannot be awaited, polling instead: {e}"))
+                    .ok()
+            });
             #[cfg(feature = "iceoryx2")]
             let iox = super::iox::any_notified(&self.iox_attached);
             #[cfg(not(feature = "iceoryx2"))]
@@ -244,15 +256,24 @@ impl RingReader {
             tokio::select! {
                 _ = notified => {}
                 _ = iox => {}
-                ready = self.bell.readable() => {
-                    if ready.is_ok() {
-                        while self.bell.try_recv(&mut bytes).is_ok() {}
-                    } else {
-                        // The runtime the doorbell belongs to is gone: poll instead.
+                ready = Self::rung(bell) => match (ready, bell) {
+                    // Emptied through the registered socket, which then clears its readiness.
+                    (Ok(()), Some(bell)) => while bell.try_recv(&mut bytes).is_ok() {},
+                    _ => {
+                        // No doorbell, or the runtime it belongs to is gone: poll instead.
                         tokio::time::sleep(Duration::from_millis(1)).await;
                     }
-                }
+                },
             }
+        }
+    }
+}
+
+impl RingReader {
+    async fn rung(bell: &Option<tokio::net::UnixDatagram>) -> std::io::Result<()> {
+        match bell {
+            Some(bell) => bell.readable().await,
+            None => Err(std::io::ErrorKind::Unsupported.into()),
         }
     }
 }

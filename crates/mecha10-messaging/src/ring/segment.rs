@@ -238,10 +238,10 @@ pub(crate) fn doorbell(id: u64) -> std::io::Result<std::os::unix::net::SocketAdd
 }
 
 /// Binds doorbell `id` in the current tokio runtime, for its owner to sleep on.
-pub(crate) fn bind_doorbell(id: u64) -> std::io::Result<tokio::net::UnixDatagram> {
+pub(crate) fn bind_doorbell(id: u64) -> std::io::Result<std::os::unix::net::UnixDatagram> {
     let socket = std::os::unix::net::UnixDatagram::bind_addr(&doorbell(id)?)?;
     socket.set_nonblocking(true)?;
-    tokio::net::UnixDatagram::from_std(socket)
+    Ok(socket)
 }
 
 /// Whether process `pid` is alive (or at least exists and is not ours to signal).
