@@ -12,6 +12,11 @@
 //! subtracts both from its own wall clock on arrival (`timestamped_frame`). Both processes read
 //! the same kernel clock, so this is one-way latency, filling included, and what the transport
 //! added on top of the fill. Warm-up messages carry 0 and are not counted.
+//!
+//! Mecha10's latency subscriber waits as a node's code does (`mecha10_runtime`'s node
+//! process): on a current-thread runtime of its own, the bus on a two-worker one.
+//! `mecha10_two_workers` is the shape node processes had before, the subscriber a task on the
+//! bus's runtime, kept in the report to show what the receive path costs.
 
 use std::io::Write;
 use std::time::{Duration, Instant};
@@ -49,7 +54,7 @@ pub fn run() -> Result<Value> {
     let mut latency = serde_json::Map::new();
     for transport in [
         Transport::Mecha10,
-        Transport::Mecha10Iceoryx2,
+        Transport::Mecha10TwoWorkers,
         Transport::Zenoh,
     ] {
         let mut per_size = serde_json::Map::new();
@@ -59,8 +64,6 @@ pub fn run() -> Result<Value> {
         }
         latency.insert(transport.name().into(), Value::Object(per_size));
     }
-    // The cases after this one measure the ring.
-    mecha10_messaging::use_iceoryx2(false);
     let iceoryx2_dead_runs_removed = crate::iceoryx2_pubsub::remove_domains_of_dead_runs()?;
     let mut per_size = serde_json::Map::new();
     for size in SIZES {
@@ -97,7 +100,7 @@ pub fn run() -> Result<Value> {
     let cleanup_after_kill_9 = crate::shm_cleanup::run()?;
     let mut report = json!({
         "suite": "pubsub",
-        "method": "two processes on one machine. Mecha10 and raw zenoh: zenoh peers over loopback TCP with shared memory on, the subscriber a task on a 2-worker tokio runtime (Mecha10: where recv() returns; zenoh: its callback), published from a tokio task. iceoryx2: a publish-subscribe service of [u8] and an event service, the subscriber a thread blocked in Listener::timed_wait, the publisher a thread that loans, fills in place, sends and notifies. Every publisher is paced by a sleeping thread at 2 kHz (8 B, 4 KB), 30 Hz (900 KB: a 640x480x3 camera frame) or 50 Hz (4 MB): publish_rate_hz is the rate it reached. One-way latency from the publisher's clock before taking the buffer to the subscriber's wall clock on arrival; minus_fill: from the publisher's clock once the buffer was filled",
+        "method": "two processes on one machine. Mecha10 and raw zenoh: zenoh peers over loopback TCP with shared memory on, published from a tokio task; the subscriber: Mecha10, where recv() returns on a current-thread runtime of its own, as in a node process, with the bus on a 2-worker runtime (mecha10_two_workers: recv() on that 2-worker runtime); zenoh, its callback on a 2-worker runtime. iceoryx2: a publish-subscribe service of [u8] and an event service, the subscriber a thread blocked in Listener::timed_wait, the publisher a thread that loans, fills in place, sends and notifies. Every publisher is paced by a sleeping thread at 2 kHz (8 B, 4 KB), 30 Hz (900 KB: a 640x480x3 camera frame) or 50 Hz (4 MB): publish_rate_hz is the rate it reached. One-way latency from the publisher's clock before taking the buffer to the subscriber's wall clock on arrival; minus_fill: from the publisher's clock once the buffer was filled",
         "one_way_latency": latency,
         "iceoryx2_domains_of_dead_runs_removed": iceoryx2_dead_runs_removed,
         "throughput_8B": throughput,
@@ -137,12 +140,8 @@ fn ratios(report: &Value) -> Value {
         "mecha10_over_iceoryx2_p50_8B": p50("mecha10", "8B") / p50("iceoryx2", "8B"),
         "mecha10_over_iceoryx2_p50_4KB": p50("mecha10", "4KB") / p50("iceoryx2", "4KB"),
         "mecha10_4MB_p50_us": p50("mecha10", "4MB"),
-        "mecha10_ring_over_mecha10_iceoryx2_p50": {
-            "8B": p50("mecha10", "8B") / p50("mecha10_iceoryx2", "8B"),
-            "4KB": p50("mecha10", "4KB") / p50("mecha10_iceoryx2", "4KB"),
-            "900KB": p50("mecha10", "900KB") / p50("mecha10_iceoryx2", "900KB"),
-            "4MB": p50("mecha10", "4MB") / p50("mecha10_iceoryx2", "4MB"),
-        },
+        "mecha10_over_mecha10_two_workers_p50_8B": p50("mecha10", "8B") / p50("mecha10_two_workers", "8B"),
+        "mecha10_over_mecha10_two_workers_p50_4KB": p50("mecha10", "4KB") / p50("mecha10_two_workers", "4KB"),
     })
 }
 
@@ -182,9 +181,6 @@ fn targets(report: &Value) -> Value {
         "mecha10_8B_p50_over_blocked_floor_plus_10us": target(mecha10_8b / (blocked_floor + 10.0), 1.3, true),
         "redis_tokio_task_p50_over_mecha10_8B_p50": target(redis_task / mecha10_8b, 2.0, false),
         "mecha10_4MB_added_minus_iceoryx2_4MB_added_us": target(added("mecha10") - added("iceoryx2"), 20.0, true),
-        "mecha10_ring_4MB_added_minus_mecha10_iceoryx2_4MB_added_us": {
-            "value": finite_or_null(added("mecha10") - added("mecha10_iceoryx2")),
-        },
         "reliable_8B_lost": target(number(&["reliable_8B", "lost"]), 0.0, true),
         "reliable_8B_received_msgs_per_s": target(number(&["reliable_8B", "msgs_per_s"]), 1e6, false),
     })
@@ -237,9 +233,12 @@ fn size_name(size: usize) -> String {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Transport {
+    /// Mecha10 as a node process runs it: the subscriber's `recv` on a current-thread runtime
+    /// of its own, the bus (zenoh) on a two-worker one.
     Mecha10,
-    /// Mecha10's API with iceoryx2 in its ring's place (feature `iceoryx2` of the bus).
-    Mecha10Iceoryx2,
+    /// Mecha10 with the subscriber's `recv` on the bus's two-worker runtime, as node
+    /// processes ran before (latency only).
+    Mecha10TwoWorkers,
     Zenoh,
 }
 
@@ -247,7 +246,7 @@ impl Transport {
     fn name(self) -> &'static str {
         match self {
             Transport::Mecha10 => "mecha10",
-            Transport::Mecha10Iceoryx2 => "mecha10_iceoryx2",
+            Transport::Mecha10TwoWorkers => "mecha10_two_workers",
             Transport::Zenoh => "zenoh",
         }
     }
@@ -255,15 +254,10 @@ impl Transport {
     fn parse(s: &str) -> Result<Self> {
         match s {
             "mecha10" => Ok(Transport::Mecha10),
-            "mecha10_iceoryx2" => Ok(Transport::Mecha10Iceoryx2),
+            "mecha10_two_workers" => Ok(Transport::Mecha10TwoWorkers),
             "zenoh" => Ok(Transport::Zenoh),
             other => bail!("unknown transport `{other}`"),
         }
-    }
-
-    /// For the Mecha10 ones, chooses this process's same-machine transport accordingly.
-    fn choose(self) {
-        mecha10_messaging::use_iceoryx2(self == Transport::Mecha10Iceoryx2);
     }
 }
 
@@ -293,8 +287,7 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
     ])?;
     let config = network(None, Some(&endpoint));
     match transport {
-        Transport::Mecha10 | Transport::Mecha10Iceoryx2 => {
-            transport.choose();
+        Transport::Mecha10 | Transport::Mecha10TwoWorkers => {
             let bus = Bus::connect(&config).await?;
             let publisher = bus
                 .publisher(&TopicPath::new("/bench/latency")?, "bench")
@@ -413,7 +406,7 @@ async fn throughput_case(transport: Transport) -> Result<Value> {
     let config = network(None, Some(&endpoint));
     let started;
     match transport {
-        Transport::Mecha10 | Transport::Mecha10Iceoryx2 => {
+        Transport::Mecha10 | Transport::Mecha10TwoWorkers => {
             let bus = Bus::connect(&config).await?;
             let publisher = bus
                 .publisher(&TopicPath::new("/bench/throughput")?, "bench")
@@ -568,7 +561,7 @@ pub(crate) fn summarize(mut ns: Vec<u64>) -> Value {
 pub fn peer_main(args: &[String]) -> Result<()> {
     let [kind, transport, endpoint, count] = args else {
         bail!(
-            "usage: __pubsub-peer <latency|throughput|reliable|burst> <mecha10|mecha10_iceoryx2|zenoh|iceoryx2> <endpoint> <count>"
+            "usage: __pubsub-peer <latency|throughput|reliable|burst> <mecha10|mecha10_two_workers|zenoh|iceoryx2> <endpoint> <count>"
         );
     };
     crate::peer_process::exit_with_parent();
@@ -585,19 +578,20 @@ pub fn peer_main(args: &[String]) -> Result<()> {
             .worker_threads(2)
             .enable_all()
             .build()?;
-        rt.block_on(async {
-            let config = network(Some(endpoint), None);
-            match kind.as_str() {
-                "latency" => peer_latency(transport, &config, count).await,
-                "throughput" => peer_throughput(transport, &config, count).await,
-                "reliable" => peer_reliable(&config, count).await,
-                "burst" => {
-                    let iceoryx2 = transport == Transport::Mecha10Iceoryx2;
-                    crate::pubsub_burst::mecha10_peer(&config, count, iceoryx2).await
+        let config = network(Some(endpoint), None);
+        if transport == Transport::Mecha10 && kind == "latency" {
+            peer_latency_current_thread(&rt, &config, count)?
+        } else {
+            rt.block_on(async {
+                match kind.as_str() {
+                    "latency" => peer_latency(transport, &config, count).await,
+                    "throughput" => peer_throughput(transport, &config, count).await,
+                    "reliable" => peer_reliable(&config, count).await,
+                    "burst" => crate::pubsub_burst::mecha10_peer(&config, count).await,
+                    other => bail!("unknown peer kind `{other}`"),
                 }
-                other => bail!("unknown peer kind `{other}`"),
-            }
-        })?
+            })?
+        }
     };
     let mut out = std::io::stdout();
     writeln!(out, "{result}")?;
@@ -605,12 +599,53 @@ pub fn peer_main(args: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// Mecha10's latency peer as a node process runs (`mecha10_runtime::node_process_main`): its
+/// subscriber's `recv` on a current-thread runtime in this thread, the bus on `rt`: the subscription's shared-memory doorbell is registered with the runtime
+/// whose `recv` first waits, so this thread sleeps in its own event loop until rung.
+fn peer_latency_current_thread(
+    rt: &tokio::runtime::Runtime,
+    config: &NetworkConfig,
+    count: usize,
+) -> Result<Value> {
+    let (bus, sub) = rt.block_on(async {
+        let bus = Bus::connect(config).await?;
+        let sub = bus
+            .subscribe(
+                TopicPath::new("/bench/latency")?,
+                QueueOptions { capacity: 4096 },
+            )
+            .await?;
+        anyhow::Ok((bus, sub))
+    })?;
+    let node = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    let result = node.block_on(async {
+        ready();
+        let deadline = Duration::from_secs(30);
+        let mut arrivals = Arrivals::with_capacity(count);
+        let started = Instant::now();
+        while arrivals.len() < count && started.elapsed() < deadline {
+            let Ok(Some(e)) = tokio::time::timeout(Duration::from_secs(5), sub.recv()).await else {
+                break;
+            };
+            let now = wall_clock_ns();
+            arrivals.record(&e.payload.bytes(), now);
+        }
+        let mut result = arrivals.summary();
+        result["dropped_by_queue"] = json!(sub.dropped());
+        result
+    });
+    drop(sub);
+    rt.block_on(bus.close());
+    Ok(result)
+}
+
 async fn peer_latency(transport: Transport, config: &NetworkConfig, count: usize) -> Result<Value> {
     let deadline = Duration::from_secs(30);
     let mut arrivals = Arrivals::with_capacity(count);
     match transport {
-        Transport::Mecha10 | Transport::Mecha10Iceoryx2 => {
-            transport.choose();
+        Transport::Mecha10 | Transport::Mecha10TwoWorkers => {
             let bus = Bus::connect(config).await?;
             let sub = bus
                 .subscribe(
@@ -669,7 +704,7 @@ async fn peer_throughput(
     let mut first = None;
     let mut last = Instant::now();
     match transport {
-        Transport::Mecha10 | Transport::Mecha10Iceoryx2 => {
+        Transport::Mecha10 | Transport::Mecha10TwoWorkers => {
             let bus = Bus::connect(config).await?;
             let sub = bus
                 .subscribe(

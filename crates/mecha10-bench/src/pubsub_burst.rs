@@ -38,15 +38,13 @@ pub(crate) const METHOD: &str = "10000 messages per size, published from this pr
 pub(crate) fn run(rt: &tokio::runtime::Runtime) -> Result<Value> {
     let mut per_size = serde_json::Map::new();
     for (size, name) in SIZES {
-        let mecha10 = rt.block_on(mecha10_burst(size, false))?;
-        let mecha10_iceoryx2 = rt.block_on(mecha10_burst(size, true))?;
+        let mecha10 = rt.block_on(mecha10_burst(size))?;
         let iceoryx2 = iceoryx2_burst(size)?;
         per_size.insert(
             name.into(),
-            json!({"mecha10": mecha10, "mecha10_iceoryx2": mecha10_iceoryx2, "iceoryx2": iceoryx2}),
+            json!({"mecha10": mecha10, "iceoryx2": iceoryx2}),
         );
     }
-    mecha10_messaging::use_iceoryx2(false);
     Ok(Value::Object(per_size))
 }
 
@@ -155,21 +153,14 @@ fn write_message(buf: &mut [u8], seq: u64) {
     }
 }
 
-/// Mecha10's burst, over its ring or (`iceoryx2`) with iceoryx2 in the ring's place.
-async fn mecha10_burst(size: usize, iceoryx2: bool) -> Result<Value> {
+async fn mecha10_burst(size: usize) -> Result<Value> {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
-    let transport = if iceoryx2 {
-        "mecha10_iceoryx2"
-    } else {
-        "mecha10"
-    };
     let peer = PeerProcess::spawn(&[
         "burst".into(),
-        transport.into(),
+        "mecha10".into(),
         endpoint.clone(),
         BURST.to_string(),
     ])?;
-    mecha10_messaging::use_iceoryx2(iceoryx2);
     let bus = Bus::connect(&network(None, Some(&endpoint))).await?;
     let publisher = bus.publisher(&TopicPath::new(TOPIC)?, "bench").await?;
     if !publisher.wait_for_audience(Duration::from_secs(10)).await {
@@ -196,14 +187,8 @@ async fn mecha10_burst(size: usize, iceoryx2: bool) -> Result<Value> {
     Ok(result)
 }
 
-/// The subscriber process of Mecha10's burst: `__pubsub-peer burst mecha10 <endpoint> <count>`
-/// (or `mecha10_iceoryx2`, with `iceoryx2`).
-pub(crate) async fn mecha10_peer(
-    config: &NetworkConfig,
-    count: usize,
-    iceoryx2: bool,
-) -> Result<Value> {
-    mecha10_messaging::use_iceoryx2(iceoryx2);
+/// The subscriber process of Mecha10's burst: `__pubsub-peer burst mecha10 <endpoint> <count>`.
+pub(crate) async fn mecha10_peer(config: &NetworkConfig, count: usize) -> Result<Value> {
     let bus = Bus::connect(config).await?;
     let sub = bus
         .subscribe(TopicPath::new(TOPIC)?, QueueOptions { capacity: QUEUE })

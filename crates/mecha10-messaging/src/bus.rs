@@ -152,8 +152,8 @@ impl Bus {
         let local = LocalOutlet::new(self.inner.router.clone(), entry.clone());
         #[cfg(m10_shm)]
         let ring: Option<Box<dyn Outlet>> = match &self.inner.rings {
-            Some(rings) => match rings.outlet(topic, publisher, qos.is_reliable()).await {
-                Ok(ring) => Some(ring),
+            Some(rings) => match rings.publisher(topic, publisher, qos.is_reliable()).await {
+                Ok(ring) => Some(Box::new(ring)),
                 Err(e) => {
                     tracing::warn!(%topic, "no shared-memory ring, using zenoh only: {e}");
                     None

@@ -312,12 +312,6 @@ impl Envelope {
         out
     }
 
-    /// The length of [`encode_header`](Envelope::encode_header)'s header for `publisher`.
-    #[cfg(feature = "iceoryx2")]
-    pub(crate) fn header_len(publisher: &str) -> usize {
-        HEADER_FIXED + publisher.len()
-    }
-
     #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
     pub(crate) fn decode_header(
         topic: TopicPath,

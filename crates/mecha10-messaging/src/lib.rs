@@ -67,8 +67,6 @@ pub use network::{
 pub use presence::{Direction, Presence};
 pub use qos::{Durability, Qos, Reliability, DEFAULT_MAX_BLOCK};
 pub use queue::QueueOptions;
-#[cfg(all(m10_shm, feature = "iceoryx2"))]
-pub use ring::use_iceoryx2;
 pub use topic::{TopicPath, TopicPattern};
 
 #[cfg(feature = "zenoh")]

@@ -20,10 +20,6 @@
 //! chunk inside this process.
 
 mod flow;
-#[cfg(feature = "iceoryx2")]
-mod iox;
-#[cfg(feature = "iceoryx2")]
-pub use iox::use_iceoryx2;
 mod lease;
 mod protocol;
 mod publisher;
@@ -45,7 +41,6 @@ use crate::envelope::Envelope;
 use crate::error::{Error, Result};
 use crate::queue::BoundedQueue;
 use crate::topic::{TopicPath, TopicPattern};
-use crate::transport::Outlet;
 use segment::Ring;
 
 pub(crate) use publisher::RingPublisher;
@@ -83,9 +78,6 @@ pub(crate) struct LocalRings {
     pool_bytes: usize,
     shared: Arc<Shared>,
     _announcements: zenoh::pubsub::Subscriber<()>,
-    /// iceoryx2 in the ring's place, when this process chose it (see `iox`).
-    #[cfg(feature = "iceoryx2")]
-    iox: Option<Arc<iox::IoxNode>>,
 }
 
 #[derive(Default)]
@@ -129,44 +121,7 @@ impl LocalRings {
             pool_bytes,
             shared,
             _announcements: announcements,
-            #[cfg(feature = "iceoryx2")]
-            iox: match iox::chosen() {
-                true => Some(Arc::new(iox::IoxNode::create()?)),
-                false => None,
-            },
         })
-    }
-
-    /// The same-machine outlet for a publisher named `publisher` on `topic`: its ring, or
-    /// with iceoryx2 chosen (feature `iceoryx2`), its iceoryx2 service.
-    pub(crate) async fn outlet(
-        &self,
-        topic: &TopicPath,
-        publisher: &str,
-        reliable: bool,
-    ) -> Result<Box<dyn Outlet>> {
-        #[cfg(feature = "iceoryx2")]
-        if let Some(node) = &self.iox {
-            if reliable {
-                return Err(Error::Transport(
-                    "reliable publishers do not use iceoryx2".into(),
-                ));
-            }
-            let file = self.file_name();
-            let mut outlet = node.publisher(&file, publisher)?;
-            outlet.token = Some(self.announce(topic, &file).await?);
-            return Ok(Box::new(outlet));
-        }
-        Ok(Box::new(self.publisher(topic, publisher, reliable).await?))
-    }
-
-    fn file_name(&self) -> String {
-        format!(
-            "mecha10-{}-{:x}-{}",
-            std::process::id(),
-            self.bus,
-            self.files.fetch_add(1, Ordering::Relaxed)
-        )
     }
 
     /// A ring for a publisher named `publisher` on `topic`, announced to the machine. A
@@ -177,12 +132,30 @@ impl LocalRings {
         publisher: &str,
         reliable: bool,
     ) -> Result<RingPublisher> {
-        let file = self.file_name();
+        let file = format!(
+            "mecha10-{}-{:x}-{}",
+            std::process::id(),
+            self.bus,
+            self.files.fetch_add(1, Ordering::Relaxed)
+        );
         let origin = random_u64();
         let bell = random_u64();
         let ring = Ring::create(&file, origin, publisher, bell)?;
         let flow = reliable.then(|| flow::Flow::new(bell, topic, publisher));
-        let token = self.announce(topic, &file).await?;
+        let token = self
+            .session
+            .liveliness()
+            .declare_token(
+                RingKey {
+                    host: self.host.clone(),
+                    bus: self.bus,
+                    topic: topic.clone(),
+                    file: file.clone(),
+                }
+                .encode(),
+            )
+            .await
+            .map_err(|e| Error::Transport(e.to_string()))?;
         Ok(RingPublisher::new(
             ring,
             origin,
@@ -190,27 +163,6 @@ impl LocalRings {
             token,
             flow,
         ))
-    }
-
-    /// Announces the ring `file` of `topic` to the machine, for as long as the token lives.
-    async fn announce(
-        &self,
-        topic: &TopicPath,
-        file: &str,
-    ) -> Result<zenoh::liveliness::LivelinessToken> {
-        self.session
-            .liveliness()
-            .declare_token(
-                RingKey {
-                    host: self.host.clone(),
-                    bus: self.bus,
-                    topic: topic.clone(),
-                    file: file.to_string(),
-                }
-                .encode(),
-            )
-            .await
-            .map_err(|e| Error::Transport(e.to_string()))
     }
 
     /// Feeds `queue` from every ring on this machine whose topic `pattern` matches, now and
@@ -222,15 +174,7 @@ impl LocalRings {
         queue: Arc<BoundedQueue<Envelope>>,
         reliable: bool,
     ) -> Option<Arc<RingReader>> {
-        #[cfg(feature = "iceoryx2")]
-        if self.iox.is_some() && reliable {
-            return None;
-        }
-        #[cfg(feature = "iceoryx2")]
-        let reader = RingReader::new(pattern, queue, reliable, self.iox.clone());
-        #[cfg(not(feature = "iceoryx2"))]
-        let reader = RingReader::new(pattern, queue, reliable);
-        let reader = Arc::new(reader?);
+        let reader = Arc::new(RingReader::new(pattern, queue, reliable)?);
         {
             let mut readers = self.shared.readers.lock();
             readers.retain(|r| r.strong_count() > 0);

@@ -42,12 +42,6 @@ pub(crate) struct RingReader {
     /// The newest `seq` delivered through zenoh from each publisher whose ring was not read
     /// yet: when the ring is attached, its entries up to there are duplicates.
     zenoh_seen: Mutex<HashMap<u64, u64>>,
-    /// With iceoryx2 chosen: the node its publishers' services are opened with, and the
-    /// attached ones, by service name.
-    #[cfg(feature = "iceoryx2")]
-    iox: Option<Arc<super::iox::IoxNode>>,
-    #[cfg(feature = "iceoryx2")]
-    iox_attached: Mutex<HashMap<String, super::iox::IoxAttached>>,
 }
 
 struct Attached {
@@ -66,7 +60,6 @@ impl RingReader {
         pattern: &TopicPattern,
         queue: Arc<BoundedQueue<Envelope>>,
         reliable: bool,
-        #[cfg(feature = "iceoryx2")] iox: Option<Arc<super::iox::IoxNode>>,
     ) -> Option<RingReader> {
         let bell_id = random_u64();
         match segment::bind_doorbell(bell_id) {
@@ -80,10 +73,6 @@ impl RingReader {
                 attachments: Mutex::new(HashMap::new()),
                 origins: RwLock::new(HashSet::new()),
                 zenoh_seen: Mutex::new(HashMap::new()),
-                #[cfg(feature = "iceoryx2")]
-                iox,
-                #[cfg(feature = "iceoryx2")]
-                iox_attached: Mutex::new(HashMap::new()),
             }),
             Err(e) => {
                 tracing::warn!(%pattern, "no shared-memory doorbell, receiving through zenoh: {e}");
@@ -107,24 +96,6 @@ impl RingReader {
     }
 
     pub(super) fn attach(&self, file: &str, topic: &TopicPath) {
-        #[cfg(feature = "iceoryx2")]
-        if let Some(node) = &self.iox {
-            let mut attached = self.iox_attached.lock();
-            if attached.contains_key(file) {
-                return;
-            }
-            match node.attach(file, topic) {
-                Ok(mut a) => {
-                    self.origins.write().insert(a.origin);
-                    a.delivered_up_to = self.zenoh_seen.lock().remove(&a.origin);
-                    attached.insert(file.to_string(), a);
-                }
-                Err(e) => tracing::warn!(%topic, "cannot read a publisher's iceoryx2 service: {e}"),
-            }
-            drop(attached);
-            self.queue.wake();
-            return;
-        }
         let mut attachments = self.attachments.lock();
         if attachments.contains_key(file) {
             return;
@@ -174,10 +145,6 @@ impl RingReader {
         if let Some(a) = removed {
             self.origins.write().remove(&a.ring.origin());
         }
-        #[cfg(feature = "iceoryx2")]
-        if let Some(a) = self.iox_attached.lock().remove(file) {
-            self.origins.write().remove(&a.origin);
-        }
     }
 
     /// Moves every entry written since the last call into the queue; returns how many.
@@ -186,11 +153,6 @@ impl RingReader {
         let mut attachments = self.attachments.lock();
         for attached in attachments.values_mut() {
             moved += attached.drain(&self.queue, self.reliable);
-        }
-        drop(attachments);
-        #[cfg(feature = "iceoryx2")]
-        for attached in self.iox_attached.lock().values_mut() {
-            moved += attached.drain(&self.queue);
         }
         moved
     }
@@ -249,13 +211,8 @@ impl RingReader {
                     .inspect_err(|e| tracing::warn!(pattern = %self.pattern, "the shared-memory doorbell cannot be awaited, polling instead: {e}"))
                     .ok()
             });
-            #[cfg(feature = "iceoryx2")]
-            let iox = super::iox::any_notified(&self.iox_attached);
-            #[cfg(not(feature = "iceoryx2"))]
-            let iox = std::future::pending::<()>();
             tokio::select! {
                 _ = notified => {}
-                _ = iox => {}
                 ready = Self::rung(bell) => match (ready, bell) {
                     // Emptied through the registered socket, which then clears its readiness.
                     (Ok(()), Some(bell)) => while bell.try_recv(&mut bytes).is_ok() {},
