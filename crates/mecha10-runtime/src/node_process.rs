@@ -30,6 +30,10 @@ pub const EXIT_CONFIG: u8 = 78;
 /// How long a node has to finish after being asked to stop.
 pub const STOP_GRACE: Duration = Duration::from_secs(3);
 
+/// How long a node process waits for its node to end after a stop signal, before closing
+/// the bus: well inside [`STOP_GRACE`], which includes the bus's goodbye.
+const NODE_STOP_GRACE: Duration = Duration::from_secs(1);
+
 /// Sets up `tracing` for a node process: `RUST_LOG` filters (default `info`, zenoh at `warn`).
 pub fn init_logging() {
     let supervised = std::env::var_os(env::SUPERVISED).is_some();
@@ -228,12 +232,16 @@ fn run_node_process(
     };
     tracing::debug!(node = entry.name, "starting");
     let code = node_runtime.block_on(async {
-        let run = tokio::spawn((entry.run)(launch));
+        let mut run = tokio::spawn((entry.run)(launch));
         tokio::select! {
-            joined = run => exit_code_of(entry.name, joined),
+            joined = &mut run => exit_code_of(entry.name, joined),
             signal = stop_signal() => {
                 tracing::debug!("received {signal}, stopping");
                 let _ = stop_tx.send(true);
+                // The node sees the stop and ends (or is dropped at its next await, which
+                // is how most nodes stop) while the bus is still up, so what it sends on
+                // its way out (a halted tree's status, a driver's stop) goes out.
+                let _ = tokio::time::timeout(NODE_STOP_GRACE, run).await;
                 ExitCode::SUCCESS
             }
         }
