@@ -22,7 +22,9 @@ use std::io::Write;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
-use mecha10_messaging::{wall_clock_ns, Bus, NetworkConfig, NetworkMode, QueueOptions, TopicPath};
+use mecha10_messaging::{
+    wall_clock_ns, Bus, NetworkConfig, NetworkMode, QueueOptions, Subscription, TopicPath,
+};
 use serde_json::{json, Value};
 
 use crate::peer_process::{ready, PeerProcess};
@@ -600,8 +602,9 @@ pub fn peer_main(args: &[String]) -> Result<()> {
 }
 
 /// Mecha10's latency peer as a node process runs (`mecha10_runtime::node_process_main`): its
-/// subscriber's `recv` on a current-thread runtime in this thread, the bus on `rt`: the subscription's shared-memory doorbell is registered with the runtime
-/// whose `recv` first waits, so this thread sleeps in its own event loop until rung.
+/// subscriber's `recv` on a current-thread runtime in this thread, the bus on `rt`. The
+/// subscription's shared-memory doorbell is registered with the runtime whose `recv` first
+/// waits, so this thread sleeps in its own event loop until rung.
 fn peer_latency_current_thread(
     rt: &tokio::runtime::Runtime,
     config: &NetworkConfig,
@@ -609,65 +612,52 @@ fn peer_latency_current_thread(
 ) -> Result<Value> {
     let (bus, sub) = rt.block_on(async {
         let bus = Bus::connect(config).await?;
-        let sub = bus
-            .subscribe(
-                TopicPath::new("/bench/latency")?,
-                QueueOptions { capacity: 4096 },
-            )
-            .await?;
+        let sub = latency_subscription(&bus).await?;
         anyhow::Ok((bus, sub))
     })?;
     let node = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
-    let result = node.block_on(async {
-        ready();
-        let deadline = Duration::from_secs(30);
-        let mut arrivals = Arrivals::with_capacity(count);
-        let started = Instant::now();
-        while arrivals.len() < count && started.elapsed() < deadline {
-            let Ok(Some(e)) = tokio::time::timeout(Duration::from_secs(5), sub.recv()).await else {
-                break;
-            };
-            let now = wall_clock_ns();
-            arrivals.record(&e.payload.bytes(), now);
-        }
-        let mut result = arrivals.summary();
-        result["dropped_by_queue"] = json!(sub.dropped());
-        result
-    });
+    let result = node.block_on(receive_latency(&sub, count));
     drop(sub);
     rt.block_on(bus.close());
     Ok(result)
 }
 
-async fn peer_latency(transport: Transport, config: &NetworkConfig, count: usize) -> Result<Value> {
+async fn latency_subscription(bus: &Bus) -> Result<Subscription> {
+    let topic = TopicPath::new("/bench/latency")?;
+    Ok(bus
+        .subscribe(topic, QueueOptions { capacity: 4096 })
+        .await?)
+}
+
+/// Says it is ready, then records up to `count` arrivals on `sub`, for at most 30 s.
+async fn receive_latency(sub: &Subscription, count: usize) -> Value {
+    ready();
     let deadline = Duration::from_secs(30);
     let mut arrivals = Arrivals::with_capacity(count);
+    let started = Instant::now();
+    while arrivals.len() < count && started.elapsed() < deadline {
+        let Ok(Some(e)) = tokio::time::timeout(Duration::from_secs(5), sub.recv()).await else {
+            break;
+        };
+        let now = wall_clock_ns();
+        arrivals.record(&e.payload.bytes(), now);
+    }
+    let mut result = arrivals.summary();
+    result["dropped_by_queue"] = json!(sub.dropped());
+    result
+}
+
+async fn peer_latency(transport: Transport, config: &NetworkConfig, count: usize) -> Result<Value> {
     match transport {
         Transport::Mecha10 | Transport::Mecha10TwoWorkers => {
             let bus = Bus::connect(config).await?;
-            let sub = bus
-                .subscribe(
-                    TopicPath::new("/bench/latency")?,
-                    QueueOptions { capacity: 4096 },
-                )
-                .await?;
-            ready();
-            let started = Instant::now();
-            while arrivals.len() < count && started.elapsed() < deadline {
-                let Ok(Some(e)) = tokio::time::timeout(Duration::from_secs(5), sub.recv()).await
-                else {
-                    break;
-                };
-                let now = wall_clock_ns();
-                arrivals.record(&e.payload.bytes(), now);
-            }
-            let mut result = arrivals.summary();
-            result["dropped_by_queue"] = json!(sub.dropped());
-            Ok(result)
+            let sub = latency_subscription(&bus).await?;
+            Ok(receive_latency(&sub, count).await)
         }
         Transport::Zenoh => {
+            let mut arrivals = Arrivals::with_capacity(count);
             // The callback passes on each frame's header (its first 16 bytes) and arrival time.
             let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<(Vec<u8>, u64)>();
             let session = zenoh::open(config.zenoh_config()?)
