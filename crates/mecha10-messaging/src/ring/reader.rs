@@ -213,7 +213,7 @@ impl RingReader {
             });
             tokio::select! {
                 _ = notified => {}
-                ready = Self::rung(bell) => match (ready, bell) {
+                ready = rung(bell) => match (ready, bell) {
                     // Emptied through the registered socket, which then clears its readiness.
                     (Ok(()), Some(bell)) => while bell.try_recv(&mut bytes).is_ok() {},
                     _ => {
@@ -226,12 +226,12 @@ impl RingReader {
     }
 }
 
-impl RingReader {
-    async fn rung(bell: &Option<tokio::net::UnixDatagram>) -> std::io::Result<()> {
-        match bell {
-            Some(bell) => bell.readable().await,
-            None => Err(std::io::ErrorKind::Unsupported.into()),
-        }
+/// Resolves when `bell` (a reader's registered doorbell) has a datagram; at once with an
+/// error when there is none to wait on.
+async fn rung(bell: &Option<tokio::net::UnixDatagram>) -> std::io::Result<()> {
+    match bell {
+        Some(bell) => bell.readable().await,
+        None => Err(std::io::ErrorKind::Unsupported.into()),
     }
 }
 

@@ -237,7 +237,8 @@ pub(crate) fn doorbell(id: u64) -> std::io::Result<std::os::unix::net::SocketAdd
     std::os::unix::net::SocketAddr::from_abstract_name(format!("mecha10/bell/{id:016x}"))
 }
 
-/// Binds doorbell `id` in the current tokio runtime, for its owner to sleep on.
+/// Binds doorbell `id`, non-blocking, for its owner to sleep on once it registers the
+/// socket with the runtime it waits in.
 pub(crate) fn bind_doorbell(id: u64) -> std::io::Result<std::os::unix::net::UnixDatagram> {
     let socket = std::os::unix::net::UnixDatagram::bind_addr(&doorbell(id)?)?;
     socket.set_nonblocking(true)?;
