@@ -61,7 +61,7 @@ pub use bus::{Bus, DropCounter, Publisher, PublisherStats, Subscription};
 pub use envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
 pub use error::{Error, Result};
 pub use network::{
-    check_endpoint, check_listen_endpoint, env, NetworkConfig, NetworkMode,
+    check_endpoint, check_listen_endpoint, check_listen_host, env, NetworkConfig, NetworkMode,
     SHARED_MEMORY_POOL_BYTES,
 };
 pub use presence::{Direction, Presence};

@@ -82,21 +82,57 @@ pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// Checks an endpoint to `listen` on: [`check_endpoint`], and its host must resolve to an
-/// address here, since a process can only open a port on an address of its own machine.
+/// Checks an endpoint to `listen` on: [`check_endpoint`], then [`check_listen_host`].
 /// (An endpoint to `connect` to is not resolved: the robot may be off the network now.)
+///
+/// ```
+/// use mecha10_messaging::check_listen_endpoint;
+///
+/// assert!(check_listen_endpoint("tcp/0.0.0.0:7447").is_ok());
+/// assert!(check_listen_endpoint("tcp/127.0.0.1:7447").is_ok());
+/// // 192.0.2.0/24 is TEST-NET-1: documentation only, never an address of this machine.
+/// let why = check_listen_endpoint("tcp/192.0.2.55:7447").unwrap_err();
+/// assert!(why.contains("not an address of this machine"), "{why}");
+/// ```
 pub fn check_listen_endpoint(endpoint: &str) -> Result<(), String> {
-    use std::net::ToSocketAddrs as _;
     check_endpoint(endpoint)?;
+    check_listen_host(endpoint)
+}
+
+/// Checks that the host of a well-formed `listen` endpoint ([`check_endpoint`]) resolves to
+/// an address of this machine, since a process can only open a port on one of its own.
+///
+/// It binds a TCP socket to each address the host resolves to, on port 0 (a free port, so a
+/// session already listening on the endpoint's port does not fail the check), and closes it
+/// at once: nothing is sent, nothing is connected to. An address that is not this machine's
+/// fails to bind locally (`EADDRNOTAVAIL`), which is what the bus would meet when it starts.
+pub fn check_listen_host(endpoint: &str) -> Result<(), String> {
+    use std::net::ToSocketAddrs as _;
     let address = endpoint
         .split_once('/')
         .map(|(_, rest)| rest.split(['?', '#']).next().unwrap_or_default())
         .unwrap_or_default();
-    match address.to_socket_addrs().map(|mut a| a.next()) {
-        Ok(Some(_)) => Ok(()),
-        Ok(None) => Err(format!("the host of `{endpoint}` resolves to no address")),
-        Err(e) => Err(format!(
-            "cannot listen on `{endpoint}`: its host does not resolve ({e})"
+    let resolved: Vec<std::net::SocketAddr> = match address.to_socket_addrs() {
+        Ok(addresses) => addresses.collect(),
+        Err(e) => {
+            return Err(format!(
+                "cannot listen on `{endpoint}`: its host does not resolve ({e})"
+            ))
+        }
+    };
+    let mut refused = None;
+    for mut candidate in resolved.iter().copied() {
+        candidate.set_port(0);
+        match std::net::TcpListener::bind(candidate) {
+            Ok(_) => return Ok(()),
+            Err(e) => refused = Some((candidate.ip(), e)),
+        }
+    }
+    match refused {
+        None => Err(format!("the host of `{endpoint}` resolves to no address")),
+        Some((ip, e)) => Err(format!(
+            "cannot listen on `{endpoint}`: {ip} is not an address of this machine \
+             (binding it: {e})"
         )),
     }
 }
@@ -233,5 +269,23 @@ mod tests {
             .contains("`port` is not a port"));
         network.connect = vec!["tcp/:7447".into()];
         assert!(network.check().unwrap_err().contains("no valid host"));
+    }
+
+    #[test]
+    fn a_listen_address_of_another_machine_is_refused_before_the_bus_starts() {
+        // Only binds (port 0, closed at once); nothing is sent. 192.0.2.0/24 is TEST-NET-1.
+        let why = check_listen_endpoint("tcp/192.0.2.55:7447").unwrap_err();
+        assert!(
+            why.starts_with("cannot listen on `tcp/192.0.2.55:7447`: 192.0.2.55 is not an address of this machine (binding it: "),
+            "{why}"
+        );
+        assert_eq!(check_listen_endpoint("tcp/localhost:7447"), Ok(()));
+        // The port is not taken by the check, so one in use here still passes.
+        let taken = std::net::TcpListener::bind("127.0.0.1:0").expect("a loopback port");
+        let port = taken.local_addr().expect("its address").port();
+        assert_eq!(
+            check_listen_endpoint(&format!("tcp/127.0.0.1:{port}")),
+            Ok(())
+        );
     }
 }

@@ -77,27 +77,25 @@ impl Project {
             }
         }
         let network = &self.config.network;
-        type EndpointCheck = fn(&str) -> std::result::Result<(), String>;
-        let lists: [(&str, &Vec<String>, EndpointCheck); 2] = [
-            (
-                "connect",
-                &network.connect,
-                mecha10_messaging::check_endpoint,
-            ),
-            (
-                "listen",
-                &network.listen,
-                mecha10_messaging::check_listen_endpoint,
-            ),
-        ];
-        for (field, list, check) in lists {
+        let lists = [("connect", &network.connect), ("listen", &network.listen)];
+        for (field, list) in lists {
             for (i, endpoint) in list.iter().enumerate() {
-                if let Err(why) = check(endpoint) {
+                let at = |why: String, hint: &str| -> Error {
                     let path = JsonPath::root().key("network").key(field).index(i);
-                    let hint = "endpoints look like `tcp/192.168.1.20:7447`".to_string();
-                    return Err(
-                        mecha10_jsonc::Error::at(&self.document, &path, why, Some(hint)).into(),
-                    );
+                    mecha10_jsonc::Error::at(&self.document, &path, why, Some(hint.to_string()))
+                        .into()
+                };
+                mecha10_messaging::check_endpoint(endpoint)
+                    .map_err(|why| at(why, "endpoints look like `tcp/192.168.1.20:7447`"))?;
+                if field == "listen" {
+                    mecha10_messaging::check_listen_host(endpoint).map_err(|why| {
+                        at(
+                            why,
+                            "listen on an address of this machine: `tcp/0.0.0.0:7447` for \
+                             every interface, or one that `ip address` lists; the other \
+                             machine's address goes in `connect`",
+                        )
+                    })?;
                 }
             }
         }
