@@ -2,11 +2,11 @@
 //! topology of the modes in every environment, in one command for the CI of a robot
 //! project.
 //!
-//! It goes on after a failed part, so one run names every broken file: the configs (the
-//! code path of `build`), the behavior files (that of `behavior validate`), the custom
-//! nodes' configs (built in debug, each checked by its node's own code through the node
-//! host's `--check-config`), then the topology (that of `topology`), which is drawn only
-//! once all configs check out.
+//! It goes on after a mistake, so one run names every broken file: the configs (the checks
+//! of `build`, going on past a broken node config to the next), the behavior files (those
+//! of `behavior validate`), the custom nodes' configs (built in debug, each checked by its
+//! node's own code through the node host's `--check-config`), then the topology (that of
+//! `topology`), which is drawn only once all configs check out.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -36,10 +36,15 @@ pub(crate) struct CheckArgs {
 pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
     let project = crate::dev::load_project(args.project)?;
     let mut failed = Vec::new();
-    let configs_ok = match crate::dev::check_configs(&project) {
-        Ok(()) => true,
-        Err(e) => {
-            print_error(&e);
+    let configs_ok = match mecha10_runtime::check_project_fully(&project) {
+        Ok(check) => {
+            eprintln!("mecha10: {check}");
+            true
+        }
+        Err(errors) => {
+            for e in &errors {
+                eprintln!("{}", mecha10_runtime::render(e));
+            }
             failed.push("configs");
             false
         }

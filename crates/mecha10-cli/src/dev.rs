@@ -353,17 +353,7 @@ fn prepare(args: BuildArgs) -> anyhow::Result<()> {
 /// checked out.
 pub(crate) fn check_configs(project: &Project) -> anyhow::Result<()> {
     let check = check_project(project)?;
-    eprintln!(
-        "mecha10: {} mode(s) in {} environments, {} framework node(s){} check out",
-        check.modes,
-        Environment::ALL.len(),
-        check.nodes,
-        if check.simulation {
-            " and the simulation"
-        } else {
-            ""
-        }
-    );
+    eprintln!("mecha10: {check}");
     Ok(())
 }
 

@@ -50,7 +50,9 @@ pub use node_process::{
     env, init_logging, node_host_main, node_process_main, render, stop_signal, CHECK_CONFIG_FLAG,
     EXIT_CONFIG, STOP_GRACE,
 };
-pub use plan::{check_project, plan_mode, NodeKind, NodePlan, ProjectCheck, RunPlan};
+pub use plan::{
+    check_project, check_project_fully, plan_mode, NodeKind, NodePlan, ProjectCheck, RunPlan,
+};
 pub use project::{Project, ProjectConfig};
 pub use project_edit::{write_atomically, FileEdit};
 pub use standalone::robot_main;

@@ -85,9 +85,27 @@ pub fn plan_mode(
             hint: Some(project.modes_hint(&mode_name)),
         });
     };
-    let mut nodes = Vec::new();
+    let mut errors = Vec::new();
+    let plan = plan_nodes(project, mode_name, &mode.nodes, environment, &mut errors);
+    match errors.into_iter().next() {
+        Some(first) => Err(first),
+        None => Ok(plan),
+    }
+}
+
+/// The nodes of mode `mode_name` (listed as `listed`) planned for `environment`: each one
+/// that checks out, and every mistake in `errors`, so that a check can name every broken
+/// node and file at once.
+fn plan_nodes(
+    project: &Project,
+    mode_name: String,
+    listed: &[String],
+    environment: Environment,
+    errors: &mut Vec<Error>,
+) -> RunPlan {
+    let mut nodes: Vec<NodePlan> = Vec::new();
     let mut skipped = Vec::new();
-    for (i, text) in mode.nodes.iter().enumerate() {
+    for (i, text) in listed.iter().enumerate() {
         let path = JsonPath::root()
             .key("lifecycle")
             .key("modes")
@@ -97,21 +115,29 @@ pub fn plan_mode(
         let at = |message: String, hint: Option<String>| -> Error {
             mecha10_jsonc::Error::at(&project.document, &path, message, hint).into()
         };
-        let node = NodeRef::parse(text).map_err(|why| at(why, None))?;
-        if nodes.iter().any(|n: &NodePlan| n.node == node) {
-            return Err(at(
+        let node = match NodeRef::parse(text) {
+            Ok(node) => node,
+            Err(why) => {
+                errors.push(at(why, None));
+                continue;
+            }
+        };
+        if nodes.iter().any(|n| n.node == node) {
+            errors.push(at(
                 format!("`{text}` is listed twice in mode `{mode_name}`"),
                 None,
             ));
+            continue;
         }
         let kind = match node.scope {
             NodeScope::Framework => match framework_node(&node.name) {
                 Some(f) => NodeKind::Framework(f),
                 None => {
-                    return Err(at(
+                    errors.push(at(
                         format!("unknown framework node `{text}`"),
                         Some(framework_hint(&node.name)),
-                    ))
+                    ));
+                    continue;
                 }
             },
             NodeScope::Local => match project.custom_node(&node.name) {
@@ -121,35 +147,48 @@ pub fn plan_mode(
                 }
                 Some(c) => NodeKind::Custom(c.clone()),
                 None => {
-                    return Err(at(
+                    errors.push(at(
                         format!("unknown node `{text}`"),
                         Some(custom_hint(project, &node.name)),
-                    ))
+                    ));
+                    continue;
                 }
             },
         };
-        let config = resolve_node_config(&project.root, &node, environment)?;
+        let config = match resolve_node_config(&project.root, &node, environment) {
+            Ok(config) => config,
+            Err(e) => {
+                errors.push(e.into());
+                continue;
+            }
+        };
         if let NodeKind::Framework(f) = &kind {
             // Every environment, so that a mistake in `production` shows in `dev` too,
             // not first on the robot.
+            let before = errors.len();
             for env in Environment::ALL {
-                match env == environment {
-                    true => check_node(project, f, &node, env, config.as_ref())?,
-                    false => {
-                        let other = resolve_node_config(&project.root, &node, env)?;
-                        check_node(project, f, &node, env, other.as_ref())?;
-                    }
+                let checked = match env == environment {
+                    true => check_node(project, f, &node, env, config.as_ref()),
+                    false => resolve_node_config(&project.root, &node, env)
+                        .map_err(Error::from)
+                        .and_then(|other| check_node(project, f, &node, env, other.as_ref())),
+                };
+                if let Err(e) = checked {
+                    errors.push(e);
                 }
+            }
+            if errors.len() > before {
+                continue;
             }
         }
         nodes.push(NodePlan { node, kind, config });
     }
-    Ok(RunPlan {
+    RunPlan {
         mode: mode_name,
         environment,
         nodes,
         skipped,
-    })
+    }
 }
 
 /// The framework node's own checks ([`FrameworkNode::check_config`]) for one environment.
@@ -179,17 +218,57 @@ pub struct ProjectCheck {
     pub simulation: bool,
 }
 
+/// `3 mode(s) in 2 environments, 6 framework node(s) and the simulation check out`.
+impl std::fmt::Display for ProjectCheck {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} mode(s) in {} environments, {} framework node(s){} check out",
+            self.modes,
+            Environment::ALL.len(),
+            self.nodes,
+            if self.simulation {
+                " and the simulation"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
 /// Checks everything `mecha10 dev`, `run` and `sim run` read, in every environment: every
 /// mode's plan; every framework node that has a config file, in a mode or not (a config
 /// waiting for its mode is still read by `sim run` or by the next edit of `mecha10.json`);
 /// and the simulation, always (built in when the project has no files for it). The same
 /// checks the nodes run when they start: what passes here does not fail there on its config.
+///
+/// Fails with the first mistake; [`check_project_fully`] finds them all.
 pub fn check_project(project: &Project) -> Result<ProjectCheck> {
+    check_project_fully(project).map_err(|errors| {
+        errors.into_iter().next().unwrap_or_else(|| Error::Plan {
+            message: "the project does not check out".into(),
+            hint: None,
+        })
+    })
+}
+
+/// What [`check_project`] checks, going on after a mistake: fails with every mistake found
+/// (never an empty list), each once, in the order found, so that one run names every broken
+/// file. A config file that several modes use, or that is wrong in a way both environments
+/// meet, is reported once.
+pub fn check_project_fully(project: &Project) -> std::result::Result<ProjectCheck, Vec<Error>> {
     let mut check = ProjectCheck::default();
+    let mut errors = Vec::new();
     let mut checked = std::collections::BTreeSet::new();
-    for mode in project.config.lifecycle.modes.keys() {
+    for (mode_name, mode) in &project.config.lifecycle.modes {
         for environment in Environment::ALL {
-            let plan = plan_mode(project, Some(mode), environment)?;
+            let plan = plan_nodes(
+                project,
+                mode_name.clone(),
+                &mode.nodes,
+                environment,
+                &mut errors,
+            );
             checked.extend(plan.nodes.into_iter().map(|n| n.node));
         }
         check.modes += 1;
@@ -204,26 +283,35 @@ pub fn check_project(project: &Project) -> Result<ProjectCheck> {
         let simulated = framework.name == "simulation-bridge";
         let mut files = Vec::new();
         for environment in Environment::ALL {
-            files.push((
-                environment,
-                resolve_node_config(&project.root, &node, environment)?,
-            ));
+            match resolve_node_config(&project.root, &node, environment) {
+                Ok(file) => files.push((environment, file)),
+                Err(e) => errors.push(e.into()),
+            }
         }
         if checked.contains(&node) {
             check.nodes += 1;
             continue;
         }
-        if !(simulated || files.iter().any(|(_, f)| f.is_some())) {
+        if files.len() < Environment::ALL.len()
+            || !(simulated || files.iter().any(|(_, f)| f.is_some()))
+        {
             continue;
         }
         for (environment, file) in &files {
-            check_node(project, framework, &node, *environment, file.as_ref())?;
+            if let Err(e) = check_node(project, framework, &node, *environment, file.as_ref()) {
+                errors.push(e);
+            }
         }
         check.nodes += 1;
         check.simulation |= simulated;
     }
     check.simulation |= checked.iter().any(|n| n.name == "simulation-bridge");
-    Ok(check)
+    if errors.is_empty() {
+        return Ok(check);
+    }
+    let mut seen = std::collections::HashSet::new();
+    errors.retain(|e| seen.insert(e.to_string()));
+    Err(errors)
 }
 
 fn framework_hint(name: &str) -> String {
