@@ -8,6 +8,10 @@ pub(crate) fn print_error(e: &anyhow::Error) -> ExitCode {
         eprintln!("{}", mecha10_runtime::render(runtime));
     } else if let Some(file) = e.downcast_ref::<mecha10_jsonc::Error>() {
         eprintln!("mecha10: {}", file.render());
+    } else if let Some(located) = mecha10_core::config_error(e) {
+        // A config error under a command's own context: the file, line:col and field say
+        // what the context would, and the snippet shows it.
+        eprintln!("mecha10: {}", located.render());
     } else if let Some(usage) = e.downcast_ref::<UsageError>() {
         eprintln!("mecha10: {}", usage.0);
         return ExitCode::from(2);

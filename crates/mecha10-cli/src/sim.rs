@@ -143,17 +143,12 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The behavior executor's `behavior_name`, for a run that names none.
+/// The behavior executor's `behavior_name`, for a run that names none. Its config is decoded
+/// as the node decodes it, in every section: a section without `behavior_name` is reported at
+/// its place in the file, as `dev` and `build` report it.
 fn configured_behavior(root: &Path, environment: Environment) -> anyhow::Result<String> {
-    let node = mecha10_core::config::NodeRef::parse("@mecha10/behavior-executor")
-        .map_err(anyhow::Error::msg)?;
-    let name = mecha10_core::config::resolve_node_config(root, &node, environment)?.and_then(|c| {
-        c.value()
-            .get("behavior_name")
-            .and_then(|v| v.as_str())
-            .map(str::to_owned)
-    });
-    name.ok_or_else(|| {
+    let executor = sim_batch::executor_settings(root, environment)?;
+    executor.behavior_name.ok_or_else(|| {
         UsageError(
             "name a behavior with --behavior NAME (the behavior executor's config names none)"
                 .into(),

@@ -159,15 +159,18 @@ pub struct ExecutorSettings {
     pub behaviors_dir: PathBuf,
     /// `on_finish`.
     pub on_finish: OnFinish,
+    /// `behavior_name`; `None` without a config file.
+    pub behavior_name: Option<String>,
 }
 
-/// The behavior executor's `tick_rate_hz`, `behaviors_dir` (relative to `root`) and
-/// `on_finish` from `configs/nodes/@mecha10/behavior-executor/config.json`, read by the
-/// executor's own rules (a mistake is the error the node would give), or 10 Hz, `behaviors`
-/// and `restart` without a file.
+/// The behavior executor's `tick_rate_hz`, `behaviors_dir` (relative to `root`),
+/// `on_finish` and `behavior_name` from `configs/nodes/@mecha10/behavior-executor/config.json`,
+/// read by the executor's own rules (a mistake is the error the node would give, located in
+/// the file), or 10 Hz, `behaviors`, `restart` and no behavior without a file.
 ///
 /// Every environment's section is read, so that `sim run` rejects what `dev` and `build`
-/// reject.
+/// reject: a section without its `behavior_name` is an error at that section, whichever
+/// environment runs.
 pub fn executor_settings(
     root: &Path,
     environment: Environment,
@@ -177,6 +180,7 @@ pub fn executor_settings(
         tick_rate_hz: DEFAULT_TICK_RATE_HZ,
         behaviors_dir: PathBuf::from("behaviors"),
         on_finish: OnFinish::default(),
+        behavior_name: None,
     };
     for env in Environment::ALL {
         if let Some(file) = resolve_node_config(root, &node, env)? {
@@ -186,6 +190,7 @@ pub fn executor_settings(
                     tick_rate_hz: config.tick_rate_hz.get(),
                     behaviors_dir: config.behaviors_dir,
                     on_finish: config.on_finish,
+                    behavior_name: Some(config.behavior_name),
                 };
             }
         }
