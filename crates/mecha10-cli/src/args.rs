@@ -20,6 +20,9 @@ pub(crate) enum Command {
     /// mode as its own process, restart crashed ones, stop all on Ctrl-C.
     Dev(RunArgs),
     /// Run the robot: like `dev` but with release builds and no development extras.
+    // `run` never draws the dashboard, so `--headless` means nothing to it: accepted (with a
+    // warning) for the scripts that pass it, but not offered.
+    #[command(mut_arg("headless", |a| a.hide(true)))]
     Run(RobotArgs),
     /// Build the project's custom nodes and check mecha10.json, every mode, every framework
     /// node's config, every behavior file and, with the nodes' own code, every custom node's

@@ -25,6 +25,12 @@ pub(crate) fn run_dev(args: RunArgs) -> anyhow::Result<()> {
 }
 
 pub(crate) fn run_robot(args: RobotArgs) -> anyhow::Result<()> {
+    if args.run.headless {
+        eprintln!(
+            "mecha10: warning: `run --headless` does nothing: `mecha10 run` never draws the \
+             dashboard (that is `mecha10 dev`'s), it always prints the nodes' lines; drop the flag"
+        );
+    }
     run_mode(args.run, Flavor::Robot, !args.debug)
 }
 
