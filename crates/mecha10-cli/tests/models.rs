@@ -133,6 +133,10 @@ fn assert_no_model(p: &TestProject, name: &str) {
         !dir.join(".model.onnx.part").exists(),
         "{name}: the partial download was kept"
     );
+    assert!(
+        !dir.exists(),
+        "{name}: an empty models/{name}/ was left behind"
+    );
 }
 
 #[test]

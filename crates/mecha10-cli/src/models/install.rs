@@ -55,7 +55,7 @@ pub(crate) fn pull(root: &Path, args: &PullArgs) -> anyhow::Result<()> {
             from: "the catalog",
         },
     };
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let created = CreatedDirs::create(&dir)?;
     let part = dir.join(".model.onnx.part");
     eprintln!("Downloading {name} from {url}");
     let got = match download::download(url, &part) {
@@ -78,6 +78,7 @@ pub(crate) fn pull(root: &Path, args: &PullArgs) -> anyhow::Result<()> {
         anyhow::bail!("the file downloaded for `{name}` from {url} was not kept: {e:#}");
     }
     replace_model(&dir, &part)?;
+    created.keep();
     write_companions(&dir, entry.labels, &entry.manifest(url, &got.sha256))?;
     println!(
         "Pulled {name} ({}) into {}: {MODEL_FILE}, {LABELS_FILE}, config.json",
@@ -114,7 +115,7 @@ pub(crate) fn import(root: &Path, args: &ImportArgs) -> anyhow::Result<()> {
         Some(e) => (e.labels.to_string(), Plan::Catalog(e)),
         None => custom_plan(name, args)?,
     };
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let created = CreatedDirs::create(&dir)?;
     let part = dir.join(".model.onnx.part");
     std::fs::copy(file, &part)
         .with_context(|| format!("cannot copy {} to {}", file.display(), part.display()))?;
@@ -146,6 +147,7 @@ pub(crate) fn import(root: &Path, args: &ImportArgs) -> anyhow::Result<()> {
         },
     };
     replace_model(&dir, &part)?;
+    created.keep();
     write_companions(&dir, &labels, &manifest)?;
     println!(
         "Imported {} as {name} ({}) into {}: {MODEL_FILE}, {LABELS_FILE}, config.json",
@@ -160,6 +162,41 @@ pub(crate) fn import(root: &Path, args: &ImportArgs) -> anyhow::Result<()> {
     };
     println!("  sha256 {sha} {note}");
     Ok(())
+}
+
+/// The directories that making `models/<name>/` created (it, and `models/` when that was
+/// missing too). Unless the model is kept, they are removed again when this is dropped, if
+/// they are still empty: a failed or refused pull or import leaves no empty `models/<name>/`.
+struct CreatedDirs {
+    /// Deepest first, so each is empty by the time its parent is tried.
+    dirs: Vec<PathBuf>,
+}
+
+impl CreatedDirs {
+    fn create(dir: &Path) -> anyhow::Result<CreatedDirs> {
+        let dirs = dir
+            .ancestors()
+            .take_while(|d| !d.as_os_str().is_empty() && !d.exists())
+            .map(Path::to_path_buf)
+            .collect();
+        let created = CreatedDirs { dirs };
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        Ok(created)
+    }
+
+    /// The model is in: nothing is removed.
+    fn keep(mut self) {
+        self.dirs.clear();
+    }
+}
+
+impl Drop for CreatedDirs {
+    fn drop(&mut self) {
+        for dir in &self.dirs {
+            // `remove_dir` removes only an empty directory, so nothing of the user's goes.
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
 }
 
 enum Plan {
