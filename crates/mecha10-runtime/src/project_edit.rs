@@ -9,7 +9,7 @@ use serde_json::Value;
 
 use crate::error::{Error, Result};
 use crate::project::Project;
-use mecha10_project::PROJECT_FILE;
+use mecha10_project::{CustomNode, PROJECT_FILE};
 
 /// What adding a node to the project file did, or found already done.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -27,6 +27,30 @@ impl Project {
     /// `nodes.framework` and in each of `modes`. Modes must exist; nothing already there is
     /// added twice. The new text is read back as a project before it is returned.
     pub fn with_framework_node(&self, node: &str, modes: &[String]) -> Result<FileEdit> {
+        self.with_node(NodeList::Framework, node.into(), node, modes)
+    }
+
+    /// `mecha10.json` with custom node `node` listed in `nodes.custom` (enabled) and in each
+    /// of `modes` (`mecha10 new node`). Modes must exist; a node of that name already in
+    /// `nodes.custom` is left as it is. The new text is read back as a project before it is
+    /// returned.
+    pub fn with_custom_node(&self, node: &CustomNode, modes: &[String]) -> Result<FileEdit> {
+        let entry = serde_json::json!({
+            "name": node.name,
+            "path": node.path.to_string_lossy(),
+            "enabled": node.enabled,
+        });
+        self.with_node(NodeList::Custom, entry, &node.name, modes)
+    }
+
+    /// Lists `entry` (called `name`) under `nodes.<list>` and `name` in each of `modes`.
+    fn with_node(
+        &self,
+        list: NodeList,
+        entry: Value,
+        name: &str,
+        modes: &[String],
+    ) -> Result<FileEdit> {
         for mode in modes {
             if !self.config.lifecycle.modes.contains_key(mode) {
                 return Err(Error::Plan {
@@ -38,37 +62,41 @@ impl Project {
         let mut edit = FileEdit::default();
         let mut document = self.document.clone();
         let nodes = JsonPath::root().key("nodes");
-        let listed = Value::from(vec![node]);
-        let registry = nodes.clone().key("framework");
+        let key = list.key();
+        let registry = nodes.clone().key(key);
         let text = match (document.get(&nodes), document.get(&registry)) {
             (None, _) => Some(document.with_member(
                 &JsonPath::root(),
                 "nodes",
-                &serde_json::json!({ "framework": listed }),
+                &serde_json::json!({ key: [entry] }),
             )?),
-            (Some(_), None) => Some(document.with_member(&nodes, "framework", &listed)?),
-            (Some(_), Some(list)) if contains(list, node) => None,
-            (Some(_), Some(_)) => Some(document.with_array_element(&registry, &node.into())?),
+            (Some(_), None) => {
+                Some(document.with_member(&nodes, key, &Value::from(vec![entry]))?)
+            }
+            (Some(_), Some(items)) if list.lists(items, name) => None,
+            (Some(_), Some(_)) => Some(document.with_array_element(&registry, &entry)?),
         };
         record(
             &mut document,
             &mut edit,
             text,
-            format!("`{node}` in `nodes.framework`"),
+            format!("`{name}` in `nodes.{key}`"),
         )?;
         for mode in modes {
             let mode_path = JsonPath::root().key("lifecycle").key("modes").key(mode);
-            let list = mode_path.clone().key("nodes");
-            let text = match document.get(&list) {
-                None => Some(document.with_member(&mode_path, "nodes", &listed)?),
-                Some(l) if contains(l, node) => None,
-                Some(_) => Some(document.with_array_element(&list, &node.into())?),
+            let mode_nodes = mode_path.clone().key("nodes");
+            let text = match document.get(&mode_nodes) {
+                None => {
+                    Some(document.with_member(&mode_path, "nodes", &Value::from(vec![name]))?)
+                }
+                Some(l) if contains(l, name) => None,
+                Some(_) => Some(document.with_array_element(&mode_nodes, &name.into())?),
             };
             record(
                 &mut document,
                 &mut edit,
                 text,
-                format!("`{node}` in mode `{mode}`"),
+                format!("`{name}` in mode `{mode}`"),
             )?;
         }
         if edit.text.is_some() {
@@ -82,6 +110,34 @@ impl Project {
     /// mid-write leaves the old file, never half a file).
     pub fn write_project_file(&self, text: &str) -> Result<()> {
         write_atomically(&self.root.join(PROJECT_FILE), text)
+    }
+}
+
+/// The two lists of `nodes`: framework nodes by name, custom nodes as `{name, path, enabled}`.
+#[derive(Debug, Clone, Copy)]
+enum NodeList {
+    Framework,
+    Custom,
+}
+
+impl NodeList {
+    fn key(self) -> &'static str {
+        match self {
+            NodeList::Framework => "framework",
+            NodeList::Custom => "custom",
+        }
+    }
+
+    /// Whether `items` lists the node `name` already.
+    fn lists(self, items: &Value, name: &str) -> bool {
+        match self {
+            NodeList::Framework => contains(items, name),
+            NodeList::Custom => items.as_array().is_some_and(|items| {
+                items
+                    .iter()
+                    .any(|v| v.get("name").and_then(Value::as_str) == Some(name))
+            }),
+        }
     }
 }
 
@@ -190,6 +246,65 @@ mod tests {
         assert_eq!(edit.text, None);
         assert!(edit.changed.is_empty());
         assert_eq!(edit.unchanged.len(), 2);
+    }
+
+    fn scout() -> CustomNode {
+        CustomNode {
+            name: "scout".into(),
+            path: "nodes/scout".into(),
+            enabled: true,
+        }
+    }
+
+    #[test]
+    fn a_custom_node_goes_into_nodes_custom_and_the_modes_keeping_comments() {
+        let text = FILE.replace(
+            "  \"lifecycle\"",
+            "  \"nodes\": {\n    \"custom\": [] // ours\n  },\n  \"lifecycle\"",
+        );
+        let (dir, p) = project(&text);
+        let edit = p.with_custom_node(&scout(), &["dev".to_string()]).unwrap();
+        let text = edit.text.expect("changed");
+        assert!(
+            text.contains("// my robot") && text.contains("// ours"),
+            "{text}"
+        );
+        assert_eq!(
+            edit.changed,
+            [
+                "added `scout` in `nodes.custom`",
+                "added `scout` in mode `dev`"
+            ]
+        );
+        p.write_project_file(&text).unwrap();
+        let again = Project::load(dir.path()).unwrap();
+        assert_eq!(
+            again.enabled_custom_nodes()[0].path,
+            Path::new("nodes/scout")
+        );
+        assert_eq!(
+            again.config.lifecycle.modes["dev"].nodes,
+            ["@mecha10/speaker", "scout"]
+        );
+        // Listed once, however often it is asked for.
+        let edit = again
+            .with_custom_node(&scout(), &["dev".to_string()])
+            .unwrap();
+        assert_eq!(edit.text, None);
+    }
+
+    #[test]
+    fn a_custom_node_makes_the_nodes_section_when_there_is_none() {
+        let (_dir, p) = project(FILE);
+        let edit = p.with_custom_node(&scout(), &[]).unwrap();
+        let doc = Document::parse("m.json", edit.text.expect("changed").as_str()).unwrap();
+        assert_eq!(
+            doc.get(&JsonPath::root().key("nodes")),
+            Some(&serde_json::json!({
+                "custom": [{ "name": "scout", "path": "nodes/scout", "enabled": true }]
+            }))
+        );
+        assert_eq!(edit.changed, ["added `scout` in `nodes.custom`"]);
     }
 
     #[test]
