@@ -60,6 +60,10 @@ pub(crate) enum Command {
     Sim(crate::sim::SimCommand),
     /// Add a framework node: list it in mecha10.json and its mode, write its config file.
     Add(crate::add::AddArgs),
+    /// Create a custom node (its crate, config and place in the workspace, mecha10.json and
+    /// a mode) or a behavior tree to start from.
+    #[command(subcommand)]
+    New(crate::new::NewCommand),
     /// Create the project's Python environment for AI nodes: `.venv` with the packages of
     /// `requirements.txt` (onnx, onnxruntime).
     Setup(crate::setup::SetupArgs),

@@ -16,6 +16,7 @@ mod introspect;
 mod logs;
 mod mode;
 mod models;
+mod new;
 mod report;
 mod session;
 mod setup;
@@ -70,6 +71,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Node(args::NodeCommand::List) => dev::list_nodes(),
         Command::Sim(c) => sim::run(c),
         Command::Add(a) => add::run(a),
+        Command::New(c) => new::run(c),
         Command::Setup(a) => setup::run(a),
         Command::Models(c) => models::run(c),
     };

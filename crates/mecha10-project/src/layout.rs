@@ -2,6 +2,12 @@
 
 use std::path::{Path, PathBuf};
 
+/// The directory of the project's custom node crates (`nodes/<name>`).
+pub const NODES_DIR: &str = "nodes";
+
+/// The directory of the project's behavior trees (`behaviors/<name>.json`).
+pub const BEHAVIORS_DIR: &str = "behaviors";
+
 /// The directory of the project's configs.
 pub const CONFIGS_DIR: &str = "configs";
 
