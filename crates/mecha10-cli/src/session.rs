@@ -279,7 +279,7 @@ pub(crate) fn read(root: &Path) -> anyhow::Result<Found> {
     };
     let session: Session = serde_json::from_str(&text)
         .map_err(|e| anyhow::anyhow!("{SESSION_FILE} is not a session file ({e}); remove it"))?;
-    Ok(if process_runs(session.pid) {
+    Ok(if mecha10_messaging::process_exists(session.pid) {
         Found::Live(session)
     } else {
         Found::Stale(session)
@@ -316,15 +316,6 @@ pub(crate) async fn join_as_tool(
         ..network.clone()
     };
     mecha10_messaging::Bus::connect(&network).await
-}
-
-fn process_runs(pid: u32) -> bool {
-    let Ok(pid) = libc::pid_t::try_from(pid) else {
-        return false;
-    };
-    // SAFETY: signal 0 only asks whether the process exists; nothing is sent.
-    let alive = unsafe { libc::kill(pid, 0) } == 0;
-    alive || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
 }
 
 #[cfg(test)]

@@ -47,6 +47,8 @@ mod gateway;
 mod history;
 mod network;
 mod presence;
+#[cfg(unix)]
+mod process;
 mod qos;
 mod queue;
 #[cfg(m10_shm)]
@@ -65,6 +67,8 @@ pub use network::{
     SHARED_MEMORY_POOL_BYTES,
 };
 pub use presence::{Direction, Presence};
+#[cfg(unix)]
+pub use process::process_exists;
 pub use qos::{Durability, Qos, Reliability, DEFAULT_MAX_BLOCK};
 pub use queue::QueueOptions;
 pub use topic::{TopicPath, TopicPattern};

@@ -86,7 +86,7 @@ impl Flow {
                 None => {}
             }
             if ring.laps(slot, head) {
-                if !segment::pid_alive(pid) {
+                if !crate::process_exists(pid) {
                     continue;
                 }
                 lagging.get_or_insert((slot, cursor));

@@ -107,7 +107,7 @@ impl RingReader {
                 return;
             }
         };
-        if !segment::pid_alive(ring.owner_pid()) {
+        if !crate::process_exists(ring.owner_pid()) {
             return;
         }
         let claimed = ring.claim_reader(std::process::id(), self.bell_id, self.reliable);

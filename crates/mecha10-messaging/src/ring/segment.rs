@@ -245,16 +245,6 @@ pub(crate) fn bind_doorbell(id: u64) -> std::io::Result<std::os::unix::net::Unix
     Ok(socket)
 }
 
-/// Whether process `pid` is alive (or at least exists and is not ours to signal).
-pub(crate) fn pid_alive(pid: u32) -> bool {
-    if pid == 0 {
-        return false;
-    }
-    // SAFETY: signal 0 only checks for existence.
-    let r = unsafe { libc::kill(pid as libc::pid_t, 0) };
-    r == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
-}
-
 /// Where an entry's payload is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Body {
@@ -564,7 +554,7 @@ impl Ring {
         let mut dead = 0u64;
         for i in 0..MAX_READERS {
             let pid = self.reader_slot(i).load(Ordering::SeqCst);
-            if pid != 0 && !pid_alive(pid) {
+            if pid != 0 && !crate::process_exists(pid) {
                 dead |= 1 << i;
             }
         }
@@ -719,7 +709,7 @@ pub(crate) fn remove_orphans() -> usize {
         let name = entry.file_name();
         let Some(name) = name.to_str() else { continue };
         let Some(pid) = owner_pid(name) else { continue };
-        if !pid_alive(pid) && std::fs::remove_file(entry.path()).is_ok() {
+        if !crate::process_exists(pid) && std::fs::remove_file(entry.path()).is_ok() {
             removed += 1;
         }
     }
