@@ -195,7 +195,7 @@ impl<'r> Builder<'r> {
                 self.actions.join(", ")
             ));
             let hint = Some(
-                "custom actions must be registered with NodeRegistry::register before loading"
+                "an action of your own is registered with NodeRegistry::register before loading; in a project, by `pub fn register_custom_behaviors(registry: &mut NodeRegistry)` at the root of one of its crates"
                     .to_owned(),
             );
             self.errors

@@ -6,12 +6,13 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
 use mecha10_behavior_runtime::{
-    register_builtin_actions, show_behavior, validate_behaviors, BehaviorLoader, NodeRegistry,
-    ValidationReport,
+    register_builtin_actions, show_behavior, validate_behaviors, BehaviorLoader, BehaviorNode,
+    BoxedBehavior, NodeRegistry, NodeStatus,
 };
-use mecha10_runtime::Project;
+use mecha10_runtime::{BehaviorCheck, Project};
 
 use crate::dev::load_project;
+use crate::node_host::{has_project_actions, NodeHost};
 
 /// `mecha10 behavior ...`.
 #[derive(Debug, Subcommand)]
@@ -54,18 +55,71 @@ pub(crate) fn run(command: BehaviorCommand) -> anyhow::Result<()> {
     }
 }
 
-/// A loader with the built-in actions, looking in the project's `behaviors/`, named the way
-/// the user would type it from here (relative when the project is the current directory or
-/// below it).
-fn loader(project: &Project) -> BehaviorLoader {
+/// The project's `behaviors/`, named the way the user would type it from here (relative
+/// when the project is the current directory or below it).
+fn shown_dir(project: &Project) -> PathBuf {
     let dir = project.root.join("behaviors");
-    let shown = std::env::current_dir()
+    std::env::current_dir()
         .ok()
         .and_then(|cwd| relative_to(&dir, &cwd))
-        .unwrap_or(dir);
+        .unwrap_or(dir)
+}
+
+/// A loader with the built-in actions, and `extra` as actions that load from any config,
+/// looking in the project's `behaviors/` as [`shown_dir`] names it.
+fn loader(project: &Project, extra: &[String]) -> BehaviorLoader {
     let mut registry = NodeRegistry::new();
     register_builtin_actions(&mut registry);
-    BehaviorLoader::new(registry).behaviors_dir(shown)
+    for name in extra {
+        registry.register(
+            name.as_str(),
+            |_config: serde_json::Value| -> anyhow::Result<BoxedBehavior> {
+                Ok(Box::new(ProjectAction))
+            },
+        );
+    }
+    BehaviorLoader::new(registry).behaviors_dir(shown_dir(project))
+}
+
+/// A project action's stand-in where only the tree's shape matters (`topology`, `show`):
+/// the real one is in the project's crates, which only the node host links.
+struct ProjectAction;
+
+#[async_trait::async_trait]
+impl BehaviorNode for ProjectAction {
+    async fn tick(&mut self, _ctx: &mecha10_core::Context) -> anyhow::Result<NodeStatus> {
+        anyhow::bail!("a project action's stand-in is never ticked")
+    }
+}
+
+/// The behaviors `targets` of the project (all of `behaviors/` when empty), checked with the
+/// built-in actions, and when they do not all load and the project's crates register
+/// actions of their own, with those too, by the node `host` (built for it if need be).
+pub(crate) fn check_behaviors(
+    project: &Project,
+    targets: &[&str],
+    host: &mut NodeHost<'_>,
+) -> anyhow::Result<BehaviorCheck> {
+    let check = BehaviorCheck::of(&validate_behaviors(&loader(project, &[]), targets));
+    if check.is_ok() || !has_project_actions(project)? {
+        return Ok(check);
+    }
+    eprintln!("mecha10: checking the behavior files with the project's own actions too");
+    host.validate_behaviors(&shown_dir(project), targets)
+}
+
+/// A loader that knows the project's actions by name (asking the node `host` for them when
+/// the project's crates register any): for commands that need a tree's shape, not its
+/// actions' code.
+pub(crate) fn shape_loader(
+    project: &Project,
+    host: &mut NodeHost<'_>,
+) -> anyhow::Result<BehaviorLoader> {
+    let names = match has_project_actions(project)? {
+        true => host.action_names()?,
+        false => Vec::new(),
+    };
+    Ok(loader(project, &names))
 }
 
 fn relative_to(path: &Path, base: &Path) -> Option<PathBuf> {
@@ -76,51 +130,40 @@ fn relative_to(path: &Path, base: &Path) -> Option<PathBuf> {
 
 fn validate(args: ValidateArgs) -> anyhow::Result<()> {
     let project = load_project(args.project)?;
-    let loader = loader(&project);
     let targets: Vec<&str> = args.targets.iter().map(String::as_str).collect();
-    let report = validate_behaviors(&loader, &targets);
-    print_report(&report)?;
-    println!("{}", summary(&report));
+    let check = check_behaviors(&project, &targets, &mut NodeHost::new(&project, false))?;
+    print_report(&check)?;
+    println!("{}", check.summary());
     Ok(())
 }
 
 /// Prints `ok <file>` for each good file (stdout) and every mistake rendered (stderr);
 /// an error with the summary if there were mistakes.
-fn print_report(report: &ValidationReport) -> anyhow::Result<()> {
-    for file in &report.files {
+fn print_report(check: &BehaviorCheck) -> anyhow::Result<()> {
+    for file in &check.files {
         if file.errors.is_empty() {
             println!("ok {}", file.path.display());
         }
         for error in &file.errors {
-            eprintln!("mecha10: {}", error.render());
+            eprintln!("mecha10: {error}");
         }
     }
-    if report.is_ok() {
+    if check.is_ok() {
         Ok(())
     } else {
-        anyhow::bail!("{}", summary(report))
-    }
-}
-
-fn summary(report: &ValidationReport) -> String {
-    let plural = |n: usize| if n == 1 { "" } else { "s" };
-    let files = report.files.len();
-    let bad = report.files.iter().filter(|f| !f.errors.is_empty()).count();
-    let errors = report.error_count();
-    match (files, bad) {
-        (0, _) => "no behavior files to validate".to_string(),
-        (n, 0) => format!("{n} behavior file{} valid", plural(n)),
-        (n, bad) => format!(
-            "{errors} error{} in {bad} of {n} behavior file{}",
-            plural(errors),
-            plural(n)
-        ),
+        anyhow::bail!("{}", check.summary())
     }
 }
 
 fn show(args: ShowArgs) -> anyhow::Result<()> {
     let project = load_project(args.project)?;
-    let loader = loader(&project);
+    let builtins = loader(&project, &[]);
+    let loader = match show_behavior(&builtins, &args.target) {
+        Err(_) if has_project_actions(&project)? => {
+            shape_loader(&project, &mut NodeHost::new(&project, false))?
+        }
+        _ => builtins,
+    };
     match show_behavior(&loader, &args.target) {
         Ok(outline) => {
             print!("{outline}");
@@ -144,16 +187,20 @@ fn show(args: ShowArgs) -> anyhow::Result<()> {
     }
 }
 
-/// What `mecha10 build` checks: every file of the project's `behaviors/` loads. Prints the
-/// mistakes and fails if one does not.
-pub(crate) fn check_project_behaviors(project: &Project) -> anyhow::Result<()> {
-    let report = validate_behaviors(&loader(project), &[]);
-    if report.is_ok() {
-        eprintln!("mecha10: {}", summary(&report));
+/// What `mecha10 build` checks: every file of the project's `behaviors/` loads, with the
+/// project's own actions where it has them (asking the node `host`). Prints the mistakes and
+/// fails if one does not.
+pub(crate) fn check_project_behaviors(
+    project: &Project,
+    host: &mut NodeHost<'_>,
+) -> anyhow::Result<()> {
+    let check = check_behaviors(project, &[], host)?;
+    if check.is_ok() {
+        eprintln!("mecha10: {}", check.summary());
         return Ok(());
     }
-    for error in report.files.iter().flat_map(|f| &f.errors) {
-        eprintln!("mecha10: {}", error.render());
+    for error in check.files.iter().flat_map(|f| &f.errors) {
+        eprintln!("mecha10: {error}");
     }
-    anyhow::bail!("{}", summary(&report))
+    anyhow::bail!("{}", check.summary())
 }

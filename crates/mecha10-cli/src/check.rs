@@ -14,8 +14,9 @@ use std::process::Command;
 use anyhow::Context as _;
 use clap::Args;
 use mecha10_core::config::Environment;
-use mecha10_runtime::{build_node_host, CustomNode, Project, CHECK_CONFIG_FLAG};
+use mecha10_runtime::{CustomNode, Project, CHECK_CONFIG_FLAG};
 
+use crate::node_host::NodeHost;
 use crate::report::print_error;
 
 /// `mecha10 check`.
@@ -49,11 +50,13 @@ pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
             false
         }
     };
-    if let Err(e) = crate::behavior::check_project_behaviors(&project) {
+    // Built in debug, as `mecha10 dev` builds it, so the build is shared with it.
+    let mut host = NodeHost::new(&project, false);
+    if let Err(e) = crate::behavior::check_project_behaviors(&project, &mut host) {
         print_error(&e);
         failed.push("behavior files");
     }
-    let custom_ok = match build_and_check_custom_configs(&project) {
+    let custom_ok = match build_and_check_custom_configs(&project, &mut host) {
         Ok(()) => true,
         Err(e) => {
             print_error(&e);
@@ -117,9 +120,12 @@ pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The enabled custom nodes of `project`, built in debug (as `mecha10 dev` builds them, so
-/// the build is shared with it), then their configs checked by their own code.
-fn build_and_check_custom_configs(project: &Project) -> anyhow::Result<()> {
+/// The enabled custom nodes of `project`, built into the node `host`, then their configs
+/// checked by their own code.
+fn build_and_check_custom_configs(
+    project: &Project,
+    host: &mut NodeHost<'_>,
+) -> anyhow::Result<()> {
     let custom: Vec<&CustomNode> = project.enabled_custom_nodes();
     if custom.is_empty() {
         return Ok(());
@@ -128,7 +134,7 @@ fn build_and_check_custom_configs(project: &Project) -> anyhow::Result<()> {
         "mecha10: building {} custom node(s) to check their configs...",
         custom.len()
     );
-    let binary = build_node_host(project, &custom, false)?;
+    let binary = host.binary()?.to_owned();
     check_custom_configs(project, &binary, &custom)
 }
 

@@ -315,13 +315,14 @@ pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
     }
     let project = load_project(args.project)?;
     check_configs(&project)?;
-    crate::behavior::check_project_behaviors(&project)?;
+    let mut host = crate::node_host::NodeHost::new(&project, !args.debug);
+    crate::behavior::check_project_behaviors(&project, &mut host)?;
     let custom: Vec<_> = project.enabled_custom_nodes();
     if custom.is_empty() {
         eprintln!("mecha10: no custom nodes to build");
         return Ok(());
     }
-    let binary = build_node_host(&project, &custom, !args.debug)?;
+    let binary = host.binary()?.to_owned();
     eprintln!(
         "mecha10: built {} custom node(s) into {}",
         custom.len(),

@@ -17,6 +17,7 @@ mod logs;
 mod mode;
 mod models;
 mod new;
+mod node_host;
 mod report;
 mod session;
 mod setup;

@@ -1,14 +1,15 @@
 //! `mecha10 sim run`: the project's simulation, live in real time or as a headless batch.
 //! The work is in `mecha10_nodes::sim_batch`; this is the command line around it.
 
-use anyhow::Context as _;
 use clap::{Args, Subcommand};
+use mecha10_behavior_runtime::LoadError;
 use mecha10_core::bounded::Interval;
 use mecha10_core::config::Environment;
-use mecha10_nodes::sim_batch::{self, BatchOptions, Speed};
-use mecha10_nodes::simulation_bridge::{SimulationBridgeConfig, SimulationSetup};
+use mecha10_nodes::sim_batch::{self, Speed};
+use mecha10_runtime::SimRun;
 use std::path::{Path, PathBuf};
 
+use crate::node_host::{has_project_actions, NodeHost};
 use crate::report::UsageError;
 
 #[derive(Debug, Subcommand)]
@@ -84,63 +85,38 @@ pub(crate) fn run(command: SimCommand) -> anyhow::Result<()> {
 fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
     let project = crate::dev::load_project(args.project.clone())?;
     let environment = Environment::from_env()?;
-    let root = project.root.as_path();
-    let setup = SimulationSetup::load(root, environment)?;
-    let executor = sim_batch::executor_settings(root, environment)?;
-    let tick_rate_hz = executor.tick_rate_hz;
-    let behaviors_dir = root.join(&executor.behaviors_dir);
     let behavior = match &args.behavior {
         Some(name) => name.clone(),
-        None => configured_behavior(root, environment)?,
+        None => configured_behavior(&project.root, environment)?,
     };
-    // The seed the report gives also seeds the wanders, so a report's run repeats: the
-    // simulation's `seed` (0 unless set) when `--seed` is not given.
-    let seed = args.seed.unwrap_or(setup.settings.seed);
-    let tree = sim_batch::load_behavior(&behaviors_dir, &behavior, Some(seed))?;
-    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
-    if !args.headless {
-        mecha10_runtime::init_logging();
-        let mut setup = setup;
-        if let Some(seed) = args.seed {
-            setup.settings.seed = seed;
-        }
-        let bridge = SimulationBridgeConfig {
-            real_time_factor: Some(mecha10_core::bounded::Speed::literal(1.0)),
-            camera: !args.no_camera,
-            ..SimulationBridgeConfig::default()
-        };
-        eprintln!("mecha10: simulating `{behavior}` live at {tick_rate_hz} Hz; Ctrl-C stops");
-        let duration = args.duration.map(Interval::duration);
-        return runtime.block_on(sim_batch::run_live(
-            setup,
-            bridge,
-            Some(tree),
-            tick_rate_hz,
-            executor.on_finish,
-            duration,
-        ));
-    }
-    let options = BatchOptions {
-        // `requires = "duration"` makes this present.
-        duration_secs: args.duration.map_or(0.0, Interval::get),
-        speed: args.speed.unwrap_or(Speed::Max),
+    let run = SimRun {
+        root: project.root.clone(),
+        environment,
+        behavior,
+        headless: args.headless,
+        // `requires = "duration"` makes it present when headless.
+        duration_secs: args.duration.map(Interval::get),
+        speed: match args.speed {
+            None | Some(Speed::Max) => None,
+            Some(Speed::Factor(f)) => Some(f),
+        },
         seed: args.seed,
-        tick_rate_hz,
+        report: args.report,
+        trajectory: args.trajectory,
         camera: !args.no_camera,
-        on_finish: executor.on_finish,
-        ..BatchOptions::default()
     };
-    let run = runtime.block_on(sim_batch::run_batch(&setup, tree, &options))?;
-    let text = serde_json::to_string_pretty(&run.report_json())?;
-    match &args.report {
-        Some(file) => std::fs::write(file, text + "\n")
-            .with_context(|| format!("cannot write the report to {}", file.display()))?,
-        None => println!("{text}"),
+    match run.run(sim_batch::no_project_actions) {
+        // A tree that does not load with the built-in actions alone may use the project's
+        // own: the node host, which links the crates that register them, runs it instead.
+        Err(e) if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? => {
+            eprintln!(
+                "mecha10: `{}` needs the project's own actions: running it in the node host",
+                run.behavior
+            );
+            Err(NodeHost::new(&project, false).exec_sim_run(&run))
+        }
+        other => other,
     }
-    if let Some(file) = &args.trajectory {
-        run.write_trajectory_png(file)?;
-    }
-    Ok(())
 }
 
 /// The behavior executor's `behavior_name`, for a run that names none. Its config is decoded

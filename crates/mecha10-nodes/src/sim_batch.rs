@@ -207,16 +207,36 @@ fn in_range(what: &str, range: &Range, value: f64) -> anyhow::Result<f64> {
 
 /// A loader with the built-in actions, looking for behaviors in `dir`.
 pub fn behavior_loader(dir: impl Into<PathBuf>) -> BehaviorLoader {
+    behavior_loader_with(dir, no_project_actions)
+}
+
+/// A loader with the built-in actions and those that `actions` registers (a project's, in
+/// the node host), looking for behaviors in `dir`.
+pub fn behavior_loader_with(dir: impl Into<PathBuf>, actions: RegisterActions) -> BehaviorLoader {
     let mut registry = NodeRegistry::new();
     register_builtin_actions(&mut registry);
+    actions(&mut registry);
     BehaviorLoader::new(registry).behaviors_dir(dir)
 }
 
-/// Loads the behavior `name` from `dir`. With a `seed`, every `wander` whose config has no
-/// `seed` of its own gets one derived from it, so that a seeded batch is repeatable (a
-/// `wander` otherwise seeds itself at random).
-pub fn load_behavior(dir: &Path, name: &str, seed: Option<u64>) -> anyhow::Result<BehaviorTree> {
-    let loader = behavior_loader(dir);
+/// A function that registers actions beside the built-in ones: the node host's
+/// `register_project_actions`, which calls each of the project's `register_custom_behaviors`.
+pub type RegisterActions = fn(&mut NodeRegistry);
+
+/// Registers nothing: the built-in actions only.
+pub fn no_project_actions(_: &mut NodeRegistry) {}
+
+/// Loads the behavior `name` from `dir`, with the built-in actions and those that `actions`
+/// registers. With a `seed`, every `wander` whose config has no `seed` of its own gets one
+/// derived from it, so that a seeded batch is repeatable (a `wander` otherwise seeds itself
+/// at random).
+pub fn load_behavior(
+    dir: &Path,
+    name: &str,
+    seed: Option<u64>,
+    actions: RegisterActions,
+) -> anyhow::Result<BehaviorTree> {
+    let loader = behavior_loader_with(dir, actions);
     // Loading the file as it is first reports its mistakes where they are in it.
     let tree = loader.load_tree_by_name(name)?;
     let Some(seed) = seed else {

@@ -1,6 +1,7 @@
 //! A Mecha10 project on disk, in one place: the model of `mecha10.json`
 //! ([`ProjectConfig`]), where configs and logs live ([`layout`]), the custom node crates
-//! ([`NodeCrate`]) and the source that links them into a binary ([`link_source`]).
+//! ([`NodeCrate`]), the crates that register behavior actions ([`action_crates`]) and the
+//! source that links them into a binary ([`link_source`], [`actions_source`]).
 //!
 //! `mecha10-runtime` builds its `Project` (the file checked, with errors pointing into it) on
 //! this model; `mecha10-build`, a build-dependency of every robot project, reads the project
@@ -26,12 +27,16 @@
 //! ```
 #![warn(missing_docs, unreachable_pub)]
 
+mod action_crate;
 mod config;
 mod error;
 pub mod layout;
 mod link;
 mod node_crate;
 
+pub use action_crate::{
+    action_crates, actions_source, ActionCrate, REGISTER_ACTIONS_FN, REGISTER_PROJECT_ACTIONS,
+};
 pub use config::{
     CustomNode, Lifecycle, Mode, NodesSection, ProjectConfig, SimulationSection, PROJECT_FILE,
 };

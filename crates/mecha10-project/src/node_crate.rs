@@ -64,10 +64,7 @@ impl NodeCrate {
 /// the custom nodes it links are among them).
 pub fn crate_dependencies(dir: &Path) -> Result<BTreeSet<String>> {
     let manifest = dir.join("Cargo.toml");
-    let text = std::fs::read_to_string(&manifest).map_err(|e| Error::NodeCrate {
-        message: format!("{}: {e}", manifest.display()),
-        hint: None,
-    })?;
+    let text = read_manifest(&manifest)?;
     let parsed = parse_manifest(&manifest, &text)?;
     Ok(parsed
         .get("dependencies")
@@ -76,7 +73,15 @@ pub fn crate_dependencies(dir: &Path) -> Result<BTreeSet<String>> {
         .unwrap_or_default())
 }
 
-fn parse_manifest(manifest: &Path, text: &str) -> Result<toml::Table> {
+/// The text of the manifest `manifest`.
+pub(crate) fn read_manifest(manifest: &Path) -> Result<String> {
+    std::fs::read_to_string(manifest).map_err(|e| Error::NodeCrate {
+        message: format!("{}: {e}", manifest.display()),
+        hint: None,
+    })
+}
+
+pub(crate) fn parse_manifest(manifest: &Path, text: &str) -> Result<toml::Table> {
     text.parse().map_err(|e| Error::NodeCrate {
         message: format!("{}: not valid TOML: {e}", manifest.display()),
         hint: None,

@@ -17,7 +17,10 @@ use std::time::Instant;
 use crate::build_cache;
 use crate::error::{Error, Result};
 use crate::project::Project;
-use mecha10_project::{layout, link_source, CustomNode, NodeCrate, LINKED_CRATES};
+use mecha10_project::{
+    action_crates, actions_source, layout, link_source, ActionCrate, CustomNode, NodeCrate,
+    LINKED_CRATES, REGISTER_PROJECT_ACTIONS,
+};
 
 /// The framework crates a generated project may depend on by version; each is patched to the
 /// framework's own source so that `mecha10-core = "0.1"` means this checkout.
@@ -71,7 +74,12 @@ fn toml_string(path: &Path) -> String {
     format!("{:?}", path.display().to_string())
 }
 
-fn manifest(framework: &Path, package: &str, crates: &[NodeCrate]) -> String {
+fn manifest(
+    framework: &Path,
+    package: &str,
+    crates: &[NodeCrate],
+    actions: &[ActionCrate],
+) -> String {
     let mut out = String::from(
         "# Written by `mecha10 dev`: the binary that runs this project's custom nodes.\n\
          # Do not edit; it is rewritten on every build.\n",
@@ -99,8 +107,14 @@ fn manifest(framework: &Path, package: &str, crates: &[NodeCrate]) -> String {
         "mecha10-messaging = {{ path = {} }}",
         toml_string(&framework.join("crates/mecha10-messaging"))
     );
-    for c in crates {
-        let _ = writeln!(out, "{} = {{ path = {} }}", c.package, toml_string(&c.dir));
+    // The generated `register_project_actions` names the registry's type.
+    let _ = writeln!(
+        out,
+        "mecha10-behavior-runtime = {{ path = {} }}",
+        toml_string(&framework.join("crates/mecha10-behavior-runtime"))
+    );
+    for (package, dir) in linked_packages(crates, actions) {
+        let _ = writeln!(out, "{package} = {{ path = {} }}", toml_string(dir));
     }
     out.push_str("\n[workspace]\n\n");
     // Build-script support is for the project's own crate, never a node's: patching it here
@@ -111,14 +125,32 @@ fn manifest(framework: &Path, package: &str, crates: &[NodeCrate]) -> String {
         .filter(|c| *c != "mecha10-build")
         .collect();
     out.push_str(&patch_table_of(framework, &node_crates));
-    out.push_str(&profiles(framework, crates));
+    out.push_str(&profiles(framework, crates, actions));
+    out
+}
+
+/// Each package the node host depends on, once: the custom nodes' crates, then the crates
+/// that register actions and are not among them.
+fn linked_packages<'a>(
+    crates: &'a [NodeCrate],
+    actions: &'a [ActionCrate],
+) -> Vec<(&'a str, &'a Path)> {
+    let mut out: Vec<(&str, &Path)> = crates
+        .iter()
+        .map(|c| (c.package.as_str(), c.dir.as_path()))
+        .collect();
+    for a in actions {
+        if !out.iter().any(|(package, _)| *package == a.package) {
+            out.push((a.package.as_str(), a.dir.as_path()));
+        }
+    }
     out
 }
 
 /// The framework workspace's `[profile]` tables (so its crates are compiled as the framework
 /// compiles them, e.g. without debug info for dependencies), plus line tables for the custom
 /// node crates, whose backtraces a developer reads.
-fn profiles(framework: &Path, crates: &[NodeCrate]) -> String {
+fn profiles(framework: &Path, crates: &[NodeCrate], actions: &[ActionCrate]) -> String {
     let mut profile = std::fs::read_to_string(framework.join("Cargo.toml"))
         .ok()
         .and_then(|text| text.parse::<toml::Table>().ok())
@@ -133,10 +165,10 @@ fn profiles(framework: &Path, crates: &[NodeCrate]) -> String {
             .entry("package")
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         if let Some(packages) = packages.as_table_mut() {
-            for c in crates {
+            for (package, _) in linked_packages(crates, actions) {
                 let mut line_tables = toml::Table::new();
                 line_tables.insert("debug".into(), toml::Value::Integer(1));
-                packages.insert(c.package.clone(), toml::Value::Table(line_tables));
+                packages.insert(package.to_owned(), toml::Value::Table(line_tables));
             }
         }
     }
@@ -145,15 +177,19 @@ fn profiles(framework: &Path, crates: &[NodeCrate]) -> String {
     format!("\n{root}")
 }
 
-fn main_rs(crates: &[NodeCrate]) -> String {
+fn main_rs(crates: &[NodeCrate], actions: &[ActionCrate]) -> String {
     let libs: Vec<&str> = crates.iter().map(|c| c.lib_name.as_str()).collect();
     let mut out = String::from("// Written by `mecha10 dev`; do not edit.\n");
     out.push_str(&link_source(&libs));
+    out.push_str(&actions_source(
+        actions,
+        "::mecha10_behavior_runtime::NodeRegistry",
+    ));
     let _ = write!(
         out,
         "\nfn main() -> std::process::ExitCode {{\n    \
          let args: Vec<String> = std::env::args().skip(1).collect();\n    \
-         mecha10_runtime::node_host_main({LINKED_CRATES}, &args)\n}}\n"
+         mecha10_runtime::node_host_main({LINKED_CRATES}, {REGISTER_PROJECT_ACTIONS}, &args)\n}}\n"
     );
     out
 }
@@ -166,12 +202,20 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
         .iter()
         .map(|n| NodeCrate::read(&project.root, n).map_err(Error::from))
         .collect::<Result<_>>()?;
+    let actions = action_crates(&project.root, &project.enabled_custom_nodes())?;
     let target = build_cache::target_dir(&project.root);
     let dir = project.root.join(layout::node_host_dir());
     let package = build_cache::host_package(&project.config.name, &project.root);
     let names: Vec<&str> = crates.iter().map(|c| c.node.as_str()).collect();
+    let with_actions = match actions.as_slice() {
+        [] => String::new(),
+        some => {
+            let packages: Vec<&str> = some.iter().map(|a| a.package.as_str()).collect();
+            format!(" and the behavior actions of {}", packages.join(", "))
+        }
+    };
     eprintln!(
-        "mecha10: building {} custom node(s) ({}) in {}",
+        "mecha10: building {} custom node(s) ({}){with_actions} in {}",
         crates.len(),
         names.join(", "),
         target.display()
@@ -184,7 +228,7 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
         );
     }
     let started = Instant::now();
-    let binary = cargo_build(&dir, &package, &crates, &target, release)?;
+    let binary = cargo_build(&dir, &package, &crates, &actions, &target, release)?;
     eprintln!(
         "mecha10: custom node(s) built in {:.1} s",
         started.elapsed().as_secs_f64()
@@ -206,7 +250,14 @@ pub fn prepare_framework(root: &Path, release: bool) -> Result<PathBuf> {
         target.display()
     );
     let started = Instant::now();
-    cargo_build(&dir, "mecha10-node-host-prepare", &[], &target, release)?;
+    cargo_build(
+        &dir,
+        "mecha10-node-host-prepare",
+        &[],
+        &[],
+        &target,
+        release,
+    )?;
     eprintln!(
         "mecha10: framework compiled in {:.1} s",
         started.elapsed().as_secs_f64()
@@ -219,6 +270,7 @@ fn cargo_build(
     dir: &Path,
     package: &str,
     crates: &[NodeCrate],
+    actions: &[ActionCrate],
     target: &Path,
     release: bool,
 ) -> Result<PathBuf> {
@@ -227,9 +279,9 @@ fn cargo_build(
         .map_err(Error::io(format!("creating {}", dir.display())))?;
     write_if_changed(
         &dir.join("Cargo.toml"),
-        &manifest(&framework, package, crates),
+        &manifest(&framework, package, crates, actions),
     )?;
-    write_if_changed(&dir.join("src/main.rs"), &main_rs(crates))?;
+    write_if_changed(&dir.join("src/main.rs"), &main_rs(crates, actions))?;
     let lock = dir.join("Cargo.lock");
     if !lock.exists() {
         // Start from the framework's own resolution: every node host then asks for the same
@@ -285,12 +337,21 @@ mod tests {
             lib_name: "my_custom_node".into(),
             dir: PathBuf::from("/p/nodes/my-custom-node"),
         }];
-        let main = main_rs(&crates);
+        let actions = vec![ActionCrate {
+            package: "custom-behaviors".into(),
+            lib_name: "custom_behaviors".into(),
+            dir: PathBuf::from("/p/nodes/custom-behaviors"),
+        }];
+        let main = main_rs(&crates, &actions);
         assert!(main.contains("extern crate my_custom_node;"));
         assert!(main.contains("pub const LINKED_CRATES: &[&str] = &[\"my_custom_node\"];"));
-        assert!(main.contains("mecha10_runtime::node_host_main(LINKED_CRATES, &args)"));
+        assert!(main.contains("::custom_behaviors::register_custom_behaviors(registry);"));
+        assert!(main.contains(
+            "mecha10_runtime::node_host_main(LINKED_CRATES, register_project_actions, &args)"
+        ));
         assert!(!main.contains("unsafe"));
-        let manifest = manifest(Path::new("/fw"), "mecha10-node-host-p-1", &crates);
+        let manifest = manifest(Path::new("/fw"), "mecha10-node-host-p-1", &crates, &actions);
+        assert!(manifest.contains("custom-behaviors = { path = \"/p/nodes/custom-behaviors\" }"));
         assert!(manifest.contains("my-custom-node = { path = \"/p/nodes/my-custom-node\" }"));
         assert!(manifest.contains("mecha10-core = { path = \"/fw/crates/mecha10-core\" }"));
         assert!(manifest.contains("[workspace]"));
@@ -304,13 +365,13 @@ mod tests {
 
     #[test]
     fn node_hosts_compile_the_framework_with_its_own_profiles() {
-        let manifest = manifest(&framework_root(), "mecha10-node-host-prepare", &[]);
+        let manifest = manifest(&framework_root(), "mecha10-node-host-prepare", &[], &[]);
         let parsed: toml::Table = manifest.parse().expect("a valid manifest");
         assert_eq!(
             parsed["profile"]["dev"]["package"]["*"]["debug"].as_integer(),
             Some(0)
         );
         assert!(manifest.contains("mecha10-messaging = { path = "));
-        assert!(main_rs(&[]).contains("pub const LINKED_CRATES: &[&str] = &[];"));
+        assert!(main_rs(&[], &[]).contains("pub const LINKED_CRATES: &[&str] = &[];"));
     }
 }

@@ -25,6 +25,7 @@
 //! ```
 #![warn(missing_docs, unreachable_pub)]
 
+mod behavior_host;
 mod build_cache;
 mod error;
 mod host;
@@ -36,6 +37,10 @@ mod standalone;
 mod supervisor;
 mod traffic;
 
+pub use behavior_host::{
+    project_action_names, BehaviorCheck, CheckedFile, SimRun, LIST_ACTIONS_FLAG, SIM_RUN_FLAG,
+    VALIDATE_BEHAVIORS_FLAG,
+};
 pub use build_cache::{cache_root, target_dir, CACHE_DIR_VAR};
 pub use error::{Error, Result};
 pub use host::{

@@ -93,7 +93,18 @@ pub const CHECK_CONFIG_FLAG: &str = "--check-config";
 /// (`mecha10_core::registered_nodes`): `<node>` runs the node ([`node_process_main`]);
 /// `--check-config <node>` checks its config in every environment, as the node will read
 /// it, and exits with 0, or with [`EXIT_CONFIG`] after printing the located error.
-pub fn node_host_main(crates: &[&str], args: &[String]) -> ExitCode {
+///
+/// `actions` registers the project's behavior actions (the generated
+/// `register_project_actions`); with `--validate-behaviors`, `--list-actions` or `--sim-run`
+/// the host checks or simulates behavior files with them (see `behavior_host`).
+pub fn node_host_main(
+    crates: &[&str],
+    actions: mecha10_nodes::sim_batch::RegisterActions,
+    args: &[String],
+) -> ExitCode {
+    if let Some(code) = crate::behavior_host::behavior_main(actions, args) {
+        return code;
+    }
     let entries = match mecha10_core::registered_nodes(crates) {
         Ok(entries) => entries,
         Err(e) => {
