@@ -34,7 +34,9 @@
 //! ```
 //!
 //! Configuration lookup (which file, which environment) is in [`config`]; the messages of the
-//! framework's own nodes are in [`messages`].
+//! framework's own nodes are in [`messages`]. With the feature `testing` (for
+//! `[dev-dependencies]`), `testing::NodeHarness` runs one node in a test, on a simulated clock
+//! with scripted inputs, and records what it publishes.
 #![warn(missing_docs, unreachable_pub)]
 
 pub mod bounded;
@@ -48,6 +50,8 @@ mod node;
 pub mod prelude;
 mod registry;
 mod status;
+#[cfg(feature = "testing")]
+pub mod testing;
 mod topics;
 pub mod traffic;
 

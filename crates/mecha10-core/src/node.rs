@@ -48,6 +48,11 @@ use mecha10_messaging::Bus;
 /// }
 /// assert_eq!(<Counter as Node>::NAME, "counter");
 /// ```
+#[diagnostic::on_unimplemented(
+    message = "`{Self}` is not a node: it has no `impl NodeImpl for {Self}`",
+    label = "`#[derive(Node)]` names this type, but nothing says how it runs",
+    note = "a node is `#[derive(Node)]` and an `impl NodeImpl` with its `Config`, `init` and `run`; see the docs of `mecha10_core::NodeImpl`"
+)]
 #[async_trait]
 pub trait NodeImpl: Sized + Send + 'static {
     /// The node's configuration: the active environment's section of its config file.
@@ -172,30 +177,55 @@ impl Context {
 
 /// Decodes the config, builds the context, then `init` and `run` the node.
 pub async fn run_node<N: NodeImpl + Node>(launch: NodeLaunch) -> Result<()> {
-    let config: N::Config = crate::config::decode_config(N::NAME, &launch)?;
-    let topics = match topics_of(&launch)? {
+    let (node, ctx) = start_node::<N>(&launch).await?;
+    drive_node(node, ctx, &launch).await
+}
+
+/// The first half of [`run_node`]: the node's config decoded, its context built (its inputs
+/// subscribed) and the node `init`ed, ready to run. The test harness waits for this before
+/// it sends the node anything.
+pub(crate) async fn start_node<N: NodeImpl + Node>(launch: &NodeLaunch) -> Result<(N, Context)> {
+    let config: N::Config = crate::config::decode_config(N::NAME, launch)?;
+    let ctx = node_context::<N>(launch).await?;
+    let node = N::init(config).await.map_err(|e| locate::<N>(launch, e))?;
+    Ok((node, ctx))
+}
+
+/// The context [`run_node`] gives node type `N`: its name, the launch's bus, clock, stop
+/// signal and traffic counts, and the config's `topics` laid over the node's defaults.
+pub(crate) async fn node_context<N: NodeImpl + Node>(launch: &NodeLaunch) -> Result<Context> {
+    let topics = match topics_of(launch)? {
         Some(table) => table.with_defaults(&N::default_topics()),
         None => N::default_topics(),
     };
-    let ctx = Context::builder(N::NAME)
+    Ok(Context::builder(N::NAME)
         .bus(launch.bus.clone())
         .clock(launch.clock.clone())
         .topics(topics)
         .shutdown(launch.shutdown.clone())
         .traffic(launch.traffic.clone())
         .build()
-        .await?;
-    let located = |e| {
-        crate::config::locate_field_error(N::NAME, launch.config_source.as_ref(), &launch.config, e)
-    };
-    let node = N::init(config).await.map_err(located)?;
+        .await?)
+}
+
+/// The second half of [`run_node`]: the node's life, until it returns or is stopped.
+pub(crate) async fn drive_node<N: NodeImpl + Node>(
+    node: N,
+    ctx: Context,
+    launch: &NodeLaunch,
+) -> Result<()> {
     let mut shutdown = launch.shutdown.clone();
     tokio::select! {
-        result = node.run(ctx) => result.map_err(located),
+        result = node.run(ctx) => result.map_err(|e| locate::<N>(launch, e)),
         // Most nodes loop forever without looking at the shutdown signal; dropping their
         // future at an await point is how they stop.
         _ = shutdown.wait_for(|stop| *stop) => Ok(()),
     }
+}
+
+/// A config mistake the node found, located in its config.
+fn locate<N: Node>(launch: &NodeLaunch, e: anyhow::Error) -> anyhow::Error {
+    crate::config::locate_field_error(N::NAME, launch.config_source.as_ref(), &launch.config, e)
 }
 
 /// What [`NodeEntry::check`] does for node type `N`.

@@ -15,11 +15,16 @@
 #![warn(missing_docs)]
 
 use proc_macro::TokenStream;
-use quote::quote;
+use quote::{quote, quote_spanned};
 use syn::{parse_macro_input, DeriveInput, LitStr};
 
 /// Derives `mecha10_core::Node`. Requires `#[node(name = "...")]`; the name is letters,
-/// digits, `-` and `_`.
+/// digits, `-` and `_`. The type (a struct or an enum) must also implement
+/// `mecha10_core::NodeImpl`.
+///
+/// Each mistake is a compile error at the offending tokens: a missing or repeated name, a
+/// name with other characters (or with a scope, `@local/...`), an unknown key in
+/// `#[node(...)]`, a union, a type without `impl NodeImpl`.
 #[proc_macro_derive(Node, attributes(node))]
 pub fn derive_node(input: TokenStream) -> TokenStream {
     let input = parse_macro_input!(input as DeriveInput);
@@ -31,34 +36,14 @@ pub fn derive_node(input: TokenStream) -> TokenStream {
 
 fn expand(input: &DeriveInput) -> syn::Result<proc_macro2::TokenStream> {
     let ident = &input.ident;
-    let mut name: Option<LitStr> = None;
-    for attr in input.attrs.iter().filter(|a| a.path().is_ident("node")) {
-        attr.parse_nested_meta(|meta| {
-            if meta.path.is_ident("name") {
-                name = Some(meta.value()?.parse()?);
-                Ok(())
-            } else {
-                Err(meta.error("unknown `node` attribute; expected `name = \"...\"`"))
-            }
-        })?;
-    }
-    let name = name.ok_or_else(|| {
-        syn::Error::new_spanned(
-            ident,
-            "#[derive(Node)] needs a name: add #[node(name = \"my-node\")]",
-        )
-    })?;
-    let text = name.value();
-    if text.is_empty()
-        || !text
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-    {
+    if let syn::Data::Union(data) = &input.data {
         return Err(syn::Error::new_spanned(
-            &name,
-            "a node name is letters, digits, `-` and `_`",
+            data.union_token,
+            "#[derive(Node)] is for a struct or an enum, not a union",
         ));
     }
+    let name = node_name(input)?;
+    check_name(&name)?;
     let (impl_generics, ty_generics, where_clause) = input.generics.split_for_impl();
     let node_impl = quote! {
         impl #impl_generics ::mecha10_core::Node for #ident #ty_generics #where_clause {
@@ -69,6 +54,9 @@ fn expand(input: &DeriveInput) -> syn::Result<proc_macro2::TokenStream> {
         // A generic node has no single entry point to register.
         return Ok(node_impl);
     }
+    // Spanned at the type's name: a type without `impl NodeImpl` fails here, and the error
+    // (`NodeImpl`'s own message) points at the type, not at the `derive`.
+    let entry = quote_spanned! {ident.span()=> ::mecha10_core::NodeEntry::of::<#ident> };
     Ok(quote! {
         #node_impl
 
@@ -77,7 +65,7 @@ fn expand(input: &DeriveInput) -> syn::Result<proc_macro2::TokenStream> {
                 ::mecha10_core::NodeRegistration {
                     name: #name,
                     module_path: ::core::module_path!(),
-                    entry: ::mecha10_core::NodeEntry::of::<#ident>,
+                    entry: #entry,
                 };
 
             extern "C" fn register() {
@@ -111,4 +99,90 @@ fn expand(input: &DeriveInput) -> syn::Result<proc_macro2::TokenStream> {
             static CONSTRUCTOR: extern "C" fn() = register;
         };
     })
+}
+
+/// The `name` of `#[node(name = "...")]`: given once, in one of the type's `node` attributes.
+fn node_name(input: &DeriveInput) -> syn::Result<LitStr> {
+    let mut name: Option<LitStr> = None;
+    for attr in input.attrs.iter().filter(|a| a.path().is_ident("node")) {
+        attr.parse_nested_meta(|meta| {
+            if meta.path.is_ident("name") {
+                let value: LitStr = meta.value()?.parse()?;
+                if let Some(first) = &name {
+                    return Err(syn::Error::new_spanned(
+                        &value,
+                        format!(
+                            "a node has one name, and {:?} is given above",
+                            first.value()
+                        ),
+                    ));
+                }
+                name = Some(value);
+                Ok(())
+            } else {
+                let key = meta
+                    .path
+                    .get_ident()
+                    .map_or_else(|| "this".to_string(), |i| format!("`{i}`"));
+                Err(meta.error(format!(
+                    "unknown `node` attribute {key}; the only one is `name = \"...\"`"
+                )))
+            }
+        })?;
+    }
+    name.ok_or_else(|| {
+        syn::Error::new_spanned(
+            &input.ident,
+            format!(
+                "#[derive(Node)] needs a name: add #[node(name = \"{}\")]",
+                kebab_case(&input.ident.to_string())
+            ),
+        )
+    })
+}
+
+/// A node name is what `mecha10.json` can name: letters, digits, `-` and `_`.
+fn check_name(name: &LitStr) -> syn::Result<()> {
+    let text = name.value();
+    if text.is_empty() {
+        return Err(syn::Error::new_spanned(
+            name,
+            "a node name cannot be empty; it is letters, digits, `-` and `_`",
+        ));
+    }
+    if let Some(bare) = text
+        .strip_prefix("@local/")
+        .or_else(|| text.strip_prefix("@mecha10/"))
+    {
+        return Err(syn::Error::new_spanned(
+            name,
+            format!("a node's name has no scope: write {bare:?}; `mecha10.json` adds `@local/`"),
+        ));
+    }
+    match text
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '-' || *c == '_'))
+    {
+        Some(bad) => Err(syn::Error::new_spanned(
+            name,
+            format!("{text:?} is not a node name: {bad:?} is not allowed; a node name is letters, digits, `-` and `_`"),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// `MyCustomNode` → `my-custom-node`, for the example in an error.
+fn kebab_case(ident: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in ident.trim_start_matches("r#").chars().enumerate() {
+        if c.is_ascii_uppercase() {
+            if i > 0 {
+                out.push('-');
+            }
+            out.push(c.to_ascii_lowercase());
+        } else {
+            out.push(if c == '_' { '-' } else { c });
+        }
+    }
+    out
 }

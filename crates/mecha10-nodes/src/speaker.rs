@@ -64,28 +64,10 @@ impl NodeImpl for Speaker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mecha10_core::messaging::Bus;
+    use mecha10_core::testing::NodeHarness;
 
     #[tokio::test]
     async fn speaks_at_its_interval_on_the_simulated_clock() {
-        let bus = Bus::in_process();
-        let clock = Clock::simulated();
-        let observer = Context::builder("observer")
-            .bus(bus.clone())
-            .build()
-            .await
-            .unwrap();
-        let mut heard = observer
-            .subscribe::<Chatter>(topics::CHATTER)
-            .await
-            .unwrap();
-        let ctx = Context::builder("speaker")
-            .bus(bus)
-            .clock(clock.clone())
-            .topics(SpeakerConfig::default().topics)
-            .build()
-            .await
-            .unwrap();
         let speaker = Speaker::init(SpeakerConfig {
             interval_secs: Interval::literal(2.0),
             message_prefix: "Hi".into(),
@@ -93,43 +75,37 @@ mod tests {
         })
         .await
         .unwrap();
-        let task = tokio::spawn(speaker.run(ctx));
-        let first = heard.recv().await.unwrap().unwrap();
-        assert_eq!(first.message, "Hi #1");
+        let mut h = NodeHarness::builder().node(speaker).start().await.unwrap();
+        assert_eq!(h.next::<Chatter>("output").await.unwrap().message, "Hi #1");
+        h.settle().await.unwrap();
         assert!(
-            heard.try_recv().is_none(),
+            h.take::<Chatter>("output").unwrap().is_empty(),
             "no second message before time moves"
         );
-        clock.advance(Duration::from_secs(2));
-        let second = heard.recv().await.unwrap().unwrap();
+        h.advance(Duration::from_secs(2)).await.unwrap();
+        let second = h.next::<Chatter>("output").await.unwrap();
         assert_eq!((second.message.as_str(), second.count), ("Hi #2", 2));
-        task.abort();
+        h.stop().await.unwrap();
     }
 
     #[tokio::test]
     async fn config_without_topics_uses_the_documented_default_topic() {
-        let bus = Bus::in_process();
-        let observer = Context::builder("observer")
-            .bus(bus.clone())
-            .build()
-            .await
-            .unwrap();
-        let mut heard = observer
-            .subscribe::<Chatter>(topics::CHATTER)
-            .await
-            .unwrap();
-        let (_stop, shutdown) = tokio::sync::watch::channel(false);
-        let launch = mecha10_core::NodeLaunch {
-            config: json!({ "interval_secs": 1, "message_prefix": "Hi" }),
-            config_source: None,
-            bus,
-            clock: Clock::simulated(),
-            shutdown,
-            traffic: Default::default(),
-        };
-        let task = tokio::spawn(mecha10_core::run_node::<Speaker>(launch));
-        assert_eq!(heard.recv().await.unwrap().unwrap().message, "Hi #1");
-        task.abort();
+        let mut h =
+            NodeHarness::<Speaker>::start(json!({ "interval_secs": 1, "message_prefix": "Hi" }))
+                .await
+                .unwrap();
+        assert_eq!(
+            h.next::<Chatter>(topics::CHATTER).await.unwrap().message,
+            "Hi #1"
+        );
+        h.advance(Duration::from_secs(3)).await.unwrap();
+        let counts: Vec<u64> = h
+            .outputs::<Chatter>(topics::CHATTER)
+            .unwrap()
+            .iter()
+            .map(|c| c.count)
+            .collect();
+        assert_eq!(counts, [1, 2, 3, 4], "one a second, on the simulated clock");
     }
 
     #[test]

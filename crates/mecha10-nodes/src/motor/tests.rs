@@ -1,8 +1,9 @@
 use std::time::Duration;
 
-use mecha10_core::messages::{topics, MotorStatus, Odometry, Twist, Watchdog};
+use mecha10_core::messages::{MotorStatus, Odometry, Twist, Watchdog};
 use mecha10_core::messaging::Bus;
-use mecha10_core::{Clock, Context, NodeImpl, Receiver};
+use mecha10_core::testing::NodeHarness;
+use mecha10_core::{Clock, NodeImpl};
 
 use super::control::Controller;
 use super::serial::{velocity_line, EncoderLines};
@@ -360,77 +361,25 @@ fn status_wire_format_is_pinned() {
     );
 }
 
-struct Rig {
-    clock: Clock,
-    ctl: Context,
-    odom: Receiver<Odometry>,
-    status: Receiver<MotorStatus>,
-    task: tokio::task::JoinHandle<anyhow::Result<()>>,
+/// The motor in its harness on the default simulated drive, past its first step at time 0.
+async fn motor(config: MotorConfig) -> NodeHarness<Motor> {
+    let motor = Motor::init(config).await.unwrap();
+    let mut h = NodeHarness::builder().node(motor).start().await.unwrap();
+    h.next::<Odometry>("odom").await.unwrap();
+    h
 }
 
-impl Rig {
-    async fn start(config: MotorConfig) -> Rig {
-        let bus = Bus::in_process();
-        let clock = Clock::simulated();
-        let ctl = Context::builder("controller")
-            .bus(bus.clone())
-            .build()
-            .await
-            .unwrap();
-        let odom = ctl.subscribe::<Odometry>(topics::ODOM).await.unwrap();
-        let status = ctl
-            .subscribe::<MotorStatus>(topics::MOTOR_STATUS)
-            .await
-            .unwrap();
-        let ctx = Context::builder("motor")
-            .bus(bus)
-            .clock(clock.clone())
-            .topics(Motor::default_topics())
-            .build()
-            .await
-            .unwrap();
-        let motor = Motor::init(config).await.unwrap();
-        let task = tokio::spawn(motor.run(ctx));
-        let mut rig = Rig {
-            clock,
-            ctl,
-            odom,
-            status,
-            task,
-        };
-        rig.odom_at(Duration::ZERO).await;
-        rig
-    }
-
-    /// The odometry of the step at `at`, waiting for the node to make it.
-    async fn odom_at(&mut self, at: Duration) -> Odometry {
-        loop {
-            let odom = wait(self.odom.recv()).await.unwrap().unwrap();
-            if odom.timestamp >= at.as_secs_f64() - 1e-9 {
-                return odom;
-            }
-        }
-    }
-
-    /// Moves the clock one 20 ms step and returns that step's odometry.
-    async fn step(&mut self) -> Odometry {
-        self.clock.advance(ms(20));
-        let now = self.clock.now();
-        self.odom_at(now).await
-    }
-
-    async fn command(&self, linear: f64) {
-        self.ctl
-            .publish_to(topics::CMD_VEL, &twist(linear, 0.0))
-            .await
-            .unwrap();
-    }
-}
-
-async fn wait<T>(future: impl std::future::Future<Output = T>) -> T {
-    tokio::time::timeout(Duration::from_secs(10), future)
+/// Moves the clock one 20 ms step and returns that step's odometry.
+async fn step(h: &mut NodeHarness<Motor>) -> Odometry {
+    h.advance(ms(20)).await.unwrap();
+    let at = h.now().as_secs_f64();
+    h.next_where::<Odometry>("odom", |o| o.timestamp >= at - 1e-9)
         .await
-        .expect("the node answered")
+        .unwrap()
+}
+
+async fn command(h: &mut NodeHarness<Motor>, linear: f64) {
+    h.input("cmd_vel", &twist(linear, 0.0)).await.unwrap();
 }
 
 #[tokio::test]
@@ -439,23 +388,23 @@ async fn the_watchdog_brings_the_robot_to_zero_within_the_timeout_on_the_simulat
         max_linear_accel: AccelerationLimit::literal(1e6),
         ..Default::default()
     };
-    let mut rig = Rig::start(config).await;
+    let mut h = motor(config).await;
     // A controller commanding every step for 1 s.
     for _ in 0..50 {
-        rig.command(0.5).await;
-        let odom = rig.step().await;
+        command(&mut h, 0.5).await;
+        let odom = step(&mut h).await;
         assert!(odom.linear_vel <= 0.5 + 1e-9);
     }
-    let moving = rig.step().await;
+    let moving = step(&mut h).await;
     assert!((moving.linear_vel - 0.5).abs() < 1e-9, "{moving:?}");
     // The last command went out at 0.98 s and the node read it then, or at the latest when
     // the clock reached 1.0 s: the wheels must stand still by 1.5 s.
     let mut stopped_at = None;
     let mut last_x = moving.x;
-    while rig.clock.now() < ms(2000) {
-        let odom = rig.step().await;
+    while h.now() < ms(2000) {
+        let odom = step(&mut h).await;
         if odom.linear_vel == 0.0 && stopped_at.is_none() {
-            stopped_at = Some(rig.clock.now());
+            stopped_at = Some(h.now());
             last_x = odom.x;
         }
         if stopped_at.is_some() {
@@ -468,33 +417,31 @@ async fn the_watchdog_brings_the_robot_to_zero_within_the_timeout_on_the_simulat
         stopped_at >= ms(1480) && stopped_at <= ms(1520),
         "stopped at {stopped_at:?}"
     );
-    let status = loop {
-        let status = wait(rig.status.recv()).await.unwrap().unwrap();
-        if status.watchdog == Watchdog::TimedOut {
-            break status;
-        }
-    };
+    let status = h
+        .next_where::<MotorStatus>("status", |s| s.watchdog == Watchdog::TimedOut)
+        .await
+        .unwrap();
     assert!(
         status.timestamp >= 1.48 - 1e-9 && status.timestamp <= 1.5 + 1e-9,
         "{status:?}"
     );
     assert_eq!(status.commanded, Twist::ZERO);
     assert_eq!(status.requested, twist(0.5, 0.0));
-    rig.task.abort();
+    h.stop().await.unwrap();
 }
 
 #[tokio::test]
 async fn commands_through_the_bus_are_clamped_and_ramped() {
-    let mut rig = Rig::start(MotorConfig::default()).await;
+    let mut h = motor(MotorConfig::default()).await;
     let mut odom = Odometry::default();
     for _ in 0..100 {
-        rig.command(3.0).await;
-        odom = rig.step().await;
+        command(&mut h, 3.0).await;
+        odom = step(&mut h).await;
     }
     // Ramped at 1 m/s² to the 1 m/s limit within the first second, then 1 s at the limit.
     assert!((odom.linear_vel - 1.0).abs() < 1e-9, "{odom:?}");
     assert!((1.4..1.55).contains(&odom.x), "{odom:?}");
-    rig.task.abort();
+    h.stop().await.unwrap();
 }
 
 fn resolved(text: &str) -> mecha10_core::config::ResolvedConfig {

@@ -1,8 +1,8 @@
 use std::time::Duration;
 
-use mecha10_core::messages::{topics, EStop, TeleopCommand, TeleopStatus, Twist};
-use mecha10_core::messaging::Bus;
-use mecha10_core::{Clock, Context, NodeImpl, Receiver};
+use mecha10_core::messages::{EStop, TeleopCommand, TeleopStatus, Twist};
+use mecha10_core::testing::NodeHarness;
+use mecha10_core::NodeImpl;
 
 use super::mux::Mux;
 use super::*;
@@ -126,173 +126,120 @@ fn wire_formats_are_pinned() {
     );
 }
 
-struct Rig {
-    clock: Clock,
-    ctl: Context,
-    cmd_vel: Receiver<Twist>,
-    status: Receiver<TeleopStatus>,
-    task: tokio::task::JoinHandle<anyhow::Result<()>>,
-}
-
-async fn rig(config: TeleopConfig) -> Rig {
-    let bus = Bus::in_process();
-    let clock = Clock::simulated();
-    let ctl = Context::builder("controller")
-        .bus(bus.clone())
-        .build()
-        .await
-        .unwrap();
-    let cmd_vel = ctl.subscribe::<Twist>(topics::CMD_VEL).await.unwrap();
-    let status = ctl
-        .subscribe::<TeleopStatus>(topics::TELEOP_STATUS)
-        .await
-        .unwrap();
-    let ctx = Context::builder("teleop")
-        .bus(bus)
-        .clock(clock.clone())
-        .topics(Teleop::default_topics())
-        .build()
-        .await
-        .unwrap();
+/// Teleop in its harness; its first status says it is up and subscribed.
+async fn teleop(config: TeleopConfig) -> NodeHarness<Teleop> {
     let teleop = Teleop::init(config).await.unwrap();
-    let task = tokio::spawn(teleop.run(ctx));
-    let mut rig = Rig {
-        clock,
-        ctl,
-        cmd_vel,
-        status,
-        task,
+    let mut h = NodeHarness::builder().node(teleop).start().await.unwrap();
+    h.next::<TeleopStatus>("status").await.unwrap();
+    h
+}
+
+async fn say(h: &mut NodeHarness<Teleop>, source: &str, linear: f64) {
+    let command = TeleopCommand {
+        source: source.into(),
+        linear,
+        angular: 0.0,
     };
-    // The first status says the node is up and subscribed.
-    rig.status_where(|_| true).await;
-    rig
+    h.input("cmd", &command).await.unwrap();
 }
 
-impl Rig {
-    async fn say(&self, source: &str, linear: f64) {
-        let command = TeleopCommand {
-            source: source.into(),
-            linear,
-            angular: 0.0,
-        };
-        self.ctl
-            .publish_to(topics::TELEOP_CMD, &command)
-            .await
-            .unwrap();
-    }
-
-    async fn estop(&self, engaged: bool) {
-        self.ctl
-            .publish_to(topics::TELEOP_ESTOP, &EStop { engaged })
-            .await
-            .unwrap();
-    }
-
-    /// The next velocity sent, waiting for it (the node runs on its own task).
-    async fn next_cmd_vel(&mut self) -> Twist {
-        wait(self.cmd_vel.recv()).await.unwrap().unwrap()
-    }
-
-    async fn status_where(&mut self, wanted: impl Fn(&TeleopStatus) -> bool) -> TeleopStatus {
-        loop {
-            let status = wait(self.status.recv()).await.unwrap().unwrap();
-            if wanted(&status) {
-                return status;
-            }
-        }
-    }
-
-    fn drain_cmd_vel(&mut self) -> Vec<Twist> {
-        std::iter::from_fn(|| self.cmd_vel.try_recv().map(Result::unwrap)).collect()
-    }
+async fn estop(h: &mut NodeHarness<Teleop>, engaged: bool) {
+    h.input("estop", &EStop { engaged }).await.unwrap();
 }
 
-/// `future`, or a test failure after a wall-clock guard: a stuck test fails rather than hangs.
-async fn wait<T>(future: impl std::future::Future<Output = T>) -> T {
-    tokio::time::timeout(Duration::from_secs(10), future)
-        .await
-        .expect("the node answered")
+async fn next_cmd_vel(h: &mut NodeHarness<Teleop>) -> Twist {
+    h.next("cmd_vel").await.unwrap()
+}
+
+async fn status_where(
+    h: &mut NodeHarness<Teleop>,
+    wanted: impl Fn(&TeleopStatus) -> bool,
+) -> TeleopStatus {
+    h.next_where("status", wanted).await.unwrap()
+}
+
+fn drain_cmd_vel(h: &mut NodeHarness<Teleop>) -> Vec<Twist> {
+    h.take("cmd_vel").unwrap()
 }
 
 #[tokio::test]
 async fn through_the_bus_the_keyboard_beats_the_behavior_and_then_times_out() {
-    let mut rig = rig(TeleopConfig::default()).await;
-    rig.say("behavior", 0.1).await;
-    assert_eq!(rig.next_cmd_vel().await, twist(0.1));
-    rig.say("keyboard", 0.3).await;
-    assert_eq!(rig.next_cmd_vel().await, twist(0.3));
-    let status = rig
-        .status_where(|s| s.active.as_deref() == Some("keyboard"))
-        .await;
+    let mut h = teleop(TeleopConfig::default()).await;
+    say(&mut h, "behavior", 0.1).await;
+    assert_eq!(next_cmd_vel(&mut h).await, twist(0.1));
+    say(&mut h, "keyboard", 0.3).await;
+    assert_eq!(next_cmd_vel(&mut h).await, twist(0.3));
+    let status = status_where(&mut h, |s| s.active.as_deref() == Some("keyboard")).await;
     assert!(status
         .sources
         .iter()
         .all(|s| s.live == (s.name == "keyboard" || s.name == "behavior")));
 
     // The behavior keeps talking; the keyboard goes silent for longer than its 0.5 s.
-    rig.clock.advance(secs(0.3));
-    // Whether teleop reads this at 0.3 s or after the next step, the behavior is live at 0.55 s.
-    rig.say("behavior", 0.1).await;
-    rig.clock.advance(secs(0.25));
-    let status = rig
-        .status_where(|s| s.active.as_deref() == Some("behavior"))
-        .await;
+    h.advance(secs(0.3)).await.unwrap();
+    assert!(drain_cmd_vel(&mut h).iter().all(|t| *t == twist(0.3)));
+    say(&mut h, "behavior", 0.1).await;
+    h.advance(secs(0.25)).await.unwrap();
+    let status = status_where(&mut h, |s| s.active.as_deref() == Some("behavior")).await;
     assert_eq!(status.output, twist(0.1));
-    assert_eq!(rig.drain_cmd_vel().last(), Some(&twist(0.1)));
+    assert_eq!(drain_cmd_vel(&mut h).last(), Some(&twist(0.1)));
 
-    // All silent: zero once, then quiet.
-    rig.clock.advance(secs(1.0));
-    rig.status_where(|s| s.active.is_none()).await;
-    assert_eq!(rig.drain_cmd_vel(), vec![Twist::ZERO]);
-    rig.clock.advance(secs(5.0));
-    rig.status_where(|s| s.timestamp >= 6.5).await;
-    assert_eq!(rig.drain_cmd_vel(), vec![]);
-    rig.task.abort();
+    // All silent from the behavior's timeout at 0.8 s: zero once, then quiet.
+    h.advance(secs(1.0)).await.unwrap();
+    status_where(&mut h, |s| s.active.is_none()).await;
+    let sent = drain_cmd_vel(&mut h);
+    assert_eq!(sent.last(), Some(&Twist::ZERO), "{sent:?}");
+    assert!(sent[..sent.len() - 1].iter().all(|t| *t == twist(0.1)));
+    let zero_at = h.recorded("cmd_vel").unwrap().last().unwrap().at;
+    assert!((zero_at.as_secs_f64() - 0.8).abs() < 1e-9, "{zero_at:?}");
+    h.advance(secs(5.0)).await.unwrap();
+    status_where(&mut h, |s| s.timestamp >= 5.5).await;
+    assert_eq!(drain_cmd_vel(&mut h), vec![]);
+    h.stop().await.unwrap();
 }
 
 #[tokio::test]
 async fn through_the_bus_estop_holds_zero_until_released() {
-    let mut rig = rig(TeleopConfig::default()).await;
-    rig.say("keyboard", 0.5).await;
-    assert_eq!(rig.next_cmd_vel().await, twist(0.5));
-    rig.estop(true).await;
-    assert_eq!(rig.next_cmd_vel().await, Twist::ZERO);
-    rig.say("keyboard", 0.5).await;
-    rig.say("joystick", 0.5).await;
-    rig.status_where(|s| s.estop && s.sources.iter().filter(|x| x.live).count() == 2)
-        .await;
+    let mut h = teleop(TeleopConfig::default()).await;
+    say(&mut h, "keyboard", 0.5).await;
+    assert_eq!(next_cmd_vel(&mut h).await, twist(0.5));
+    estop(&mut h, true).await;
+    assert_eq!(next_cmd_vel(&mut h).await, Twist::ZERO);
+    say(&mut h, "keyboard", 0.5).await;
+    say(&mut h, "joystick", 0.5).await;
+    status_where(&mut h, |s| {
+        s.estop && s.sources.iter().filter(|x| x.live).count() == 2
+    })
+    .await;
     // Zero is repeated at `rate_hz` while the e-stop holds, never the sources' commands.
     for _ in 0..3 {
-        rig.clock.advance(secs(0.05));
-        assert_eq!(rig.next_cmd_vel().await, Twist::ZERO);
+        h.advance(secs(0.05)).await.unwrap();
+        let sent = drain_cmd_vel(&mut h);
+        assert!(
+            !sent.is_empty() && sent.iter().all(|t| *t == Twist::ZERO),
+            "{sent:?}"
+        );
     }
-    rig.estop(false).await;
-    let released = rig.status_where(|s| !s.estop).await;
+    estop(&mut h, false).await;
+    let released = status_where(&mut h, |s| !s.estop).await;
     assert_eq!(released.active, None);
-    rig.say("joystick", 0.2).await;
-    let status = rig
-        .status_where(|s| s.active.as_deref() == Some("joystick"))
-        .await;
+    say(&mut h, "joystick", 0.2).await;
+    let status = status_where(&mut h, |s| s.active.as_deref() == Some("joystick")).await;
     assert_eq!(status.output, twist(0.2));
-    assert_eq!(rig.drain_cmd_vel().last(), Some(&twist(0.2)));
-    rig.task.abort();
+    assert_eq!(drain_cmd_vel(&mut h).last(), Some(&twist(0.2)));
+    h.stop().await.unwrap();
 }
 
 #[tokio::test]
 async fn a_source_topic_carries_plain_twists() {
     let mut config = TeleopConfig::default();
     config.sources[3].topic = Some("/teleop/behavior".into());
-    let mut rig = rig(config).await;
-    rig.ctl
-        .publish_to("/teleop/behavior", &twist(0.25))
-        .await
-        .unwrap();
-    assert_eq!(rig.next_cmd_vel().await, twist(0.25));
-    let status = rig
-        .status_where(|s| s.active.as_deref() == Some("behavior"))
-        .await;
+    let mut h = teleop(config).await;
+    h.input("/teleop/behavior", &twist(0.25)).await.unwrap();
+    assert_eq!(next_cmd_vel(&mut h).await, twist(0.25));
+    let status = status_where(&mut h, |s| s.active.as_deref() == Some("behavior")).await;
     assert_eq!(status.output, twist(0.25));
-    rig.task.abort();
+    h.stop().await.unwrap();
 }
 
 #[test]
