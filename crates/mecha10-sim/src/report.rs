@@ -26,6 +26,8 @@ pub struct Report {
     pub start_pose: Pose2,
     /// Where it ended.
     pub final_pose: Pose2,
+    /// Whether it ended touching a wall or an object.
+    pub final_in_contact: bool,
     /// Fraction of the arena's grid cells the footprint has covered, 0–1.
     pub coverage: f64,
     /// Side of a coverage cell, m.
@@ -174,6 +176,7 @@ impl Recorder {
             distance_m: self.distance,
             start_pose: self.start,
             final_pose: world.pose(),
+            final_in_contact: world.in_contact(),
             coverage: self.coverage(),
             coverage_cell_m: self.cell,
             seed: world.config().seed,

@@ -63,6 +63,7 @@ fn distance_coverage_and_report_follow_the_drive() {
     assert_eq!(report.collisions, 0);
     assert_eq!(report.start_pose, Pose2::default());
     assert!((report.final_pose.x - 0.9375).abs() < 0.01);
+    assert!(!report.final_in_contact);
     let json = serde_json::to_value(&report).unwrap();
     for field in [
         "sim_seconds",
@@ -72,6 +73,7 @@ fn distance_coverage_and_report_follow_the_drive() {
         "collisions",
         "distance_m",
         "final_pose",
+        "final_in_contact",
         "coverage",
         "seed",
     ] {
