@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-use mecha10_core::bounded::ranges;
+use mecha10_core::bounded::{ranges, Range};
 use mecha10_core::messages::{topics, Twist};
 use mecha10_core::messaging::TopicPath;
 use mecha10_core::NodeStatus;
@@ -72,15 +72,31 @@ impl BuiltinAction {
                     false,
                     errors,
                 );
+                let obstacle_topic = at.topic_at("obstacle_topic", &c.obstacle_topic, errors);
+                let avoid_distance = at.within(
+                    "avoid_distance",
+                    c.avoid_distance,
+                    &ranges::DISTANCE.or_zero(),
+                    errors,
+                );
                 let seed = c.seed.unwrap_or_else(random_seed);
+                let avoid_distance = avoid_distance?;
+                // Turning away off: the obstacle topic is neither read nor listed.
+                let obstacle = match avoid_distance > 0.0 {
+                    true => Some(io.sensor_slot(&obstacle_topic?)),
+                    false => None,
+                };
                 Action::Wander(Box::new(Wander {
                     topic: io.command_slot(&topic?),
                     linear: linear?,
                     angular_speed: angular?,
                     interval: interval?,
+                    obstacle,
+                    avoid_distance,
                     rng: SplitMix64(seed),
                     angular: 0.0,
                     next_change: None,
+                    turning: None,
                 }))
             }
             BuiltinAction::Move => {
@@ -144,6 +160,25 @@ fn default_change_interval() -> f64 {
     3.0
 }
 
+/// Where `wander` looks for obstacles ahead: the obstacle sensor's topic, whose messages
+/// carry `distance` in metres ([`mecha10_core::messages::ObstacleDistance`]).
+fn default_obstacle_topic() -> String {
+    topics::OBSTACLE.to_owned()
+}
+
+/// How near an obstacle ahead makes `wander` turn away, m: the distance at which the spec's
+/// `explore` tree backs off.
+fn default_avoid_distance() -> f64 {
+    0.5
+}
+
+/// `wander` turns until the way ahead is clear for this many times `avoid_distance`, so
+/// that it does not set off again into the obstacle it has just turned from.
+const CLEAR_FACTOR: f64 = 2.0;
+
+/// While turning away, `wander` backs off at this fraction of `linear_speed`.
+const BACK_OFF: f64 = 0.5;
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct WanderConfig {
@@ -153,6 +188,10 @@ struct WanderConfig {
     angular_speed: f64,
     #[serde(default = "default_change_interval")]
     change_interval_secs: f64,
+    #[serde(default = "default_obstacle_topic")]
+    obstacle_topic: String,
+    #[serde(default = "default_avoid_distance")]
+    avoid_distance: f64,
     #[serde(default)]
     seed: Option<u64>,
 }
@@ -270,15 +309,24 @@ impl ConfigAt<'_> {
     }
 
     fn topic(&self, topic: &str, errors: &mut Vec<Error>) -> Option<TopicPath> {
+        self.topic_at("topic", topic, errors)
+    }
+
+    fn topic_at(&self, key: &str, topic: &str, errors: &mut Vec<Error>) -> Option<TopicPath> {
         match TopicPath::new(topic) {
             Ok(path) => Some(path),
             Err(e) => {
-                errors.push(Error::at(
-                    self.doc,
-                    &self.field("topic"),
-                    e.to_string(),
-                    None,
-                ));
+                errors.push(Error::at(self.doc, &self.field(key), e.to_string(), None));
+                None
+            }
+        }
+    }
+
+    fn within(&self, key: &str, value: f64, range: &Range, errors: &mut Vec<Error>) -> Option<f64> {
+        match range.check(value) {
+            Ok(value) => Some(value),
+            Err(message) => {
+                self.invalid(key, message, errors);
                 None
             }
         }
@@ -397,18 +445,8 @@ impl Action {
                 }
             }
             Action::Wander(w) => {
-                let now = now.get();
-                if w.next_change.is_none_or(|at| now >= at) {
-                    w.angular = w.angular_speed * (2.0 * w.rng.next_unit() - 1.0);
-                    w.next_change = Some(now + w.interval);
-                }
-                io.command(
-                    w.topic,
-                    Twist {
-                        linear: w.linear,
-                        angular: w.angular,
-                    },
-                );
+                let twist = w.twist(now.get(), io);
+                io.command(w.topic, twist);
                 NodeStatus::Running
             }
             Action::SensorCheck(s) => {
@@ -443,7 +481,10 @@ impl Action {
         match self {
             Action::Timer(t) => t.started = None,
             Action::Move(m) => m.started = None,
-            Action::Wander(w) => w.next_change = None,
+            Action::Wander(w) => {
+                w.next_change = None;
+                w.turning = None;
+            }
             Action::SensorCheck(_) | Action::Stop { .. } | Action::Idle => {}
         }
     }
@@ -455,9 +496,57 @@ pub(crate) struct Wander {
     linear: f64,
     angular_speed: f64,
     interval: Duration,
+    /// The obstacle sensor's slot; `None` when `avoid_distance` is 0.
+    obstacle: Option<u32>,
+    avoid_distance: f64,
     rng: SplitMix64,
     angular: f64,
     next_change: Option<Duration>,
+    /// While turning away from an obstacle: the turn rate.
+    turning: Option<f64>,
+}
+
+impl Wander {
+    /// This tick's command: backing off while turning while an obstacle is ahead, else
+    /// driving at `linear` with the turn rate of the current choice.
+    fn twist(&mut self, now: Duration, io: &mut Io) -> Twist {
+        let ahead = self
+            .obstacle
+            .and_then(|slot| io.sensor_value(slot))
+            .and_then(|message| message.get("distance"))
+            .and_then(Value::as_f64)
+            .filter(|d| d.is_finite());
+        match (self.turning, ahead) {
+            (None, Some(d)) if d < self.avoid_distance => {
+                // Either way round is as good: the sensor sees only straight ahead.
+                let left = self.rng.next_unit() < 0.5;
+                let rate = self.angular_speed;
+                self.turning = Some(if left { rate } else { -rate });
+            }
+            (Some(_), Some(d)) if d >= self.avoid_distance * CLEAR_FACTOR => {
+                self.turning = None;
+                // A fresh choice for the new way.
+                self.next_change = None;
+            }
+            _ => {}
+        }
+        if let Some(angular) = self.turning {
+            // Backing off as it turns frees a corner that touches what the sensor's cone
+            // missed, as the spec's `explore` does; turning on the spot can pin it.
+            return Twist {
+                linear: -BACK_OFF * self.linear.abs(),
+                angular,
+            };
+        }
+        if self.next_change.is_none_or(|at| now >= at) {
+            self.angular = self.angular_speed * (2.0 * self.rng.next_unit() - 1.0);
+            self.next_change = Some(now + self.interval);
+        }
+        Twist {
+            linear: self.linear,
+            angular: self.angular,
+        }
+    }
 }
 
 #[derive(Debug)]

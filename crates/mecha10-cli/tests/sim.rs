@@ -179,10 +179,24 @@ fn on_finish_stop_drives_patrol_simple_once_and_ends_near_its_start() {
     assert_eq!(r["ticks"], 6000);
 }
 
+/// `idle_wander` with its obstacle sensor ignored (`avoid_distance: 0`): it drives into what
+/// is ahead and pushes against it, as `wander` did before it turned away.
+fn write_blind_wander(project: &TestProject) {
+    let mut tree: Value =
+        serde_json::from_str(&project.read("behaviors/idle_wander.json")).expect("idle_wander");
+    tree["name"] = "blind_wander".into();
+    tree["root"]["config"]["avoid_distance"] = 0.into();
+    project.write(
+        "behaviors/blind_wander.json",
+        &serde_json::to_string_pretty(&tree).expect("json"),
+    );
+}
+
 #[test]
-fn explore_collides_far_less_than_idle_wander_among_boxes() {
+fn explore_and_idle_wander_collide_far_less_than_a_blind_wander_among_boxes() {
     let project = TestProject::init("robot");
     project.write("behaviors/explore.json", EXPLORE);
+    write_blind_wander(&project);
     // The README's explore is a reactive loop: its selector succeeds once a back-off ends,
     // and the runner (like the executor) restarts a finished tree on the next tick.
     project.write("simulation/environments/boxes/environment.json", BOXES);
@@ -200,32 +214,66 @@ fn explore_collides_far_less_than_idle_wander_among_boxes() {
         first["completions"]["success"].as_u64() > Some(1),
         "explore backs off, finishes and starts again: {first:#}"
     );
-    // idle_wander, blind, drives into the first box or wall and pushes against it; explore
-    // backs off at 0.5 m and touches only what its sensor cone misses. Eight seeds of 60 s
-    // each: seeds are deterministic, so the totals are exact for this code.
-    let (mut explore, mut wander) = (Vec::new(), Vec::new());
-    for seed in 1..=8 {
-        explore.push(
-            run("explore", seed)["collisions"]
-                .as_u64()
-                .expect("collisions"),
-        );
-        wander.push(
-            run("idle_wander", seed)["collisions"]
-                .as_u64()
-                .expect("collisions"),
-        );
+    // The blind wander drives into the first box or wall and pushes against it; explore backs
+    // off at 0.5 m, and idle_wander turns away there, so both touch only what the sensor's
+    // cone misses. Eight seeds of 60 s each: seeds are deterministic, so the totals are exact
+    // for this code.
+    let mut runs: [(&str, Vec<u64>, usize); 3] = [
+        ("explore", Vec::new(), 0),
+        ("idle_wander", Vec::new(), 0),
+        ("blind_wander", Vec::new(), 0),
+    ];
+    for (behavior, collisions, stuck) in &mut runs {
+        for seed in 1..=8 {
+            let r = run(behavior, seed);
+            collisions.push(r["collisions"].as_u64().expect("collisions"));
+            *stuck += usize::from(r["final_in_contact"] == true);
+        }
     }
-    let (e, w): (u64, u64) = (explore.iter().sum(), wander.iter().sum());
-    eprintln!("collisions over 8 seeds x 60 s among 8 obstacles: explore {e} {explore:?}, idle_wander {w} {wander:?}");
-    assert!(
-        w >= 8,
-        "idle_wander should hit something in most runs: {wander:?}"
+    let total = |i: usize| runs[i].1.iter().sum::<u64>();
+    let (e, w, b) = (total(0), total(1), total(2));
+    eprintln!(
+        "collisions over 8 seeds x 60 s among 8 obstacles (runs ending in contact): {runs:?}"
     );
     assert!(
-        e * 2 < w,
-        "explore should collide less than half as often: {explore:?} vs {wander:?}"
+        b >= 8,
+        "the blind wander should hit something in most runs: {runs:?}"
     );
+    assert!(
+        e * 2 < b && w < b,
+        "explore should collide less than half as often, idle_wander less: {runs:?}"
+    );
+    assert!(runs[2].2 >= 6, "the blind wander ends stuck: {runs:?}");
+    assert_eq!(
+        (runs[0].2, runs[1].2),
+        (0, 0),
+        "explore and idle_wander end clear of everything: {runs:?}"
+    );
+}
+
+/// The template's first simulation drove `idle_wander` into a wall within about 25 s, and it
+/// stayed there. One seed for 60 s tells the two apart: stuck, it ends touching the wall
+/// having driven under 8.1 m (seeds 1 to 5); turning away, it ends clear after 15 m or more.
+#[test]
+fn idle_wander_does_not_end_against_a_wall() {
+    let project = TestProject::init("robot");
+    let mut args = headless("idle_wander", "60", "1");
+    args.push("--no-camera".into());
+    let r = run_report(&project, &args);
+    let driven = r["distance_m"].as_f64().expect("distance_m");
+    eprintln!(
+        "idle_wander, seed 1, 60 s: {driven:.2} m, {} collisions, ends in contact: {}",
+        r["collisions"], r["final_in_contact"]
+    );
+    assert_eq!(r["final_in_contact"], false, "{r:#}");
+    assert!(driven > 12.0, "drove only {driven} m: {r:#}");
+    // The same project's blind wander is what idle_wander was: it ends at a wall.
+    write_blind_wander(&project);
+    let mut args = headless("blind_wander", "60", "1");
+    args.push("--no-camera".into());
+    let blind = run_report(&project, &args);
+    assert_eq!(blind["final_in_contact"], true, "{blind:#}");
+    assert!(blind["distance_m"].as_f64() < Some(8.1), "{blind:#}");
 }
 
 #[test]

@@ -96,7 +96,7 @@
 //! # }
 //! ```
 //!
-//! Errors are the node API's [`Result`](crate::Result): a test meets the node's own errors
+//! Errors are the node API's [`Result`]: a test meets the node's own errors
 //! (`anyhow`) through the harness, and `?` or `unwrap` are all it does with them.
 
 use std::marker::PhantomData;

@@ -88,6 +88,76 @@ async fn publish_obstacle(h: &Harness, distance: serde_json::Value) {
         .unwrap();
 }
 
+/// Publishes an obstacle reading (if any), ticks once and returns the one command.
+async fn wander_step(
+    h: &mut Harness,
+    tree: &mut BehaviorTree,
+    distance: Option<f64>,
+) -> (f64, f64) {
+    if let Some(d) = distance {
+        publish_obstacle(h, json!(d)).await;
+    }
+    assert_eq!(h.tick(tree).await, Running);
+    h.advance_ms(100);
+    let commands = h.commands();
+    assert_eq!(commands.len(), 1, "{commands:?}");
+    commands[0]
+}
+
+#[tokio::test]
+async fn wander_backs_off_turning_while_an_obstacle_is_near_until_the_way_ahead_is_clear() {
+    let mut h = Harness::new().await;
+    let config = json!({"linear_speed": 0.3, "angular_speed": 0.5, "seed": 3});
+    let mut tree = h.load(node("wander", config));
+    assert_eq!(tree.sensed_topics(), ["/sensors/obstacle"]);
+    // No reading yet, then a far one: it drives.
+    assert_eq!(wander_step(&mut h, &mut tree, None).await.0, 0.3);
+    assert_eq!(wander_step(&mut h, &mut tree, Some(3.0)).await.0, 0.3);
+    // Nearer than 0.5 m: it backs off at half its speed, turning at its full angular_speed
+    // one way round.
+    let (linear, turn) = wander_step(&mut h, &mut tree, Some(0.45)).await;
+    assert_eq!((linear, turn.abs()), (-0.15, 0.5));
+    // It keeps turning the same way until the way ahead is clear for twice that.
+    for d in [0.3, 0.6, 0.99, 0.99] {
+        assert_eq!(
+            wander_step(&mut h, &mut tree, Some(d)).await,
+            (-0.15, turn),
+            "at {d} m"
+        );
+    }
+    let (linear, angular) = wander_step(&mut h, &mut tree, Some(1.0)).await;
+    assert_eq!(linear, 0.3);
+    assert!(angular.abs() <= 0.5, "{angular}");
+}
+
+#[tokio::test]
+async fn wander_with_avoid_distance_0_neither_reads_nor_heeds_the_obstacle_sensor() {
+    let mut h = Harness::new().await;
+    let config = json!({"linear_speed": 0.3, "angular_speed": 0.5, "avoid_distance": 0, "seed": 3});
+    let mut tree = h.load(node("wander", config));
+    assert!(tree.sensed_topics().is_empty());
+    wander_step(&mut h, &mut tree, None).await;
+    assert_eq!(wander_step(&mut h, &mut tree, Some(0.1)).await.0, 0.3);
+}
+
+#[tokio::test]
+async fn a_halted_wander_forgets_that_it_was_turning_away() {
+    let mut h = Harness::new().await;
+    let config = json!({"linear_speed": 0.3, "angular_speed": 0.5, "seed": 3});
+    let mut tree = h.load(node("wander", config));
+    wander_step(&mut h, &mut tree, None).await;
+    assert_eq!(
+        wander_step(&mut h, &mut tree, Some(0.2)).await.0,
+        -0.15,
+        "turning away"
+    );
+    tree.halt(&h.ctx).await.unwrap();
+    assert_eq!(h.commands(), [(0.0, 0.0)]);
+    // The next run starts afresh: the way is clear now (0.8 m, short of the 1 m a turn
+    // would wait for), so it drives.
+    assert_eq!(wander_step(&mut h, &mut tree, Some(0.8)).await.0, 0.3);
+}
+
 #[tokio::test]
 async fn sensor_check_compares_the_latest_message_field_with_its_threshold() {
     let h = Harness::new().await;
