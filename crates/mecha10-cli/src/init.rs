@@ -130,6 +130,24 @@ mod tests {
     }
 
     #[test]
+    fn the_override_files_mecha10_json_names_are_written() {
+        let (_, text) = TEMPLATE
+            .iter()
+            .find(|(path, _)| *path == "mecha10.json")
+            .expect("the template has a mecha10.json");
+        let project: serde_json::Value = serde_json::from_str(text).expect("mecha10.json");
+        for field in ["model_config", "environment_config"] {
+            let file = project["simulation"][field]
+                .as_str()
+                .unwrap_or_else(|| panic!("simulation.{field} is set"));
+            assert!(
+                TEMPLATE.iter().any(|(path, _)| *path == file),
+                "simulation.{field} names {file}, which init does not write"
+            );
+        }
+    }
+
+    #[test]
     fn every_template_json_file_parses() {
         for (path, text) in TEMPLATE {
             if path.ends_with(".json") {

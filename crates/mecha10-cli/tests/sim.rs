@@ -276,6 +276,70 @@ fn idle_wander_does_not_end_against_a_wall() {
     assert!(blind["distance_m"].as_f64() < Some(8.1), "{blind:#}");
 }
 
+/// A generated override file (`model.json`, `environment.json`) as a user edits it: `fields`
+/// added after its `name`, under its comments.
+fn edit_generated_file(project: &TestProject, file: &str, name: &str, fields: &str) {
+    let text = project.read(file);
+    let line = format!("\"name\": \"{name}\"");
+    assert_eq!(text.matches(&line).count(), 1, "{file}:\n{text}");
+    project.write(file, &text.replace(&line, &format!("{line},\n  {fields}")));
+}
+
+#[test]
+fn editing_the_generated_model_json_changes_the_distance_sim_run_drives() {
+    let project = TestProject::init("robot");
+    let mut args = headless("idle_wander", "10", "1");
+    args.push("--no-camera".into());
+    let before = run_report(&project, &args)["distance_m"]
+        .as_f64()
+        .expect("distance_m");
+    // idle_wander asks for 0.3 m/s; the rover's own limit is 0.5.
+    assert!((2.8..=3.0).contains(&before), "{before} m at 0.3 m/s");
+    edit_generated_file(
+        &project,
+        "simulation/models/model.json",
+        "rover",
+        r#""locomotion": { "max_linear_speed": 0.1 }"#,
+    );
+    let after = run_report(&project, &args)["distance_m"]
+        .as_f64()
+        .expect("distance_m");
+    assert!(
+        (0.9..=1.0).contains(&after),
+        "{after} m at 0.1 m/s, {before} m before"
+    );
+}
+
+#[test]
+fn editing_the_generated_environment_json_changes_the_arena() {
+    let project = TestProject::init("robot");
+    let mut args = headless("idle_wander", "20", "1");
+    args.push("--no-camera".into());
+    let before = run_report(&project, &args);
+    edit_generated_file(
+        &project,
+        "simulation/environments/basic_arena/environment.json",
+        "basic_arena",
+        r#""dimensions": { "arena_size": [3.0, 3.0] },
+  "spawn_points": [{ "position": [0.0, 0.5, 0.0], "rotation": [0.0, 0.0, 0.0] }]"#,
+    );
+    let after = run_report(&project, &args);
+    // The same path covers a larger share of a ninth of the floor...
+    let coverage = |r: &Value| r["coverage"].as_f64().expect("coverage");
+    assert!(
+        coverage(&after) > 4.0 * coverage(&before),
+        "coverage {} in 3 x 3 m against {} in 10 x 10 m",
+        coverage(&after),
+        coverage(&before)
+    );
+    // ...and the walls 1.5 m out keep the robot in.
+    let (x, y) = pose(&after["final_pose"]);
+    assert!(
+        x.abs() < 1.5 && y.abs() < 1.5,
+        "ends at ({x}, {y}): {after:#}"
+    );
+}
+
 #[test]
 fn same_seed_same_run() {
     let project = TestProject::init("robot");

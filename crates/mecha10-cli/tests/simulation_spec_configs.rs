@@ -1,7 +1,7 @@
 //! The spec's "Using Existing Models" and "Using Existing Environments" blocks, exactly as
 //! written, in a new project: they name `simulation/models/model.json` and
-//! `simulation/environments/basic_arena/environment.json`, which `mecha10 init` writes as
-//! overrides that change nothing.
+//! `simulation/environments/basic_arena/environment.json`, which `mecha10 init` writes, with
+//! the same two lines in its `mecha10.json`, as overrides that hold only the names.
 
 mod support;
 
@@ -58,8 +58,9 @@ fn the_specs_existing_model_and_environment_blocks_work_in_a_new_project() {
     apply(&project, SPEC_ENVIRONMENT);
     let out = project.run(&["build"]);
     assert_success(&out, "mecha10 build with the spec's simulation blocks");
-    // The files the template writes change nothing: the rover drives as far as before (the
-    // wander's turns vary from run to run, its speed does not).
+    // A new project has these lines already, and the files they name hold only the names:
+    // the rover drives as far as before (the wander's turns vary from run to run, its speed
+    // does not).
     let after = distance(sim_report(&project));
     assert!((after - before).abs() < 0.01, "{before} m, then {after} m");
 
