@@ -25,7 +25,8 @@ pub(crate) enum SimCommand {
     /// fast as the machine allows with `--speed max`; prints a JSON report (or writes it to
     /// `--report`) and with `--trajectory` draws the run as a PNG.
     ///
-    /// Recording runs (`--record`) comes with the recording issue.
+    /// Runs are not recorded (there is no `--record`): `--report` and `--trajectory` keep a
+    /// headless run's results.
     #[command(verbatim_doc_comment)]
     Run(SimRunArgs),
 }
