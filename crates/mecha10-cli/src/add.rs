@@ -39,7 +39,7 @@ pub(crate) fn run(args: AddArgs) -> anyhow::Result<()> {
         return Ok(());
     };
     let node = find(name)?;
-    let project = crate::dev::load_project(args.project)?;
+    let project = crate::project::load_project(args.project)?;
     let modes = if args.no_mode {
         Vec::new()
     } else if args.mode.is_empty() {

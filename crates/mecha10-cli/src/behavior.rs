@@ -11,8 +11,8 @@ use mecha10_behavior_runtime::{
 };
 use mecha10_runtime::{BehaviorCheck, Project};
 
-use crate::dev::load_project;
 use crate::node_host::{has_project_actions, NodeHost};
+use crate::project::load_project;
 
 /// `mecha10 behavior ...`.
 #[derive(Debug, Subcommand)]

@@ -35,7 +35,7 @@ pub(crate) struct CheckArgs {
 }
 
 pub(crate) fn run(args: CheckArgs) -> anyhow::Result<()> {
-    let project = crate::dev::load_project(args.project)?;
+    let project = crate::project::load_project(args.project)?;
     let mut failed = Vec::new();
     let configs_ok = match mecha10_runtime::check_project_fully(&project) {
         Ok(check) => {

@@ -1,18 +1,19 @@
-//! `mecha10 dev`, `mecha10 run`, `mecha10 build` and `mecha10 node list`.
+//! `mecha10 dev` and `mecha10 run`: a lifecycle mode's nodes supervised until time, a
+//! signal or the user ends them; and `mecha10 node list`.
 
-use std::io::{IsTerminal as _, Write as _};
-use std::path::PathBuf;
+use std::io::IsTerminal as _;
 
 use anyhow::Context as _;
 use mecha10_core::bounded::Interval;
 use mecha10_core::config::Environment;
 use mecha10_runtime::{
-    build_node_host, check_project, event_channel, plan_mode, supervise, EventReceiver, Launchers,
-    Project, RunPlan, SupervisorEvent, SupervisorOptions,
+    build_node_host, event_channel, plan_mode, supervise, Launchers, Project, RunPlan, Summary,
+    SupervisorOptions,
 };
 use tokio::sync::mpsc;
 
-use crate::args::{BuildArgs, RobotArgs, RunArgs};
+use crate::args::{RobotArgs, RunArgs};
+use crate::project::load_project;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Flavor {
@@ -34,17 +35,8 @@ pub(crate) fn run_robot(args: RobotArgs) -> anyhow::Result<()> {
     run_mode(args.run, Flavor::Robot, !args.debug)
 }
 
-pub(crate) fn load_project(dir: Option<PathBuf>) -> anyhow::Result<Project> {
-    let start = match dir {
-        Some(d) => d,
-        None => std::env::current_dir().context("cannot read the current directory")?,
-    };
-    Ok(Project::discover(&start)?)
-}
-
 fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> {
-    let run_for = args.run_for.map(Interval::duration);
-    let project = load_project(args.project)?;
+    let project = load_project(args.project.clone())?;
     let environment = Environment::from_env()?;
     let plan = plan_mode(&project, args.mode.as_deref(), environment)?;
     for (node, why) in &plan.skipped {
@@ -53,6 +45,28 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
     if plan.nodes.is_empty() {
         anyhow::bail!("mode `{}` has no nodes to run", plan.mode);
     }
+    let launchers = launchers(&project, &plan, release)?;
+    let options = SupervisorOptions {
+        run_for: args.run_for.map(Interval::duration),
+        env: node_environment(&project, &plan, environment),
+        ..Default::default()
+    };
+    print_plan(&project, &plan, flavor);
+    let summary = run_session(
+        &args,
+        flavor,
+        project,
+        plan,
+        launchers,
+        options,
+        environment,
+    )?;
+    outcome(&summary)
+}
+
+/// How the supervisor starts the plan's nodes: framework nodes through this binary, custom
+/// ones through the node host, built here if the plan has any.
+fn launchers(project: &Project, plan: &RunPlan, release: bool) -> anyhow::Result<Launchers> {
     // Read before the (possibly minutes-long) build: if the mecha10 binary is rebuilt
     // meanwhile, its path gains a " (deleted)" suffix and framework nodes could not start.
     let mecha10_exe =
@@ -61,19 +75,27 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
     let custom_host = if custom.is_empty() {
         None
     } else {
-        Some(build_node_host(&project, &custom, release)?)
+        Some(build_node_host(project, &custom, release)?)
     };
-    let launchers = Launchers {
+    Ok(Launchers {
         framework: (mecha10_exe, vec!["node".into(), "run".into()]),
         custom_host,
-    };
+    })
+}
+
+/// The variables every node process gets: the environment, and the topics the static
+/// topology says have subscribers, whose first messages wait (bounded) for them rather than
+/// go out while routes form and reach nobody.
+fn node_environment(
+    project: &Project,
+    plan: &RunPlan,
+    environment: Environment,
+) -> Vec<(String, String)> {
     let mut env = vec![(
         mecha10_core::config::ENVIRONMENT_VAR.to_string(),
         environment.as_str().to_string(),
     )];
-    // The static topology says which topics have subscribers: their first messages wait
-    // (bounded) for them, rather than go out while routes form and reach nobody.
-    if let Ok(topics) = crate::topology::subscribed_topics(&project, &plan.mode, environment) {
+    if let Ok(topics) = crate::topology::subscribed_topics(project, &plan.mode, environment) {
         if !topics.is_empty() {
             env.push((
                 mecha10_messaging::env::AWAIT_SUBSCRIBERS.to_string(),
@@ -81,12 +103,21 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
             ));
         }
     }
-    let options = SupervisorOptions {
-        run_for,
-        env,
-        ..Default::default()
-    };
-    print_plan(&project, &plan, flavor);
+    env
+}
+
+/// Supervises the plan until time, a signal or a command ends it, with the dashboard on a
+/// terminal (`dev` only) or the console printer, the session file and `mecha10 mode`'s
+/// switcher beside it.
+fn run_session(
+    args: &RunArgs,
+    flavor: Flavor,
+    project: Project,
+    plan: RunPlan,
+    launchers: Launchers,
+    options: SupervisorOptions,
+    environment: Environment,
+) -> anyhow::Result<Summary> {
     let names: Vec<String> = plan.nodes.iter().map(|n| n.name().to_owned()).collect();
     let recorder = crate::session::Recorder::start(
         &project.root,
@@ -116,8 +147,8 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let summary = runtime.block_on(async move {
         let (events_tx, events_rx) = event_channel();
-        // Kept open so the supervisor runs until time, signal or a dashboard's command; the
-        // interactive dashboard will send mode switches through it.
+        // Open while the session runs: the dashboard's keys and `mecha10 mode` switch modes
+        // and stop through it.
         let (commands_tx, commands_rx) = mpsc::unbounded_channel();
         // `mecha10 mode <name>` from another terminal.
         let switcher = std::sync::Arc::new(crate::mode::Switcher {
@@ -141,7 +172,7 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
                 network,
                 environment,
             ),
-            None => print_events(&handle, events_rx, recorder),
+            None => crate::console::print_events(&handle, events_rx, recorder),
         });
         let summary = supervise(&project, plan, launchers, options, events_tx, commands_rx).await;
         control.abort();
@@ -151,6 +182,13 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
         }
         summary
     })?;
+    Ok(summary)
+}
+
+/// What a finished session says: its restarts, and a failure if a node could not run. The
+/// rest ran to the end, but a script or CI job running `dev --for` must not pass with a node
+/// missing.
+fn outcome(summary: &Summary) -> anyhow::Result<()> {
     let restarts: Vec<String> = summary
         .restarts
         .iter()
@@ -160,8 +198,6 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
     if !restarts.is_empty() {
         eprintln!("mecha10: {}", restarts.join(", "));
     }
-    // The rest ran to the end, but a node that could not run makes the run a failure: a
-    // script or CI job running `dev --for` must not pass with a node missing.
     for (node, message) in &summary.config_failed {
         eprintln!("mecha10: {node} failed on its config and was not restarted:");
         for line in message.lines() {
@@ -218,150 +254,6 @@ fn print_plan(project: &Project, plan: &RunPlan, flavor: Flavor) {
         }
         eprintln!("  {:<24} config: {config}", node.node.to_string());
     }
-}
-
-/// Prints the supervisor's events as lines and keeps the session file; gives the recorder
-/// back at the end, to remove the file.
-pub(crate) fn print_events(
-    runtime: &tokio::runtime::Handle,
-    mut events: EventReceiver,
-    mut recorder: crate::session::Recorder,
-) -> crate::session::Recorder {
-    let mut out = std::io::stdout().lock();
-    while let Some(event) = runtime.block_on(events.recv()) {
-        recorder.observe(&event);
-        let line = match event {
-            SupervisorEvent::RouterUp { endpoint } => format!("[mecha10] bus router on {endpoint}"),
-            SupervisorEvent::Started {
-                node,
-                pid,
-                restarts: 0,
-            } => {
-                format!("[mecha10] started {node} (pid {pid})")
-            }
-            SupervisorEvent::Started {
-                node,
-                pid,
-                restarts,
-            } => {
-                format!("[mecha10] started {node} (pid {pid}, restart {restarts})")
-            }
-            SupervisorEvent::Output { node, line } => format!("[{node}] {}", line.trim_start()),
-            SupervisorEvent::OutputDropped { node, lines } => format!(
-                "[mecha10] {node}: {} dropped (console could not keep up)",
-                count(lines, "output line")
-            ),
-            SupervisorEvent::LogFailing {
-                node,
-                path,
-                error,
-                lost,
-            } => format!(
-                "[mecha10] {node}: cannot write {path}: {error}; {} lost so far",
-                count(lost, "line")
-            ),
-            SupervisorEvent::LogRecovered { node, path, lost } => format!(
-                "[mecha10] {node}: writing {path} again; {} lost in all",
-                count(lost, "line")
-            ),
-            SupervisorEvent::LogLost {
-                node,
-                path,
-                error,
-                lost,
-            } => format!(
-                "[mecha10] {node}: {} lost in all; still cannot write {path}: {error}",
-                count(lost, "line")
-            ),
-            SupervisorEvent::Exited { node, status, .. } => format!("[mecha10] {node} {status}"),
-            SupervisorEvent::Restarting {
-                node,
-                restart,
-                delay,
-            } => format!(
-                "[mecha10] restarting {node} in {:.1}s (restart {restart})",
-                delay.as_secs_f64()
-            ),
-            SupervisorEvent::ConfigFailed { node, .. } => format!(
-                "[mecha10] {node} failed on its config (exit code {}); not restarting it",
-                mecha10_runtime::EXIT_CONFIG
-            ),
-            SupervisorEvent::GaveUp { node, reason } => {
-                format!("[mecha10] not restarting {node}: {reason}")
-            }
-            SupervisorEvent::ModeActive { mode, .. } => format!("[mecha10] mode `{mode}` running"),
-            SupervisorEvent::Stopping { reason } => format!("[mecha10] stopping: {reason}"),
-            _ => continue,
-        };
-        // Stdout is line-buffered: each line leaves at once.
-        let _ = writeln!(out, "{line}");
-    }
-    let _ = out.flush();
-    recorder
-}
-
-/// `1 line`, `2 lines`.
-fn count(n: u64, what: &str) -> String {
-    if n == 1 {
-        format!("1 {what}")
-    } else {
-        format!("{n} {what}s")
-    }
-}
-
-pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
-    if args.prepare {
-        return prepare(args);
-    }
-    let project = load_project(args.project)?;
-    check_configs(&project)?;
-    let mut host = crate::node_host::NodeHost::new(&project, !args.debug);
-    crate::behavior::check_project_behaviors(&project, &mut host)?;
-    let custom: Vec<_> = project.enabled_custom_nodes();
-    if custom.is_empty() {
-        eprintln!("mecha10: no custom nodes to build");
-        return Ok(());
-    }
-    let binary = host.binary()?.to_owned();
-    eprintln!(
-        "mecha10: built {} custom node(s) into {}",
-        custom.len(),
-        binary.display()
-    );
-    crate::check::check_custom_configs(&project, &binary, &custom)
-}
-
-/// `mecha10 build --prepare`: the framework compiled into the shared build cache, for the
-/// project's toolchain when run in a project (or `--project`), else the one here.
-fn prepare(args: BuildArgs) -> anyhow::Result<()> {
-    let root = match args.project {
-        Some(dir) => dir,
-        None => {
-            let here = std::env::current_dir().context("cannot read the current directory")?;
-            Project::discover(&here).map_or(here, |p| p.root)
-        }
-    };
-    let profiles: &[bool] = if args.debug { &[false] } else { &[false, true] };
-    let mut target = None;
-    for &release in profiles {
-        target = Some(mecha10_runtime::prepare_framework(&root, release)?);
-    }
-    if let Some(target) = target {
-        eprintln!(
-            "mecha10: ready: custom-node builds in every project now start from {}",
-            target.display()
-        );
-    }
-    Ok(())
-}
-
-/// What `mecha10 build` and `mecha10 check` check of the configs: mecha10.json, every mode
-/// in every environment, every framework node's config and the simulation. Prints what
-/// checked out.
-pub(crate) fn check_configs(project: &Project) -> anyhow::Result<()> {
-    let check = check_project(project)?;
-    eprintln!("mecha10: {check}");
-    Ok(())
 }
 
 pub(crate) fn list_nodes() -> anyhow::Result<()> {

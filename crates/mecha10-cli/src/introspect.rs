@@ -150,7 +150,7 @@ pub(crate) fn run_topics(command: TopicsCommand) -> anyhow::Result<()> {
 
 pub(crate) fn run_nodes(command: NodesCommand) -> anyhow::Result<()> {
     let NodesCommand::List { json, bus } = command;
-    let project = crate::dev::load_project(bus.project.clone())?;
+    let project = crate::project::load_project(bus.project.clone())?;
     if bus.connect.is_none() {
         if let Found::Live(session) = session::read(&project.root)? {
             return print_nodes(&session, json);
@@ -194,7 +194,7 @@ pub(crate) fn run_nodes(command: NodesCommand) -> anyhow::Result<()> {
 }
 
 pub(crate) fn run_status(args: StatusArgs) -> anyhow::Result<()> {
-    let project = crate::dev::load_project(args.project)?;
+    let project = crate::project::load_project(args.project)?;
     let session = session::live(&project.root, "start one with `mecha10 dev`")?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&session)?);
@@ -267,7 +267,7 @@ fn print_nodes(session: &Session, json: bool) -> anyhow::Result<()> {
 
 /// Joins the bus the arguments name; says how it found it.
 async fn join(args: &BusArgs) -> anyhow::Result<(Bus, String)> {
-    let project = crate::dev::load_project(args.project.clone())?;
+    let project = crate::project::load_project(args.project.clone())?;
     let (endpoints, how) = match &args.connect {
         Some(endpoint) => {
             mecha10_messaging::check_endpoint(endpoint).map_err(anyhow::Error::msg)?;

@@ -8,7 +8,9 @@
 mod add;
 mod args;
 mod behavior;
+mod build;
 mod check;
+mod console;
 mod dashboard;
 mod dev;
 mod init;
@@ -18,6 +20,7 @@ mod mode;
 mod models;
 mod new;
 mod node_host;
+mod project;
 mod report;
 mod session;
 mod setup;
@@ -57,7 +60,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Init(a) => init::run(a),
         Command::Dev(a) => dev::run_dev(a),
         Command::Run(a) => dev::run_robot(a),
-        Command::Build(a) => dev::build(a),
+        Command::Build(a) => build::build(a),
         Command::Check(a) => check::run(a),
         Command::Topology(a) => topology::run(a),
         Command::Topics(c) => introspect::run_topics(c),

@@ -14,7 +14,7 @@ use std::time::{Duration, SystemTime};
 use clap::Args;
 use mecha10_runtime::{log_name, Project};
 
-use crate::dev::load_project;
+use crate::project::load_project;
 
 use entry::{epoch_ms, Entry, Level};
 use since::{parse_since, Since};

@@ -52,7 +52,7 @@ impl Switcher {
             .running
             .lock()
             .map_err(|_| "the session is stopping".to_owned())?;
-        let project = crate::dev::load_project(Some(self.project.root.clone()))
+        let project = crate::project::load_project(Some(self.project.root.clone()))
             .map_err(|e| format!("{e:#}"))?;
         let plan =
             plan_mode(&project, Some(mode), self.environment).map_err(|e| match e.hint() {
@@ -144,7 +144,7 @@ pub(crate) async fn serve(
 
 /// `mecha10 mode <name>`.
 pub(crate) fn run(args: ModeArgs) -> anyhow::Result<()> {
-    let project = crate::dev::load_project(args.project)?;
+    let project = crate::project::load_project(args.project)?;
     let session = session::live(
         &project.root,
         &format!(

@@ -98,7 +98,7 @@ fn node_dir(name: &str) -> PathBuf {
 
 fn new_node(args: NewNodeArgs) -> anyhow::Result<()> {
     let name = args.name.as_str();
-    let project = crate::dev::load_project(args.project)?;
+    let project = crate::project::load_project(args.project)?;
     check_node_name(name)?;
     check_node_is_new(&project, name)?;
     let modes = if args.no_mode {
@@ -349,7 +349,7 @@ fn new_behavior(args: NewBehaviorArgs) -> anyhow::Result<()> {
         ))
         .into());
     }
-    let project = crate::dev::load_project(args.project)?;
+    let project = crate::project::load_project(args.project)?;
     let path = Path::new(layout::BEHAVIORS_DIR).join(format!("{name}.json"));
     let target = project.root.join(&path);
     if target.symlink_metadata().is_ok() {

@@ -236,7 +236,7 @@ fn describe_onnxruntime(ort: &OnnxRuntime) -> Vec<String> {
 }
 
 pub(crate) fn run(args: SetupArgs) -> anyhow::Result<()> {
-    let root = crate::dev::load_project(args.project)?.root;
+    let root = crate::project::load_project(args.project)?.root;
     if args.check_only {
         check(&root)
     } else {

@@ -84,7 +84,7 @@ pub(crate) fn run(command: SimCommand) -> anyhow::Result<()> {
 }
 
 fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
-    let project = crate::dev::load_project(args.project.clone())?;
+    let project = crate::project::load_project(args.project.clone())?;
     let environment = Environment::from_env()?;
     let behavior = match &args.behavior {
         Some(name) => name.clone(),

@@ -76,7 +76,7 @@ pub(crate) fn run(
         Ok(t) => t,
         Err(e) => {
             eprintln!("mecha10: cannot start the dashboard ({e}); printing instead");
-            return crate::dev::print_events(runtime, events, recorder);
+            return crate::console::print_events(runtime, events, recorder);
         }
     };
     // Keys come from a thread of their own: crossterm's reading blocks.

@@ -151,11 +151,11 @@ pub(crate) fn run(command: ModelsCommand) -> anyhow::Result<()> {
 }
 
 fn project_root(p: ProjectArg) -> anyhow::Result<PathBuf> {
-    Ok(crate::dev::load_project(p.project)?.root)
+    Ok(crate::project::load_project(p.project)?.root)
 }
 
 fn project_root_of(p: &ProjectArg) -> anyhow::Result<PathBuf> {
-    Ok(crate::dev::load_project(p.project.clone())?.root)
+    Ok(crate::project::load_project(p.project.clone())?.root)
 }
 
 /// `models/<name>/` of the project, after checking that `name` can name a directory.

@@ -52,7 +52,7 @@ pub(crate) enum Format {
 }
 
 pub(crate) fn run(args: TopologyArgs) -> anyhow::Result<()> {
-    let project = crate::dev::load_project(args.project)?;
+    let project = crate::project::load_project(args.project)?;
     let environment = Environment::from_env()?;
     let topology = load(&project, args.mode.as_deref(), environment)?;
     match args.format {
