@@ -156,7 +156,8 @@ impl Clock {
     }
 
     /// The earliest deadline after now that a task sleeping on this simulated clock waits
-    /// for; `None` on a wall clock or when no one sleeps.
+    /// for; `None` on a wall clock or when no one sleeps. For the test harness.
+    #[cfg(any(test, feature = "testing"))]
     pub(crate) fn next_wake(&self) -> Option<Duration> {
         match &*self.inner {
             ClockInner::Wall { .. } => None,
@@ -172,7 +173,8 @@ impl Clock {
     }
 
     /// How many sleeps have started waiting on this simulated clock so far (0 on a wall
-    /// clock): a count that moves while tasks run and go back to sleep.
+    /// clock): a count that moves while tasks run and go back to sleep. For the test harness.
+    #[cfg(any(test, feature = "testing"))]
     pub(crate) fn sleeps_started(&self) -> u64 {
         match &*self.inner {
             ClockInner::Wall { .. } => 0,
