@@ -138,6 +138,8 @@ fn heard(log: &str, prefix: &str) -> Vec<Value> {
         .collect()
 }
 
+/// A project whose `llm` mode runs llm-command against `base_url`, its `topics` in the spec's
+/// flat form (what `add` writes is the `publishes`/`subscribes` form; both are read).
 fn llm_project(project: &TestProject, base_url: &str) {
     project.edit_project(|p| {
         p["lifecycle"]["modes"]["llm"] = json!({
@@ -316,7 +318,7 @@ fn answers_move_the_simulated_robot_and_every_failure_is_said_without_motion_or_
 }
 
 #[test]
-fn add_writes_the_spec_config_and_build_accepts_it() {
+fn add_writes_the_spec_config_in_the_common_topics_form_and_build_accepts_it() {
     let project = TestProject::init("robot");
     let out = project.run(&["add", "llm-command"]);
     assert_success(&out, "mecha10 add llm-command");
@@ -329,7 +331,10 @@ fn add_writes_the_spec_config_and_build_accepts_it() {
             "provider": "openai",
             "llm_model": "gpt-4o-mini",
             "temperature": 0.7,
-            "topics": { "command_in": "/ai/command", "response_out": "/ai/response" }
+            "topics": {
+                "publishes": [{ "response_out": "/ai/response" }],
+                "subscribes": [{ "command_in": "/ai/command" }]
+            }
         })
     );
     assert_eq!(config["production"]["llm_model"], "gpt-4o");
@@ -348,4 +353,54 @@ fn add_writes_the_spec_config_and_build_accepts_it() {
             "is not an http:// or https:// URL",
         ],
     );
+}
+
+/// `topology` (text and JSON) and `check` for the project as it is.
+fn topology_and_check(project: &TestProject) -> [String; 3] {
+    let stdout = |args: &[&str]| {
+        let out = project.run(args);
+        assert_success(&out, &args.join(" "));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let mut json: Value =
+        serde_json::from_str(&stdout(&["topology", "--format", "json"])).expect("topology json");
+    // The two forms list the node's entries in another order (a flat entry comes after the
+    // lists); the edges are the same.
+    json["edges"]
+        .as_array_mut()
+        .expect("edges")
+        .sort_by_key(|e| e.to_string());
+    [
+        stdout(&["topology"]),
+        serde_json::to_string_pretty(&json).expect("json"),
+        stdout(&["check"]),
+    ]
+}
+
+#[test]
+fn topology_and_check_show_the_flat_and_the_common_topics_form_alike() {
+    let project = TestProject::init("robot");
+    assert_success(
+        &project.run(&["add", "llm-command"]),
+        "mecha10 add llm-command",
+    );
+    let common = topology_and_check(&project);
+    assert!(
+        common[0].contains("/ai/command") && common[0].contains("/ai/response"),
+        "{}",
+        common[0]
+    );
+    let section = r#"{ "provider": "openai", "llm_model": "gpt-4o-mini", "temperature": 0.7,
+        "topics": { "command_in": "/ai/command", "response_out": "/ai/response" } }"#;
+    project.write(
+        "configs/nodes/@mecha10/llm-command/config.json",
+        &format!("{{ \"dev\": {section}, \"production\": {section} }}"),
+    );
+    let flat = topology_and_check(&project);
+    for (what, (common, flat)) in ["topology", "topology --format json", "check"]
+        .iter()
+        .zip(common.iter().zip(&flat))
+    {
+        assert_eq!(common, flat, "{what} differs between the two forms");
+    }
 }

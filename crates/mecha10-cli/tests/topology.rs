@@ -416,6 +416,15 @@ fn llm_commands_flat_topics_have_their_directions_and_its_fallbacks_are_drawn() 
         &project.run(&["add", "llm-command", "--mode", "teleop"]),
         "mecha10 add llm-command --mode teleop",
     );
+    // The spec's file, whose `topics` are flat (`add` writes `publishes`/`subscribes`).
+    project.write(
+        "configs/nodes/@mecha10/llm-command/config.json",
+        &both(json!({
+            "provider": "openai", "llm_model": "gpt-4o-mini", "temperature": 0.7,
+            "topics": { "command_in": "/ai/command", "response_out": "/ai/response" }
+        }))
+        .to_string(),
+    );
     let doc = topology_json(&project, &["--mode", "teleop"]);
     let edges = doc["edges"].as_array().expect("edges");
     let llm = |topic: &str, direction: &str| {

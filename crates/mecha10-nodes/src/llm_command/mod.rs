@@ -108,8 +108,9 @@ pub struct LlmCommandConfig {
     /// More for the system prompt (the robot's task, its surroundings); default none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub instructions: Option<String>,
-    /// `{ "command_in": "/ai/command", "response_out": "/ai/response" }`; optionally
-    /// `publishes: cmd_vel, teleop_cmd, behavior_control` and `subscribes: teleop_status`.
+    /// `publishes: response_out, cmd_vel, teleop_cmd, behavior_control` and `subscribes:
+    /// command_in, teleop_status`, as every node's; a file names the ones it changes. The
+    /// spec's flat `{ "command_in": ..., "response_out": ... }` reads the same.
     pub topics: TopicsConfig,
 }
 
@@ -136,9 +137,10 @@ impl Default for LlmCommandConfig {
     }
 }
 
-/// The defaults. `command_in` and `response_out` are written flat in the spec's file
-/// (`{"command_in": ..., "response_out": ...}`), which a table reads in either direction; here
-/// they have theirs, so that `mecha10 topology` draws them the right way round.
+/// The defaults. The spec's file writes `command_in` and `response_out` flat
+/// (`{"command_in": ..., "response_out": ...}`), entries a table reads in either direction;
+/// laid over these, they keep the direction given here, so `mecha10 topology` draws either
+/// form the same way round.
 fn default_topics() -> TopicsConfig {
     TopicsConfig::new(
         &[
@@ -154,14 +156,18 @@ fn default_topics() -> TopicsConfig {
     )
 }
 
-/// The file `mecha10 add llm-command` writes: the spec's form, a cheaper model in `dev`.
+/// The file `mecha10 add llm-command` writes: the spec's fields, a cheaper model in `dev`,
+/// and `topics` in the `publishes`/`subscribes` form every other node's file has.
 pub(crate) fn default_config_file() -> Value {
     let section = |model: &str, temperature: f64| {
         serde_json::json!({
             "provider": "openai",
             "llm_model": model,
             "temperature": temperature,
-            "topics": { "command_in": "/ai/command", "response_out": "/ai/response" },
+            "topics": {
+                "publishes": [{ "response_out": topics::AI_RESPONSE }],
+                "subscribes": [{ "command_in": topics::AI_COMMAND }],
+            },
         })
     };
     serde_json::json!({

@@ -240,24 +240,76 @@ fn config_mistakes_are_field_errors() {
     assert!(e.to_string().contains("unknown field `api_key`"), "{e}");
 }
 
+/// The spec's section, as its "LLM Command Processing" prints it: `topics` flat.
+fn spec_section() -> Value {
+    json!({
+        "provider": "openai",
+        "llm_model": "gpt-4o-mini",
+        "temperature": 0.7,
+        "topics": { "command_in": "/ai/command", "response_out": "/ai/response" }
+    })
+}
+
+/// `command_in` (subscribed) and `response_out` (published) of a decoded section.
+fn command_topics(config: &LlmCommandConfig) -> [Option<&str>; 2] {
+    [
+        config
+            .topics
+            .subscribe_path("command_in")
+            .map(|p| p.as_str()),
+        config
+            .topics
+            .publish_path("response_out")
+            .map(|p| p.as_str()),
+    ]
+}
+
 #[test]
 fn the_spec_file_decodes_and_keeps_its_flat_topics() {
-    let file = default_config_file();
-    let dev: LlmCommandConfig = serde_json::from_value(file["dev"].clone()).unwrap();
+    let dev: LlmCommandConfig = serde_json::from_value(spec_section()).unwrap();
     assert_eq!(dev.llm_model, "gpt-4o-mini");
     assert_eq!(
-        dev.topics.subscribe_path("command_in").map(|p| p.as_str()),
-        Some("/ai/command")
+        command_topics(&dev),
+        [Some("/ai/command"), Some("/ai/response")]
     );
+    // Flat entries stay flat: a table reads them either way round.
+    assert_eq!(dev.topics.named.len(), 2, "{:?}", dev.topics);
+    // The node runs them over its defaults, which give each its direction.
+    let table = dev.topics.clone().with_defaults(&default_topics());
+    assert!(Routes::of(&table, &default_topics()).is_ok());
+}
+
+#[test]
+fn add_writes_the_common_topics_form_which_decodes_to_the_spec_files_topics() {
+    let file = default_config_file();
     assert_eq!(
-        dev.topics.publish_path("response_out").map(|p| p.as_str()),
-        Some("/ai/response")
+        file["dev"]["topics"],
+        json!({
+            "publishes": [{ "response_out": "/ai/response" }],
+            "subscribes": [{ "command_in": "/ai/command" }]
+        })
     );
+    let dev: LlmCommandConfig = serde_json::from_value(file["dev"].clone()).unwrap();
+    let spec: LlmCommandConfig = serde_json::from_value(spec_section()).unwrap();
+    assert_eq!(command_topics(&dev), command_topics(&spec));
+    assert_eq!(
+        (dev.topics.publishes.len(), dev.topics.subscribes.len()),
+        (1, 1),
+        "{:?}",
+        dev.topics
+    );
+    // Apart from where the two entries were written, the sections are the same.
+    let without_topics = |mut c: LlmCommandConfig| {
+        c.topics = TopicsConfig::default();
+        c
+    };
+    assert_eq!(without_topics(dev), without_topics(spec));
     let production: LlmCommandConfig = serde_json::from_value(file["production"].clone()).unwrap();
     assert_eq!(
         (production.llm_model.as_str(), production.temperature.get()),
         ("gpt-4o", 0.5)
     );
+    assert_eq!(file["production"]["topics"], file["dev"]["topics"]);
 }
 
 #[test]
