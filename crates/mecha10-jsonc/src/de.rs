@@ -19,7 +19,7 @@ use serde::forward_to_deserialize_any;
 use serde_json::{Map, Value};
 
 use crate::document::Document;
-use crate::error::Error;
+use crate::error::{Error, ErrorKind};
 use crate::path::{JsonPath, Segment};
 
 pub(crate) use words::describe_value;
@@ -207,15 +207,43 @@ impl de::Error for DeError {
 
 /// Turns a deserialization failure under `base` in `doc` into a located [`Error`].
 pub(crate) fn located(doc: &Document, base: &JsonPath, error: DeError) -> Error {
-    let (relative, place) = error.at.unwrap_or((JsonPath::root(), Place::Value));
-    let path = base.join(&relative);
-    let (path, place) = refine::refine(doc.get(&path), path, place, &error.problem);
-    let (kind, hint) = words::describe(&error.problem, doc.get(&path));
-    let range = match place {
-        Place::Key => doc.key_range(&path),
-        Place::Value => doc.value_range(&path),
-    };
-    Error::located(kind, doc, Some(path), range, hint)
+    let failure = Failure::of(doc.value(), base, error);
+    let range = failure.range_in(doc, &failure.path);
+    Error::located(failure.kind, doc, Some(failure.path), range, failure.hint)
+}
+
+/// A deserialization failure in words, at the value it is about.
+pub(crate) struct Failure {
+    /// The value at fault, from the root of the value deserialized.
+    pub(crate) path: JsonPath,
+    place: Place,
+    pub(crate) kind: ErrorKind,
+    pub(crate) hint: Option<String>,
+}
+
+impl Failure {
+    /// `error`, made deserializing the value at `base` under `root`.
+    pub(crate) fn of(root: &Value, base: &JsonPath, error: DeError) -> Failure {
+        let (relative, place) = error.at.unwrap_or((JsonPath::root(), Place::Value));
+        let path = base.join(&relative);
+        let (path, place) = refine::refine(path.lookup(root), path, place, &error.problem);
+        let (kind, hint) = words::describe(&error.problem, path.lookup(root));
+        Failure {
+            path,
+            place,
+            kind,
+            hint,
+        }
+    }
+
+    /// What to underline in `doc` for a failure at `path` there: the key of an unknown
+    /// member, else the value.
+    pub(crate) fn range_in(&self, doc: &Document, path: &JsonPath) -> std::ops::Range<usize> {
+        match self.place {
+            Place::Key => doc.key_range(path),
+            Place::Value => doc.value_range(path),
+        }
+    }
 }
 
 /// Deserializes from a borrowed [`Value`], tracking the path.

@@ -129,12 +129,7 @@ impl Document {
 
     /// The value at `path`, if there is one.
     pub fn get(&self, path: &JsonPath) -> Option<&Value> {
-        path.segments()
-            .iter()
-            .try_fold(&self.value, |value, segment| match segment {
-                Segment::Key(key) => value.as_object()?.get(key),
-                Segment::Index(index) => value.as_array()?.get(*index),
-            })
+        path.lookup(&self.value)
     }
 
     /// Where the value at `path` (and its key, for an object member) is in the text.

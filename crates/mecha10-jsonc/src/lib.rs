@@ -5,7 +5,9 @@
 //! [`Document::parse`]). Deserializing part of it with [`Document::deserialize_at`] turns
 //! any mistake into an [`Error`] that names the file, the line and column, the field as a
 //! [`JsonPath`], what was expected, and, for a misspelt name, the closest known one
-//! (found by [`suggest`], which other crates use for their own names too).
+//! (found by [`suggest`], which other crates use for their own names too). A file laid over
+//! another (a project's `model.json` over a built-in model) is merged into one value with
+//! [`Merged`] and decoded once, its errors still naming the file that holds the mistake.
 //!
 //! ```
 //! use mecha10_jsonc::{Document, JsonPath};
@@ -39,6 +41,7 @@ mod de;
 mod document;
 mod edit;
 mod error;
+mod merge;
 mod parser;
 mod path;
 mod suggest;
@@ -49,6 +52,7 @@ mod proptests;
 pub use crate::document::{Document, Span};
 pub use crate::edit::to_string_pretty;
 pub use crate::error::{Error, ErrorKind, Result};
+pub use crate::merge::{Arrays, Merged};
 pub use crate::parser::MAX_DEPTH;
 pub use crate::path::{JsonPath, Segment};
 pub use crate::suggest::suggest;

@@ -85,6 +85,16 @@ impl JsonPath {
     pub fn last(&self) -> Option<&Segment> {
         self.segments.last()
     }
+
+    /// The value this path leads to under `root`, if there is one.
+    pub(crate) fn lookup<'v>(&self, root: &'v serde_json::Value) -> Option<&'v serde_json::Value> {
+        self.segments
+            .iter()
+            .try_fold(root, |value, segment| match segment {
+                Segment::Key(key) => value.as_object()?.get(key),
+                Segment::Index(index) => value.as_array()?.get(*index),
+            })
+    }
 }
 
 impl FromIterator<Segment> for JsonPath {

@@ -15,9 +15,12 @@
 //! world `+y` (file `-z`). The arena is centred on the origin. See
 //! `docs/simulation/ENVIRONMENT_SCHEMA.md`.
 
+use mecha10_core::bounded::ranges;
+use mecha10_jsonc::JsonPath;
 use serde::{Deserialize, Serialize};
 
 use crate::color::Color;
+use crate::loading::{Checked, Fields, Invalid};
 use crate::world::Pose2;
 
 /// A simulated world: what `simulation/environments/<name>/environment.json` describes.
@@ -214,6 +217,55 @@ impl Environment {
     pub fn half_extents(&self) -> (f64, f64) {
         let [sx, sz] = self.dimensions.arena_size;
         (sx / 2.0, sz / 2.0)
+    }
+}
+
+// The rules an environment's values keep beyond their types, as
+// `docs/simulation/ENVIRONMENT_SCHEMA.md` lists them.
+impl Environment {
+    /// Every value within its documented range, and every spawn point inside the arena.
+    pub(crate) fn check(&self) -> Checked {
+        let dimensions = Fields::top("dimensions");
+        let d = &self.dimensions;
+        dimensions.each("arena_size", d.arena_size, &ranges::ARENA_SIZE)?;
+        dimensions.range("arena_height", d.arena_height, &ranges::DISTANCE)?;
+        dimensions.range("wall_thickness", d.wall_thickness, &ranges::DISTANCE)?;
+        let floor_tile = &ranges::DISTANCE.or_zero();
+        Fields::top("appearance").range("floor_tile", self.appearance.floor_tile, floor_tile)?;
+        let lighting = Fields::top("lighting");
+        let energy = &ranges::COEFFICIENT;
+        let l = &self.lighting;
+        lighting
+            .object("directional")
+            .range("energy", l.directional.energy, energy)?;
+        lighting
+            .object("ambient")
+            .range("energy", l.ambient.energy, energy)?;
+        let spawns = JsonPath::root().key("spawn_points");
+        if self.spawn_points.is_empty() {
+            return Err(Invalid::new(
+                vec![spawns],
+                "there must be at least one spawn point",
+            ));
+        }
+        let (hx, hz) = self.half_extents();
+        for (i, spawn) in self.spawn_points.iter().enumerate() {
+            let [x, _, z] = spawn.position;
+            if !(x.abs() < hx && z.abs() < hz) {
+                return Err(Invalid::new(
+                    vec![spawns.clone().index(i).key("position")],
+                    format!(
+                        "spawn point ({x}, {z}) lies outside the arena, which spans x and z within ±{hx} and ±{hz}"
+                    ),
+                ));
+            }
+        }
+        let objects = JsonPath::root().key("objects");
+        for (i, object) in self.objects.iter().enumerate() {
+            let at = Fields::at(objects.clone().index(i));
+            at.each("scale", object.scale, &ranges::DISTANCE)?;
+        }
+        Ok(())
     }
 }
 

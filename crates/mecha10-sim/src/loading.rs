@@ -1,10 +1,11 @@
-//! What model and environment loading share: the built-in files, name lookup, and validation
-//! errors that point into whichever file a bad value came from.
+//! What model and environment loading share: the built-in files, name lookup, the merge of a
+//! local file over a built-in one, and the rules a decoded value keeps.
 
 use std::path::Path;
 
 use mecha10_core::bounded::Range;
-use mecha10_jsonc::{Document, Error, JsonPath};
+use mecha10_jsonc::{Arrays, Document, JsonPath, Merged};
+use serde::de::DeserializeOwned;
 
 use crate::error::{Result, SimError};
 
@@ -46,53 +47,94 @@ pub(crate) fn read(path: &Path) -> Result<Document> {
     Ok(Document::read(path)?)
 }
 
-/// Reports a value that breaks a rule, in the file it came from.
-pub(crate) struct Checker<'a> {
-    pub(crate) builtin: &'a Document,
-    pub(crate) local: Option<&'a Document>,
+/// `local` merged over `builtin` as JSON (arrays as `arrays` says), decoded once into `T`,
+/// then held to `check`: a mistake of either kind is reported in the file that holds it.
+pub(crate) fn decode<T: DeserializeOwned>(
+    builtin: &Document,
+    local: Option<&Document>,
+    arrays: fn(&JsonPath) -> Arrays,
+    check: fn(&T) -> Checked,
+) -> Result<T> {
+    let mut merged = Merged::new(builtin);
+    if let Some(local) = local {
+        merged = merged.over(local, arrays)?;
+    }
+    let value: T = merged.deserialize()?;
+    match check(&value) {
+        Ok(()) => Ok(value),
+        Err(invalid) => {
+            let at = merged.latest(&invalid.fields).cloned().unwrap_or_default();
+            Err(merged.error_at(&at, invalid.message, None).into())
+        }
+    }
 }
 
-impl Checker<'_> {
-    /// The error for a rule involving the values at `paths` (each relative to its own file):
-    /// located at the first of them the local file sets, else at the first in the built-in.
-    pub(crate) fn fail(&self, paths: &[JsonPath], message: impl Into<String>) -> SimError {
-        let message = message.into();
-        for path in paths {
-            if let Some(local) = self.local {
-                if local.get(path).is_some() {
-                    return Error::at(local, path, message, None).into();
-                }
-            }
+/// Whether a value keeps its rules.
+pub(crate) type Checked = std::result::Result<(), Invalid>;
+
+/// A value that breaks a rule: the fields involved (paths in the merged value) and why. It
+/// is reported at the first of them that the local file sets, else in the built-in file.
+#[derive(Debug)]
+pub(crate) struct Invalid {
+    fields: Vec<JsonPath>,
+    message: String,
+}
+
+impl Invalid {
+    pub(crate) fn new(fields: Vec<JsonPath>, message: impl Into<String>) -> Invalid {
+        Invalid {
+            fields,
+            message: message.into(),
         }
-        let path = paths.first().cloned().unwrap_or_default();
-        Error::at(self.builtin, &path, message, None).into()
+    }
+}
+
+/// The fields of one object, at a path in the merged value, for checking their values.
+pub(crate) struct Fields(JsonPath);
+
+impl Fields {
+    /// The object at the top level member `name`.
+    pub(crate) fn top(name: &str) -> Fields {
+        Fields(JsonPath::root().key(name))
     }
 
-    /// `value` must lie in `range` (one of [`mecha10_core::bounded::ranges`], so every
-    /// number a model or an environment takes has a documented range).
-    pub(crate) fn range(&self, path: &JsonPath, value: f64, range: &Range) -> Result<()> {
+    /// The object at `path`.
+    pub(crate) fn at(path: JsonPath) -> Fields {
+        Fields(path)
+    }
+
+    /// The object in member `name` of this one.
+    pub(crate) fn object(&self, name: &str) -> Fields {
+        Fields(self.path(name))
+    }
+
+    /// The path of member `name`.
+    pub(crate) fn path(&self, name: &str) -> JsonPath {
+        self.0.clone().key(name)
+    }
+
+    /// Member `name` must lie in `range` (one of [`mecha10_core::bounded::ranges`], or a
+    /// field's own limits: every number a model or an environment takes has a documented
+    /// range).
+    pub(crate) fn range(&self, name: &str, value: f64, range: &Range) -> Checked {
         range
             .check(value)
             .map(|_| ())
-            .map_err(|why| self.fail(std::slice::from_ref(path), why))
+            .map_err(|why| Invalid::new(vec![self.path(name)], why))
     }
 
-    /// `value` must lie in `lo..=hi` of `noun` (an angle, a count: limits of one field).
-    pub(crate) fn within(
+    /// Each element of the array member `name` must lie in `range`.
+    pub(crate) fn each(
         &self,
-        path: &JsonPath,
-        value: f64,
-        noun: &'static str,
-        lo: f64,
-        hi: f64,
-    ) -> Result<()> {
-        self.range(path, value, &Range::new(noun, lo, hi))
-    }
-}
-
-/// Overwrites `slot` when the patch sets a value.
-pub(crate) fn set<T>(slot: &mut T, value: Option<T>) {
-    if let Some(value) = value {
-        *slot = value;
+        name: &str,
+        values: impl IntoIterator<Item = f64>,
+        range: &Range,
+    ) -> Checked {
+        for (i, value) in values.into_iter().enumerate() {
+            range
+                .check(value)
+                .map_err(|why| Invalid::new(vec![self.path(name).index(i)], why))?;
+        }
+        Ok(())
     }
 }

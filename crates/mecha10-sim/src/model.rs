@@ -4,9 +4,11 @@
 //! mounts are in the robot frame: x forward, y left, z up, origin at the centre of the
 //! footprint on the floor. The schema, field by field, is `docs/simulation/MODEL_SCHEMA.md`.
 
+use mecha10_core::bounded::{ranges, Range};
 use serde::{Deserialize, Serialize};
 
 use crate::color::Color;
+use crate::loading::{Checked, Fields, Invalid};
 
 /// A simulated robot: what `simulation/models/<name>/model.json` describes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -209,5 +211,147 @@ impl RobotModel {
     /// The first enabled camera, the one published on `/camera/rgb`.
     pub fn primary_camera(&self) -> Option<&Camera> {
         self.sensors.cameras.iter().find(|c| c.enabled)
+    }
+}
+
+const DEGREES: &str = "an angle in degrees";
+/// A camera's horizontal field of view.
+const CAMERA_FOV: Range = Range::new(DEGREES, 1.0, 179.0);
+/// A camera's side, pixels: a frame beyond 8192 is a mistake, not a wish.
+const RESOLUTION: Range = Range::new("a number of pixels", 1.0, 8192.0);
+/// A camera's downward tilt.
+const PITCH: Range = Range::new(DEGREES, -80.0, 80.0);
+/// The obstacle sensor's full opening angle.
+const CONE: Range = Range::new(DEGREES, 0.0, 179.0);
+const OBSTACLE_RAYS: Range = Range::new("a count", 1.0, 64.0);
+const LIDAR_RAYS: Range = Range::new("a count", 1.0, 8192.0);
+const LIDAR_FOV: Range = Range::new(DEGREES, 1.0, 360.0);
+
+// The rules a model's values keep beyond their types, as `docs/simulation/MODEL_SCHEMA.md`
+// lists them; each `check` takes where its object is in the model.
+impl RobotModel {
+    /// Every value within its documented range.
+    pub(crate) fn check(&self) -> Checked {
+        self.physical_properties
+            .check(&Fields::top("physical_properties"))?;
+        self.locomotion.check(&Fields::top("locomotion"))?;
+        self.sensors.check(&Fields::top("sensors"))
+    }
+}
+
+impl PhysicalProperties {
+    fn check(&self, at: &Fields) -> Checked {
+        at.range("mass", self.mass, &ranges::MASS)?;
+        at.each("dimensions", self.dimensions, &ranges::ROBOT_SIZE)?;
+        at.range("friction", self.friction, &ranges::COEFFICIENT)
+    }
+}
+
+impl Locomotion {
+    fn check(&self, at: &Fields) -> Checked {
+        at.range(
+            "max_linear_speed",
+            self.max_linear_speed,
+            &ranges::SPEED_LIMIT,
+        )?;
+        at.range(
+            "max_angular_speed",
+            self.max_angular_speed,
+            &ranges::SPEED_LIMIT,
+        )?;
+        let acceleration = &ranges::ACCELERATION_LIMIT;
+        at.range(
+            "max_linear_acceleration",
+            self.max_linear_acceleration,
+            acceleration,
+        )?;
+        at.range(
+            "max_angular_acceleration",
+            self.max_angular_acceleration,
+            acceleration,
+        )?;
+        at.range("wheel_radius", self.wheel_radius, &ranges::ROBOT_SIZE)?;
+        at.range("wheel_base", self.wheel_base, &ranges::ROBOT_SIZE)
+    }
+}
+
+impl Sensors {
+    fn check(&self, at: &Fields) -> Checked {
+        let cameras = at.path("cameras");
+        for (i, camera) in self.cameras.iter().enumerate() {
+            let at = Fields::at(cameras.clone().index(i));
+            camera.properties.check(&at.object("properties"))?;
+            if self.cameras[..i].iter().any(|c| c.name == camera.name) {
+                return Err(Invalid::new(
+                    vec![at.path("name")],
+                    format!("a second camera named `{}`", camera.name),
+                ));
+            }
+        }
+        self.obstacle
+            .properties
+            .check(&at.object("obstacle").object("properties"))?;
+        self.lidar
+            .properties
+            .check(&at.object("lidar").object("properties"))?;
+        self.imu
+            .properties
+            .check(&at.object("imu").object("properties"))
+    }
+}
+
+impl CameraProperties {
+    fn check(&self, at: &Fields) -> Checked {
+        at.range("fov", self.fov, &CAMERA_FOV)?;
+        at.each("resolution", self.resolution.map(f64::from), &RESOLUTION)?;
+        at.range("rate_hz", self.rate_hz, &ranges::RATE)?;
+        at.range("far", self.far, &ranges::DISTANCE)?;
+        at.range("pitch", self.pitch, &PITCH)
+    }
+}
+
+impl ObstacleProperties {
+    fn check(&self, at: &Fields) -> Checked {
+        at.range("range", self.range, &ranges::DISTANCE)?;
+        at.range("cone", self.cone, &CONE)?;
+        at.range("rays", f64::from(self.rays), &OBSTACLE_RAYS)?;
+        at.range("rate_hz", self.rate_hz, &ranges::RATE)?;
+        at.range("noise_stddev", self.noise_stddev, &ranges::COEFFICIENT)
+    }
+}
+
+impl LidarProperties {
+    fn check(&self, at: &Fields) -> Checked {
+        at.range("rays", f64::from(self.rays), &LIDAR_RAYS)?;
+        at.range("fov", self.fov, &LIDAR_FOV)?;
+        at.range("range_min", self.range_min, &ranges::DISTANCE.or_zero())?;
+        at.range("range_max", self.range_max, &ranges::DISTANCE)?;
+        if self.range_min >= self.range_max {
+            return Err(Invalid::new(
+                vec![at.path("range_min"), at.path("range_max")],
+                format!(
+                    "range_min ({}) must be less than range_max ({})",
+                    self.range_min, self.range_max
+                ),
+            ));
+        }
+        at.range("rate_hz", self.rate_hz, &ranges::RATE)?;
+        at.range("noise_stddev", self.noise_stddev, &ranges::COEFFICIENT)
+    }
+}
+
+impl ImuProperties {
+    fn check(&self, at: &Fields) -> Checked {
+        at.range("rate_hz", self.rate_hz, &ranges::RATE)?;
+        at.range(
+            "gyro_noise_stddev",
+            self.gyro_noise_stddev,
+            &ranges::COEFFICIENT,
+        )?;
+        at.range(
+            "accel_noise_stddev",
+            self.accel_noise_stddev,
+            &ranges::COEFFICIENT,
+        )
     }
 }

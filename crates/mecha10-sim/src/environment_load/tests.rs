@@ -1,4 +1,5 @@
 use super::*;
+use crate::color::Color;
 use crate::environment::ObjectKind;
 
 /// The README's `simulation/environments/basic_arena/environment.json`, comments and all.

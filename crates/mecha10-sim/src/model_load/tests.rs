@@ -1,4 +1,5 @@
 use super::*;
+use crate::model::LocomotionKind;
 
 /// The README's `simulation/models/rover/model.json`, comments and all.
 const SPEC_MODEL: &str = r#"{
@@ -160,4 +161,60 @@ fn load_reads_the_local_file_and_names_it_in_errors() {
         "{message}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_camera_entry_is_blamed_where_it_is_written_not_where_it_lands() {
+    // The rear camera is the model's second camera and the file's first entry.
+    let text = "{\"sensors\": {\"cameras\": [\n  {\"name\": \"CameraRear\", \"properties\": {\"fov\": 200}}\n]}}";
+    assert_eq!(
+        error(text),
+        "simulation/models/rover/model.json:2:48: sensors.cameras[0].properties.fov: \
+         expected an angle in degrees from 1 to 179, found the number 200"
+    );
+    let message = error(r#"{"sensors": {"cameras": [{"name": "CameraRear", "fov": 90}]}}"#);
+    assert!(
+        message.starts_with(
+            "simulation/models/rover/model.json:1:49: sensors.cameras[0].fov: unknown field `fov`"
+        ),
+        "{message}"
+    );
+}
+
+#[test]
+fn a_camera_without_a_name_changes_the_one_at_its_place_and_cannot_be_new() {
+    let merged = RobotModel::with_overrides(
+        "rover",
+        &local(r#"{"sensors": {"cameras": [{"enabled": false}]}}"#),
+    )
+    .unwrap();
+    assert!(!merged.sensors.cameras[0].enabled);
+    assert_eq!(merged.sensors.cameras.len(), 1);
+    let e = RobotModel::with_overrides(
+        "rover",
+        &local(r#"{"sensors": {"cameras": [{}, {"enabled": false}]}}"#),
+    )
+    .unwrap_err();
+    let SimError::Config(e) = e else {
+        panic!("{e}")
+    };
+    assert_eq!(
+        e.to_string(),
+        "simulation/models/rover/model.json:1:30: sensors.cameras[1]: a new camera needs a `name`"
+    );
+    assert_eq!(
+        e.hint(),
+        Some("name an existing camera, such as \"CameraFront\", to change it")
+    );
+}
+
+#[test]
+fn null_is_refused_rather_than_read_as_keep_the_builtin() {
+    let message = error(r#"{"locomotion": {"max_linear_speed": null}}"#);
+    assert!(
+        message.starts_with(
+            "simulation/models/rover/model.json:1:37: locomotion.max_linear_speed: expected"
+        ),
+        "{message}"
+    );
 }
