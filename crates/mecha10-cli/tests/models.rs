@@ -605,7 +605,11 @@ fn every_models_command_has_help() {
     for (args, needles) in [
         (
             vec!["models", "--help"],
-            vec!["list", "info", "pull", "import", "quantize"],
+            vec!["list", "info", "pull", "import", "demo", "quantize"],
+        ),
+        (
+            vec!["models", "demo", "--help"],
+            vec!["--force", "--project"],
         ),
         (vec!["models", "list", "--help"], vec!["--project"]),
         (vec!["models", "info", "--help"], vec!["<NAME>"]),

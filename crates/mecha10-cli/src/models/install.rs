@@ -1,5 +1,5 @@
 //! `models pull` and `models import`: a model file, its labels and its manifest into
-//! `models/<name>/`.
+//! `models/<name>/`; [`install`] is their last step, and `models demo`'s.
 
 use std::path::{Path, PathBuf};
 
@@ -77,9 +77,13 @@ pub(crate) fn pull(root: &Path, args: &PullArgs) -> anyhow::Result<()> {
         let _ = std::fs::remove_file(&part);
         anyhow::bail!("the file downloaded for `{name}` from {url} was not kept: {e:#}");
     }
-    replace_model(&dir, &part)?;
-    created.keep();
-    write_companions(&dir, entry.labels, &entry.manifest(url, &got.sha256))?;
+    install(
+        &dir,
+        &part,
+        created,
+        entry.labels,
+        &entry.manifest(url, &got.sha256),
+    )?;
     println!(
         "Pulled {name} ({}) into {}: {MODEL_FILE}, {LABELS_FILE}, config.json",
         download::bytes(got.size),
@@ -146,9 +150,7 @@ pub(crate) fn import(root: &Path, args: &ImportArgs) -> anyhow::Result<()> {
             ..*m
         },
     };
-    replace_model(&dir, &part)?;
-    created.keep();
-    write_companions(&dir, &labels, &manifest)?;
+    install(&dir, &part, created, &labels, &manifest)?;
     println!(
         "Imported {} as {name} ({}) into {}: {MODEL_FILE}, {LABELS_FILE}, config.json",
         file.display(),
@@ -167,13 +169,13 @@ pub(crate) fn import(root: &Path, args: &ImportArgs) -> anyhow::Result<()> {
 /// The directories that making `models/<name>/` created (it, and `models/` when that was
 /// missing too). Unless the model is kept, they are removed again when this is dropped, if
 /// they are still empty: a failed or refused pull or import leaves no empty `models/<name>/`.
-struct CreatedDirs {
+pub(super) struct CreatedDirs {
     /// Deepest first, so each is empty by the time its parent is tried.
     dirs: Vec<PathBuf>,
 }
 
 impl CreatedDirs {
-    fn create(dir: &Path) -> anyhow::Result<CreatedDirs> {
+    pub(super) fn create(dir: &Path) -> anyhow::Result<CreatedDirs> {
         let dirs = dir
             .ancestors()
             .take_while(|d| !d.as_os_str().is_empty() && !d.exists())
@@ -303,6 +305,21 @@ fn verdict(expected: &Expected) -> String {
         Some(_) => format!("(verified against {})", expected.from),
         None => "(recorded in config.json; not verified: the catalog has no published hash for this model)".to_string(),
     }
+}
+
+/// The last step of `pull`, `import` and `demo`, once `part` (`dir/.model.onnx.part`) is
+/// checked: it becomes `model.onnx`, the directories made for it stay, and its labels and
+/// manifest are written beside it.
+pub(super) fn install(
+    dir: &Path,
+    part: &Path,
+    created: CreatedDirs,
+    labels: &str,
+    manifest: &Manifest,
+) -> anyhow::Result<()> {
+    replace_model(dir, part)?;
+    created.keep();
+    write_companions(dir, labels, manifest)
 }
 
 /// Renames `part` to `dir/model.onnx`, dropping an int8 model made from the one it replaces.

@@ -2,13 +2,16 @@
 //!
 //! A model directory holds `model.onnx`, `labels.txt` (one label per line), `config.json`
 //! (the [`manifest`]) and, after `quantize`, `model-int8.onnx`. `pull` fills one from the
-//! built-in [`catalog`], `import` from a file the user has.
+//! built-in [`catalog`], `import` from a file the user has, and `demo` with a small colour
+//! classifier it builds itself ([`demo`]), to try the vision nodes offline.
 
 mod catalog;
+mod demo;
 mod download;
 mod install;
 mod manifest;
 mod onnx_file;
+mod onnx_graph;
 mod quantize;
 
 use std::path::{Path, PathBuf};
@@ -44,6 +47,16 @@ pub(crate) enum ModelsCommand {
     /// Copy an ONNX file into `models/<name>/`: a catalog model fetched elsewhere, or a custom
     /// model with `--labels`, `--task` and `--input-size`.
     Import(ImportArgs),
+    /// Build `models/colour-demo/`, a demo classifier that names the colour nearest a frame's
+    /// average colour (it recognises no objects), with pictures for the camera: the vision
+    /// nodes tried with nothing downloaded.
+    Demo {
+        /// Replace another model that is in `models/colour-demo/`.
+        #[arg(long)]
+        force: bool,
+        #[command(flatten)]
+        project: ProjectArg,
+    },
     /// Quantize a model's weights to int8 with onnxruntime (from the project's `.venv`, made
     /// by `mecha10 setup`), writing `models/<name>/model-int8.onnx`.
     Quantize {
@@ -144,6 +157,7 @@ pub(crate) fn run(command: ModelsCommand) -> anyhow::Result<()> {
             let root = project_root_of(&args.project)?;
             install::import(&root, &args)
         }
+        ModelsCommand::Demo { force, project } => demo::run(&project_root(project)?, force),
         ModelsCommand::Quantize { name, project } => {
             quantize::quantize(&project_root(project)?, &name)
         }
@@ -235,13 +249,12 @@ fn list(root: &Path) -> anyhow::Result<()> {
             ),
             Err(_) => ("?".to_string(), "?".to_string()),
         };
-        rows.push([
-            name,
-            task,
-            input,
-            presence(&dir),
-            "a local model, not in the catalog".to_string(),
-        ]);
+        let about = if demo::is_demo(&dir.join(MODEL_FILE)) {
+            "the colour demo (`mecha10 models demo`): names colours, not objects"
+        } else {
+            "a local model, not in the catalog"
+        };
+        rows.push([name, task, input, presence(&dir), about.to_string()]);
     }
     let widths: Vec<usize> = (0..4)
         .map(|i| rows.iter().map(|r| r[i].len()).max().unwrap_or(0))
@@ -263,6 +276,10 @@ fn list(root: &Path) -> anyhow::Result<()> {
     println!();
     println!("Models live in {}; `mecha10 models pull NAME` downloads one, `mecha10 models info NAME` shows one.",
         root.join("models").display());
+    println!(
+        "Offline, `mecha10 models demo` builds `{}`, a colour classifier, to try the vision nodes with.",
+        demo::NAME
+    );
     Ok(())
 }
 
@@ -281,6 +298,9 @@ fn presence(dir: &Path) -> String {
 fn info(root: &Path, name: &str) -> anyhow::Result<()> {
     let dir = model_dir(root, name)?;
     let entry = catalog::find(name);
+    if entry.is_none() && !dir.is_dir() && name == demo::NAME {
+        anyhow::bail!("no model `{name}` yet\n  = hint: `mecha10 models demo` builds it");
+    }
     if entry.is_none() && !dir.is_dir() {
         anyhow::bail!(
             "no model `{name}`: it is not in the catalog ({}) and {} does not exist\n  = hint: `mecha10 models list` shows the models there are",
@@ -310,6 +330,11 @@ fn info(root: &Path, name: &str) -> anyhow::Result<()> {
             "  labels:         {} ({} classes)",
             e.labels_name,
             e.label_count()
+        );
+    } else if demo::is_demo(&dir.join(MODEL_FILE)) {
+        println!(
+            "  catalog:        not in the catalog: built by `mecha10 models demo`, {}",
+            demo::ABOUT
         );
     } else {
         println!("  catalog:        not in the catalog (a local model)");
@@ -362,10 +387,14 @@ fn info(root: &Path, name: &str) -> anyhow::Result<()> {
                 url: None,
                 sha256: None,
             });
-            println!(
-                "    source url:     {}",
-                source.url.as_deref().unwrap_or("unknown")
-            );
+            let url = match source.url.as_deref() {
+                Some(url) => url,
+                None if demo::is_demo(&dir.join(MODEL_FILE)) => {
+                    "none: built on this machine by `mecha10 models demo`"
+                }
+                None => "unknown",
+            };
+            println!("    source url:     {url}");
             println!(
                 "    recorded sha256 {}",
                 source.sha256.as_deref().unwrap_or("none")
