@@ -67,7 +67,8 @@ pub(crate) enum Command {
     /// Create the project's Python environment for AI nodes: `.venv` with the packages of
     /// `requirements.txt` (onnx, onnxruntime).
     Setup(crate::setup::SetupArgs),
-    /// List, download, import and quantize the ML models in `models/<name>/`.
+    /// List, download, import and quantize the ML models in `models/<name>/`; `demo` builds one
+    /// offline.
     #[command(subcommand)]
     Models(crate::models::ModelsCommand),
 }

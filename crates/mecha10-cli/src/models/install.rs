@@ -64,7 +64,7 @@ pub(crate) fn pull(root: &Path, args: &PullArgs) -> anyhow::Result<()> {
             let _ = std::fs::remove_file(&part);
             return Err(match e {
                 DownloadError::Network(why) => anyhow::anyhow!(
-                    "cannot download `{name}` from {url}: {why}\n  = hint: fetch the file another way (a browser, another machine) and run `mecha10 models import {name} FILE`"
+                    "cannot download `{name}` from {url}: {why}\n  = hint: fetch the file another way (a browser, another machine) and run `mecha10 models import {name} FILE`; to try the vision nodes meanwhile, `mecha10 models demo` builds a colour classifier offline"
                 ),
                 DownloadError::Local(e) => e,
             });
