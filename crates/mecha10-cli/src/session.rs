@@ -45,8 +45,12 @@ pub(crate) struct NodeState {
     pub(crate) pid: Option<u32>,
     /// Restarts so far.
     pub(crate) restarts: u32,
-    /// The last error or warning it printed, or why it stopped.
+    /// The last error or warning it printed, or why it stopped. One of an earlier process
+    /// goes once the process after it is healthy.
     pub(crate) last_error: Option<String>,
+    /// Whether `last_error` is an earlier process's.
+    #[serde(skip)]
+    pub(crate) error_is_earlier: bool,
 }
 
 /// What an event changed in a node table.
@@ -89,6 +93,14 @@ pub(crate) fn apply_to_nodes(
         } => {
             let n = row(nodes, node);
             (n.state, n.pid, n.restarts) = ("running".into(), Some(*pid), *restarts);
+            n.error_is_earlier = n.last_error.is_some();
+        }
+        SupervisorEvent::Healthy { node } => {
+            let n = row(nodes, node);
+            if !n.error_is_earlier {
+                return Change::Nothing;
+            }
+            (n.last_error, n.error_is_earlier) = (None, false);
         }
         SupervisorEvent::Exited {
             node,
@@ -99,7 +111,7 @@ pub(crate) fn apply_to_nodes(
             n.pid = None;
             n.state = if *success { "exited" } else { "failed" }.into();
             if !success {
-                n.last_error = Some(status.clone());
+                (n.last_error, n.error_is_earlier) = (Some(status.clone()), false);
             }
         }
         SupervisorEvent::Restarting { node, .. } => row(nodes, node).state = "restarting".into(),
@@ -107,18 +119,21 @@ pub(crate) fn apply_to_nodes(
             let n = row(nodes, node);
             n.state = "config failed".into();
             n.last_error = message.lines().last().map(str::to_owned);
+            n.error_is_earlier = false;
         }
         SupervisorEvent::GaveUp { node, reason } => {
             let n = row(nodes, node);
             n.state = "gave up".into();
-            n.last_error = Some(reason.clone());
+            (n.last_error, n.error_is_earlier) = (Some(reason.clone()), false);
         }
         SupervisorEvent::Output { node, line } => {
             let text = line.trim_start();
             if !(text.starts_with("ERROR") || text.starts_with("WARN")) {
                 return Change::Nothing;
             }
-            row(nodes, node).last_error = Some(text.chars().take(LAST_ERROR_CHARS).collect());
+            let n = row(nodes, node);
+            n.last_error = Some(text.chars().take(LAST_ERROR_CHARS).collect());
+            n.error_is_earlier = false;
             return Change::LastError;
         }
         _ => return Change::Nothing,
@@ -430,6 +445,56 @@ mod tests {
             nodes["a"].pid,
             Some(7),
             "a node in both modes keeps its row"
+        );
+    }
+
+    #[test]
+    fn a_restarted_node_that_runs_healthy_clears_the_last_error_of_the_process_before() {
+        let mut nodes = BTreeMap::new();
+        let event =
+            |e: SupervisorEvent, nodes: &mut BTreeMap<String, NodeState>| apply_to_nodes(nodes, &e);
+        let started = |pid, restarts| SupervisorEvent::Started {
+            node: "a".into(),
+            pid,
+            restarts,
+        };
+        let healthy = || SupervisorEvent::Healthy { node: "a".into() };
+        let warn = |line: &str| SupervisorEvent::Output {
+            node: "a".into(),
+            line: line.into(),
+        };
+        event(started(7, 0), &mut nodes);
+        event(warn(" WARN e-stop engaged"), &mut nodes);
+        // Its own process's error stays through its being healthy.
+        assert_eq!(event(healthy(), &mut nodes), Change::Nothing);
+        assert_eq!(
+            nodes["a"].last_error.as_deref(),
+            Some("WARN e-stop engaged")
+        );
+        event(
+            SupervisorEvent::Restarting {
+                node: "a".into(),
+                restart: 1,
+                delay: Duration::ZERO,
+            },
+            &mut nodes,
+        );
+        event(started(8, 1), &mut nodes);
+        assert_eq!(nodes["a"].restarts, 1);
+        assert_eq!(
+            nodes["a"].last_error.as_deref(),
+            Some("WARN e-stop engaged"),
+            "shown until the new process is healthy"
+        );
+        assert_eq!(event(healthy(), &mut nodes), Change::State);
+        assert_eq!(nodes["a"].last_error, None);
+        // An error the new process prints before it is healthy is its own: it stays.
+        event(started(9, 2), &mut nodes);
+        event(warn(" ERROR lost the port"), &mut nodes);
+        event(healthy(), &mut nodes);
+        assert_eq!(
+            nodes["a"].last_error.as_deref(),
+            Some("ERROR lost the port")
         );
     }
 }

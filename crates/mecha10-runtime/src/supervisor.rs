@@ -17,6 +17,8 @@ use std::collections::BTreeMap;
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::process::Stdio;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use mecha10_messaging::{Bus, NetworkConfig, NetworkMode};
@@ -142,7 +144,14 @@ pub enum SupervisorEvent {
         /// Whether it ended successfully.
         success: bool,
     },
-    /// A crashed node will be started again.
+    /// A node process has run for [`SupervisorOptions::healthy_after`] without ending: once
+    /// per process. What its earlier processes said is now history.
+    Healthy {
+        /// The node's short name.
+        node: String,
+    },
+    /// A node will be started again: it crashed, or a restart was asked for
+    /// ([`SupervisorCommand::Restart`], with no delay).
     Restarting {
         /// The node's short name.
         node: String,
@@ -187,7 +196,8 @@ pub enum SupervisorCommand {
     /// Stop nodes that are not in the new plan, start the ones that are missing.
     SwitchMode(Box<RunPlan>),
     /// Stop this node's process (by its short name) and start it again, as a dashboard's
-    /// restart key asks; its restart count starts afresh.
+    /// restart key asks. It counts as a restart: [`SupervisorEvent::Restarting`] (no delay),
+    /// then [`SupervisorEvent::Started`] with the count one higher.
     Restart(String),
     /// Stop everything and return.
     Stop,
@@ -274,11 +284,18 @@ pub async fn supervise(
                     plan = *next;
                 }
                 Some(SupervisorCommand::Restart(name)) => {
-                    if let Some(k) = keepers.remove(&name) {
-                        k.stop().await;
-                    }
+                    let Some(k) = keepers.remove(&name) else { continue };
+                    let restart = k.restarts.load(Ordering::Acquire) + 1;
+                    events.send(SupervisorEvent::Restarting {
+                        node: name.clone(),
+                        restart,
+                        delay: Duration::ZERO,
+                    });
+                    let before = k.stop().await.restarts + 1;
                     finished.remove(&name);
-                    start_missing(&ctx, &plan, &mut keepers);
+                    if let Some(node) = plan.nodes.iter().find(|n| n.name() == name) {
+                        keepers.insert(name, Keeper::start(&ctx, node, before));
+                    }
                 }
                 Some(SupervisorCommand::Stop) | None => break "asked to stop".to_string(),
             },
@@ -322,18 +339,9 @@ where
 
 fn start_missing(ctx: &KeeperContext, plan: &RunPlan, keepers: &mut BTreeMap<String, Keeper>) {
     for node in &plan.nodes {
-        if keepers.contains_key(node.name()) {
-            continue;
+        if !keepers.contains_key(node.name()) {
+            keepers.insert(node.name().to_string(), Keeper::start(ctx, node, 0));
         }
-        let (stop_tx, stop_rx) = watch::channel(false);
-        let task = tokio::spawn(keep_node(ctx.clone(), node.clone(), stop_rx));
-        keepers.insert(
-            node.name().to_string(),
-            Keeper {
-                stop: stop_tx,
-                task,
-            },
-        );
     }
 }
 
@@ -372,10 +380,29 @@ struct KeeperContext {
 
 struct Keeper {
     stop: watch::Sender<bool>,
+    /// Its restarts so far, as the task counts them.
+    restarts: Arc<AtomicU32>,
     task: tokio::task::JoinHandle<KeeperResult>,
 }
 
 impl Keeper {
+    /// Keeps `node` running, counting restarts from `restarts`.
+    fn start(ctx: &KeeperContext, node: &NodePlan, restarts: u32) -> Keeper {
+        let (stop, stop_rx) = watch::channel(false);
+        let restarts = Arc::new(AtomicU32::new(restarts));
+        let task = tokio::spawn(keep_node(
+            ctx.clone(),
+            node.clone(),
+            stop_rx,
+            restarts.clone(),
+        ));
+        Keeper {
+            stop,
+            restarts,
+            task,
+        }
+    }
+
     async fn stop(self) -> KeeperResult {
         let _ = self.stop.send(true);
         self.task.await.unwrap_or_default()
@@ -394,6 +421,7 @@ async fn keep_node(
     ctx: KeeperContext,
     node: NodePlan,
     stop: watch::Receiver<bool>,
+    restarts: Arc<AtomicU32>,
 ) -> KeeperResult {
     let name = node.name().to_string();
     let log_path = ctx.project.log_file(&name);
@@ -401,7 +429,7 @@ async fn keep_node(
     // One log per `mecha10 dev`, written by one writer across restarts, so an episode of
     // not being able to write it is told once however often the node restarts.
     let (log, writer) = output::start_log_writer(&name, log_path, shown_as, ctx.events.clone());
-    let result = keep_running(&ctx, &node, stop, &log).await;
+    let result = keep_running(&ctx, &node, stop, &log, &restarts).await;
     drop(log);
     // Unless the disk hangs, the writer ends as soon as it has written what is queued.
     let _ = tokio::time::timeout(Duration::from_secs(5), writer).await;
@@ -413,9 +441,13 @@ async fn keep_running(
     node: &NodePlan,
     mut stop: watch::Receiver<bool>,
     log: &output::LogQueue,
+    restarts: &AtomicU32,
 ) -> KeeperResult {
     let name = node.name().to_string();
-    let mut result = KeeperResult::default();
+    let mut result = KeeperResult {
+        restarts: restarts.load(Ordering::Acquire),
+        ..Default::default()
+    };
     let mut crashes_in_a_row = 0u32;
     let console = ctx.events.output(&name);
     let send = |e: SupervisorEvent| ctx.events.send(e);
@@ -443,12 +475,21 @@ async fn keep_running(
         }
         let tail = output::Tail::default();
         let pumps = start_pumps(&mut child, &console, log, &tail);
-        let status = tokio::select! {
-            status = child.wait() => status,
-            _ = stopped(&mut stop) => {
-                terminate(&mut child, ctx.options.grace).await;
-                finish_pumps(pumps).await;
-                return result;
+        let healthy = tokio::time::sleep(ctx.options.healthy_after);
+        tokio::pin!(healthy);
+        let mut told_healthy = false;
+        let status = loop {
+            tokio::select! {
+                status = child.wait() => break status,
+                _ = stopped(&mut stop) => {
+                    terminate(&mut child, ctx.options.grace).await;
+                    finish_pumps(pumps).await;
+                    return result;
+                }
+                _ = &mut healthy, if !told_healthy => {
+                    told_healthy = true;
+                    send(SupervisorEvent::Healthy { node: name.clone() });
+                }
             }
         };
         finish_pumps(pumps).await;
@@ -476,6 +517,7 @@ async fn keep_running(
         crashes_in_a_row += 1;
         let delay = backoff(&ctx.options, crashes_in_a_row);
         result.restarts += 1;
+        restarts.store(result.restarts, Ordering::Release);
         send(SupervisorEvent::Restarting {
             node: name.clone(),
             restart: result.restarts,
