@@ -140,7 +140,17 @@ fn run_session(
             project.default_mode().unwrap_or("dev"),
             environment.as_str(),
             &names,
-            project.config.lifecycle.modes.keys().cloned().collect(),
+            project
+                .config
+                .lifecycle
+                .modes
+                .iter()
+                .map(|(name, mode)| {
+                    let nodes = mode.nodes.iter();
+                    let short = nodes.map(|n| n.rsplit('/').next().unwrap_or(n).to_owned());
+                    (name.clone(), short.collect())
+                })
+                .collect(),
         )
     });
     let network = project.config.network.clone();

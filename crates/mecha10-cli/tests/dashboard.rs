@@ -1,5 +1,7 @@
 //! The `mecha10 dev` dashboard end to end, on a terminal that tmux provides: `s` switches to
-//! the simulation mode, the nodes both modes share keep their pids, `q` stops everything.
+//! the simulation mode, the nodes both modes share keep their pids, `q` stops everything; `t`
+//! from there drives the simulated rover through teleop while a key is held, and `r` counts
+//! a restart whose healthy process clears the last error.
 
 mod support;
 
@@ -45,6 +47,36 @@ impl Tmux {
     }
 }
 
+impl Tmux {
+    /// Starts `mecha10 dev --for 180` in `project` on a 120×32 terminal.
+    fn start(socket: &str, project: &TestProject) -> Tmux {
+        let tmux = Tmux {
+            socket: format!("{socket}-{}", std::process::id()),
+        };
+        let command = format!(
+            "cd '{}' && '{}' dev --for 180",
+            project.path("").display(),
+            support::mecha10_bin().display()
+        );
+        tmux.run(&[
+            "new-session",
+            "-d",
+            "-s",
+            "dev",
+            "-x",
+            "120",
+            "-y",
+            "32",
+            &command,
+        ]);
+        tmux
+    }
+
+    fn keys(&self, keys: &str) {
+        self.run(&["send-keys", "-t", "dev", keys]);
+    }
+}
+
 impl Drop for Tmux {
     fn drop(&mut self) {
         self.run(&["kill-server"]);
@@ -62,6 +94,27 @@ fn row<'a>(screen: &'a str, node: &str) -> &'a str {
 fn rates(row: &str) -> Option<(f64, f64)> {
     let cells: Vec<&str> = row.split_whitespace().collect();
     Some((cells.get(4)?.parse().ok()?, cells.get(5)?.parse().ok()?))
+}
+
+/// A node row's RESTARTS and LAST ERROR columns.
+fn restarts_and_error(row: &str) -> Option<(u32, String)> {
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    let restarts = cells.get(3)?.parse().ok()?;
+    let error = cells.get(6..)?.join(" ");
+    Some((restarts, error.trim_end_matches('│').trim().to_owned()))
+}
+
+/// The teleop pane's reading of `/odom`: linear velocity and position.
+fn odom(screen: &str) -> Option<(f64, f64, f64)> {
+    let line = screen
+        .lines()
+        .find(|l| l.contains("actual (/odom): linear"))?;
+    let cells: Vec<&str> = line.split_whitespace().collect();
+    let after = |word: &str| -> Option<f64> {
+        let i = cells.iter().position(|c| *c == word)?;
+        cells.get(i + 1)?.parse().ok()
+    };
+    Some((after("linear")?, after("x")?, after("y")?))
 }
 
 fn pid(project: &TestProject, node: &str) -> Value {
@@ -162,4 +215,99 @@ fn s_switches_to_simulation_keeping_shared_nodes_and_q_stops_everything() {
     // SAFETY: signal 0 only asks whether the process exists.
     let alive = unsafe { libc::kill(pid, 0) } == 0;
     assert!(!alive, "the speaker (pid {pid}) outlived the dashboard");
+}
+
+#[test]
+fn holding_w_in_the_teleop_pane_drives_the_simulated_rover_and_r_counts_a_restart() {
+    if !have_tmux() {
+        return;
+    }
+    let project = TestProject::init("robot");
+    let tmux = Tmux::start("mecha10-drive", &project);
+    tmux.until("the dev mode", |s| row(s, "speaker").contains("running"));
+    tmux.keys("s");
+    tmux.until("the simulation", |s| {
+        s.contains("mode simulation") && row(s, "simulation-bridge").contains("running")
+    });
+    let bridge = pid(&project, "simulation-bridge");
+    // From the simulation, `t` drives the simulated rover: the mode with teleop and the
+    // bridge, which keeps running (and the world with it).
+    tmux.keys("t");
+    let screen = tmux.until("teleop in front of the simulator, and its /odom", |s| {
+        s.contains("mode sim-teleop") && row(s, "teleop").contains("running") && odom(s).is_some()
+    });
+    assert!(row(&screen, "behavior-executor").is_empty(), "{screen}");
+    assert!(screen.contains("(s: backwards)"), "{screen}");
+    assert_eq!(pid(&project, "simulation-bridge"), bridge);
+    let (_, x0, y0) = odom(&screen).unwrap_or_default();
+
+    // Held: the terminal's key repeat, a key every 30 ms or so, until the rover has gone
+    // 0.3 m. The pane holds one command meanwhile, and shows the rover's own speed.
+    let start = Instant::now();
+    let mut fastest: f64 = 0.0;
+    let mut sent = 0u32;
+    loop {
+        tmux.keys("w");
+        sent += 1;
+        if sent % 5 == 0 {
+            let screen = tmux.screen();
+            if let Some((linear, x, y)) = odom(&screen) {
+                fastest = fastest.max(linear);
+                if (x - x0).hypot(y - y0) >= 0.3 && fastest > 0.2 {
+                    assert!(screen.contains("holding w: linear +0.30"), "{screen}");
+                    assert!(screen.contains("teleop: keyboard drives"), "{screen}");
+                    break;
+                }
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "the rover did not go 0.3 m while w was held; the screen:\n{screen}"
+            );
+        }
+        // The repeat's pace, not a wait for something to settle.
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    // Let go: the hold ends within a few repeats and the rover stands.
+    tmux.until("the rover to stop once w is let go", |s| {
+        s.contains("released: no drive key held") && odom(s).is_some_and(|(v, ..)| v.abs() < 0.005)
+    });
+
+    // The e-stop warns, which the table shows as teleop's last error.
+    tmux.keys("e");
+    tmux.until("the e-stop", |s| {
+        s.contains("E-STOP ENGAGED")
+            && restarts_and_error(row(s, "teleop"))
+                .is_some_and(|(_, e)| e.contains("e-stop engaged"))
+    });
+    tmux.keys("e");
+    tmux.until("the e-stop's release", |s| {
+        s.contains("e-stop released (e engages)")
+    });
+    tmux.keys("Escape");
+    tmux.until("the keys back from the pane", |s| {
+        s.contains("r restart  q quit")
+    });
+    // Rows by name: simulation-bridge, then teleop.
+    tmux.keys("Down");
+    tmux.keys("r");
+    let screen = tmux.until("teleop restarted once", |s| {
+        row(s, "teleop").contains("running")
+            && restarts_and_error(row(s, "teleop")).is_some_and(|(n, _)| n == 1)
+    });
+    // The old process's warning stays until the new one has run 10 s without exiting.
+    assert!(
+        restarts_and_error(row(&screen, "teleop")).is_some_and(|(_, e)| e.contains("e-stop")),
+        "{screen}"
+    );
+    tmux.until("the last error gone once the new process is healthy", |s| {
+        restarts_and_error(row(s, "teleop")).is_some_and(|(n, e)| n == 1 && e.is_empty())
+    });
+    assert_eq!(
+        restarts_and_error(row(&tmux.screen(), "simulation-bridge")).map(|(n, _)| n),
+        Some(0)
+    );
+    tmux.keys("q");
+    support::until("the session to stop", Duration::from_secs(30), || {
+        !project.path(".mecha10/session.json").exists()
+    });
 }

@@ -1,11 +1,13 @@
 //! The `mecha10 dev` dashboard, on a terminal: the node table, a log pane that follows one
 //! node or all, the mode and environment, and keys to switch modes (`s`, `t`, `x`), drive
-//! (the teleop pane), restart a node (`r`) and stop (`q`, Ctrl-C).
+//! (the teleop pane: a held key holds its command, see `hold`; the pane shows teleop's
+//! status and `/odom`), restart a node (`r`) and stop (`q`, Ctrl-C).
 //!
 //! The supervisor stays the owner of the nodes: the dashboard only shows its events and sends
 //! it commands, so leaving the dashboard (or its crashing, which restores the terminal) never
 //! leaves a node behind. It redraws when something changed, at most 20 times a second.
 
+mod hold;
 mod sim;
 mod state;
 #[cfg(test)]
@@ -16,9 +18,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use mecha10_core::messages::{topics, EStop, TeleopCommand};
-use mecha10_messaging::{Bus, NetworkConfig, Publisher, TopicPath};
+use mecha10_messaging::{Bus, NetworkConfig, Publisher, QueueOptions, Subscription, TopicPath};
 use mecha10_runtime::{EventReceiver, SupervisorCommand};
-use ratatui::crossterm::event::{self, Event, KeyEventKind};
+use ratatui::crossterm::event::{self, Event};
 use tokio::sync::mpsc;
 
 use state::Action;
@@ -40,14 +42,26 @@ struct Teleop {
     estop: Publisher,
 }
 
-/// The next `/sim/state`, or never without a subscription.
-async fn next_state(
-    sub: Option<&mecha10_messaging::Subscription>,
-) -> Option<mecha10_sim::SimState> {
+/// The next message of `sub`, or never without a subscription.
+async fn next<T: serde::de::DeserializeOwned>(sub: Option<&Subscription>) -> Option<T> {
     match sub {
         Some(sub) => sub.recv().await.and_then(|e| e.decode().ok()),
         None => std::future::pending().await,
     }
+}
+
+/// A subscription that keeps only the latest message, or none.
+async fn latest(bus: &Bus, path: &str) -> Option<Subscription> {
+    let topic = TopicPath::new(path).ok()?;
+    bus.subscribe_as(topic, QueueOptions::latest(), "dashboard")
+        .await
+        .ok()
+}
+
+/// What the teleop pane reads while it is open: teleop's status and the robot's `/odom`.
+struct TeleopReadings {
+    status: Option<Subscription>,
+    odom: Option<Subscription>,
 }
 
 async fn join_teleop(bus: &Bus) -> Option<Teleop> {
@@ -102,7 +116,10 @@ pub(crate) fn run(
     runtime.block_on(async {
         let mut bus: Option<Bus> = None;
         let mut teleop: Option<Teleop> = None;
-        let mut sim_state: Option<mecha10_messaging::Subscription> = None;
+        let mut sim_state: Option<Subscription> = None;
+        let mut readings: Option<TeleopReadings> = None;
+        // The teleop pane's holds run on it; `hold`'s tests run them on a simulated one.
+        let clock = mecha10_core::Clock::wall();
         // Joined once: a bus that cannot be joined is not tried again at every event.
         let mut joined = false;
         let mut last_draw = tokio::time::Instant::now() - FRAME;
@@ -128,22 +145,41 @@ pub(crate) fn run(
                 }
             }
             if dashboard.wants_sim && sim_state.is_none() {
-                if let (Some(bus), Ok(topic)) = (&bus, TopicPath::new(topics::SIM_STATE)) {
-                    sim_state = bus
-                        .subscribe_as(topic, mecha10_messaging::QueueOptions::latest(), "dashboard")
-                        .await
-                        .ok();
+                if let Some(bus) = &bus {
+                    sim_state = latest(bus, topics::SIM_STATE).await;
                 }
             } else if !dashboard.wants_sim {
                 sim_state = None;
             }
+            if dashboard.teleop && readings.is_none() {
+                if let Some(bus) = &bus {
+                    readings = Some(TeleopReadings {
+                        status: latest(bus, topics::TELEOP_STATUS).await,
+                        odom: latest(bus, topics::ODOM).await,
+                    });
+                }
+            } else if !dashboard.teleop {
+                readings = None;
+            }
             let draw_at = last_draw + FRAME;
+            let tick_at = dashboard.next_tick();
             tokio::select! {
-                Some(state) = next_state(sim_state.as_ref()) => {
+                _ = clock.sleep_until(tick_at.unwrap_or_default()), if tick_at.is_some() => {
+                    for action in dashboard.on_tick(clock.now()) {
+                        act(action, &mut dashboard, &switcher, teleop.as_ref()).await;
+                    }
+                }
+                Some(state) = next::<mecha10_sim::SimState>(sim_state.as_ref()) => {
                     if let Some(view) = dashboard.sim.as_mut() {
                         view.on_state(&state);
                         dashboard.dirty = true;
                     }
+                }
+                Some(status) = next(readings.as_ref().and_then(|r| r.status.as_ref())) => {
+                    dashboard.on_teleop_status(status);
+                }
+                Some(odom) = next(readings.as_ref().and_then(|r| r.odom.as_ref())) => {
+                    dashboard.on_odom(odom);
                 }
                 _ = rates_tick.tick() => {
                     // Asked off the loop: a slow answer never holds up keys or drawing.
@@ -167,8 +203,8 @@ pub(crate) fn run(
                     None => break,
                 },
                 Some(input) = keys.recv() => match input {
-                    Event::Key(key) if key.kind != KeyEventKind::Release => {
-                        for action in dashboard.on_key(key) {
+                    Event::Key(key) => {
+                        for action in dashboard.on_key(key, clock.now()) {
                             if teleop.is_none() && matches!(action, Action::Drive { .. } | Action::EStop(_)) {
                                 if let Some(bus) = &bus {
                                     teleop = join_teleop(bus).await;

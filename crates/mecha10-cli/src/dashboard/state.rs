@@ -2,12 +2,16 @@
 //! go in, key presses come out as [`Action`]s.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::time::Duration;
 
+use mecha10_core::messages::{Odometry, TeleopStatus};
 use mecha10_runtime::SupervisorEvent;
 
 use crate::session::{Change, NodeState};
 use crate::traffic::Rates;
-use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+
+use super::hold::KeyHold;
 
 /// Log lines kept for the log pane.
 const LOG_LINES: usize = 5000;
@@ -15,6 +19,13 @@ const LOG_LINES: usize = 5000;
 /// Teleop's speeds for the keys: m/s forward, rad/s turning.
 pub(crate) const TELEOP_LINEAR: f64 = 0.3;
 pub(crate) const TELEOP_ANGULAR: f64 = 1.0;
+
+/// The key line outside the teleop pane. `s` means backwards inside it, so the line says so.
+pub(crate) const KEYS: &str =
+    "s simulation  t teleop (its s: backwards)  x default mode  r restart  q quit";
+/// The key line while the teleop pane has the keys.
+pub(crate) const TELEOP_KEYS: &str =
+    "teleop: hold w/a/s/d or arrows to drive (s backwards, not simulation), space stops, e e-stop, Esc leaves";
 
 /// What a key asks for.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,10 +61,14 @@ pub(crate) struct Dashboard {
     /// Whether the teleop pane has the keys.
     pub(crate) teleop: bool,
     pub(crate) estop: bool,
-    /// The last velocity the teleop pane sent.
-    pub(crate) driving: (f64, f64),
-    /// The modes of the project, for the keys' availability.
-    pub(crate) modes: Vec<String>,
+    /// The drive key held, and its command.
+    pub(crate) hold: KeyHold,
+    /// What teleop last said: who drives, the e-stop.
+    pub(crate) teleop_status: Option<TeleopStatus>,
+    /// The latest `/odom`: what the motor (or the simulated rover) actually does.
+    pub(crate) odom: Option<Odometry>,
+    /// The modes of the project and their nodes' short names, for the keys' availability.
+    pub(crate) modes: BTreeMap<String, Vec<String>>,
     /// A line for the status bar: what the last key did.
     pub(crate) note: String,
     /// Whether something changed since the last draw.
@@ -70,7 +85,7 @@ impl Dashboard {
         default_mode: &str,
         environment: &str,
         nodes: &[String],
-        modes: Vec<String>,
+        modes: BTreeMap<String, Vec<String>>,
     ) -> Dashboard {
         Dashboard {
             mode: mode.to_owned(),
@@ -87,7 +102,7 @@ impl Dashboard {
                 })
                 .collect(),
             modes,
-            note: "s simulation  t teleop  x default mode  r restart  q quit".into(),
+            note: KEYS.into(),
             dirty: true,
             ..Default::default()
         }
@@ -147,6 +162,9 @@ impl Dashboard {
                 self.selected = self.selected.min(self.nodes.len().saturating_sub(1));
                 if !self.nodes.contains_key("teleop") {
                     self.teleop = false;
+                    self.hold = KeyHold::default();
+                    self.teleop_status = None;
+                    self.odom = None;
                 }
             }
             SupervisorEvent::ConfigFailed { node, message } => {
@@ -185,30 +203,42 @@ impl Dashboard {
             .filter(move |(n, _)| only.as_ref().is_none_or(|o| o == n))
     }
 
-    /// What a key does. The teleop pane, while it has focus, takes its keys first (its `s`
-    /// drives backwards); `Esc` gives them back.
-    pub(crate) fn on_key(&mut self, key: KeyEvent) -> Vec<Action> {
+    /// What a key does at `now` (on the dashboard's clock). The teleop pane, while it has
+    /// focus, takes its keys first (its `s` drives backwards); `Esc` gives them back.
+    pub(crate) fn on_key(&mut self, key: KeyEvent, now: Duration) -> Vec<Action> {
         self.dirty = true;
+        if key.kind == KeyEventKind::Release {
+            // Only terminals that report releases send these: they end a hold at once.
+            self.dirty = false;
+            return drive_to(self.hold.key_released(key.code));
+        }
         let ctrl_c =
             key.code == KeyCode::Char('c') && key.modifiers.contains(KeyModifiers::CONTROL);
         if ctrl_c {
             return vec![Action::Quit];
         }
         if self.teleop {
-            return self.teleop_key(key.code);
+            return self.teleop_key(key.code, now);
         }
         match key.code {
             KeyCode::Char('q') => vec![Action::Quit],
             KeyCode::Char('s') => self.switch("simulation"),
-            KeyCode::Char('t') => {
-                let actions = self.switch("teleop");
-                if !actions.is_empty() || self.mode == "teleop" {
+            KeyCode::Char('t') => match self.teleop_mode() {
+                Some(mode) => {
+                    let actions = if mode == self.mode {
+                        vec![]
+                    } else {
+                        self.switch(&mode)
+                    };
                     self.teleop = true;
-                    self.note =
-                        "teleop: w/a/s/d or arrows drive, space stops, e e-stop, Esc leaves".into();
+                    self.note = TELEOP_KEYS.into();
+                    actions
                 }
-                actions
-            }
+                None => {
+                    self.note = "this project has no mode that runs @mecha10/teleop".into();
+                    vec![]
+                }
+            },
             KeyCode::Char('x') => {
                 let default = self.default_mode.clone();
                 self.switch(&default)
@@ -240,12 +270,55 @@ impl Dashboard {
         }
     }
 
+    /// The mode `t` drives in: this one if it runs teleop; from a simulation, a mode that
+    /// runs teleop and the simulation bridge both (so the simulated rover is what moves);
+    /// else the `teleop` mode, or any that runs teleop.
+    fn teleop_mode(&self) -> Option<String> {
+        let runs = |mode: &str, node: &str| {
+            self.modes
+                .get(mode)
+                .is_some_and(|nodes| nodes.iter().any(|n| n == node))
+        };
+        if runs(&self.mode, "teleop") {
+            return Some(self.mode.clone());
+        }
+        let with = |also: Option<&str>| {
+            self.modes
+                .keys()
+                .find(|m| runs(m, "teleop") && also.is_none_or(|other| runs(m, other)))
+                .cloned()
+        };
+        if runs(&self.mode, "simulation-bridge") {
+            if let Some(mode) = with(Some("simulation-bridge")) {
+                return Some(mode);
+            }
+        }
+        if runs("teleop", "teleop") {
+            return Some("teleop".into());
+        }
+        with(None)
+    }
+
+    /// What the teleop pane sends at `now`: a held command renewed, or its release.
+    pub(crate) fn on_tick(&mut self, now: Duration) -> Vec<Action> {
+        let actions = drive_to(self.hold.due(now));
+        if !actions.is_empty() {
+            self.dirty = true;
+        }
+        actions
+    }
+
+    /// When [`Dashboard::on_tick`] next has something to do.
+    pub(crate) fn next_tick(&self) -> Option<Duration> {
+        self.hold.next_wake()
+    }
+
     fn switch(&mut self, mode: &str) -> Vec<Action> {
         if self.mode == mode {
             self.note = format!("already in mode `{mode}`");
             return vec![];
         }
-        if !self.modes.iter().any(|m| m == mode) {
+        if !self.modes.contains_key(mode) {
             self.note = format!("this project has no `{mode}` mode");
             return vec![];
         }
@@ -253,28 +326,63 @@ impl Dashboard {
         vec![Action::SwitchMode(mode.to_owned())]
     }
 
-    fn teleop_key(&mut self, code: KeyCode) -> Vec<Action> {
-        let drive = |linear: f64, angular: f64| Action::Drive { linear, angular };
-        let action = match code {
-            KeyCode::Esc => {
-                self.teleop = false;
-                self.note = "s simulation  t teleop  x default mode  r restart  q quit".into();
-                return vec![drive(0.0, 0.0)];
-            }
-            KeyCode::Char('w') | KeyCode::Up => drive(TELEOP_LINEAR, 0.0),
-            KeyCode::Char('s') | KeyCode::Down => drive(-TELEOP_LINEAR, 0.0),
-            KeyCode::Char('a') | KeyCode::Left => drive(0.0, TELEOP_ANGULAR),
-            KeyCode::Char('d') | KeyCode::Right => drive(0.0, -TELEOP_ANGULAR),
-            KeyCode::Char(' ') => drive(0.0, 0.0),
-            KeyCode::Char('e') => {
-                self.estop = !self.estop;
-                Action::EStop(self.estop)
-            }
-            _ => return vec![],
+    fn teleop_key(&mut self, code: KeyCode, now: Duration) -> Vec<Action> {
+        let stop = Action::Drive {
+            linear: 0.0,
+            angular: 0.0,
         };
-        if let Action::Drive { linear, angular } = action {
-            self.driving = (linear, angular);
-        }
-        vec![action]
+        let command = match code {
+            KeyCode::Char('w') | KeyCode::Up => (TELEOP_LINEAR, 0.0),
+            KeyCode::Char('s') | KeyCode::Down => (-TELEOP_LINEAR, 0.0),
+            KeyCode::Char('a') | KeyCode::Left => (0.0, TELEOP_ANGULAR),
+            KeyCode::Char('d') | KeyCode::Right => (0.0, -TELEOP_ANGULAR),
+            KeyCode::Esc => {
+                self.hold.release();
+                self.teleop = false;
+                self.note = KEYS.into();
+                return vec![stop];
+            }
+            // Stop at once, whether a key was held or not.
+            KeyCode::Char(' ') => {
+                self.hold.release();
+                return vec![stop];
+            }
+            KeyCode::Char('e') => {
+                self.hold.release();
+                self.estop = !self.estop;
+                return vec![Action::EStop(self.estop)];
+            }
+            _ => {
+                self.dirty = false;
+                return vec![];
+            }
+        };
+        drive_to(self.hold.press(code, command, now))
     }
+
+    /// Takes in teleop's status.
+    pub(crate) fn on_teleop_status(&mut self, status: TeleopStatus) {
+        if self.teleop {
+            self.estop = status.estop;
+            self.dirty = true;
+        }
+        self.teleop_status = Some(status);
+    }
+
+    /// Takes in one `/odom`; redraws when the pane shows it differently.
+    pub(crate) fn on_odom(&mut self, odom: Odometry) {
+        let shown = |o: &Odometry| super::view::odom_line(Some(o));
+        if self.teleop && self.odom.as_ref().map(shown) != Some(shown(&odom)) {
+            self.dirty = true;
+        }
+        self.odom = Some(odom);
+    }
+}
+
+/// A drive action for what the hold says to send.
+fn drive_to(velocity: Option<super::hold::Velocity>) -> Vec<Action> {
+    velocity
+        .map(|(linear, angular)| Action::Drive { linear, angular })
+        .into_iter()
+        .collect()
 }

@@ -7,10 +7,12 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Cell, Paragraph, Row, Table};
 use ratatui::Frame;
 
+use mecha10_core::messages::Odometry;
+
 use super::state::Dashboard;
 
 pub(crate) fn draw(frame: &mut Frame, d: &Dashboard) {
-    let teleop_rows = if d.teleop { 5 } else { 0 };
+    let teleop_rows = if d.teleop { 6 } else { 0 };
     let table_rows = (d.nodes.len() as u16).saturating_add(3).min(14);
     let [header, table, teleop, logs, keys] = Layout::vertical([
         Constraint::Length(1),
@@ -99,18 +101,50 @@ fn draw_table(frame: &mut Frame, d: &Dashboard, area: Rect) {
     frame.render_widget(table, area);
 }
 
+/// The pane's reading of `/odom`: what the robot actually does.
+pub(crate) fn odom_line(odom: Option<&Odometry>) -> String {
+    match odom {
+        Some(o) => format!(
+            "actual (/odom): linear {:+.2} m/s  angular {:+.2} rad/s  x {:+.2} y {:+.2} θ {:+.2}",
+            o.linear_vel, o.angular_vel, o.x, o.y, o.theta
+        ),
+        None => "actual (/odom): nothing yet (the motor or the simulation bridge sends it)".into(),
+    }
+}
+
+fn key_name(key: ratatui::crossterm::event::KeyCode) -> String {
+    use ratatui::crossterm::event::KeyCode;
+    match key {
+        KeyCode::Char(c) => c.to_string(),
+        KeyCode::Up => "↑".into(),
+        KeyCode::Down => "↓".into(),
+        KeyCode::Left => "←".into(),
+        KeyCode::Right => "→".into(),
+        other => format!("{other:?}"),
+    }
+}
+
 fn draw_teleop(frame: &mut Frame, d: &Dashboard, area: Rect) {
-    let (linear, angular) = d.driving;
+    let keys = match d.hold.held() {
+        Some((key, (linear, angular))) => format!(
+            "holding {}: linear {linear:+.2} m/s  angular {angular:+.2} rad/s  on /teleop/cmd",
+            key_name(key)
+        ),
+        None => "released: no drive key held".to_owned(),
+    };
+    let teleop = match (&d.teleop_status, d.estop) {
+        (_, true) => "E-STOP ENGAGED (e releases)".to_owned(),
+        (Some(status), false) => format!(
+            "e-stop released (e engages)  teleop: {} drives",
+            status.active.as_deref().unwrap_or("nobody")
+        ),
+        (None, false) => "e-stop released (e engages)  teleop: no /teleop/status yet".to_owned(),
+    };
     let lines = vec![
-        Line::from(format!(
-            "driving: linear {linear:+.2} m/s  angular {angular:+.2} rad/s  on /teleop/cmd"
-        )),
-        Line::from(if d.estop {
-            "E-STOP ENGAGED (e releases)".to_owned()
-        } else {
-            "e-stop released (e engages)".to_owned()
-        }),
-        Line::from("w/a/s/d or arrows drive, space stops, Esc leaves the pane"),
+        Line::from(keys),
+        Line::from(teleop),
+        Line::from(odom_line(d.odom.as_ref())),
+        Line::from("hold a key to drive (s: backwards), space stops, Esc leaves the pane"),
     ];
     frame.render_widget(
         Paragraph::new(lines).block(Block::new().borders(Borders::ALL).title(" teleop ")),
