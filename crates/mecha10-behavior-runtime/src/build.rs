@@ -12,7 +12,7 @@ use serde_json::Value;
 use crate::actions::ConfigAt;
 use crate::io::Io;
 use crate::parse::{parse_file, ParsedFile};
-use crate::registry::{ConfigSource, Entry, NodeRegistry};
+use crate::registry::{Built, ConfigSource, Entry, NodeRegistry};
 use crate::spec::{NodeKind, NodeSpec};
 use crate::tree::{BehaviorTree, Node, Slot, SlotInfo};
 
@@ -218,7 +218,7 @@ impl<'r> Builder<'r> {
                     .cloned()
                     .unwrap_or_else(|| Value::Object(Default::default()));
                 match factory(value) {
-                    Ok(behavior) => Some(Node::Custom(behavior)),
+                    Ok(built) => Some(custom(built)),
                     Err(e) => {
                         let at = if config.is_some() {
                             path.clone().key("config")
@@ -239,7 +239,7 @@ impl<'r> Builder<'r> {
                     action: name,
                 };
                 build(&source)
-                    .map(Node::Custom)
+                    .map(custom)
                     .map_err(|e| self.errors.push(e))
                     .ok()
             }
@@ -440,4 +440,12 @@ fn dedup(errors: Vec<Error>) -> Vec<Error> {
         .into_iter()
         .filter(|e| seen.insert(e.to_string()))
         .collect()
+}
+
+/// The tree node of what a custom action's factory built.
+fn custom(built: Built) -> Node {
+    match built {
+        Built::Async(behavior) => Node::Custom(behavior),
+        Built::Sync(action) => Node::Sync(action),
+    }
 }

@@ -16,6 +16,9 @@
 //!   [`validate_file`]); [`validate_behaviors`] and [`show_behavior`] are
 //!   `mecha10 behavior validate` and `mecha10 behavior show`.
 //! - [`BehaviorNode`] is the trait custom actions implement; a tree implements it too.
+//!   [`SyncAction`] is the one for actions whose tick never waits
+//!   ([`register_sync`](NodeRegistry::register_sync)): the tree ticks them in place, at the
+//!   cost of a built-in action.
 //! - A tree's [`snapshot`](BehaviorTree::snapshot) gives every node's last status, and
 //!   [`outline`](BehaviorTree::outline) draws it as text.
 //! - [`BehaviorControl`] and [`BehaviorStatus`] are the executor's messages on
@@ -73,6 +76,7 @@ mod parse;
 mod registry;
 mod snapshot;
 mod spec;
+mod sync_action;
 mod tree;
 mod validate;
 
@@ -87,6 +91,7 @@ pub use crate::loader::{parse_behavior, validate_file, BehaviorLoader};
 pub use crate::registry::{register_builtin_actions, NodeRegistry};
 pub use crate::snapshot::{NodeSnapshot, TreeSnapshot};
 pub use crate::spec::{BehaviorSpec, NodeKind, NodeSpec, ParallelPolicy, NODE_TYPES};
+pub use crate::sync_action::{BoxedSyncAction, SyncAction, Tick};
 pub use crate::tree::BehaviorTree;
 pub use crate::validate::{show_behavior, validate_behaviors, FileReport, ValidationReport};
 pub use mecha10_core::NodeStatus;

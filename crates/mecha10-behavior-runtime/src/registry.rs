@@ -10,10 +10,18 @@ use serde_json::Value;
 
 use crate::actions::BuiltinAction;
 use crate::behavior::BoxedBehavior;
+use crate::sync_action::BoxedSyncAction;
 
-type Factory = dyn Fn(Value) -> anyhow::Result<BoxedBehavior> + Send + Sync;
-type TypedFactory =
-    dyn Fn(&ConfigSource<'_>) -> Result<BoxedBehavior, mecha10_jsonc::Error> + Send + Sync;
+type Factory = dyn Fn(Value) -> anyhow::Result<Built> + Send + Sync;
+type TypedFactory = dyn Fn(&ConfigSource<'_>) -> Result<Built, mecha10_jsonc::Error> + Send + Sync;
+
+/// What a custom action's factory made.
+pub(crate) enum Built {
+    /// A [`BehaviorNode`](crate::BehaviorNode): its tick is awaited.
+    Async(BoxedBehavior),
+    /// A [`SyncAction`](crate::SyncAction): ticked in place.
+    Sync(BoxedSyncAction),
+}
 
 #[derive(Clone)]
 pub(crate) enum Entry {
@@ -83,8 +91,55 @@ impl NodeRegistry {
     where
         F: Fn(Value) -> anyhow::Result<BoxedBehavior> + Send + Sync + 'static,
     {
+        let build = move |config: Value| factory(config).map(Built::Async);
         self.entries
-            .insert(name.into(), Entry::Custom(Arc::new(factory)));
+            .insert(name.into(), Entry::Custom(Arc::new(build)));
+    }
+
+    /// Registers `name` as a [`SyncAction`](crate::SyncAction): an action whose tick never
+    /// waits, ticked by the tree in place like a built-in action (no boxed future per tick).
+    /// `factory` gets the node's `config` (`{}` when absent).
+    ///
+    /// ```
+    /// use mecha10_behavior_runtime::{BehaviorLoader, NodeRegistry, NodeStatus, SyncAction, Tick};
+    ///
+    /// struct Done;
+    ///
+    /// impl SyncAction for Done {
+    ///     fn tick(&mut self, _tick: &mut Tick<'_>) -> anyhow::Result<NodeStatus> {
+    ///         Ok(NodeStatus::Success)
+    ///     }
+    /// }
+    ///
+    /// let mut registry = NodeRegistry::new();
+    /// registry.register_sync("done", |_config| Ok(Box::new(Done)));
+    /// let text = r#"{"root": {"type": "node", "node": "done"}}"#;
+    /// assert!(BehaviorLoader::new(registry).load_from_str("d.json", text).is_ok());
+    /// ```
+    pub fn register_sync<F>(&mut self, name: impl Into<String>, factory: F)
+    where
+        F: Fn(Value) -> anyhow::Result<BoxedSyncAction> + Send + Sync + 'static,
+    {
+        let build = move |config: Value| factory(config).map(Built::Sync);
+        self.entries
+            .insert(name.into(), Entry::Custom(Arc::new(build)));
+    }
+
+    /// [`register_sync`](NodeRegistry::register_sync) with a typed config, checked as
+    /// [`register_with_config`](NodeRegistry::register_with_config) checks it.
+    pub fn register_sync_with_config<C, F>(&mut self, name: impl Into<String>, factory: F)
+    where
+        C: DeserializeOwned + 'static,
+        F: Fn(C) -> anyhow::Result<BoxedSyncAction> + Send + Sync + 'static,
+    {
+        let build = move |source: &ConfigSource<'_>| -> Result<Built, mecha10_jsonc::Error> {
+            let config = source.deserialize::<C>()?;
+            factory(config)
+                .map(Built::Sync)
+                .map_err(|e| source.rejected(&e))
+        };
+        self.entries
+            .insert(name.into(), Entry::Typed(Arc::new(build)));
     }
 
     /// Registers `name` with a typed config: the loader deserializes `config` into `C`
@@ -122,11 +177,12 @@ impl NodeRegistry {
         C: DeserializeOwned + 'static,
         F: Fn(C) -> anyhow::Result<BoxedBehavior> + Send + Sync + 'static,
     {
-        let build =
-            move |source: &ConfigSource<'_>| -> Result<BoxedBehavior, mecha10_jsonc::Error> {
-                let config = source.deserialize::<C>()?;
-                factory(config).map_err(|e| source.rejected(&e))
-            };
+        let build = move |source: &ConfigSource<'_>| -> Result<Built, mecha10_jsonc::Error> {
+            let config = source.deserialize::<C>()?;
+            factory(config)
+                .map(Built::Async)
+                .map_err(|e| source.rejected(&e))
+        };
         self.entries
             .insert(name.into(), Entry::Typed(Arc::new(build)));
     }

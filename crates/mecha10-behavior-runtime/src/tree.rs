@@ -18,6 +18,7 @@ use crate::behavior::{BehaviorNode, BoxedBehavior};
 use crate::io::Io;
 use crate::snapshot::{NodeSnapshot, TreeSnapshot};
 use crate::spec::ParallelPolicy;
+use crate::sync_action::{BoxedSyncAction, Outbox, Tick};
 
 use NodeStatus::{Failure, Running, Success};
 
@@ -59,6 +60,7 @@ pub(crate) enum Node {
     Subtree,
     Action(Action),
     Custom(BoxedBehavior),
+    Sync(BoxedSyncAction),
 }
 
 #[derive(Debug)]
@@ -85,11 +87,18 @@ pub(crate) struct SlotInfo {
     pub(crate) label: String,
 }
 
+impl SlotInfo {
+    /// `action `name` at path`, for errors.
+    fn describe(&self) -> String {
+        format!("action `{}` at {}", self.name, self.path)
+    }
+}
+
 /// The tick's time, read from the clock once, when a node first needs it: every node of
 /// a tick sees the same instant, and a tick of untimed nodes does not read the clock.
 pub(crate) struct Now<'c> {
-    clock: &'c Clock,
-    at: Option<Duration>,
+    pub(crate) clock: &'c Clock,
+    pub(crate) at: Option<Duration>,
 }
 
 impl Now<'_> {
@@ -110,6 +119,7 @@ enum Step {
     Child(u32),
     Done(NodeStatus),
     Custom,
+    Sync,
     /// Halt what runs in `from..to`, then finish with `then`.
     Halt {
         from: u32,
@@ -133,6 +143,7 @@ pub struct BehaviorTree {
     slots: Vec<Slot>,
     info: Vec<SlotInfo>,
     io: Io,
+    outbox: Outbox,
     stack: Vec<u32>,
     ticks: u64,
     status: Option<NodeStatus>,
@@ -155,6 +166,7 @@ impl BehaviorTree {
             slots,
             info,
             io,
+            outbox: Outbox::default(),
             stack: Vec::with_capacity(depth + 1),
             ticks: 0,
             status: None,
@@ -243,6 +255,9 @@ impl BehaviorTree {
         if self.io.has_pending() {
             self.io.flush().await?;
         }
+        if self.outbox.has_pending() {
+            self.outbox.flush(ctx).await?;
+        }
         let status = result?;
         self.status = Some(status);
         Ok(status)
@@ -254,8 +269,10 @@ impl BehaviorTree {
         let halted = self.halt_range(0, self.slots.len() as u32, ctx).await;
         self.status = None;
         let flushed = self.io.flush().await;
+        let sent = self.outbox.flush(ctx).await;
         halted?;
         flushed?;
+        sent?;
         Ok(())
     }
 
@@ -266,11 +283,13 @@ impl BehaviorTree {
             slot.latched = false;
             match &mut slot.node {
                 Node::Custom(b) => b.reset(),
+                Node::Sync(a) => a.reset(),
                 Node::Cooldown { finished_at, .. } => *finished_at = None,
                 other => stop_builtin(other, None),
             }
         }
         self.io.clear_pending();
+        self.outbox.clear();
         self.status = None;
     }
 
@@ -285,11 +304,13 @@ impl BehaviorTree {
             slot.latched = false;
             match &mut slot.node {
                 Node::Custom(b) => b.reset(),
+                Node::Sync(a) => a.reset(),
                 Node::Cooldown { .. } => {}
                 other => stop_builtin(other, None),
             }
         }
         self.io.clear_pending();
+        self.outbox.clear();
         self.status = None;
     }
 
@@ -340,18 +361,31 @@ impl BehaviorTree {
         loop {
             match step {
                 Step::Child(child) => {
+                    // Leaves are finished on the spot: no trip through the stack.
                     let slot = &mut self.slots[child as usize];
-                    if let Node::Action(action) = &mut slot.node {
-                        // Leaves are finished on the spot: no trip through the stack.
-                        let status = action.tick(now, &mut self.io);
-                        slot.status = Some(status);
-                        slot.stamp = self.ticks;
-                        step = self.resume(id, child, status, now);
-                    } else {
-                        stack.push(id);
-                        id = child;
-                        step = self.enter(child, now);
-                    }
+                    let status = match &mut slot.node {
+                        Node::Action(action) => action.tick(now, &mut self.io),
+                        Node::Sync(action) => {
+                            let mut tick = Tick::new(ctx, now.clock, &mut now.at, &mut self.outbox);
+                            action
+                                .tick(&mut tick)
+                                .with_context(|| self.info[child as usize].describe())?
+                        }
+                        Node::Custom(behavior) => behavior
+                            .tick(ctx)
+                            .await
+                            .with_context(|| self.info[child as usize].describe())?,
+                        _ => {
+                            stack.push(id);
+                            id = child;
+                            step = self.enter(child, now);
+                            continue;
+                        }
+                    };
+                    let slot = &mut self.slots[child as usize];
+                    slot.status = Some(status);
+                    slot.stamp = self.ticks;
+                    step = self.resume(id, child, status, now);
                 }
                 Step::Done(status) => {
                     let slot = &mut self.slots[id as usize];
@@ -370,10 +404,16 @@ impl BehaviorTree {
                     let Node::Custom(behavior) = &mut self.slots[id as usize].node else {
                         anyhow::bail!("internal: {} is not a custom node", info.path);
                     };
-                    let status = behavior
-                        .tick(ctx)
-                        .await
-                        .with_context(|| format!("action `{}` at {}", info.name, info.path))?;
+                    let status = behavior.tick(ctx).await.with_context(|| info.describe())?;
+                    step = Step::Done(status);
+                }
+                Step::Sync => {
+                    let info = &self.info[id as usize];
+                    let Node::Sync(action) = &mut self.slots[id as usize].node else {
+                        anyhow::bail!("internal: {} is not a sync action", info.path);
+                    };
+                    let mut tick = Tick::new(ctx, now.clock, &mut now.at, &mut self.outbox);
+                    let status = action.tick(&mut tick).with_context(|| info.describe())?;
                     step = Step::Done(status);
                 }
                 Step::Halt { from, to, then } => {
@@ -434,6 +474,7 @@ impl BehaviorTree {
             }
             Node::Action(action) => Step::Done(action.tick(now, &mut self.io)),
             Node::Custom(_) => Step::Custom,
+            Node::Sync(_) => Step::Sync,
         }
     }
 
@@ -541,7 +582,7 @@ impl BehaviorTree {
                 }
                 Step::Done(status)
             }
-            Node::Subtree | Node::Action(_) | Node::Custom(_) => Step::Done(status),
+            Node::Subtree | Node::Action(_) | Node::Custom(_) | Node::Sync(_) => Step::Done(status),
         }
     }
 
@@ -600,9 +641,15 @@ impl BehaviorTree {
             match &mut slot.node {
                 Node::Custom(behavior) => {
                     if let Err(e) = behavior.halt(ctx).await {
-                        let info = &self.info[id as usize];
-                        let e =
-                            e.context(format!("halting action `{}` at {}", info.name, info.path));
+                        let e = e.context(format!("halting {}", self.info[id as usize].describe()));
+                        result = result.and(Err(e));
+                    }
+                }
+                Node::Sync(action) => {
+                    let mut at = None;
+                    let mut tick = Tick::new(ctx, ctx.clock(), &mut at, &mut self.outbox);
+                    if let Err(e) = action.halt(&mut tick) {
+                        let e = e.context(format!("halting {}", self.info[id as usize].describe()));
                         result = result.and(Err(e));
                     }
                 }
@@ -632,7 +679,8 @@ fn stop_builtin(node: &mut Node, io: Option<&mut Io>) {
         | Node::ForceFailure
         | Node::Cooldown { .. }
         | Node::Subtree
-        | Node::Custom(_) => {}
+        | Node::Custom(_)
+        | Node::Sync(_) => {}
     }
 }
 

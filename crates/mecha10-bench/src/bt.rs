@@ -13,8 +13,9 @@
 //!
 //! Mecha10 is ticked through the public async API the spec shows (`BoxedBehavior`,
 //! `behavior.tick(&ctx).await`) on a current-thread tokio runtime with a wall clock; also
-//! reported: the concrete `BehaviorTree::tick` (no boxed future at all) and a sequence of
-//! custom `BehaviorNode` leaves (one boxed future per leaf: what user actions cost).
+//! reported: the concrete `BehaviorTree::tick` (no boxed future at all), a sequence of
+//! custom `BehaviorNode` leaves (one boxed future per leaf: what an `async_trait` action
+//! costs) and one of custom `SyncAction` leaves (ticked in place, as built-ins are).
 //! Figures are medians of [`RUNS`] runs of about [`RUN_NANOS`] each; the runs of all
 //! sides alternate so that the machine's load changes hit them alike.
 
@@ -23,7 +24,8 @@ use std::time::Instant;
 use anyhow::Result;
 use async_trait::async_trait;
 use mecha10_behavior_runtime::{
-    register_builtin_actions, BehaviorLoader, BehaviorNode, BoxedBehavior, NodeRegistry, NodeStatus,
+    register_builtin_actions, BehaviorLoader, BehaviorNode, BoxedBehavior, BoxedSyncAction,
+    NodeRegistry, NodeStatus, SyncAction, Tick,
 };
 use mecha10_core::{Clock, Context};
 use serde_json::{json, Value};
@@ -67,8 +69,14 @@ pub fn run() -> Result<Value> {
             let loader = BehaviorLoader::new(registry());
             let mut boxed = loader.load_from_str("bench.json", &text)?;
             let mut tree = loader.load_tree_from_str("bench.json", &text)?;
-            let mut custom =
-                loader.load_from_str("custom.json", &custom_sequence(leaves).to_string())?;
+            let mut custom = loader.load_from_str(
+                "custom.json",
+                &custom_sequence("succeed", leaves).to_string(),
+            )?;
+            let mut sync = loader.load_from_str(
+                "sync.json",
+                &custom_sequence("succeed_now", leaves).to_string(),
+            )?;
             let mut bonsai = bonsai::Bench::new(shape, leaves);
             let with_custom = shape == Shape::Sequence;
             // Runs of the sides alternate, so a change in the machine's load hits all alike.
@@ -77,19 +85,21 @@ pub fn run() -> Result<Value> {
                 let n_boxed = iterations(time_ns!(1000, boxed.tick(&ctx)));
                 let n_tree = iterations(time_ns!(1000, tree.tick(&ctx)));
                 let n_custom = iterations(time_ns!(100, custom.tick(&ctx)));
+                let n_sync = iterations(time_ns!(100, sync.tick(&ctx)));
                 let n_bonsai = iterations(bonsai.time_ns(1000));
-                let mut runs: [Vec<f64>; 4] = Default::default();
+                let mut runs: [Vec<f64>; 5] = Default::default();
                 for _ in 0..RUNS {
                     runs[0].push(time_ns!(n_boxed, boxed.tick(&ctx)));
                     runs[1].push(time_ns!(n_tree, tree.tick(&ctx)));
                     if with_custom {
                         runs[2].push(time_ns!(n_custom, custom.tick(&ctx)));
+                        runs[3].push(time_ns!(n_sync, sync.tick(&ctx)));
                     }
-                    runs[3].push(bonsai.time_ns(n_bonsai));
+                    runs[4].push(bonsai.time_ns(n_bonsai));
                 }
                 anyhow::Ok(runs.map(median))
             })?;
-            let [boxed_ns, tree_ns, custom_ns, bonsai_ns] = figures;
+            let [boxed_ns, tree_ns, custom_ns, sync_ns, bonsai_ns] = figures;
             let mut row = json!({
                 "shape": shape.name(),
                 "leaves": leaves,
@@ -103,6 +113,10 @@ pub fn run() -> Result<Value> {
             });
             if with_custom {
                 row["mecha10_custom_leaves_ns_per_tick"] = json!(round(custom_ns));
+                row["mecha10_sync_custom_leaves_ns_per_tick"] = json!(round(sync_ns));
+                // Against the same tree of built-in leaves, ticked the same way.
+                row["custom_vs_builtin"] = json!(round(custom_ns / boxed_ns));
+                row["sync_custom_vs_builtin"] = json!(round(sync_ns / boxed_ns));
             }
             results.push(row);
         }
@@ -154,12 +168,21 @@ impl Shape {
     }
 }
 
-/// A custom action that always succeeds.
+/// A custom `async_trait` action that always succeeds.
 struct Succeed;
 
 #[async_trait]
 impl BehaviorNode for Succeed {
     async fn tick(&mut self, _ctx: &Context) -> anyhow::Result<NodeStatus> {
+        Ok(NodeStatus::Success)
+    }
+}
+
+/// A custom sync action that always succeeds.
+struct SucceedNow;
+
+impl SyncAction for SucceedNow {
+    fn tick(&mut self, _tick: &mut Tick<'_>) -> anyhow::Result<NodeStatus> {
         Ok(NodeStatus::Success)
     }
 }
@@ -171,12 +194,16 @@ fn registry() -> NodeRegistry {
         "succeed",
         |_config: Value| -> anyhow::Result<BoxedBehavior> { Ok(Box::new(Succeed)) },
     );
+    registry.register_sync(
+        "succeed_now",
+        |_config: Value| -> anyhow::Result<BoxedSyncAction> { Ok(Box::new(SucceedNow)) },
+    );
     registry
 }
 
-fn custom_sequence(leaves: usize) -> Value {
+fn custom_sequence(action: &str, leaves: usize) -> Value {
     let children: Vec<Value> = (0..leaves)
-        .map(|_| json!({"type": "node", "node": "succeed"}))
+        .map(|_| json!({"type": "node", "node": action}))
         .collect();
     json!({"name": "custom", "root": {"type": "sequence", "children": children}})
 }

@@ -5,6 +5,7 @@ mod actions;
 mod composites;
 mod decorators;
 mod schema;
+mod sync_actions;
 mod topics;
 
 use std::sync::{Arc, Mutex};
@@ -105,6 +106,7 @@ impl Harness {
             "boom",
             |_config: Value| -> anyhow::Result<crate::BoxedBehavior> { Ok(Box::new(Boom)) },
         );
+        sync_actions::register(&mut registry, &log);
         Harness {
             clock,
             ctx,
