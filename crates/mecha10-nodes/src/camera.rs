@@ -140,7 +140,14 @@ pub struct Camera {
     frames: Frames,
 }
 
-impl crate::registry::Preflight for Camera {
+impl crate::framework::FrameworkNodeImpl for Camera {
+    const DESCRIPTION: &'static str =
+        "publishes /camera/rgb frames (a test pattern, a directory of images or a V4L2 device; raw or JPEG) at a set fps and size";
+
+    fn config_file() -> serde_json::Value {
+        crate::framework::both_environments(CameraConfig::default())
+    }
+
     fn preflight(root: &Path, environment: Environment, config: &Self::Config) -> Result<()> {
         config.check()?;
         match &config.source {

@@ -21,6 +21,7 @@
 
 pub mod behavior_executor;
 pub mod camera;
+mod framework;
 pub mod http;
 pub mod listener;
 pub mod llm_command;

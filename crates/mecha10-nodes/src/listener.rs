@@ -29,7 +29,13 @@ impl Default for ListenerConfig {
 #[node(name = "listener")]
 pub struct Listener;
 
-impl crate::registry::Preflight for Listener {}
+impl crate::framework::FrameworkNodeImpl for Listener {
+    const DESCRIPTION: &'static str = "logs every message on its input topic (default /chatter)";
+
+    fn config_file() -> serde_json::Value {
+        crate::framework::both_environments(ListenerConfig::default())
+    }
+}
 
 #[async_trait]
 impl NodeImpl for Listener {

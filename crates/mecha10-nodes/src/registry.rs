@@ -4,7 +4,8 @@ use std::path::Path;
 
 use mecha10_core::config::{decode_node_config, Environment, ResolvedConfig};
 use mecha10_core::{Node, NodeEntry, NodeImpl, TopicsConfig};
-use serde::Serialize;
+
+use crate::framework::FrameworkNodeImpl;
 
 /// A framework node as the CLI and the supervisor see it.
 #[derive(Debug, Clone, Copy)]
@@ -27,20 +28,20 @@ pub struct FrameworkNode {
     pub default_topics: fn() -> TopicsConfig,
 }
 
-/// What a framework node reads besides its config, checked by [`FrameworkNode::check_config`]
-/// with the same code the node's `init` runs.
-pub(crate) trait Preflight: NodeImpl + Node {
-    /// Checks the files `config` names, under the project `root`.
-    fn preflight(
-        _root: &Path,
-        _environment: Environment,
-        _config: &Self::Config,
-    ) -> anyhow::Result<()> {
-        Ok(())
-    }
-}
-
 impl FrameworkNode {
+    /// The row of the node type `N`: its name, description and default config file as `N`
+    /// gives them, and its entry and checks.
+    pub(crate) const fn of<N: FrameworkNodeImpl>() -> FrameworkNode {
+        FrameworkNode {
+            name: N::NAME,
+            description: N::DESCRIPTION,
+            entry: entry::<N>,
+            default_config: N::config_file,
+            check_config: check::<N>,
+            default_topics: N::default_topics,
+        }
+    }
+
     /// `@mecha10/<name>`.
     pub fn qualified_name(&self) -> String {
         format!("@mecha10/{}", self.name)
@@ -51,7 +52,7 @@ fn entry<N: NodeImpl + Node>() -> NodeEntry {
     NodeEntry::of::<N>()
 }
 
-fn check<N: Preflight>(
+fn check<N: FrameworkNodeImpl>(
     root: &Path,
     environment: Environment,
     config: Option<&ResolvedConfig>,
@@ -150,108 +151,23 @@ fn entry_names(
     out
 }
 
-/// `{"dev": config, "production": config}` from one default.
-fn both_environments<T: Serialize>(config: T) -> serde_json::Value {
-    let value = serde_json::to_value(config).unwrap_or(serde_json::Value::Null);
-    serde_json::json!({ "dev": value.clone(), "production": value })
-}
-
 /// Every framework node, sorted by name.
 pub fn framework_nodes() -> &'static [FrameworkNode] {
-    use crate::{listener, simulation_bridge, speaker};
-    &[
-        FrameworkNode {
-            name: "behavior-executor",
-            description: "ticks a behavior tree of behaviors/ (status on /behavior/status, commands on /behavior/control)",
-            entry: entry::<crate::behavior_executor::BehaviorExecutor>,
-            default_config: crate::behavior_executor::default_config_file,
-            check_config: check::<crate::behavior_executor::BehaviorExecutor>,
-            default_topics: <crate::behavior_executor::BehaviorExecutor as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "camera",
-            description: "publishes /camera/rgb frames (a test pattern, a directory of images or a V4L2 device; raw or JPEG) at a set fps and size",
-            entry: entry::<crate::camera::Camera>,
-            default_config: || both_environments(crate::camera::CameraConfig::default()),
-            check_config: check::<crate::camera::Camera>,
-            default_topics: <crate::camera::Camera as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "image-classifier",
-            description: "labels /camera/rgb frames with an ONNX classifier (models/<name>/); /vision/classification out",
-            entry: entry::<crate::vision::ImageClassifier>,
-            default_config: crate::vision::classifier_config_file,
-            check_config: check::<crate::vision::ImageClassifier>,
-            default_topics: <crate::vision::ImageClassifier as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "listener",
-            description: "logs every message on its input topic (default /chatter)",
-            entry: entry::<listener::Listener>,
-            default_config: || both_environments(listener::ListenerConfig::default()),
-            check_config: check::<listener::Listener>,
-            default_topics: <listener::Listener as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "llm-command",
-            description: "turns plain-language commands on /ai/command into moves, stops and behaviors with a chat-completions LLM; /ai/response out",
-            entry: entry::<crate::llm_command::LlmCommand>,
-            default_config: crate::llm_command::default_config_file,
-            check_config: check::<crate::llm_command::LlmCommand>,
-            default_topics: <crate::llm_command::LlmCommand as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "motor",
-            description: "drives a differential base (simulated or serial) from /motor/cmd_vel, with limits and a watchdog; /odom, /motor/status out",
-            entry: entry::<crate::motor::Motor>,
-            default_config: crate::motor::default_config_file,
-            check_config: check::<crate::motor::Motor>,
-            default_topics: <crate::motor::Motor as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "object-detector",
-            description: "finds objects in /camera/rgb frames with a YOLOv8 ONNX model (models/<name>/); /vision/object/detections out",
-            entry: entry::<crate::vision::ObjectDetector>,
-            default_config: crate::vision::detector_config_file,
-            check_config: check::<crate::vision::ObjectDetector>,
-            default_topics: <crate::vision::ObjectDetector as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "simulation-bridge",
-            description: "runs the built-in simulator: /motor/cmd_vel in; /odom, /scan, /camera/rgb, ... out",
-            entry: entry::<simulation_bridge::SimulationBridge>,
-            default_config: || {
-                both_environments(simulation_bridge::SimulationBridgeConfig::default())
-            },
-            check_config: check::<simulation_bridge::SimulationBridge>,
-            default_topics: <simulation_bridge::SimulationBridge as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "speaker",
-            description: "publishes \"<message_prefix> #<n>\" every interval_secs (default /chatter)",
-            entry: entry::<speaker::Speaker>,
-            default_config: || {
-                let production = speaker::SpeakerConfig {
-                    interval_secs: mecha10_core::bounded::Interval::literal(5.0),
-                    ..Default::default()
-                };
-                serde_json::json!({
-                    "dev": serde_json::to_value(speaker::SpeakerConfig::default()).unwrap_or_default(),
-                    "production": serde_json::to_value(production).unwrap_or_default(),
-                })
-            },
-            check_config: check::<speaker::Speaker>,
-            default_topics: <speaker::Speaker as NodeImpl>::default_topics,
-        },
-        FrameworkNode {
-            name: "teleop",
-            description: "arbitrates velocity sources (keyboard, joystick, llm, behavior) by priority onto /motor/cmd_vel, with an e-stop",
-            entry: entry::<crate::teleop::Teleop>,
-            default_config: || both_environments(crate::teleop::TeleopConfig::default()),
-            check_config: check::<crate::teleop::Teleop>,
-            default_topics: <crate::teleop::Teleop as NodeImpl>::default_topics,
-        },
-    ]
+    use crate::{behavior_executor, camera, listener, llm_command, motor};
+    use crate::{simulation_bridge, speaker, teleop, vision};
+    static NODES: [FrameworkNode; 10] = [
+        FrameworkNode::of::<behavior_executor::BehaviorExecutor>(),
+        FrameworkNode::of::<camera::Camera>(),
+        FrameworkNode::of::<vision::ImageClassifier>(),
+        FrameworkNode::of::<listener::Listener>(),
+        FrameworkNode::of::<llm_command::LlmCommand>(),
+        FrameworkNode::of::<motor::Motor>(),
+        FrameworkNode::of::<vision::ObjectDetector>(),
+        FrameworkNode::of::<simulation_bridge::SimulationBridge>(),
+        FrameworkNode::of::<speaker::Speaker>(),
+        FrameworkNode::of::<teleop::Teleop>(),
+    ];
+    &NODES
 }
 
 /// The framework node called `name` (without `@mecha10/`).

@@ -33,7 +33,21 @@ pub struct Speaker {
     config: SpeakerConfig,
 }
 
-impl crate::registry::Preflight for Speaker {}
+impl crate::framework::FrameworkNodeImpl for Speaker {
+    const DESCRIPTION: &'static str =
+        "publishes \"<message_prefix> #<n>\" every interval_secs (default /chatter)";
+
+    fn config_file() -> serde_json::Value {
+        let production = SpeakerConfig {
+            interval_secs: Interval::literal(5.0),
+            ..Default::default()
+        };
+        serde_json::json!({
+            "dev": serde_json::to_value(SpeakerConfig::default()).unwrap_or_default(),
+            "production": serde_json::to_value(production).unwrap_or_default(),
+        })
+    }
+}
 
 #[async_trait]
 impl NodeImpl for Speaker {

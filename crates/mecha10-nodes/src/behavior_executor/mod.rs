@@ -233,7 +233,14 @@ fn load(root: &Path, config: &BehaviorExecutorConfig) -> Result<(BehaviorLoader,
     Ok((loader, tree))
 }
 
-impl crate::registry::Preflight for BehaviorExecutor {
+impl crate::framework::FrameworkNodeImpl for BehaviorExecutor {
+    const DESCRIPTION: &'static str =
+        "ticks a behavior tree of behaviors/ (status on /behavior/status, commands on /behavior/control)";
+
+    fn config_file() -> serde_json::Value {
+        default_config_file()
+    }
+
     fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
         load(root, config).map(|_| ())
     }

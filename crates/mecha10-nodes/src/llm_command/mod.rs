@@ -352,7 +352,14 @@ pub struct LlmCommand {
     behaviors_dir: std::path::PathBuf,
 }
 
-impl crate::registry::Preflight for LlmCommand {
+impl crate::framework::FrameworkNodeImpl for LlmCommand {
+    const DESCRIPTION: &'static str =
+        "turns plain-language commands on /ai/command into moves, stops and behaviors with a chat-completions LLM; /ai/response out";
+
+    fn config_file() -> serde_json::Value {
+        default_config_file()
+    }
+
     fn preflight(root: &Path, environment: Environment, config: &Self::Config) -> Result<()> {
         config.check()?;
         config.limits(root, environment)?;

@@ -206,7 +206,14 @@ impl Motor {
     }
 }
 
-impl crate::registry::Preflight for Motor {
+impl crate::framework::FrameworkNodeImpl for Motor {
+    const DESCRIPTION: &'static str =
+        "drives a differential base (simulated or serial) from /motor/cmd_vel, with limits and a watchdog; /odom, /motor/status out";
+
+    fn config_file() -> serde_json::Value {
+        default_config_file()
+    }
+
     fn preflight(_root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
         config.check()
     }

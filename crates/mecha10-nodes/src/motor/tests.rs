@@ -8,7 +8,7 @@ use mecha10_core::{Clock, NodeImpl};
 use super::control::Controller;
 use super::serial::{velocity_line, EncoderLines};
 use super::*;
-use crate::registry::Preflight;
+use crate::framework::FrameworkNodeImpl;
 
 fn ms(n: u64) -> Duration {
     Duration::from_millis(n)

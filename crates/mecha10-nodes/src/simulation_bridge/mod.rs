@@ -106,7 +106,14 @@ impl SimulationBridge {
     }
 }
 
-impl crate::registry::Preflight for SimulationBridge {
+impl crate::framework::FrameworkNodeImpl for SimulationBridge {
+    const DESCRIPTION: &'static str =
+        "runs the built-in simulator: /motor/cmd_vel in; /odom, /scan, /camera/rgb, ... out";
+
+    fn config_file() -> serde_json::Value {
+        crate::framework::both_environments(SimulationBridgeConfig::default())
+    }
+
     fn preflight(root: &Path, environment: Environment, _config: &Self::Config) -> Result<()> {
         SimulationSetup::load(root, environment)?.world(None)?;
         Ok(())

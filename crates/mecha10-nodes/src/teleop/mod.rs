@@ -156,7 +156,14 @@ pub struct Teleop {
     config: TeleopConfig,
 }
 
-impl crate::registry::Preflight for Teleop {
+impl crate::framework::FrameworkNodeImpl for Teleop {
+    const DESCRIPTION: &'static str =
+        "arbitrates velocity sources (keyboard, joystick, llm, behavior) by priority onto /motor/cmd_vel, with an e-stop";
+
+    fn config_file() -> serde_json::Value {
+        crate::framework::both_environments(TeleopConfig::default())
+    }
+
     fn preflight(_root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
         config.check()
     }

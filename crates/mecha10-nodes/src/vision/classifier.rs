@@ -67,7 +67,14 @@ pub struct ImageClassifier {
     classifier: Classifier,
 }
 
-impl crate::registry::Preflight for ImageClassifier {
+impl crate::framework::FrameworkNodeImpl for ImageClassifier {
+    const DESCRIPTION: &'static str =
+        "labels /camera/rgb frames with an ONNX classifier (models/<name>/); /vision/classification out";
+
+    fn config_file() -> serde_json::Value {
+        super::classifier_config_file()
+    }
+
     fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
         config.check_top_k()?;
         check_model(root, &config.model_fields(), Task::Classification)

@@ -60,7 +60,14 @@ pub struct ObjectDetector {
     detector: Detector,
 }
 
-impl crate::registry::Preflight for ObjectDetector {
+impl crate::framework::FrameworkNodeImpl for ObjectDetector {
+    const DESCRIPTION: &'static str =
+        "finds objects in /camera/rgb frames with a YOLOv8 ONNX model (models/<name>/); /vision/object/detections out";
+
+    fn config_file() -> serde_json::Value {
+        super::detector_config_file()
+    }
+
     fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
         check_model(root, &config.model_fields(), Task::Detection)
     }
