@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
 use mecha10_behavior_runtime::{
-    register_builtin_actions, show_behavior, validate_behaviors, BehaviorLoader, BehaviorNode,
-    BoxedBehavior, NodeRegistry, NodeStatus,
+    register_builtin_actions, show_behavior, validate_behaviors, BehaviorLoader, NodeRegistry,
+    NodeStatus, SyncAction, Tick,
 };
 use mecha10_runtime::{BehaviorCheck, Project};
 
@@ -71,23 +71,17 @@ fn loader(project: &Project, extra: &[String]) -> BehaviorLoader {
     let mut registry = NodeRegistry::new();
     register_builtin_actions(&mut registry);
     for name in extra {
-        registry.register(
-            name.as_str(),
-            |_config: serde_json::Value| -> anyhow::Result<BoxedBehavior> {
-                Ok(Box::new(ProjectAction))
-            },
-        );
+        registry.register_sync(name.as_str(), |_config| Ok(Box::new(ProjectAction)));
     }
     BehaviorLoader::new(registry).behaviors_dir(shown_dir(project))
 }
 
-/// A project action's stand-in where only the tree's shape matters (`topology`, `show`):
-/// the real one is in the project's crates, which only the node host links.
+/// A project action's stand-in where only the tree's shape matters (`behavior show`): the
+/// real one is in the project's crates, which only the node host links.
 struct ProjectAction;
 
-#[async_trait::async_trait]
-impl BehaviorNode for ProjectAction {
-    async fn tick(&mut self, _ctx: &mecha10_core::Context) -> anyhow::Result<NodeStatus> {
+impl SyncAction for ProjectAction {
+    fn tick(&mut self, _tick: &mut Tick<'_>) -> anyhow::Result<NodeStatus> {
         anyhow::bail!("a project action's stand-in is never ticked")
     }
 }
@@ -111,10 +105,7 @@ pub(crate) fn check_behaviors(
 /// A loader that knows the project's actions by name (asking the node `host` for them when
 /// the project's crates register any): for commands that need a tree's shape, not its
 /// actions' code.
-pub(crate) fn shape_loader(
-    project: &Project,
-    host: &mut NodeHost<'_>,
-) -> anyhow::Result<BehaviorLoader> {
+fn shape_loader(project: &Project, host: &mut NodeHost<'_>) -> anyhow::Result<BehaviorLoader> {
     let names = match has_project_actions(project)? {
         true => host.action_names()?,
         false => Vec::new(),

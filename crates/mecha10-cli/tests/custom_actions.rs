@@ -131,6 +131,13 @@ fn the_spec_custom_executor_walkthrough_passes_every_check_and_ticks_in_sim_run(
         text(&validate)
     );
 
+    let show = project.run(&["behavior", "show", "my_tree"]);
+    assert_success(&show, "mecha10 behavior show");
+    assert!(
+        String::from_utf8_lossy(&show.stdout).contains("my_custom_action"),
+        "{}",
+        text(&show)
+    );
     assert_success(&project.run(&["check"]), "mecha10 check");
     assert_success(&project.run(&["build", "--debug"]), "mecha10 build --debug");
     assert_success(
