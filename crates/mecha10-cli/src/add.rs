@@ -4,11 +4,17 @@
 //! and writes its environment-aware config file from the node's own defaults. The project
 //! file is edited in place through [`mecha10_runtime::Project`], the reader `dev` and `build`
 //! use, so comments and layout stay as the user wrote them.
+//!
+//! A node that needs a model the project lacks (a vision node before `mecha10 models pull`)
+//! goes in no mode unless `--mode` names one: it would fail `build` and the start of every
+//! mode it is in. `add` says which file is missing and the command that gets it; `add` again
+//! once the model is there puts it in the default mode.
 
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode};
+use mecha10_core::config::{resolve_node_config, Environment, NodeRef, NodeScope, ResolvedConfig};
+use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode, MissingModel};
 use mecha10_project::layout;
 
 use crate::report::UsageError;
@@ -40,14 +46,15 @@ pub(crate) fn run(args: AddArgs) -> anyhow::Result<()> {
     };
     let node = find(name)?;
     let project = crate::project::load_project(args.project)?;
-    let modes = if args.no_mode {
+    let missing = missing_model(&project.root, node)?;
+    let default_mode = project.default_mode().map(str::to_string);
+    // A node whose model is not there would fail every build and start of its mode: until
+    // the user fetches it, or names a mode, it waits in none.
+    let waits = !args.no_mode && args.mode.is_empty() && missing.is_some();
+    let modes = if args.no_mode || waits {
         Vec::new()
     } else if args.mode.is_empty() {
-        project
-            .default_mode()
-            .map(str::to_string)
-            .into_iter()
-            .collect()
+        default_mode.clone().into_iter().collect()
     } else {
         args.mode.clone()
     };
@@ -65,8 +72,30 @@ pub(crate) fn run(args: AddArgs) -> anyhow::Result<()> {
         true => println!("wrote {}", config.path.display()),
         false => println!("kept {} (already there)", config.path.display()),
     }
+    if let Some(missing) = &missing {
+        println!(
+            "note: {qualified} needs its model, {}, which is not here: {}",
+            missing.file.display(),
+            missing.hint.strip_prefix("run ").unwrap_or(&missing.hint)
+        );
+        if waits {
+            let mode = default_mode.as_deref().unwrap_or("MODE");
+            println!(
+                "note: so it is in no mode yet, and `mecha10 build` stays green; once the model is there, `mecha10 add {}` puts it in mode `{mode}` (or `--mode MODE` in another)",
+                node.name
+            );
+        } else if !modes.is_empty() {
+            println!(
+                "note: until then `mecha10 build` fails, and so does `mecha10 dev` in its mode"
+            );
+        }
+    }
     if !changed {
         println!("{qualified} was added already: nothing changed");
+        return Ok(());
+    }
+    if waits {
+        println!("next: get its model; `mecha10 build` checks the rest");
         return Ok(());
     }
     if modes.is_empty() && !args.no_mode {
@@ -105,6 +134,34 @@ fn find(name: &str) -> anyhow::Result<&'static FrameworkNode> {
         names.collect::<Vec<_>>().join(", ")
     ))
     .into())
+}
+
+/// The model the node's config names and the project lacks, in either environment: read from
+/// the project's config file, or from the one `add` would write.
+fn missing_model(root: &Path, node: &FrameworkNode) -> anyhow::Result<Option<MissingModel>> {
+    let node_ref = NodeRef {
+        scope: NodeScope::Framework,
+        name: node.name.to_string(),
+    };
+    let default = std::sync::Arc::new(mecha10_jsonc::Document::parse(
+        "default config",
+        mecha10_jsonc::to_string_pretty(&(node.default_config)()),
+    )?);
+    for environment in Environment::ALL {
+        let config = match resolve_node_config(root, &node_ref, environment)? {
+            Some(config) => config,
+            None => ResolvedConfig {
+                file: PathBuf::from("default config"),
+                document: default.clone(),
+                section: mecha10_jsonc::JsonPath::root().key(environment.as_str()),
+                environment,
+            },
+        };
+        if let Some(missing) = (node.missing_model)(root, Some(&config)) {
+            return Ok(Some(missing));
+        }
+    }
+    Ok(None)
 }
 
 struct ConfigFile {

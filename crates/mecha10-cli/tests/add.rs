@@ -49,32 +49,32 @@ fn every_node_added_to_a_fresh_project_builds_and_adding_again_changes_no_byte()
                 .is_some_and(|a| a.contains(&qualified)),
             "{manifest:#}"
         );
-        assert!(
-            manifest["lifecycle"]["modes"]["dev"]["nodes"]
-                .as_array()
-                .is_some_and(|a| a.contains(&qualified)),
-            "added to the default mode: {manifest:#}"
+        let model = match node.as_str() {
+            "image-classifier" => Some("mobilenet-v2"),
+            "object-detector" => Some("yolov8n"),
+            _ => None,
+        };
+        let in_default_mode = manifest["lifecycle"]["modes"]["dev"]["nodes"]
+            .as_array()
+            .is_some_and(|a| a.contains(&qualified));
+        // A node whose model is not in the project waits in no mode, so build stays green.
+        assert_eq!(
+            in_default_mode,
+            model.is_none(),
+            "{node} in the default mode: {manifest:#}\n{}",
+            text(&out)
         );
         let build = project.run(&["build"]);
-        match node.as_str() {
-            // A vision node's model is not in a fresh project: build says which file is
-            // missing and how to get it.
-            "image-classifier" | "object-detector" => {
-                let model = if node == "image-classifier" {
-                    "mobilenet-v2"
-                } else {
-                    "yolov8n"
-                };
-                assert_fails_with(
-                    &build,
-                    1,
-                    &[
-                        &format!("models/{model}/model.onnx: not found"),
-                        &format!("mecha10 models pull {model}"),
-                    ],
-                );
+        assert_success(&build, &format!("mecha10 build after adding {node}"));
+        if let Some(model) = model {
+            for (said, needle) in [
+                (&out, format!("needs its model, models/{model}/model.onnx, which is not here: `mecha10 models pull {model}`")),
+                (&out, format!("once the model is there, `mecha10 add {node}` puts it in mode `dev`")),
+                (&build, format!("@mecha10/{qualified_bare} is in no mode and waits for its model: models/{model}/model.onnx: not found; run `mecha10 models pull {model}`", qualified_bare = node)),
+            ] {
+                let all = text(said);
+                assert!(all.contains(&needle), "{node}: no {needle:?}:\n{all}");
             }
-            _ => assert_success(&build, &format!("mecha10 build after adding {node}")),
         }
 
         let before = (project.read("mecha10.json"), project.read(&config_file));
@@ -87,7 +87,69 @@ fn every_node_added_to_a_fresh_project_builds_and_adding_again_changes_no_byte()
         );
         let after = (project.read("mecha10.json"), project.read(&config_file));
         assert_eq!(before, after, "adding {node} twice changed a byte");
+
+        // Choosing a mode for it is choosing to need the model: build then names the file.
+        if let Some(model) = model {
+            let chosen = project.run(&["add", node, "--mode", "dev"]);
+            assert_success(&chosen, &format!("mecha10 add {node} --mode dev"));
+            assert!(
+                String::from_utf8_lossy(&chosen.stdout)
+                    .contains("until then `mecha10 build` fails"),
+                "{}",
+                text(&chosen)
+            );
+            assert_fails_with(
+                &project.run(&["build"]),
+                1,
+                &[
+                    &format!("models/{model}/model.onnx: not found"),
+                    &format!("mecha10 models pull {model}"),
+                ],
+            );
+        }
     }
+}
+
+/// The rule of `add` for a node that needs a model: it goes in the default mode once the
+/// model is there.
+#[test]
+fn a_vision_node_added_again_once_its_model_is_there_goes_in_the_default_mode() {
+    let project = TestProject::init("robot");
+    assert_success(&project.run(&["add", "image-classifier"]), "mecha10 add");
+    // The config names a model the test can import: the tests' tiny classifier.
+    let config = "configs/nodes/@mecha10/image-classifier/config.json";
+    project.write(
+        config,
+        &project.read(config).replace("mobilenet-v2", "tiny"),
+    );
+    let model = std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/models/tiny-classifier.onnx"),
+    )
+    .expect("fixture");
+    std::fs::write(project.path("tiny.onnx"), model).expect("write");
+    project.write("labels.txt", "red\ngreen\nblue\n");
+    let import = project.run(&[
+        "models",
+        "import",
+        "tiny",
+        "tiny.onnx",
+        "--labels",
+        "labels.txt",
+        "--task",
+        "classification",
+        "--input-size",
+        "4,4",
+    ]);
+    assert_success(&import, "mecha10 models import tiny");
+    let again = project.run(&["add", "image-classifier"]);
+    assert_success(&again, "mecha10 add image-classifier again");
+    assert!(
+        String::from_utf8_lossy(&again.stdout)
+            .contains("mecha10.json: added `@mecha10/image-classifier` in mode `dev`"),
+        "{}",
+        text(&again)
+    );
 }
 
 #[test]

@@ -29,6 +29,21 @@ pub(crate) trait FrameworkNodeImpl: NodeImpl + Node {
     ) -> anyhow::Result<()> {
         Ok(())
     }
+
+    /// The model file `config` names under `root` when it is not there.
+    fn missing_model(_root: &Path, _config: &Self::Config) -> Option<MissingModel> {
+        None
+    }
+}
+
+/// A model file a node's config names and the project does not have.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MissingModel {
+    /// The file, as the config names it (relative to the project root):
+    /// `models/mobilenet-v2/model.onnx`.
+    pub file: std::path::PathBuf,
+    /// The commands that get it: ``run `mecha10 models pull mobilenet-v2`, or ...``.
+    pub hint: String,
 }
 
 /// `{"dev": config, "production": config}` from one default.

@@ -5,7 +5,7 @@ use std::path::Path;
 use mecha10_core::config::{decode_node_config, Environment, ResolvedConfig};
 use mecha10_core::{Node, NodeEntry, NodeImpl, TopicsConfig};
 
-use crate::framework::FrameworkNodeImpl;
+use crate::framework::{FrameworkNodeImpl, MissingModel};
 
 /// A framework node as the CLI and the supervisor see it.
 #[derive(Debug, Clone, Copy)]
@@ -26,6 +26,11 @@ pub struct FrameworkNode {
     /// The topic table it runs on when its config has no `topics`; a `topics` field is laid
     /// over it ([`TopicsConfig::with_defaults`]), so a file names only what it changes.
     pub default_topics: fn() -> TopicsConfig,
+    /// The model file its config (as for `check_config`) names when the project lacks it:
+    /// such a node waits in no mode until the model is fetched (`mecha10 add`, and `build`'s
+    /// note). `None` for a node that needs no model, a model that is there, and a config
+    /// that does not decode (`check_config` reports that).
+    pub missing_model: fn(&Path, Option<&ResolvedConfig>) -> Option<MissingModel>,
 }
 
 impl FrameworkNode {
@@ -39,6 +44,7 @@ impl FrameworkNode {
             default_config: N::config_file,
             check_config: check::<N>,
             default_topics: N::default_topics,
+            missing_model: missing_model::<N>,
         }
     }
 
@@ -65,6 +71,14 @@ fn check<N: FrameworkNodeImpl>(
         let value = config.map(ResolvedConfig::value).unwrap_or_default();
         mecha10_core::config::locate_field_error(N::NAME, config, &value, e)
     })
+}
+
+fn missing_model<N: FrameworkNodeImpl>(
+    root: &Path,
+    config: Option<&ResolvedConfig>,
+) -> Option<MissingModel> {
+    let decoded: N::Config = decode_node_config(N::NAME, config).ok()?;
+    N::missing_model(root, &decoded)
 }
 
 /// A `topics` entry whose name is not one of the node's but is close to one the file leaves

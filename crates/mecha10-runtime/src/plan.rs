@@ -2,7 +2,7 @@
 
 use mecha10_core::config::{resolve_node_config, Environment, NodeRef, NodeScope, ResolvedConfig};
 use mecha10_jsonc::JsonPath;
-use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode};
+use mecha10_nodes::{framework_node, framework_nodes, FrameworkNode, MissingModel};
 
 use crate::error::{Error, Result};
 use crate::project::Project;
@@ -216,6 +216,9 @@ pub struct ProjectCheck {
     /// Whether the simulation (`configs/simulation/config.json`, the model and environment it
     /// names, or the built-in ones) was checked.
     pub simulation: bool,
+    /// Framework nodes in no mode whose model is not there yet (`@mecha10/image-classifier`
+    /// and its file): not an error, since nothing runs them; said as a note.
+    pub waiting: Vec<(String, MissingModel)>,
 }
 
 /// `3 mode(s) in 2 environments, 6 framework node(s) and the simulation check out`.
@@ -232,7 +235,17 @@ impl std::fmt::Display for ProjectCheck {
             } else {
                 ""
             }
-        )
+        )?;
+        for (node, missing) in &self.waiting {
+            let bare = node.strip_prefix("@mecha10/").unwrap_or(node);
+            write!(
+                f,
+                "\n  = note: {node} is in no mode and waits for its model: {}: not found; {}; then `mecha10 add {bare} --mode MODE` runs it",
+                missing.file.display(),
+                missing.hint
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -295,6 +308,15 @@ pub fn check_project_fully(project: &Project) -> std::result::Result<ProjectChec
         if files.len() < Environment::ALL.len()
             || !(simulated || files.iter().any(|(_, f)| f.is_some()))
         {
+            continue;
+        }
+        // A model not fetched yet is no mistake in a node that no mode runs: `mecha10 add`
+        // leaves such a node out of the modes until its model is there.
+        let missing = files
+            .iter()
+            .find_map(|(_, file)| (framework.missing_model)(&project.root, file.as_ref()));
+        if let Some(missing) = missing {
+            check.waiting.push((node.to_string(), missing));
             continue;
         }
         for (environment, file) in &files {

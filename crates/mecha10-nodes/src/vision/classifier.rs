@@ -79,6 +79,10 @@ impl crate::framework::FrameworkNodeImpl for ImageClassifier {
         config.check_top_k()?;
         check_model(root, &config.model_fields(), Task::Classification)
     }
+
+    fn missing_model(root: &Path, config: &Self::Config) -> Option<crate::MissingModel> {
+        super::missing_model(root, &config.model_fields(), Task::Classification)
+    }
 }
 
 #[async_trait]

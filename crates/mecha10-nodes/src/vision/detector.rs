@@ -71,6 +71,10 @@ impl crate::framework::FrameworkNodeImpl for ObjectDetector {
     fn preflight(root: &Path, _environment: Environment, config: &Self::Config) -> Result<()> {
         check_model(root, &config.model_fields(), Task::Detection)
     }
+
+    fn missing_model(root: &Path, config: &Self::Config) -> Option<crate::MissingModel> {
+        super::missing_model(root, &config.model_fields(), Task::Detection)
+    }
 }
 
 #[async_trait]

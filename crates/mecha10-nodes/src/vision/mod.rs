@@ -83,6 +83,21 @@ fn check_model(root: &Path, fields: &ModelFields, task: mecha10_vision::Task) ->
     Ok(())
 }
 
+/// The model file `fields` name when the project lacks it (a model not fetched yet, rather
+/// than a broken one): what lets `mecha10 add` and `build` keep such a node out of every mode.
+fn missing_model(
+    root: &Path,
+    fields: &ModelFields,
+    task: mecha10_vision::Task,
+) -> Option<crate::MissingModel> {
+    match fields.model_config().resolve(root, task) {
+        Err(mecha10_vision::Error::NotFound { path, hint, .. }) => {
+            Some(crate::MissingModel { file: path, hint })
+        }
+        _ => None,
+    }
+}
+
 /// What a vision node has seen, published on its `status` topic.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct VisionStatus {
