@@ -33,7 +33,7 @@ pub mod speaker;
 pub mod teleop;
 pub mod vision;
 
-pub use framework::MissingModel;
+pub use framework::{MissingModel, PreflightError};
 pub use registry::{framework_node, framework_nodes, FrameworkNode};
 
 /// The project a node process runs in: `MECHA10_PROJECT_ROOT` (the supervisor sets it),

@@ -5,7 +5,7 @@ use std::path::Path;
 use mecha10_core::config::{decode_node_config, Environment, ResolvedConfig};
 use mecha10_core::{Node, NodeEntry, NodeImpl, TopicsConfig};
 
-use crate::framework::{FrameworkNodeImpl, MissingModel};
+use crate::framework::{FrameworkNodeImpl, MissingModel, PreflightError};
 
 /// A framework node as the CLI and the supervisor see it.
 #[derive(Debug, Clone, Copy)]
@@ -22,7 +22,7 @@ pub struct FrameworkNode {
     /// (the file's section for the environment, or its defaults when `None`), and the files
     /// that config names (a behavior tree, the simulation). `mecha10 dev`, `run` and `build`
     /// call it with the project's root, so a mistake is reported before anything starts.
-    pub check_config: fn(&Path, Environment, Option<&ResolvedConfig>) -> anyhow::Result<()>,
+    pub check_config: fn(&Path, Environment, Option<&ResolvedConfig>) -> Result<(), PreflightError>,
     /// The topic table it runs on when its config has no `topics`; a `topics` field is laid
     /// over it ([`TopicsConfig::with_defaults`]), so a file names only what it changes.
     pub default_topics: fn() -> TopicsConfig,
@@ -62,14 +62,14 @@ fn check<N: FrameworkNodeImpl>(
     root: &Path,
     environment: Environment,
     config: Option<&ResolvedConfig>,
-) -> anyhow::Result<()> {
+) -> Result<(), PreflightError> {
     let decoded: N::Config = decode_node_config(N::NAME, config)?;
     if let Some(config) = config {
         check_topic_names::<N>(config)?;
     }
     N::preflight(root, environment, &decoded).map_err(|e| {
         let value = config.map(ResolvedConfig::value).unwrap_or_default();
-        mecha10_core::config::locate_field_error(N::NAME, config, &value, e)
+        mecha10_core::config::locate_field_error(N::NAME, config, &value, e).into()
     })
 }
 
@@ -85,7 +85,9 @@ fn missing_model<N: FrameworkNodeImpl>(
 /// out is a misspelling (`"ouput"` for `"output"`): the node would run on the default topic
 /// of the name it meant and never read the entry. Other names are the node's to use (the
 /// listener reads any `subscribes` entry, the executor a `cmd_vel` one).
-fn check_topic_names<N: NodeImpl + Node>(config: &ResolvedConfig) -> anyhow::Result<()> {
+fn check_topic_names<N: NodeImpl + Node>(
+    config: &ResolvedConfig,
+) -> Result<(), mecha10_jsonc::Error> {
     let path = config.section.clone().key("topics");
     let Some(written) = config.document.get(&path).filter(|v| !v.is_null()) else {
         return Ok(());
@@ -129,8 +131,7 @@ fn check_topic_names<N: NodeImpl + Node>(config: &ResolvedConfig) -> anyhow::Res
             Some(format!(
                 "a name the file leaves out keeps its default topic (`{meant}`: {default})"
             )),
-        )
-        .into());
+        ));
     }
     Ok(())
 }

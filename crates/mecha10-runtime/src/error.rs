@@ -31,7 +31,7 @@ pub enum Error {
         environment: mecha10_core::config::Environment,
         /// What the check found; a located config error where there is one.
         #[source]
-        error: anyhow::Error,
+        error: mecha10_nodes::PreflightError,
     },
     /// Building the project's node crates failed.
     #[error("build failed: {0}")]
@@ -50,9 +50,9 @@ pub enum Error {
 fn node_check_message(
     node: &str,
     environment: mecha10_core::config::Environment,
-    error: &anyhow::Error,
+    error: &mecha10_nodes::PreflightError,
 ) -> String {
-    match mecha10_core::config_error(error) {
+    match error.located() {
         // The located error names its file and field; which node it is about is in the file
         // name, and the environment in the field's path.
         Some(located) => located.to_string(),
@@ -78,7 +78,7 @@ impl Error {
     pub fn located(&self) -> Option<&mecha10_jsonc::Error> {
         match self {
             Error::File(f) | Error::Core(mecha10_core::Error::Config(f)) => Some(f),
-            Error::NodeCheck { error, .. } => mecha10_core::config_error(error),
+            Error::NodeCheck { error, .. } => error.located(),
             _ => None,
         }
     }
