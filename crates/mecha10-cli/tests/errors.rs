@@ -121,7 +121,7 @@ fn unknown_mode_suggests_the_close_one() {
         1,
         &[
             "unknown mode `zzz`",
-            "the modes are: dev, simulation, teleop",
+            "the modes are: dev, sim-teleop, simulation, teleop",
         ],
     );
 }
