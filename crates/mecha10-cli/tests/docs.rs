@@ -400,24 +400,10 @@ fn node_lines_have_one_space_after_the_node_prefix_as_the_docs_show() {
     }
 }
 
-/// `mecha10.json` of a fresh project with `network` as its last field.
-fn with_network(project: &TestProject, network: &str) {
-    let json = project.read("mecha10.json");
-    let body = json
-        .trim_end()
-        .strip_suffix('}')
-        .expect("an object")
-        .trim_end();
-    project.write(
-        "mecha10.json",
-        &format!("{body},\n  \"network\": {network}\n}}\n"),
-    );
-}
-
 #[test]
 fn the_configuration_guide_quotes_our_endpoint_error_as_dev_prints_it() {
     let project = TestProject::init("robot");
-    with_network(&project, r#"{ "listen": ["tcp/0.0.0.0:74470"] }"#);
+    project.with_network(r#"{ "listen": ["tcp/0.0.0.0:74470"] }"#);
     let out = project.run(&["dev", "--for", "1"]);
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     let quoted = doc_block(

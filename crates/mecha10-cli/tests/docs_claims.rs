@@ -400,20 +400,6 @@ fn topics_list_in_a_simulation_session_shows_the_rows_the_guide_quotes() {
     );
 }
 
-/// `mecha10.json` of a fresh project with `network` as its last field.
-fn with_network(project: &TestProject, network: &str) {
-    let json = project.read("mecha10.json");
-    let body = json
-        .trim_end()
-        .strip_suffix('}')
-        .expect("an object")
-        .trim_end();
-    project.write(
-        "mecha10.json",
-        &format!("{body},\n  \"network\": {network}\n}}\n"),
-    );
-}
-
 #[test]
 fn a_listen_address_of_another_machine_stops_build_check_and_dev_as_the_guide_quotes() {
     let guide = read_doc("docs/architecture/CONFIGURATION.md");
@@ -425,7 +411,7 @@ fn a_listen_address_of_another_machine_stops_build_check_and_dev_as_the_guide_qu
         .expect("CONFIGURATION.md quotes the error for tcp/192.0.2.55:7447");
     let project = TestProject::init("robot");
     // 192.0.2.0/24 is TEST-NET-1: never an address of this machine. The check only binds.
-    with_network(&project, r#"{ "listen": ["tcp/192.0.2.55:7447"] }"#);
+    project.with_network(r#"{ "listen": ["tcp/192.0.2.55:7447"] }"#);
     // Which line of the template's mecha10.json `network` lands on is the template's
     // business: the quoted line number stands for whichever it is.
     let line_of = |message: &str| -> String {

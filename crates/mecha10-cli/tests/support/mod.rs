@@ -134,6 +134,20 @@ impl TestProject {
         });
     }
 
+    /// Gives `mecha10.json` a `network` section (`network` is its JSON), as its last field.
+    pub fn with_network(&self, network: &str) {
+        let json = self.read("mecha10.json");
+        let body = json
+            .trim_end()
+            .strip_suffix('}')
+            .expect("an object")
+            .trim_end();
+        self.write(
+            "mecha10.json",
+            &format!("{body},\n  \"network\": {network}\n}}\n"),
+        );
+    }
+
     pub fn log(&self, node: &str) -> String {
         std::fs::read_to_string(self.path(&format!("logs/{node}.log"))).unwrap_or_default()
     }
