@@ -27,6 +27,7 @@ mod setup;
 mod sim;
 mod topology;
 mod traffic;
+mod venv;
 
 use std::process::ExitCode;
 

@@ -13,6 +13,8 @@ use std::sync::mpsc;
 use anyhow::Context as _;
 use clap::Args;
 
+use crate::venv::{self, VENV_DIR};
+
 #[derive(Debug, Args)]
 pub(crate) struct SetupArgs {
     /// Only report: Python, the venv, whether the requirements are installed and current, and
@@ -24,30 +26,9 @@ pub(crate) struct SetupArgs {
     pub(crate) project: Option<PathBuf>,
 }
 
-const VENV_DIR: &str = ".venv";
 const REQUIREMENTS: &str = "requirements.txt";
 const MARKER: &str = ".mecha10-requirements.sha256";
 const MIN_PYTHON: (u32, u32) = (3, 8);
-
-/// The interpreter of the project's venv.
-pub(crate) fn venv_python(root: &Path) -> PathBuf {
-    if cfg!(windows) {
-        root.join(VENV_DIR).join("Scripts").join("python.exe")
-    } else {
-        root.join(VENV_DIR).join("bin").join("python")
-    }
-}
-
-/// The last `n` lines of `text`, indented, for an error message.
-pub(crate) fn tail(text: &str, n: usize) -> String {
-    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
-    let start = lines.len().saturating_sub(n);
-    lines[start..]
-        .iter()
-        .map(|l| format!("    {l}"))
-        .collect::<Vec<_>>()
-        .join("\n")
-}
 
 /// A Python interpreter that ran.
 #[derive(Debug)]
@@ -263,7 +244,7 @@ fn check(root: &Path) -> anyhow::Result<()> {
             false
         }
     };
-    let venv = venv_python(root);
+    let venv = venv::python(root);
     let venv_ok = match probe(&venv) {
         Ok(p) => {
             println!(
@@ -340,7 +321,7 @@ fn first_line(e: &anyhow::Error) -> String {
 fn set_up(root: &Path) -> anyhow::Result<()> {
     let hash = requirements_hash(root)?;
     let venv_dir = root.join(VENV_DIR);
-    let venv = venv_python(root);
+    let venv = venv::python(root);
     let existing = probe(&venv).ok();
     if let Some(p) = &existing {
         if recorded_hash(root).as_deref() == Some(hash.as_str()) {
@@ -441,7 +422,7 @@ fn create_venv(base: &Python, venv_dir: &Path) -> anyhow::Result<()> {
             base.command.display(),
             venv_dir.display(),
             out.status,
-            tail(&output, 20)
+            venv::output_tail(&output, 20)
         );
     }
     Ok(())
@@ -514,7 +495,7 @@ fn pip_install(root: &Path, venv: &Path) -> anyhow::Result<()> {
         };
         anyhow::bail!(
             "`pip install -r {REQUIREMENTS}` failed ({status}); pip said:\n{}\n  = hint: {hint}",
-            tail(&output, 15)
+            venv::output_tail(&output, 15)
         );
     }
     Ok(())

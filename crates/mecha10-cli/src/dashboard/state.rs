@@ -371,11 +371,22 @@ impl Dashboard {
 
     /// Takes in one `/odom`; redraws when the pane shows it differently.
     pub(crate) fn on_odom(&mut self, odom: Odometry) {
-        let shown = |o: &Odometry| super::view::odom_line(Some(o));
+        let shown = |o: &Odometry| odom_line(Some(o));
         if self.teleop && self.odom.as_ref().map(shown) != Some(shown(&odom)) {
             self.dirty = true;
         }
         self.odom = Some(odom);
+    }
+}
+
+/// The pane's reading of `/odom`: what the robot actually does.
+pub(crate) fn odom_line(odom: Option<&Odometry>) -> String {
+    match odom {
+        Some(o) => format!(
+            "actual (/odom): linear {:+.2} m/s  angular {:+.2} rad/s  x {:+.2} y {:+.2} θ {:+.2}",
+            o.linear_vel, o.angular_vel, o.x, o.y, o.theta
+        ),
+        None => "actual (/odom): nothing yet (the motor or the simulation bridge sends it)".into(),
     }
 }
 

@@ -7,8 +7,6 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Cell, Paragraph, Row, Table};
 use ratatui::Frame;
 
-use mecha10_core::messages::Odometry;
-
 use super::state::Dashboard;
 
 pub(crate) fn draw(frame: &mut Frame, d: &Dashboard) {
@@ -101,17 +99,6 @@ fn draw_table(frame: &mut Frame, d: &Dashboard, area: Rect) {
     frame.render_widget(table, area);
 }
 
-/// The pane's reading of `/odom`: what the robot actually does.
-pub(crate) fn odom_line(odom: Option<&Odometry>) -> String {
-    match odom {
-        Some(o) => format!(
-            "actual (/odom): linear {:+.2} m/s  angular {:+.2} rad/s  x {:+.2} y {:+.2} θ {:+.2}",
-            o.linear_vel, o.angular_vel, o.x, o.y, o.theta
-        ),
-        None => "actual (/odom): nothing yet (the motor or the simulation bridge sends it)".into(),
-    }
-}
-
 fn key_name(key: ratatui::crossterm::event::KeyCode) -> String {
     use ratatui::crossterm::event::KeyCode;
     match key {
@@ -143,7 +130,7 @@ fn draw_teleop(frame: &mut Frame, d: &Dashboard, area: Rect) {
     let lines = vec![
         Line::from(keys),
         Line::from(teleop),
-        Line::from(odom_line(d.odom.as_ref())),
+        Line::from(super::state::odom_line(d.odom.as_ref())),
         Line::from("hold a key to drive (s: backwards), space stops, Esc leaves the pane"),
     ];
     frame.render_widget(

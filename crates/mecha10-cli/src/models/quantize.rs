@@ -6,7 +6,6 @@ use std::process::Command;
 use anyhow::Context as _;
 
 use super::{model_dir, shown, INT8_FILE, MODEL_FILE};
-use crate::setup;
 
 /// Weights to int8 (`QInt8`); activations are quantized at run time, so no calibration data
 /// is needed.
@@ -25,7 +24,7 @@ pub(crate) fn quantize(root: &Path, name: &str) -> anyhow::Result<()> {
             shown(root, &model)
         );
     }
-    let python = setup::venv_python(root);
+    let python = crate::venv::python(root);
     if !python.exists() {
         anyhow::bail!(
             "cannot quantize `{name}`: the project has no Python environment ({} is missing)\n  = hint: run `mecha10 setup` to create .venv with onnxruntime",
@@ -59,7 +58,7 @@ pub(crate) fn quantize(root: &Path, name: &str) -> anyhow::Result<()> {
         anyhow::bail!(
             "cannot quantize `{name}`: onnxruntime's quantize_dynamic failed ({}):\n{}\n  = hint: {hint}",
             out.status,
-            setup::tail(&output, 20)
+            crate::venv::output_tail(&output, 20)
         );
     }
     let int8 = dir.join(INT8_FILE);
