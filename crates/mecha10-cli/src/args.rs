@@ -46,6 +46,12 @@ pub(crate) enum Command {
     /// Switch the running `mecha10 dev` session to another mode: stop the nodes it lacks,
     /// start the ones it adds, keep the rest running.
     Mode(crate::mode::ModeArgs),
+    /// Record a running session's topics into an MCAP file (Foxglove opens it), or say what a
+    /// recording holds (`record info FILE`). See docs/VISUALIZE.md.
+    Record(crate::record::RecordArgs),
+    /// Publish a recording's messages into a running session, byte for byte, at their
+    /// recorded times (or `--rate` times as fast).
+    Replay(crate::record::ReplayArgs),
     /// Show a node's log (`logs/<node>.log`), or all of them interleaved by time; filter by
     /// text, level and time.
     Logs(crate::logs::LogsArgs),

@@ -24,7 +24,7 @@ use serde_json::{json, Value};
 use crate::session::{self, Found, Session};
 
 /// The name the tools publish and subscribe under.
-const TOOL: &str = "mecha10-cli";
+pub(crate) const TOOL: &str = "mecha10-cli";
 
 /// Where to find the bus.
 #[derive(Debug, Args)]
@@ -266,7 +266,7 @@ fn print_nodes(session: &Session, json: bool) -> anyhow::Result<()> {
 }
 
 /// Joins the bus the arguments name; says how it found it.
-async fn join(args: &BusArgs) -> anyhow::Result<(Bus, String)> {
+pub(crate) async fn join(args: &BusArgs) -> anyhow::Result<(Bus, String)> {
     let project = crate::project::load_project(args.project.clone())?;
     let (endpoints, how) = match &args.connect {
         Some(endpoint) => {

@@ -21,6 +21,7 @@ mod models;
 mod new;
 mod node_host;
 mod project;
+mod record;
 mod report;
 mod session;
 mod setup;
@@ -68,6 +69,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Nodes(c) => introspect::run_nodes(c),
         Command::Status(a) => introspect::run_status(a),
         Command::Mode(a) => mode::run(a),
+        Command::Record(a) => record::run_record(a),
+        Command::Replay(a) => record::run_replay(a),
         Command::Logs(a) => logs::run(a),
         Command::Behavior(c) => behavior::run(c),
         Command::Node(args::NodeCommand::Run { node }) => {

@@ -1,0 +1,254 @@
+//! `mecha10 replay`: a recording's payloads back onto the bus, byte for byte, at their
+//! recorded times.
+//!
+//! Message k goes out at `t0 + (t_k - t_first) / rate`, every deadline computed from the one
+//! start instant `t0`, so sleeps that wake late never add up.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use clap::Args;
+use mecha10_messaging::{Payload, Publisher, TopicPath};
+
+use super::format::ChannelKey;
+use super::reader::{self, RecordedMessage};
+use crate::introspect::{self, BusArgs};
+
+/// The name replayed messages are published under: a replay does not impersonate the
+/// recorded node, whose name stays in the file's channel metadata.
+const REPLAYER: &str = "mecha10-replay";
+
+/// How often a long wait for the next message checks for Ctrl-C.
+const STOP_CHECK: Duration = Duration::from_millis(100);
+
+/// `mecha10 replay`.
+#[derive(Debug, Args)]
+pub(crate) struct ReplayArgs {
+    /// The MCAP file, as `mecha10 record` writes it.
+    file: PathBuf,
+    /// Speed: 2 replays twice as fast, 0.5 at half speed (0.001 to 1000).
+    #[arg(long, default_value_t = 1.0)]
+    rate: f64,
+    /// Start again from the beginning at the end, until Ctrl-C.
+    #[arg(long = "loop")]
+    repeat: bool,
+    /// Skip the recording's first SECONDS.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    start: f64,
+    /// Replay only these topics (default: all).
+    #[arg(long, value_name = "TOPIC", num_args = 1..)]
+    topics: Vec<String>,
+    #[command(flatten)]
+    bus: BusArgs,
+}
+
+pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
+    if !(0.001..=1000.0).contains(&args.rate) {
+        anyhow::bail!("--rate {} is out of range: 0.001 to 1000", args.rate);
+    }
+    if !(args.start >= 0.0 && args.start.is_finite()) {
+        anyhow::bail!("--start {} must be 0 or more seconds", args.start);
+    }
+    let bytes = std::fs::read(&args.file)
+        .with_context(|| format!("cannot read {}", args.file.display()))?;
+    let scan = reader::scan(&bytes);
+    if let Some(damage) = &scan.damage {
+        // The valid prefix still replays.
+        eprintln!(
+            "mecha10: warning: {}",
+            super::damage_error(&args.file, damage, scan.messages.len())
+        );
+    }
+    let mut keys: HashMap<u16, ChannelKey> = HashMap::new();
+    for (id, channel) in &scan.channels {
+        match ChannelKey::decode(channel) {
+            Ok(key) if args.topics.is_empty() || args.topics.contains(&key.topic) => {
+                keys.insert(*id, key);
+            }
+            Ok(_) => {}
+            Err(e) => eprintln!("mecha10: warning: skipping {e}"),
+        }
+    }
+    let mut messages: Vec<RecordedMessage> = scan
+        .messages
+        .into_iter()
+        .filter(|m| keys.contains_key(&m.channel_id))
+        .collect();
+    // Arrival order across publishers is not quite publish order.
+    messages.sort_by_key(|m| m.log_time);
+    let first = messages.first().map_or(0, |m| m.log_time);
+    let skip = (args.start * 1e9) as u64;
+    messages.retain(|m| m.log_time - first >= skip);
+    if messages.is_empty() {
+        anyhow::bail!("{}: nothing to replay", args.file.display());
+    }
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    replay(&runtime, &args, &keys, &messages)
+}
+
+/// Replays on this thread, which sleeps to each deadline with the OS's timer (tens of
+/// microseconds late, where tokio's 1 ms ticks and a busy worker can be milliseconds late),
+/// and hands each message to the runtime to publish.
+fn replay(
+    runtime: &tokio::runtime::Runtime,
+    args: &ReplayArgs,
+    keys: &HashMap<u16, ChannelKey>,
+    messages: &[RecordedMessage],
+) -> anyhow::Result<()> {
+    let (bus, how) = runtime.block_on(introspect::join(&args.bus))?;
+    let mut publishers: HashMap<u16, (Arc<Publisher>, mecha10_messaging::Encoding)> =
+        HashMap::new();
+    let mut by_topic: HashMap<String, Arc<Publisher>> = HashMap::new();
+    for (id, key) in keys {
+        if !messages.iter().any(|m| m.channel_id == *id) {
+            continue;
+        }
+        let publisher = match by_topic.get(&key.topic) {
+            Some(p) => p.clone(),
+            None => {
+                let path = TopicPath::new(&key.topic).map_err(|e| anyhow::anyhow!("{e}"))?;
+                let p = Arc::new(runtime.block_on(bus.publisher_with(
+                    &path,
+                    REPLAYER,
+                    mecha10_core::default_qos(&path),
+                ))?);
+                by_topic.insert(key.topic.clone(), p.clone());
+                p
+            }
+        };
+        publishers.insert(*id, (publisher, key.encoding));
+    }
+    // Right after a publisher is declared the network may not know its subscribers yet.
+    runtime.block_on(async {
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(3);
+        for publisher in by_topic.values() {
+            let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+            publisher.wait_for_audience(left).await;
+        }
+    });
+    let stop = Arc::new(AtomicBool::new(false));
+    let stopper = stop.clone();
+    runtime.spawn(async move {
+        if tokio::signal::ctrl_c().await.is_ok() {
+            stopper.store(true, Ordering::Relaxed);
+        }
+    });
+    eprintln!(
+        "mecha10: replaying {} message(s) on {} topic(s) into {how} (Ctrl-C to stop)",
+        messages.len(),
+        by_topic.len()
+    );
+    let first = messages[0].log_time;
+    let span = messages[messages.len() - 1].log_time - first;
+    let pass_length = Duration::from_secs_f64(span as f64 / 1e9 / args.rate);
+    let t0 = Instant::now();
+    let mut sent = 0u64;
+    let mut late = Lateness::default();
+    let mut pacer = Pacer::new();
+    let mut pass = 0u32;
+    'passes: loop {
+        let pass_start = t0 + pass_length * pass;
+        for m in messages {
+            let at =
+                pass_start + Duration::from_secs_f64((m.log_time - first) as f64 / 1e9 / args.rate);
+            if !pacer.wait_until(at, &stop) {
+                break 'passes;
+            }
+            let woke = Instant::now();
+            late.add(woke.saturating_duration_since(at));
+            let (publisher, encoding) = &publishers[&m.channel_id];
+            runtime.block_on(publisher.publish(*encoding, Payload::from(m.data.clone())))?;
+            late.publishing = late.publishing.max(woke.elapsed());
+            sent += 1;
+        }
+        pass += 1;
+        if !args.repeat {
+            break;
+        }
+    }
+    eprintln!(
+        "mecha10: replayed {sent} message(s); late by at most {:.3} ms, {:.3} ms on average; a publication took at most {:.3} ms",
+        late.max.as_secs_f64() * 1e3,
+        late.mean().as_secs_f64() * 1e3,
+        late.publishing.as_secs_f64() * 1e3
+    );
+    runtime.block_on(async {
+        // zenoh sends from its own queue: give the last message time to leave before the
+        // session closes.
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        drop(publishers);
+        drop(by_topic);
+        bus.close().await;
+    });
+    Ok(())
+}
+
+/// Waits for deadlines: asleep until shortly before one, then spinning. How shortly is
+/// learnt: a loaded machine wakes sleepers up to a scheduler tick (4 ms at 250 Hz) late, so
+/// the margin follows the worst recent oversleep, and costs little CPU where wakeups are
+/// prompt.
+struct Pacer {
+    margin: Duration,
+}
+
+impl Pacer {
+    const MIN_MARGIN: Duration = Duration::from_micros(200);
+    const MAX_MARGIN: Duration = Duration::from_millis(10);
+
+    fn new() -> Self {
+        Self {
+            margin: Duration::from_millis(2),
+        }
+    }
+
+    /// Waits until `at`; false when Ctrl-C was pressed.
+    fn wait_until(&mut self, at: Instant, stop: &AtomicBool) -> bool {
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                return false;
+            }
+            let now = Instant::now();
+            let left = at.saturating_duration_since(now);
+            if left.is_zero() {
+                return true;
+            }
+            if left <= self.margin {
+                std::hint::spin_loop();
+                continue;
+            }
+            let nap = (left - self.margin).min(STOP_CHECK);
+            std::thread::sleep(nap);
+            let overslept = Instant::now().saturating_duration_since(now + nap);
+            // Up at once to a new worst, down slowly as wakeups stay prompt.
+            self.margin = (self.margin.mul_f64(0.99))
+                .max(overslept + Self::MIN_MARGIN)
+                .clamp(Self::MIN_MARGIN, Self::MAX_MARGIN);
+        }
+    }
+}
+
+/// How late messages went out.
+#[derive(Debug, Default)]
+struct Lateness {
+    max: Duration,
+    /// The longest a publication took.
+    publishing: Duration,
+    total: Duration,
+    count: u32,
+}
+
+impl Lateness {
+    fn add(&mut self, late: Duration) {
+        self.max = self.max.max(late);
+        self.total += late;
+        self.count += 1;
+    }
+
+    fn mean(&self) -> Duration {
+        self.total.checked_div(self.count).unwrap_or_default()
+    }
+}

@@ -1,0 +1,349 @@
+//! `mecha10 record`, `record info` and `mecha10 replay` against a real `mecha10 dev` session
+//! of the template's default mode, its speaker made fast (100 Hz) so that seconds of
+//! recording hold hundreds of messages. The files are read back with the `mcap` crate's own
+//! reader as well as with `record info`.
+
+mod support;
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use serde_json::Value;
+use support::{assert_success, text, TestProject};
+
+/// A running child (`mecha10 dev`, a recorder), stopped with SIGINT when dropped.
+struct Running {
+    child: Option<Child>,
+}
+
+impl Running {
+    fn spawn(command: &mut Command) -> Running {
+        let child = command
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start mecha10");
+        Running { child: Some(child) }
+    }
+
+    fn signal(&self, signal: libc::c_int) {
+        if let Some(child) = &self.child {
+            // SAFETY: kill(2) on our own child's pid, not yet reaped.
+            unsafe {
+                libc::kill(child.id() as libc::pid_t, signal);
+            }
+        }
+    }
+
+    /// Its output once it has exited, after `signal`; fails the test (and kills it) if it
+    /// has not within 20 s.
+    fn stop_with(mut self, signal: libc::c_int) -> std::process::Output {
+        self.signal(signal);
+        let exited = (0..400).any(|_| {
+            let done = self
+                .child
+                .as_mut()
+                .is_some_and(|c| matches!(c.try_wait(), Ok(Some(_))));
+            if !done {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            done
+        });
+        if !exited {
+            self.signal(libc::SIGKILL);
+        }
+        let child = self.child.take().expect("a running child");
+        let out = child.wait_with_output().expect("wait for mecha10");
+        assert!(
+            exited,
+            "mecha10 did not stop on signal {signal}:\n{}",
+            text(&out)
+        );
+        out
+    }
+
+    /// SIGINT, then its output once it has exited.
+    fn stop(self) -> std::process::Output {
+        self.stop_with(libc::SIGINT)
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        self.signal(libc::SIGINT);
+        if let Some(child) = self.child.as_mut() {
+            let _ = child.wait();
+        }
+    }
+}
+
+/// The tests take turns: what the round trip checks is the replay's timing, to a
+/// millisecond, and two other sessions at 100 Hz on the same two cores would compete with it.
+static ONE_SESSION_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn until(what: &str, ready: impl FnMut() -> bool) {
+    support::until(what, Duration::from_secs(30), ready);
+}
+
+/// The template's project with its speaker at 100 Hz, and a `mecha10 dev` whose speaker the
+/// listener hears.
+/// The guard comes first so that it is dropped last, after the session has stopped.
+fn session() -> (std::sync::MutexGuard<'static, ()>, TestProject, Running) {
+    let turn = ONE_SESSION_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let project = TestProject::init("robot");
+    let env = r#"{ "interval_secs": 0.01 }"#;
+    project.write(
+        "configs/nodes/@mecha10/speaker/config.json",
+        &format!(r#"{{ "dev": {env}, "production": {env} }}"#),
+    );
+    let mut dev = support::mecha10(&project.root);
+    dev.args(["dev", "--headless", "--for", "120"]);
+    // Nobody reads its output, which would fill a pipe.
+    dev.stdout(Stdio::null()).stderr(Stdio::null());
+    let child = dev.spawn().expect("start mecha10 dev");
+    let dev = Running { child: Some(child) };
+    until("the listener's first message", || {
+        project.log("listener").contains("heard: ")
+    });
+    (turn, project, dev)
+}
+
+/// One message as the `mcap` crate reads it.
+#[derive(Debug, Clone)]
+struct Read {
+    topic: String,
+    publisher: String,
+    log_time: u64,
+    sequence: u32,
+    data: Vec<u8>,
+}
+
+/// Every message the `mcap` crate's stream reads from `path`, up to the end or the first
+/// record it cannot read (an unfinished or cut file); none before the file exists.
+fn read_messages(path: &Path) -> Vec<Read> {
+    let Ok(bytes) = std::fs::read(path) else {
+        return Vec::new();
+    };
+    let Ok(stream) =
+        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
+    else {
+        return Vec::new();
+    };
+    stream
+        .map_while(Result::ok)
+        .map(|m| Read {
+            topic: m.channel.topic.clone(),
+            publisher: m
+                .channel
+                .metadata
+                .get("mecha10.publisher")
+                .cloned()
+                .unwrap_or_default(),
+            log_time: m.log_time,
+            sequence: m.sequence,
+            data: m.data.into_owned(),
+        })
+        .collect()
+}
+
+/// `mecha10 record info --json FILE` and whether it exited 0.
+fn info(project: &TestProject, file: &Path) -> (Value, std::process::Output) {
+    let out = project.run(&["record", "info", "--json", &file.display().to_string()]);
+    let doc = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("record info --json: {e}\n{}", text(&out)));
+    (doc, out)
+}
+
+fn topic_count(doc: &Value, topic: &str) -> u64 {
+    doc["topics"]
+        .as_array()
+        .and_then(|t| t.iter().find(|t| t["topic"] == topic))
+        .and_then(|t| t["messages"].as_u64())
+        .unwrap_or(0)
+}
+
+/// A recorder, started once it has said that it records.
+fn recorder(project: &TestProject, args: &[&str]) -> Running {
+    let mut command = support::mecha10(&project.root);
+    command.arg("record").args(args);
+    Running::spawn(&mut command)
+}
+
+/// Waits until the (unfinished) recording at `file` holds `enough` messages.
+fn until_recorded(file: &Path, what: &str, enough: impl Fn(&[Read]) -> bool) {
+    until(what, || enough(&read_messages(file)));
+}
+
+#[test]
+fn record_info_counts_chatter_and_a_cut_file_keeps_its_prefix() {
+    let (_turn, project, _dev) = session();
+    let file = project.path("chatter.mcap");
+    let out = project.run(&[
+        "record",
+        "/chatter",
+        "--duration",
+        "2",
+        "-o",
+        &file.display().to_string(),
+    ]);
+    assert_success(&out, "record --duration 2");
+    let summary = String::from_utf8_lossy(&out.stdout).to_string();
+
+    let messages = read_messages(&file);
+    assert!(
+        messages.len() >= 100,
+        "{} messages:\n{summary}",
+        messages.len()
+    );
+    assert!(messages.iter().all(|m| m.topic == "/chatter"));
+    // A recording of one publisher without drops: consecutive sequence numbers.
+    for pair in messages.windows(2) {
+        assert_eq!(pair[1].sequence, pair[0].sequence + 1, "{summary}");
+    }
+    let (doc, out) = info(&project, &file);
+    assert_success(&out, "record info");
+    assert_eq!(
+        topic_count(&doc, "/chatter"),
+        messages.len() as u64,
+        "{doc}"
+    );
+    assert_eq!(doc["damage"], Value::Null);
+    assert_eq!(doc["profile"], "mecha10");
+    let schema = &doc["topics"][0]["schema"];
+    assert_eq!(schema, "mecha10.Chatter", "{doc}");
+    // The summary says the same, with no drops.
+    let row = summary
+        .lines()
+        .find(|l| l.starts_with("/chatter"))
+        .unwrap_or_else(|| panic!("no /chatter row in\n{summary}"));
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    assert_eq!(cells[1], messages.len().to_string(), "{summary}");
+    assert_eq!(cells[3], "0", "{summary}");
+    let out = project.run(&["record", "info", &file.display().to_string()]);
+    assert_success(&out, "record info");
+    assert!(
+        text(&out).contains("mecha10.Chatter (json)"),
+        "{}",
+        text(&out)
+    );
+
+    // Cut in the middle: the error names the file and the offset; the prefix reads.
+    let bytes = std::fs::read(&file).expect("read");
+    let cut = project.path("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("write");
+    let (doc, out) = info(&project, &cut);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let offset = doc["damage"]["offset"].as_u64().expect("an offset");
+    assert!(offset as usize <= bytes.len() / 2, "{doc}");
+    assert!(
+        stderr.contains(&format!("cut.mcap: damaged at offset {offset}: ")),
+        "{stderr}"
+    );
+    let prefix = topic_count(&doc, "/chatter") as usize;
+    assert!(prefix > 0 && prefix < messages.len(), "{doc}");
+    let read = read_messages(&cut);
+    assert_eq!(read.len(), prefix, "the mcap crate reads the same prefix");
+    for (a, b) in read.iter().zip(&messages) {
+        assert_eq!(a.data, b.data);
+    }
+}
+
+#[test]
+fn record_replay_record_gives_the_same_payloads_at_the_same_relative_times() {
+    let (_turn, project, _dev) = session();
+    let first = project.path("first.mcap");
+    let second = project.path("second.mcap");
+    let recording = recorder(&project, &["/chatter", "-o", &first.display().to_string()]);
+    until_recorded(&first, "150 messages in the first recording", |m| {
+        m.len() >= 150
+    });
+    let out = recording.stop();
+    assert_success(&out, "the first record");
+    let original = read_messages(&first);
+
+    // The second recorder hears the bus before the replay starts.
+    let recording = recorder(&project, &["/chatter", "-o", &second.display().to_string()]);
+    until_recorded(&second, "the second recorder's first message", |m| {
+        !m.is_empty()
+    });
+    let out = project.run(&["replay", &first.display().to_string()]);
+    assert_success(&out, "replay");
+    let replay_said = String::from_utf8_lossy(&out.stderr).to_string();
+    let replayed = |m: &[Read]| -> Vec<Read> {
+        m.iter()
+            .filter(|m| m.publisher == "mecha10-replay")
+            .cloned()
+            .collect()
+    };
+    until_recorded(&second, "every replayed message", |m| {
+        replayed(m).len() >= original.len()
+    });
+    let out = recording.stop();
+    assert_success(&out, "the second record");
+    let again = replayed(&read_messages(&second));
+    assert_eq!(again.len(), original.len());
+    let (t0, u0) = (original[0].log_time as i64, again[0].log_time as i64);
+    let mut worst = (0i64, 0usize);
+    for (k, (a, b)) in original.iter().zip(&again).enumerate() {
+        assert_eq!(
+            a.data, b.data,
+            "message {k}: the same payload, in the same order"
+        );
+        let error = ((b.log_time as i64 - u0) - (a.log_time as i64 - t0)).abs();
+        worst = worst.max((error, k));
+    }
+    assert!(
+        worst.0 <= 1_000_000,
+        "relative times differ by up to {} ns (message {} of {}); the replay said:\n{replay_said}",
+        worst.0,
+        worst.1,
+        again.len()
+    );
+    eprintln!("replayed relative times within {} ns", worst.0);
+}
+
+#[test]
+fn kill_9_of_the_recorder_loses_at_most_the_last_second() {
+    let (_turn, project, _dev) = session();
+    let file = project.path("killed.mcap");
+    let recording = recorder(&project, &["--all", "-o", &file.display().to_string()]);
+    until_recorded(&file, "2.5 s of /chatter", |m| {
+        let chatter: Vec<&Read> = m.iter().filter(|m| m.topic == "/chatter").collect();
+        chatter.len() >= 2
+            && chatter[chatter.len() - 1].log_time - chatter[0].log_time >= 2_500_000_000
+    });
+    let killed_at = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .expect("clock")
+        .as_nanos() as u64;
+    recording.stop_with(libc::SIGKILL);
+
+    let messages = read_messages(&file);
+    let chatter: Vec<&Read> = messages.iter().filter(|m| m.topic == "/chatter").collect();
+    let last = chatter.last().expect("chatter").log_time;
+    assert!(
+        last + 1_000_000_000 >= killed_at,
+        "the newest message is {} ms older than the kill",
+        (killed_at - last) / 1_000_000
+    );
+    for pair in chatter.windows(2) {
+        assert_eq!(
+            pair[1].sequence,
+            pair[0].sequence + 1,
+            "no gap before the kill"
+        );
+    }
+    // `record info` reads the same, and says the file was not finished.
+    let (doc, out) = info(&project, &file);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert_eq!(topic_count(&doc, "/chatter"), chatter.len() as u64, "{doc}");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("killed.mcap: damaged at offset"),
+        "{}",
+        text(&out)
+    );
+}
