@@ -177,6 +177,31 @@ fn until_recorded(file: &Path, what: &str, enough: impl Fn(&[Read]) -> bool) {
     until(what, || enough(&read_messages(file)));
 }
 
+/// Reads a recording with Python's `mcap` package: every message's data must parse as the
+/// JSON its channel says it is; prints the counts as JSON.
+const PYTHON_READER: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f)
+    header = reader.get_header()
+    summary = reader.get_summary()
+    count, topics, schemas = 0, set(), set()
+    for schema, channel, message in reader.iter_messages():
+        assert channel.message_encoding == "json", channel.message_encoding
+        json.loads(message.data)
+        count += 1
+        topics.add(channel.topic)
+        schemas.add(schema.name)
+print(json.dumps({
+    "profile": header.profile,
+    "messages": count,
+    "summary_messages": summary.statistics.message_count,
+    "topics": sorted(topics),
+    "schemas": sorted(schemas),
+}))
+"#;
+
 #[test]
 fn record_info_counts_chatter_and_a_cut_file_keeps_its_prefix() {
     let (_turn, project, _dev) = session();
@@ -229,6 +254,24 @@ fn record_info_counts_chatter_and_a_cut_file_keeps_its_prefix() {
         "{}",
         text(&out)
     );
+
+    // The reference reader, Python's `mcap`, reads the same messages, summary and all.
+    let python = support::shared_test_venv().join("bin/python");
+    let out = Command::new(python)
+        .args(["-c", PYTHON_READER, &file.display().to_string()])
+        .output()
+        .expect("run python");
+    assert_success(&out, "python mcap reader");
+    let said: Value = serde_json::from_slice(&out.stdout).expect("python's json");
+    assert_eq!(said["messages"], messages.len(), "{said}");
+    assert_eq!(said["summary_messages"], messages.len(), "{said}");
+    assert_eq!(said["topics"], serde_json::json!(["/chatter"]), "{said}");
+    assert_eq!(
+        said["schemas"],
+        serde_json::json!(["mecha10.Chatter"]),
+        "{said}"
+    );
+    assert_eq!(said["profile"], "mecha10", "{said}");
 
     // Cut in the middle: the error names the file and the offset; the prefix reads.
     let bytes = std::fs::read(&file).expect("read");

@@ -17,6 +17,8 @@ REQUIREMENTS = [
     "nudenet",
     # The official zenoh client, for mecha10-cli's interop test; the version of the zenoh crate.
     "eclipse-zenoh==1.10.2",
+    # The reference MCAP reader, for mecha10-cli's recording tests.
+    "mcap",
 ]
 
 
