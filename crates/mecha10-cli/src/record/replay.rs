@@ -188,9 +188,12 @@ fn replay(
 }
 
 /// Waits for deadlines: asleep until shortly before one, then spinning. How shortly is
-/// learnt: a loaded machine wakes sleepers up to a scheduler tick (4 ms at 250 Hz) late, so
-/// the margin follows the worst recent oversleep, and costs little CPU where wakeups are
-/// prompt.
+/// learnt: a busy machine wakes sleepers a millisecond or more late (up to a scheduler tick,
+/// 4 ms at 250 Hz), so the margin follows the worst recent oversleep, and is never under
+/// [`Pacer::MIN_MARGIN`]. The spinning is what precision costs: at most the margin per
+/// message. It cannot help when the scheduler holds the thread back at the deadline itself,
+/// which on a busy machine (or a VM whose host takes its vCPU) happens to a message now and
+/// then.
 struct Pacer {
     margin: Duration,
 }
