@@ -557,6 +557,15 @@ fn rate_line(arrivals: &std::collections::VecDeque<Instant>) -> Option<String> {
     ))
 }
 
+/// Resolves at `end`, or never without one: the stop of a tool that runs until Ctrl-C or,
+/// with a duration, until then.
+pub(crate) async fn until(end: Option<tokio::time::Instant>) {
+    match end {
+        Some(end) => tokio::time::sleep_until(end).await,
+        None => std::future::pending().await,
+    }
+}
+
 async fn hz(
     args: &BusArgs,
     topic: &str,
@@ -574,12 +583,7 @@ async fn hz(
     let mut tick = tokio::time::interval(Duration::from_secs(1));
     tick.tick().await;
     loop {
-        let stop = async {
-            match end {
-                Some(end) => tokio::time::sleep_until(end).await,
-                None => std::future::pending().await,
-            }
-        };
+        let stop = until(end);
         tokio::select! {
             e = sub.recv() => {
                 if e.is_none() { break }

@@ -179,12 +179,7 @@ async fn record(
     let mut interrupt = listen(tokio::signal::unix::SignalKind::interrupt())?;
     let mut terminate = listen(tokio::signal::unix::SignalKind::terminate())?;
     loop {
-        let stop = async {
-            match end {
-                Some(end) => tokio::time::sleep_until(end).await,
-                None => std::future::pending().await,
-            }
-        };
+        let stop = crate::introspect::until(end);
         tokio::select! {
             envelope = sub.recv() => {
                 let Some(envelope) = envelope else { break };
