@@ -246,18 +246,21 @@ impl Camera {
     }
 }
 
-/// Eight colour bars, shifted one bar to the left every second of frames.
+/// The test pattern's eight colour bars (RGB), left to right at frame 0.
+pub const TEST_PATTERN_BARS: [[u8; 3]; 8] = [
+    [255, 255, 255],
+    [255, 255, 0],
+    [0, 255, 255],
+    [0, 255, 0],
+    [255, 0, 255],
+    [255, 0, 0],
+    [0, 0, 255],
+    [0, 0, 0],
+];
+
+/// Eight colour bars ([`TEST_PATTERN_BARS`]), shifted one bar to the left every second of
+/// frames.
 fn test_pattern([width, height]: [u32; 2], n: u64, fps: f64, image: &mut Image) {
-    const BARS: [[u8; 3]; 8] = [
-        [255, 255, 255],
-        [255, 255, 0],
-        [0, 255, 255],
-        [0, 255, 0],
-        [255, 0, 255],
-        [255, 0, 0],
-        [0, 0, 255],
-        [0, 0, 0],
-    ];
     let shift = (n as f64 / fps.max(1e-3)) as u64;
     image.width = width;
     image.height = height;
@@ -266,7 +269,7 @@ fn test_pattern([width, height]: [u32; 2], n: u64, fps: f64, image: &mut Image) 
     let row: Vec<u8> = (0..width)
         .flat_map(|x| {
             let bar = (x as u64 * 8 / width as u64 + shift) % 8;
-            BARS[bar as usize]
+            TEST_PATTERN_BARS[bar as usize]
         })
         .collect();
     for line in image.data.chunks_mut(row.len()) {

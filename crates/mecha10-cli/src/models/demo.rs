@@ -307,16 +307,7 @@ mod tests {
             assert!(name.contains(&got), "{name} is {got}");
         }
         // The camera's eight colour bars, as it draws them in a row.
-        let bars = [
-            [255, 255, 255],
-            [255, 255, 0],
-            [0, 255, 255],
-            [0, 255, 0],
-            [255, 0, 255],
-            [255, 0, 0],
-            [0, 0, 255],
-            [0, 0, 0],
-        ];
+        let bars = mecha10_nodes::camera::TEST_PATTERN_BARS;
         let frame: Vec<[u8; 3]> = (0..8).flat_map(|_| bars).collect();
         assert_eq!(label_of(&mut classifier, 8, &frame).0, "gray");
     }
