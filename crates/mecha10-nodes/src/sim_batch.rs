@@ -414,8 +414,13 @@ pub async fn run_live(
 ) -> anyhow::Result<()> {
     in_range("the tick rate", &ranges::RATE, tick_rate_hz)?;
     let clock = Clock::wall();
-    let (bridge_ctx, behavior_ctx) =
-        contexts(Bus::in_process(), &clock, bridge_config.topics.clone()).await?;
+    // Laid over the defaults as the node process lays a config's `topics`, so that a table
+    // naming only what it moves still has every input and output (the e-stop among them).
+    let bridge_topics = bridge_config
+        .topics
+        .clone()
+        .with_defaults(&SimulationBridge::default_topics());
+    let (bridge_ctx, behavior_ctx) = contexts(Bus::in_process(), &clock, bridge_topics).await?;
     let bridge = SimulationBridge::with_setup(bridge_config, setup)?;
     let behavior = async move {
         let Some(mut tree) = tree else {

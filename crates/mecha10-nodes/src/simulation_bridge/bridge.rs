@@ -1,11 +1,11 @@
-//! [`Bridge`]: one world and the bus around it — the latest `cmd_vel` (`/motor/cmd_vel`) in,
-//! every sensor that falls due out, each on the topic the context's table names. The node
-//! paces it on the wall clock, the batch runner on simulated time; the bridge itself reads no
-//! clock but the world's.
+//! [`Bridge`]: one world and the bus around it — the latest `cmd_vel` (`/motor/cmd_vel`) and
+//! the e-stop (`estop`, `/teleop/estop`) in, every sensor that falls due out, each on the
+//! topic the context's table names. The node paces it on the wall clock, the batch runner on
+//! simulated time; the bridge itself reads no clock but the world's.
 
 use std::sync::Arc;
 
-use mecha10_core::messages::{Image, Twist};
+use mecha10_core::messages::{EStop, Image, Twist};
 use mecha10_core::messaging::{Publisher, TopicPath};
 use mecha10_core::Context;
 use mecha10_sim::{StepInfo, World};
@@ -24,12 +24,17 @@ struct Outputs {
 pub(crate) struct Bridge {
     world: World,
     outputs: Outputs,
-    /// Where the commands come from: the context's `cmd_vel` input, drained every step. (A
-    /// second subscription of its own would leave that input unread, and a reliable
-    /// `cmd_vel` would then hold its publishers back.)
+    /// Where the commands come from: the context's `cmd_vel` and `estop` inputs, drained
+    /// every step. (A second subscription of its own would leave an input unread, and a
+    /// reliable one, as `estop` is, would then hold its publishers back.)
     ctx: Context,
     /// The topic of `cmd_vel`, for the log.
     cmd_vel_topic: TopicPath,
+    /// The topic of `estop`, for the log.
+    estop_topic: TopicPath,
+    /// Whether the e-stop holds the rover still: latched from an `{"engaged": true}` until
+    /// an `{"engaged": false}`, as a motor driver's e-stop input is.
+    estop: bool,
     command: Twist,
     /// Simulated time the last command arrived.
     command_at: Option<f64>,
@@ -43,7 +48,7 @@ impl Bridge {
     /// Bridges `world` to the bus of `ctx`, on the topics its table names (every name of
     /// [`SimulationBridge::default_topics`](mecha10_core::NodeImpl::default_topics)). With
     /// `camera` off no frame is rendered. A command older than `command_timeout` simulated
-    /// seconds is replaced by zero.
+    /// seconds is replaced by zero, and so is every command while the e-stop is engaged.
     pub(crate) async fn new(
         ctx: &Context,
         world: World,
@@ -63,9 +68,12 @@ impl Bridge {
             camera: output("camera").await?,
         };
         let cmd_vel_topic = ctx.subscribed_topic("cmd_vel")?.clone();
+        let estop_topic = ctx.subscribed_topic("estop")?.clone();
         Ok(Bridge {
             ctx: ctx.clone(),
             cmd_vel_topic,
+            estop_topic,
+            estop: false,
             world,
             outputs,
             command: Twist::ZERO,
@@ -87,25 +95,23 @@ impl Bridge {
         self.world
     }
 
-    /// The command the next step applies: the latest on `cmd_vel`, or zero when none
-    /// came for longer than the timeout (a safety stop: a crashed or stalled controller must
-    /// not leave the rover driving).
+    /// The command the next step applies: zero while the e-stop is engaged; else the latest
+    /// on `cmd_vel`, or zero when none came for longer than the timeout (a safety stop: a
+    /// crashed or stalled controller must not leave the rover driving).
+    ///
+    /// A release forgets the last command, as teleop's does: the rover moves again only on
+    /// a `cmd_vel` received after it. The e-stop is drained before `cmd_vel`, so every
+    /// command drained in the step of a release may have been sent before it, and none of
+    /// them drives.
     pub(crate) fn command(&mut self) -> Twist {
         let now = self.world.time();
-        loop {
-            match self.ctx.try_recv::<Twist>("cmd_vel") {
-                Ok(Some(twist)) => {
-                    self.command = twist;
-                    self.command_at = Some(now);
-                    self.timed_out = false;
-                }
-                Ok(None) => break,
-                // The rest waits for the next step: an error never loops here.
-                Err(e) => {
-                    tracing::warn!("ignoring a bad {}: {e}", self.cmd_vel_topic);
-                    break;
-                }
-            }
+        let released = self.drain_estop();
+        self.drain_commands(now);
+        if self.estop || released {
+            self.command = Twist::ZERO;
+            self.command_at = None;
+            self.timed_out = false;
+            return Twist::ZERO;
         }
         match self.command_at {
             Some(at) if now - at <= self.command_timeout + 1e-9 => self.command,
@@ -121,6 +127,53 @@ impl Bridge {
                 Twist::ZERO
             }
             None => Twist::ZERO,
+        }
+    }
+
+    /// Takes every waiting e-stop message; whether one of them released an engaged e-stop.
+    fn drain_estop(&mut self) -> bool {
+        let mut released = false;
+        loop {
+            match self.ctx.try_recv::<EStop>("estop") {
+                Ok(Some(EStop { engaged })) => {
+                    if engaged != self.estop {
+                        if engaged {
+                            tracing::warn!("e-stop engaged: the rover is held still");
+                        } else {
+                            tracing::warn!("e-stop released");
+                            released = true;
+                        }
+                    }
+                    self.estop = engaged;
+                }
+                Ok(None) => break,
+                // As teleop does, a message that does not decode changes nothing; the rest waits
+                // for the next step.
+                Err(e) => {
+                    tracing::warn!("ignoring a bad {}: {e}", self.estop_topic);
+                    break;
+                }
+            }
+        }
+        released
+    }
+
+    /// Takes every waiting `cmd_vel`, the latest kept as received at `now`.
+    fn drain_commands(&mut self, now: f64) {
+        loop {
+            match self.ctx.try_recv::<Twist>("cmd_vel") {
+                Ok(Some(twist)) => {
+                    self.command = twist;
+                    self.command_at = Some(now);
+                    self.timed_out = false;
+                }
+                Ok(None) => break,
+                // The rest waits for the next step: an error never loops here.
+                Err(e) => {
+                    tracing::warn!("ignoring a bad {}: {e}", self.cmd_vel_topic);
+                    break;
+                }
+            }
         }
     }
 

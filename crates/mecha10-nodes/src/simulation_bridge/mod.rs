@@ -9,6 +9,13 @@
 //! `/sensors/obstacle`, `/scan`, `/imu`, `/sim/state` and `/camera/rgb` (raw image frames) at
 //! their rates. Message timestamps are simulated time. Every `log_pose_secs` it logs
 //! `pose x=.. y=.. theta=.. collisions=..`.
+//!
+//! It honours the e-stop on `/teleop/estop` itself, as a real robot's motor driver does, so
+//! that the e-stop holds the simulated rover in a mode without `@mecha10/teleop` too:
+//! `{"engaged": true}` makes every step from the next one on apply zero, whatever
+//! `/motor/cmd_vel` says (the rover stops within the model's acceleration limits), until
+//! `{"engaged": false}`. A release forgets the last command: the rover moves again only on a
+//! `/motor/cmd_vel` received after it.
 
 mod bridge;
 mod setup;
@@ -46,13 +53,13 @@ pub struct SimulationBridgeConfig {
     pub command_timeout_secs: Seconds,
     /// Simulated seconds between `pose x=.. y=..` log lines; default 2, `0` for none.
     pub log_pose_secs: Seconds,
-    /// Where the outputs go and the commands come from; default
+    /// Where the outputs go and the commands and the e-stop come from; default
     /// [`SimulationBridge::default_topics`](NodeImpl::default_topics).
     pub topics: TopicsConfig,
 }
 
 /// The bridge's topics by name: `publishes` odom, obstacle, scan, imu, state, camera;
-/// `subscribes` cmd_vel.
+/// `subscribes` cmd_vel, estop.
 fn bridge_topics() -> TopicsConfig {
     TopicsConfig::new(
         &[
@@ -63,7 +70,10 @@ fn bridge_topics() -> TopicsConfig {
             ("state", topics::SIM_STATE),
             ("camera", topics::CAMERA_RGB),
         ],
-        &[("cmd_vel", topics::CMD_VEL)],
+        &[
+            ("cmd_vel", topics::CMD_VEL),
+            ("estop", topics::TELEOP_ESTOP),
+        ],
     )
 }
 
@@ -108,7 +118,7 @@ impl SimulationBridge {
 
 impl crate::framework::FrameworkNodeImpl for SimulationBridge {
     const DESCRIPTION: &'static str =
-        "runs the built-in simulator: /motor/cmd_vel in; /odom, /scan, /camera/rgb, ... out";
+        "runs the built-in simulator: /motor/cmd_vel and /teleop/estop in; /odom, /scan, /camera/rgb, ... out";
 
     fn config_file() -> serde_json::Value {
         crate::framework::both_environments(SimulationBridgeConfig::default())

@@ -1,7 +1,8 @@
 use std::time::Duration;
 
-use mecha10_core::messages::{topics, Image, Odometry, Twist};
+use mecha10_core::messages::{topics, EStop, Image, Odometry, Twist};
 use mecha10_core::messaging::{Bus, TopicPath};
+use mecha10_core::testing::NodeHarness;
 use mecha10_core::{Clock, Context, NodeImpl};
 
 use super::*;
@@ -230,6 +231,137 @@ async fn its_topics_table_moves_the_command_and_the_outputs() {
     }
     assert!(odom.try_recv().is_some(), "odometry on /robot2/odom");
     assert!(default_odom.try_recv().is_none(), "none on /odom");
+}
+
+fn forward(linear: f64) -> Twist {
+    Twist {
+        linear,
+        angular: 0.0,
+    }
+}
+
+async fn estop(ctl: &Context, engaged: bool) {
+    ctl.publish_to(topics::TELEOP_ESTOP, &EStop { engaged })
+        .await
+        .unwrap();
+}
+
+/// `steps` physics steps, commanding `twist` before every tenth as a 10 Hz controller does.
+async fn drive(bridge: &mut Bridge, ctl: &Context, twist: Twist, steps: usize) {
+    for i in 0..steps {
+        if i % 10 == 0 {
+            ctl.publish_to(topics::CMD_VEL, &twist).await.unwrap();
+        }
+        bridge.step().await.unwrap();
+    }
+}
+
+#[tokio::test]
+async fn an_estop_stops_the_rover_from_full_speed_and_holds_it_while_cmd_vel_keeps_coming() {
+    let bus = Bus::in_process();
+    let mut bridge = bridge_on(&bus, false).await;
+    let ctl = controller(&bus).await;
+    let loco = bridge.world().model().locomotion.clone();
+    let dt = bridge.world().dt();
+    let full = forward(loco.max_linear_speed);
+    drive(&mut bridge, &ctl, full, 100).await;
+    assert!((bridge.world().velocity().linear - full.linear).abs() < 1e-3);
+    estop(&ctl, true).await;
+    // The very next step applies zero, whatever cmd_vel said a moment ago.
+    ctl.publish_to(topics::CMD_VEL, &full).await.unwrap();
+    bridge.step().await.unwrap();
+    assert_eq!(bridge.world().state().command, Twist::ZERO);
+    let mut steps = 1;
+    while bridge.world().velocity().linear.abs() > 1e-9 {
+        assert!(steps < 100, "still moving 1 s after the e-stop");
+        drive(&mut bridge, &ctl, full, 1).await;
+        steps += 1;
+    }
+    // As fast as the model's deceleration allows: v / a, to a step.
+    let stopped_after = steps as f64 * dt;
+    let fastest = loco.max_linear_speed / loco.max_linear_acceleration;
+    assert!(
+        stopped_after <= fastest + dt + 1e-9 && stopped_after <= 0.3,
+        "stopped {stopped_after} s after the e-stop; {fastest} s is as fast as it brakes"
+    );
+    let x = bridge.world().pose().x;
+    for _ in 0..200 {
+        drive(&mut bridge, &ctl, full, 1).await;
+        assert!(bridge.world().velocity().linear.abs() < 1e-9);
+    }
+    assert!(
+        (bridge.world().pose().x - x).abs() < 1e-6,
+        "moved while the e-stop was engaged"
+    );
+}
+
+#[tokio::test]
+async fn a_release_leaves_the_rover_still_until_a_cmd_vel_received_after_it() {
+    let bus = Bus::in_process();
+    let mut bridge = bridge_on(&bus, false).await;
+    let ctl = controller(&bus).await;
+    let go = forward(0.4);
+    drive(&mut bridge, &ctl, go, 50).await;
+    estop(&ctl, true).await;
+    drive(&mut bridge, &ctl, go, 50).await;
+    assert!(bridge.world().velocity().linear.abs() < 1e-9);
+    // A command that came before the release, even in the same step, is forgotten: still
+    // for 0.3 s, within the command timeout, so it is the release that holds the rover.
+    ctl.publish_to(topics::CMD_VEL, &go).await.unwrap();
+    estop(&ctl, false).await;
+    let x = bridge.world().pose().x;
+    for _ in 0..30 {
+        bridge.step().await.unwrap();
+        assert!(bridge.world().velocity().linear.abs() < 1e-9);
+    }
+    assert!((bridge.world().pose().x - x).abs() < 1e-6);
+    // A command received after the release drives.
+    drive(&mut bridge, &ctl, go, 30).await;
+    assert!(bridge.world().velocity().linear > 0.3);
+}
+
+#[tokio::test]
+async fn a_topics_block_without_estop_keeps_the_estop_on_its_default_topic() {
+    // A file's `topics` block naming every default but `estop`, with the command moved.
+    let mut old = SimulationBridge::default_topics();
+    old.subscribes = vec![(
+        "cmd_vel".to_owned(),
+        TopicPath::new("/robot2/cmd_vel").unwrap(),
+    )];
+    let config = serde_json::json!({ "topics": old });
+    assert!(config.to_string().contains("/robot2/cmd_vel"), "{config}");
+    assert!(!config.to_string().contains("estop"), "{config}");
+    let bridge = SimulationBridge::with_setup(
+        SimulationBridgeConfig {
+            camera: false,
+            ..SimulationBridgeConfig::default()
+        },
+        SimulationSetup::builtin().unwrap(),
+    )
+    .unwrap();
+    let mut h = NodeHarness::builder()
+        .config(config)
+        .node(bridge)
+        .start()
+        .await
+        .unwrap();
+    assert_eq!(
+        h.topics().subscribe_path("estop").map(TopicPath::as_str),
+        Some(topics::TELEOP_ESTOP)
+    );
+    let speed = |h: &mut NodeHarness<SimulationBridge>| {
+        let odom = h.take::<Odometry>("odom").unwrap();
+        odom.last().expect("odometry").linear_vel
+    };
+    h.input("cmd_vel", &forward(0.4)).await.unwrap();
+    h.advance(Duration::from_millis(300)).await.unwrap();
+    assert!(speed(&mut h) > 0.3, "drives on /robot2/cmd_vel");
+    h.input("estop", &EStop { engaged: true }).await.unwrap();
+    h.input("cmd_vel", &forward(0.4)).await.unwrap();
+    h.advance(Duration::from_millis(300)).await.unwrap();
+    assert_eq!(speed(&mut h), 0.0, "held by the e-stop on /teleop/estop");
+    assert!(h.is_running());
+    h.stop().await.unwrap();
 }
 
 #[tokio::test]
