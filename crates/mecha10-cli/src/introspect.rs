@@ -504,12 +504,13 @@ async fn echo(args: &BusArgs, topic: &str, count: Option<u64>, json: bool) -> an
         .subscribe_as(pattern(topic)?, QueueOptions { capacity: 4096 }, TOOL)
         .await?;
     eprintln!("mecha10: echoing {topic} from {how} (Ctrl-C to stop)");
+    let mut interrupt = interrupts()?;
     let mut out = std::io::stdout().lock();
     let mut seen = 0u64;
     while count.is_none_or(|n| seen < n) {
         let envelope = tokio::select! {
             e = sub.recv() => match e { Some(e) => e, None => break },
-            _ = tokio::signal::ctrl_c() => break,
+            _ = interrupt.recv() => break,
         };
         seen += 1;
         let data = shown(&envelope);
@@ -557,6 +558,14 @@ fn rate_line(arrivals: &std::collections::VecDeque<Instant>) -> Option<String> {
     ))
 }
 
+/// SIGINT (Ctrl-C), listened for from now on. A `tokio::signal::ctrl_c()` made afresh on each
+/// turn of a loop would miss one that comes while the loop body runs (`topics echo` missed
+/// 3 of 30 that way).
+pub(crate) fn interrupts() -> anyhow::Result<tokio::signal::unix::Signal> {
+    tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())
+        .context("cannot listen for Ctrl-C")
+}
+
 /// Resolves at `end`, or never without one: the stop of a tool that runs until Ctrl-C or,
 /// with a duration, until then.
 pub(crate) async fn until(end: Option<tokio::time::Instant>) {
@@ -580,6 +589,7 @@ async fn hz(
     eprintln!("mecha10: measuring {topic} from {how} (Ctrl-C to stop)");
     let end = run_for.map(|d| tokio::time::Instant::now() + d);
     let mut arrivals = std::collections::VecDeque::with_capacity(window);
+    let mut interrupt = interrupts()?;
     let mut tick = tokio::time::interval(Duration::from_secs(1));
     tick.tick().await;
     loop {
@@ -596,7 +606,7 @@ async fn hz(
                 (None, _) => println!("1 message on {topic} so far; a rate needs two"),
             },
             _ = stop => break,
-            _ = tokio::signal::ctrl_c() => break,
+            _ = interrupt.recv() => break,
         }
     }
     if let Some(line) = rate_line(&arrivals) {
@@ -629,12 +639,13 @@ async fn publish(
     }
     let count = count.unwrap_or(if rate.is_some() { u64::MAX } else { 1 });
     let mut every = rate.map(|r| tokio::time::interval(r.period()));
+    let mut interrupt = interrupts()?;
     let mut sent = 0u64;
     while sent < count {
         if let Some(every) = every.as_mut() {
             tokio::select! {
                 _ = every.tick() => {}
-                _ = tokio::signal::ctrl_c() => break,
+                _ = interrupt.recv() => break,
             }
         }
         publisher.publish_json(&value).await?;

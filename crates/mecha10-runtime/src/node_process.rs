@@ -324,6 +324,40 @@ pub fn render(e: &crate::Error) -> String {
     }
 }
 
+/// SIGTERM and SIGINT, listened for from [`StopSignals::listen`] on: unlike a
+/// [`stop_signal`] made afresh on each turn of a loop, it misses none that comes while the
+/// loop body runs.
+pub(crate) struct StopSignals {
+    signals: Option<(tokio::signal::unix::Signal, tokio::signal::unix::Signal)>,
+}
+
+impl StopSignals {
+    /// Starts listening (on a tokio runtime). When signals cannot be listened for,
+    /// [`StopSignals::recv`] waits forever.
+    pub(crate) fn listen() -> StopSignals {
+        use tokio::signal::unix::{signal, SignalKind};
+        let signals = match (
+            signal(SignalKind::terminate()),
+            signal(SignalKind::interrupt()),
+        ) {
+            (Ok(term), Ok(int)) => Some((term, int)),
+            _ => None,
+        };
+        StopSignals { signals }
+    }
+
+    /// The next SIGTERM or SIGINT, naming which.
+    pub(crate) async fn recv(&mut self) -> &'static str {
+        match &mut self.signals {
+            Some((term, int)) => tokio::select! {
+                _ = term.recv() => "SIGTERM",
+                _ = int.recv() => "SIGINT",
+            },
+            None => std::future::pending().await,
+        }
+    }
+}
+
 /// Resolves on SIGTERM or SIGINT, naming which.
 pub async fn stop_signal() -> &'static str {
     use tokio::signal::unix::{signal, SignalKind};

@@ -223,6 +223,9 @@ pub async fn supervise(
     events: EventSender,
     mut commands: mpsc::UnboundedReceiver<SupervisorCommand>,
 ) -> Result<Summary> {
+    // Listened for before anything starts, and for the whole run: a Ctrl-C while the router
+    // starts, or while a command is handled, still stops the session cleanly.
+    let mut stop_signals = crate::node_process::StopSignals::listen();
     let logs = project.logs_dir();
     std::fs::create_dir_all(&logs).map_err(Error::io(format!("creating {}", logs.display())))?;
     let (router, endpoint) = start_router(project).await?;
@@ -266,7 +269,7 @@ pub async fn supervise(
         };
         tokio::select! {
             _ = until_deadline => break "time is up (--for)".to_string(),
-            signal = crate::node_process::stop_signal() => break format!("received {signal}"),
+            signal = stop_signals.recv() => break format!("received {signal}"),
             command = commands.recv() => match command {
                 Some(SupervisorCommand::SwitchMode(next)) => {
                     let wanted: Vec<&str> = next.nodes.iter().map(|n| n.name()).collect();
