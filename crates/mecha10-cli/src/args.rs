@@ -104,6 +104,18 @@ pub(crate) struct RunArgs {
     /// The project directory (default: the nearest directory with a mecha10.json).
     #[arg(long, value_name = "DIR")]
     pub(crate) project: Option<PathBuf>,
+    /// Serve the live web view on this port (default: mecha10.json's `web.port`, else 8710
+    /// or the next free one; 0 for any free port). The URL is printed when it starts.
+    #[arg(long, value_name = "PORT", conflicts_with = "no_web")]
+    pub(crate) web_port: Option<u16>,
+    /// Serve the web view on this address instead of 127.0.0.1, e.g. 0.0.0.0 to reach it from
+    /// another machine. Any address other than loopback makes the view require the token
+    /// printed in its URL.
+    #[arg(long, value_name = "ADDR", conflicts_with = "no_web")]
+    pub(crate) web_listen: Option<std::net::IpAddr>,
+    /// Serve no web view.
+    #[arg(long)]
+    pub(crate) no_web: bool,
 }
 
 #[derive(Debug, Args)]

@@ -153,7 +153,25 @@ fn run_session(
                 .collect(),
         )
     });
+    let mut dashboard = dashboard;
+    let mut recorder = recorder;
     let network = project.config.network.clone();
+    let interactive = std::io::stdout().is_terminal() && std::io::stdin().is_terminal();
+    let (_, godot_headless) = crate::web::godot(&project.root, environment);
+    let web_options = crate::web::options(
+        crate::web::WebFlags {
+            port: args.web_port,
+            listen: args.web_listen,
+            off: args.no_web,
+        },
+        &project.config.web,
+        godot_headless,
+        interactive,
+    );
+    let what = match flavor {
+        Flavor::Dev => "dev",
+        Flavor::Robot => "run",
+    };
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let summary = runtime.block_on(async move {
         let (events_tx, events_rx) = event_channel();
@@ -169,6 +187,54 @@ fn run_session(
             running: std::sync::Mutex::new(names.clone()),
         });
         let control = tokio::spawn(crate::mode::serve(switcher.clone(), recorder.router()));
+        if let Some(options) = web_options {
+            let info = crate::web::SessionInfo {
+                project: project.config.name.clone(),
+                command: what,
+                mode: plan.mode.clone(),
+                default_mode: project.default_mode().unwrap_or("dev").to_owned(),
+                modes: project
+                    .config
+                    .lifecycle
+                    .modes
+                    .iter()
+                    .map(|(name, mode)| (name.clone(), mode.nodes.clone()))
+                    .collect(),
+                environment,
+                nodes: names.clone(),
+                network: network.clone(),
+                router: recorder.router(),
+                switcher: switcher.clone(),
+            };
+            match crate::web::start(options, info).await {
+                Ok(web) => {
+                    let line = format!("mecha10 {what}: web view at {}", web.url);
+                    match dashboard.as_mut() {
+                        // Before the dashboard takes the screen, so it stays in the scrollback.
+                        Some(d) => {
+                            eprintln!("{line}");
+                            d.web_url = Some(web.url.clone());
+                        }
+                        // Once the router is up: the supervisor listens for Ctrl-C by then, so
+                        // a script that stops the session as soon as it sees the URL stops it
+                        // cleanly.
+                        None => {
+                            let mut router = recorder.router();
+                            tokio::spawn(async move {
+                                while router.borrow_and_update().is_none() {
+                                    if router.changed().await.is_err() {
+                                        return;
+                                    }
+                                }
+                                eprintln!("{line}");
+                            });
+                        }
+                    }
+                    recorder.feed_web(web.hub);
+                }
+                Err(e) => eprintln!("mecha10: warning: no web view: {e:#}"),
+            }
+        }
         // A thread of its own: a terminal that cannot keep up stalls only the printer, and the
         // channel drops nodes' lines (with a count) rather than grow or hold anything up.
         let handle = tokio::runtime::Handle::current();

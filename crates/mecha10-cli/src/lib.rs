@@ -29,6 +29,7 @@ mod sim;
 mod topology;
 mod traffic;
 mod venv;
+mod web;
 
 use std::process::ExitCode;
 

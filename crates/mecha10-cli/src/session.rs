@@ -149,6 +149,8 @@ pub(crate) struct Recorder {
     dirty: bool,
     last_write: Option<Instant>,
     failed: bool,
+    /// The web view, which sees every event too.
+    web: Option<std::sync::Arc<crate::web::Hub>>,
 }
 
 /// The shortest time between two writes for a new last error alone (a node that prints
@@ -189,6 +191,7 @@ impl Recorder {
                 .collect(),
         };
         let mut recorder = Recorder {
+            web: None,
             path: root.join(SESSION_FILE),
             router: tokio::sync::watch::Sender::new(None),
             session,
@@ -205,8 +208,16 @@ impl Recorder {
         self.router.subscribe()
     }
 
+    /// Hands every event from now on to the web view too.
+    pub(crate) fn feed_web(&mut self, hub: std::sync::Arc<crate::web::Hub>) {
+        self.web = Some(hub);
+    }
+
     /// Takes in one event; writes the file when the session's state changed.
     pub(crate) fn observe(&mut self, event: &SupervisorEvent) {
+        if let Some(web) = &self.web {
+            web.observe(event);
+        }
         let urgent = self.apply(event);
         if urgent
             || (self.dirty

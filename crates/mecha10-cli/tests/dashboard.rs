@@ -54,7 +54,7 @@ impl Tmux {
             socket: format!("{socket}-{}", std::process::id()),
         };
         let command = format!(
-            "cd '{}' && '{}' dev --for 180",
+            "cd '{}' && env -u DISPLAY -u WAYLAND_DISPLAY '{}' dev --for 180",
             project.path("").display(),
             support::mecha10_bin().display()
         );
@@ -156,7 +156,7 @@ fn s_switches_to_simulation_keeping_shared_nodes_and_q_stops_everything() {
         socket: format!("mecha10-test-{}", std::process::id()),
     };
     let command = format!(
-        "cd '{}' && '{}' dev --for 120",
+        "cd '{}' && env -u DISPLAY -u WAYLAND_DISPLAY '{}' dev --for 120",
         project.path("").display(),
         support::mecha10_bin().display()
     );
@@ -171,11 +171,19 @@ fn s_switches_to_simulation_keeping_shared_nodes_and_q_stops_everything() {
         "32",
         &command,
     ]);
-    tmux.until("the dev mode's nodes running", |s| {
+    let screen = tmux.until("the dev mode's nodes running", |s| {
         s.contains("mode dev")
             && row(s, "speaker").contains("running")
             && row(s, "listener").contains("running")
     });
+    // The header says where the web view is.
+    assert!(
+        screen
+            .lines()
+            .next()
+            .is_some_and(|l| l.contains("web http://127.0.0.1:")),
+        "{screen}"
+    );
     let speaker = pid(&project, "speaker");
     assert!(speaker.is_u64(), "{speaker}");
     // The node table's messages a second: the speaker sends one a second, the listener takes

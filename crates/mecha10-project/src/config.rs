@@ -41,6 +41,9 @@ pub struct ProjectConfig<Network = serde_json::Value> {
     /// How node processes and machines reach each other.
     #[serde(default)]
     pub network: Network,
+    /// The live web view of `mecha10 dev` and `mecha10 run`.
+    #[serde(default, skip_serializing_if = "WebSection::is_default")]
+    pub web: WebSection,
 }
 
 fn default_version() -> String {
@@ -136,6 +139,30 @@ pub struct SimulationSection {
     /// A local `environment.json` overriding fields of the environment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub environment_config: Option<PathBuf>,
+}
+
+/// `web`: where `mecha10 dev` and `mecha10 run` serve the live web view. The command line's
+/// `--web-port`, `--web-listen` and `--no-web` override it.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WebSection {
+    /// `false` serves no view; `true` serves one even where the environment's
+    /// `godot.headless` is `true` (which otherwise serves none). Default: unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub enabled: Option<bool>,
+    /// The port; default 8710 (or the next free one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub port: Option<u16>,
+    /// The address to listen on; default `127.0.0.1`. Any other than loopback makes the view
+    /// require the token printed in its URL.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub listen: Option<std::net::IpAddr>,
+}
+
+impl WebSection {
+    fn is_default(&self) -> bool {
+        *self == WebSection::default()
+    }
 }
 
 #[cfg(test)]

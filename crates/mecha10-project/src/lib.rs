@@ -38,7 +38,8 @@ pub use action_crate::{
     action_crates, actions_source, ActionCrate, REGISTER_ACTIONS_FN, REGISTER_PROJECT_ACTIONS,
 };
 pub use config::{
-    CustomNode, Lifecycle, Mode, NodesSection, ProjectConfig, SimulationSection, PROJECT_FILE,
+    CustomNode, Lifecycle, Mode, NodesSection, ProjectConfig, SimulationSection, WebSection,
+    PROJECT_FILE,
 };
 pub use error::{Error, Result};
 pub use link::{link_source, LINKED_CRATES};

@@ -45,8 +45,8 @@ pub struct SimulationSettings {
     /// fast as it can.
     #[serde(default = "default_speed")]
     pub speed: Speed,
-    /// Settings for the Godot simulator the README describes: accepted so existing files
-    /// load, and not used, because the simulator is built in.
+    /// The README's Godot settings, which are about the view of the simulation (the
+    /// simulator itself is built in and always headless): `mecha10 dev`'s web view reads them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub godot: Option<GodotSettings>,
 }
@@ -55,13 +55,14 @@ pub struct SimulationSettings {
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GodotSettings {
-    /// Whether Godot would show a window.
+    /// `false` opens `mecha10 dev`'s web view in a browser on a desktop; `true` serves no
+    /// view unless one is asked for.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub headless: Option<bool>,
-    /// Godot's viewport width, pixels (the camera's resolution comes from the model).
+    /// The web view's arena width, CSS pixels (the camera's resolution comes from the model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viewport_width: Option<u32>,
-    /// Godot's viewport height, pixels.
+    /// The web view's arena height, CSS pixels.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viewport_height: Option<u32>,
 }

@@ -77,6 +77,8 @@ pub(crate) struct Dashboard {
     pub(crate) wants_sim: bool,
     /// The simulation pane's content, once loaded.
     pub(crate) sim: Option<super::sim::SimView>,
+    /// The web view's URL, when it is served.
+    pub(crate) web_url: Option<String>,
 }
 
 impl Dashboard {

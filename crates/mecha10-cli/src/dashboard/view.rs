@@ -29,6 +29,10 @@ pub(crate) fn draw(frame: &mut Frame, d: &Dashboard) {
                 d.environment,
                 d.router.as_deref().unwrap_or("starting")
             )),
+            Span::raw(match &d.web_url {
+                Some(url) => format!("  web {url}"),
+                None => String::new(),
+            }),
         ])),
         header,
     );
