@@ -1,7 +1,8 @@
-//! `mecha10 record`, `record info` and `mecha10 replay` against a real `mecha10 dev` session
+//! `mecha10 record`, `record info` and `mecha10 replay` against a real `mecha10 dev` session:
 //! of the template's default mode, its speaker made fast (100 Hz) so that seconds of
-//! recording hold hundreds of messages. The files are read back with the `mcap` crate's own
-//! reader as well as with `record info`.
+//! recording hold hundreds of messages, and of its simulation, whose camera, lidar and
+//! odometry are written in Foxglove's shapes. The files are read back with the `mcap` crate's
+//! own reader, with `record info`, and with Python's `mcap` and `jsonschema` packages.
 
 mod support;
 
@@ -9,6 +10,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use mecha10_core::messages::{Image, ImageEncoding};
 use serde_json::Value;
 use support::{assert_success, text, TestProject};
 
@@ -111,10 +113,53 @@ fn session() -> (std::sync::MutexGuard<'static, ()>, TestProject, Running) {
     (turn, project, dev)
 }
 
+/// The template's project and a `mecha10 dev --mode simulation` whose bridge has started
+/// simulating. The guard comes first so that it is dropped last.
+fn simulation() -> (std::sync::MutexGuard<'static, ()>, TestProject, Running) {
+    let turn = ONE_SESSION_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let project = TestProject::init("robot");
+    let mut dev = support::mecha10(&project.root);
+    dev.args([
+        "dev",
+        "--mode",
+        "simulation",
+        "--headless",
+        "--no-web",
+        "--for",
+        "120",
+    ]);
+    dev.stdout(Stdio::null()).stderr(Stdio::null());
+    let child = dev.spawn().expect("start mecha10 dev");
+    let dev = Running { child: Some(child) };
+    until("the simulation's first pose", || {
+        project.log("simulation-bridge").contains("pose x=")
+    });
+    (turn, project, dev)
+}
+
+/// The camera resolution of the project's robot model, as the simulation bridge reads it.
+fn camera_resolution(project: &TestProject) -> [u32; 2] {
+    let setup = mecha10_nodes::simulation_bridge::SimulationSetup::load(
+        &project.root,
+        mecha10_core::config::Environment::Dev,
+    )
+    .expect("the project's simulation");
+    setup
+        .model
+        .primary_camera()
+        .expect("the model's camera")
+        .properties
+        .resolution
+}
+
 /// One message as the `mcap` crate reads it.
 #[derive(Debug, Clone)]
 struct Read {
     topic: String,
+    /// The channel's schema's name.
+    schema: Option<String>,
     publisher: String,
     log_time: u64,
     sequence: u32,
@@ -136,6 +181,7 @@ fn read_messages(path: &Path) -> Vec<Read> {
         .map_while(Result::ok)
         .map(|m| Read {
             topic: m.channel.topic.clone(),
+            schema: m.channel.schema.as_ref().map(|s| s.name.clone()),
             publisher: m
                 .channel
                 .metadata
@@ -398,4 +444,337 @@ fn kill_9_of_the_recorder_loses_at_most_the_last_second() {
         "{}",
         text(&out)
     );
+}
+
+/// The bus payload a recorded message holds, read as docs/VISUALIZE.md says: a Foxglove
+/// image's `M10I` frame rebuilt from its fields, the `mecha10` member a LaserScan or a
+/// PoseInFrame starts with, cut out as it is; any other message is the payload.
+fn bus_payload(m: &Read) -> Vec<u8> {
+    let json = || -> Value { serde_json::from_slice(&m.data).expect("a JSON message") };
+    let image = |v: &Value, width: &Value, height: &Value, encoding| {
+        use base64::Engine as _;
+        let data = base64::engine::general_purpose::STANDARD
+            .decode(v["data"].as_str().expect("data"))
+            .expect("base64");
+        let number = |n: &Value| n.as_u64().expect("a number");
+        Image {
+            width: number(width) as u32,
+            height: number(height) as u32,
+            timestamp_ns: number(&v["mecha10"]["timestamp_ns"]),
+            encoding,
+            data,
+        }
+        .to_bytes()
+    };
+    match m.schema.as_deref() {
+        Some("foxglove.RawImage") => {
+            let v = json();
+            assert_eq!(v["encoding"], "rgb8");
+            image(&v, &v["width"], &v["height"], ImageEncoding::Rgb8)
+        }
+        Some("foxglove.CompressedImage") => {
+            let v = json();
+            let encoding = match v["format"].as_str() {
+                Some("jpeg") => ImageEncoding::Jpeg,
+                _ => ImageEncoding::Png,
+            };
+            image(
+                &v,
+                &v["mecha10"]["width"],
+                &v["mecha10"]["height"],
+                encoding,
+            )
+        }
+        Some("foxglove.LaserScan" | "foxglove.PoseInFrame") => {
+            let rest = m
+                .data
+                .strip_prefix(br#"{"mecha10":"#)
+                .expect("the message starts with its `mecha10` member");
+            let mut values =
+                serde_json::Deserializer::from_slice(rest).into_iter::<serde::de::IgnoredAny>();
+            values.next().expect("a member").expect("JSON");
+            rest[..values.byte_offset()].to_vec()
+        }
+        _ => m.data.clone(),
+    }
+}
+
+/// `check_recording.py` on `file`: what Python's `mcap` and `jsonschema` make of it.
+fn python_check(file: &Path) -> Value {
+    let python = support::shared_test_venv().join("bin/python");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_recording.py");
+    let out = Command::new(python)
+        .arg(&script)
+        .arg(file)
+        .output()
+        .expect("run python");
+    assert_success(&out, "check_recording.py");
+    serde_json::from_slice(&out.stdout).expect("check_recording.py's JSON")
+}
+
+#[test]
+fn a_simulation_recording_reads_in_python_and_every_message_fits_its_channels_schema() {
+    let (_turn, project, _dev) = simulation();
+    let file = project.path("sim.mcap");
+    let out = project.run(&[
+        "record",
+        "--all",
+        "--duration",
+        "3",
+        "-o",
+        &file.display().to_string(),
+    ]);
+    assert_success(&out, "record --all --duration 3");
+
+    let said = python_check(&file);
+    assert_eq!(said["invalid"], 0, "{said}");
+    assert_eq!(said["profile"], "mecha10", "{said}");
+    assert_eq!(said["messages"], said["summary_messages"], "{said}");
+    let topics = said["topics"].as_object().expect("topics");
+    for (topic, schema) in [
+        ("/camera/rgb", "foxglove.RawImage"),
+        ("/scan", "foxglove.LaserScan"),
+        ("/odom", "foxglove.PoseInFrame"),
+        ("/tf", "foxglove.FrameTransform"),
+        ("/behavior/status", "mecha10.BehaviorStatus"),
+        ("/sim/state", "mecha10.SimState"),
+        ("/imu", "mecha10.Imu"),
+    ] {
+        assert_eq!(
+            topics[topic]["schemas"],
+            serde_json::json!([schema]),
+            "{topic}: {said}"
+        );
+    }
+    for (topic, entry) in topics {
+        assert_eq!(
+            entry["message_encodings"],
+            serde_json::json!(["json"]),
+            "{topic}: every channel of a simulation is JSON: {said}"
+        );
+    }
+    assert_eq!(
+        topics["/tf"]["messages"], topics["/odom"]["messages"],
+        "a transform beside each /odom: {said}"
+    );
+    // Every camera frame is an image of the size the robot model gives its camera.
+    let [width, height] = camera_resolution(&project);
+    let frames = topics["/camera/rgb"]["messages"].as_u64().unwrap_or(0);
+    assert!(frames >= 10, "{frames} frames in 3 s: {said}");
+    assert_eq!(
+        said["images"],
+        serde_json::json!({ format!("{width}x{height} rgb8"): frames }),
+        "{said}"
+    );
+
+    // `record info` names the schemas.
+    let out = project.run(&["record", "info", &file.display().to_string()]);
+    assert_success(&out, "record info");
+    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    for (topic, schema) in [
+        ("/camera/rgb", "foxglove.RawImage (json)"),
+        ("/odom", "foxglove.PoseInFrame (json)"),
+        ("/tf", "foxglove.FrameTransform (json)"),
+    ] {
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("{topic} ")))
+            .unwrap_or_else(|| panic!("no {topic} row in\n{table}"));
+        assert!(row.ends_with(schema), "{row}\n{table}");
+    }
+}
+
+#[test]
+fn record_replay_record_of_a_simulation_gives_back_the_camera_lidar_and_odometry_byte_for_byte() {
+    let (_turn, project, _dev) = simulation();
+    let topics = ["/odom", "/scan", "/camera/rgb", "/behavior/status"];
+    let first = project.path("first.mcap");
+    let second = project.path("second.mcap");
+    let args = |file: &Path| {
+        let mut args: Vec<String> = topics.iter().map(|t| t.to_string()).collect();
+        args.extend(["-o".into(), file.display().to_string()]);
+        args
+    };
+    let recording = recorder(
+        &project,
+        &args(&first).iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    until_recorded(&first, "2 s of camera frames", |m| {
+        m.iter().filter(|m| m.topic == "/camera/rgb").count() >= 20
+    });
+    let out = recording.stop();
+    assert_success(&out, "the first record");
+    let original: Vec<Read> = read_messages(&first)
+        .into_iter()
+        .filter(|m| m.topic != "/tf")
+        .collect();
+
+    let recording = recorder(
+        &project,
+        &args(&second).iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    until_recorded(&second, "the second recorder's first message", |m| {
+        !m.is_empty()
+    });
+    let out = project.run(&["replay", &first.display().to_string()]);
+    assert_success(&out, "replay");
+    let replayed = |m: &[Read]| -> Vec<Read> {
+        m.iter()
+            .filter(|m| m.publisher == "mecha10-replay" && m.topic != "/tf")
+            .cloned()
+            .collect()
+    };
+    until_recorded(&second, "every replayed message", |m| {
+        replayed(m).len() >= original.len()
+    });
+    let out = recording.stop();
+    assert_success(&out, "the second record");
+    let again = replayed(&read_messages(&second));
+    for topic in topics {
+        let of = |m: &[Read]| -> Vec<Vec<u8>> {
+            m.iter()
+                .filter(|m| m.topic == topic)
+                .map(bus_payload)
+                .collect()
+        };
+        let (before, after) = (of(&original), of(&again));
+        assert!(!before.is_empty(), "nothing recorded on {topic}");
+        assert_eq!(before.len(), after.len(), "{topic}");
+        for (k, (a, b)) in before.iter().zip(&after).enumerate() {
+            assert!(a == b, "{topic} message {k}: a different payload");
+        }
+    }
+    // The replay published the payloads; the second recorder shaped them as the first did.
+    let schemas = |m: &[Read]| -> std::collections::BTreeSet<(String, Option<String>)> {
+        m.iter()
+            .map(|m| (m.topic.clone(), m.schema.clone()))
+            .collect()
+    };
+    assert_eq!(schemas(&original), schemas(&again));
+}
+
+/// Writes `messages` (topic, bus encoding, payload), 10 ms apart, as `mecha10 record` wrote
+/// files before the Foxglove shapes: camera frames as `mecha10.raw` bytes with no schema,
+/// JSON under a `mecha10.*` schema that takes any value.
+fn write_old_format(path: &Path, messages: &[(&str, &str, Vec<u8>)]) {
+    let file = std::fs::File::create(path).expect("create");
+    let mut writer = mcap::WriteOptions::new()
+        .profile("mecha10")
+        .create(std::io::BufWriter::new(file))
+        .expect("an mcap writer");
+    let mut channels = std::collections::HashMap::new();
+    let start = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .expect("clock")
+        .as_nanos() as u64;
+    for (k, (topic, encoding, payload)) in messages.iter().enumerate() {
+        let id = *channels.entry(*topic).or_insert_with(|| {
+            let metadata = std::collections::BTreeMap::from([
+                ("mecha10.publisher".to_owned(), "yesterday".to_owned()),
+                ("mecha10.encoding".to_owned(), encoding.to_string()),
+            ]);
+            let (schema, message_encoding) = match *encoding {
+                "json" => {
+                    let name = format!("mecha10.topic{topic}");
+                    let data = format!(r#"{{"title":"{name}"}}"#);
+                    let id = writer
+                        .add_schema(&name, "jsonschema", data.as_bytes())
+                        .expect("a schema");
+                    (id, "json")
+                }
+                _ => (0, "mecha10.raw"),
+            };
+            writer
+                .add_channel(schema, topic, message_encoding, &metadata)
+                .expect("a channel")
+        });
+        let at = start + k as u64 * 10_000_000;
+        writer
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: id,
+                    sequence: k as u32,
+                    log_time: at,
+                    publish_time: at,
+                },
+                payload,
+            )
+            .expect("a message");
+    }
+    writer.finish().expect("finish");
+}
+
+#[test]
+fn a_recording_from_before_the_foxglove_shapes_still_replays_byte_for_byte() {
+    let (_turn, project, _dev) = session();
+    let frame = |k: u8| {
+        Image {
+            width: 8,
+            height: 2,
+            timestamp_ns: 1_000 + k as u64,
+            encoding: ImageEncoding::Rgb8,
+            data: (0..48).map(|i| i ^ k).collect(),
+        }
+        .to_bytes()
+    };
+    let odom = |k: u8| {
+        format!(
+            r#"{{"timestamp":{k}.5,"x":{k},"y":0,"theta":0.25,"linear_vel":0.1,"angular_vel":0}}"#
+        )
+        .into_bytes()
+    };
+    let mut messages = Vec::new();
+    for k in 0..10u8 {
+        messages.push(("/camera/rgb", "raw", frame(k)));
+        messages.push(("/odom", "json", odom(k)));
+    }
+    let old = project.path("old.mcap");
+    write_old_format(&old, &messages);
+
+    let again = project.path("again.mcap");
+    // The speaker's chatter says when the recorder hears the bus.
+    let recording = recorder(
+        &project,
+        &[
+            "/camera/rgb",
+            "/odom",
+            "/chatter",
+            "-o",
+            &again.display().to_string(),
+        ],
+    );
+    until_recorded(&again, "the recorder's first message", |m| !m.is_empty());
+    let out = project.run(&["replay", &old.display().to_string()]);
+    assert_success(&out, "replay of the old file");
+    let replayed = |m: &[Read]| -> Vec<Read> {
+        m.iter()
+            .filter(|m| m.publisher == "mecha10-replay" && m.topic != "/tf")
+            .cloned()
+            .collect()
+    };
+    until_recorded(&again, "every replayed message", |m| {
+        replayed(m).len() >= messages.len()
+    });
+    let out = recording.stop();
+    assert_success(&out, "record");
+    let again = replayed(&read_messages(&again));
+    for topic in ["/camera/rgb", "/odom"] {
+        let before: Vec<&Vec<u8>> = messages
+            .iter()
+            .filter(|m| m.0 == topic)
+            .map(|m| &m.2)
+            .collect();
+        let after: Vec<Vec<u8>> = again
+            .iter()
+            .filter(|m| m.topic == topic)
+            .map(bus_payload)
+            .collect();
+        assert_eq!(before.len(), after.len(), "{topic}");
+        for (k, (a, b)) in before.iter().zip(&after).enumerate() {
+            assert!(*a == b, "{topic} message {k}");
+        }
+    }
+    assert!(again
+        .iter()
+        .any(|m| m.schema.as_deref() == Some("foxglove.RawImage")));
 }

@@ -2,16 +2,24 @@
 //! back onto the bus (docs/VISUALIZE.md).
 //!
 //! - `format`: the file's layout (profile, channels, schemas, message headers);
+//! - `shape`: what each bus message becomes in the file (Foxglove's shapes where it has
+//!   one), and the payload a recorded message gives back;
+//! - `schema`, `foxglove`: the channels' JSON Schemas, ours and Foxglove's; `validate`
+//!   checks a message against ours;
 //! - `writer`: the recorder's side of it, with the counts it reports;
 //! - `reader`: reading any prefix of a file, naming the offset of the damage;
 //! - `replay`: publishing a file's messages at their recorded times.
 
 mod format;
+mod foxglove;
 mod reader;
 mod replay;
+mod schema;
+mod shape;
+mod validate;
 mod writer;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -191,7 +199,10 @@ async fn record(
                     publisher: envelope.publisher.to_string(),
                     encoding: envelope.encoding,
                 };
-                file.write(&key, envelope.seq, envelope.timestamp_ns, &envelope.payload.bytes())?;
+                let payload = envelope.payload.bytes();
+                if let Some(warning) = file.write(&key, envelope.seq, envelope.timestamp_ns, &payload)? {
+                    eprintln!("mecha10: warning: {warning}");
+                }
             }
             _ = flush.tick() => file.flush()?,
             _ = stop => break,
@@ -241,28 +252,38 @@ fn print_summary(output: &Path, counts: &BTreeMap<String, TopicCounts>, queue_dr
     }
 }
 
+/// A topic of a file, as `record info` shows it: its channels' schemas and message
+/// encodings, and its messages as the file holds them.
+#[derive(Default)]
+struct InfoRow<'a> {
+    schemas: BTreeSet<&'a str>,
+    encodings: BTreeSet<&'a str>,
+    messages: u64,
+    bytes: u64,
+}
+
 /// `mecha10 record info`.
 fn info(file: &Path, json: bool) -> anyhow::Result<()> {
     let bytes = std::fs::read(file).with_context(|| format!("cannot read {}", file.display()))?;
     let scan = reader::scan(&bytes);
-    // Per topic: schema, encoding, count, bytes; in topic order.
-    let mut topics: BTreeMap<&str, (Option<&str>, &str, u64, u64)> = BTreeMap::new();
+    let mut topics: BTreeMap<&str, InfoRow> = BTreeMap::new();
     for channel in scan.channels.values() {
-        topics.entry(&channel.topic).or_insert((
-            channel.schema.as_ref().map(|s| s.name.as_str()),
-            &channel.message_encoding,
-            0,
-            0,
-        ));
+        let row = topics.entry(&channel.topic).or_default();
+        row.schemas
+            .extend(channel.schema.as_ref().map(|s| s.name.as_str()));
+        row.encodings.insert(&channel.message_encoding);
     }
     for m in &scan.messages {
         if let Some(channel) = scan.channels.get(&m.channel_id) {
-            if let Some(entry) = topics.get_mut(channel.topic.as_str()) {
-                entry.2 += 1;
-                entry.3 += m.data.len() as u64;
+            if let Some(row) = topics.get_mut(channel.topic.as_str()) {
+                row.messages += 1;
+                row.bytes += m.data.len() as u64;
             }
         }
     }
+    let joined = |names: &BTreeSet<&str>| {
+        (!names.is_empty()).then(|| names.iter().copied().collect::<Vec<_>>().join(", "))
+    };
     let first = scan.messages.iter().map(|m| m.log_time).min();
     let last = scan.messages.iter().map(|m| m.log_time).max();
     let duration_s = match (first, last) {
@@ -278,9 +299,10 @@ fn info(file: &Path, json: bool) -> anyhow::Result<()> {
             "duration_s": duration_s,
             "start_ns": first,
             "end_ns": last,
-            "topics": topics.iter().map(|(topic, (schema, encoding, messages, bytes))| json!({
-                "topic": topic, "schema": schema, "message_encoding": encoding,
-                "messages": messages, "bytes": bytes,
+            "topics": topics.iter().map(|(topic, row)| json!({
+                "topic": topic, "schema": joined(&row.schemas),
+                "message_encoding": joined(&row.encodings),
+                "messages": row.messages, "bytes": row.bytes,
             })).collect::<Vec<Value>>(),
             "damage": scan.damage.as_ref().map(|d| json!({"offset": d.offset, "error": d.why})),
         });
@@ -295,10 +317,13 @@ fn info(file: &Path, json: bool) -> anyhow::Result<()> {
             "{:<width$}  {:>9}  {:>11}  SCHEMA (ENCODING)",
             "TOPIC", "MESSAGES", "BYTES"
         );
-        for (topic, (schema, encoding, messages, bytes)) in &topics {
+        for (topic, row) in &topics {
             println!(
-                "{topic:<width$}  {messages:>9}  {bytes:>11}  {} ({encoding})",
-                schema.unwrap_or("-")
+                "{topic:<width$}  {:>9}  {:>11}  {} ({})",
+                row.messages,
+                row.bytes,
+                joined(&row.schemas).as_deref().unwrap_or("-"),
+                joined(&row.encodings).unwrap_or_default(),
             );
         }
     }

@@ -1,10 +1,11 @@
 //! `mecha10 replay`: a recording's payloads back onto the bus, byte for byte, at their
-//! recorded times.
+//! recorded times. A message in one of Foxglove's shapes gives back the payload it was made
+//! from (`shape::payload`); the `/tf` written beside `/odom` is not replayed.
 //!
 //! Message k goes out at `t0 + (t_k - t_first) / rate`, every deadline computed from the one
 //! start instant `t0`, so sleeps that wake late never add up.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -14,8 +15,9 @@ use anyhow::Context as _;
 use clap::Args;
 use mecha10_messaging::{Payload, Publisher, TopicPath};
 
-use super::format::ChannelKey;
+use super::format::{ChannelKey, Recorded};
 use super::reader::{self, RecordedMessage};
+use super::shape::{self, Unwrap};
 use crate::introspect::{self, BusArgs};
 
 /// The name replayed messages are published under: a replay does not impersonate the
@@ -64,20 +66,45 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
         );
     }
     let mut keys: HashMap<u16, ChannelKey> = HashMap::new();
+    let mut unwraps = HashMap::new();
     for (id, channel) in &scan.channels {
         match ChannelKey::decode(channel) {
-            Ok(key) if args.topics.is_empty() || args.topics.contains(&key.topic) => {
+            Ok(Recorded::Replay { key, unwrap })
+                if args.topics.is_empty() || args.topics.contains(&key.topic) =>
+            {
                 keys.insert(*id, key);
+                unwraps.insert(*id, unwrap);
             }
             Ok(_) => {}
             Err(e) => eprintln!("mecha10: warning: skipping {e}"),
         }
     }
-    let mut messages: Vec<RecordedMessage> = scan
-        .messages
-        .into_iter()
-        .filter(|m| keys.contains_key(&m.channel_id))
-        .collect();
+    // The payloads, got back before the first is published, so that the pacing does not
+    // wait on decoding; per topic, the messages that give none and why the first did not.
+    let mut unreadable: BTreeMap<&str, (u64, String)> = BTreeMap::new();
+    let mut messages: Vec<RecordedMessage> = Vec::with_capacity(scan.messages.len());
+    for mut m in scan.messages {
+        let Some(unwrap) = unwraps.get(&m.channel_id) else {
+            continue;
+        };
+        if *unwrap != Unwrap::Verbatim {
+            match shape::payload(*unwrap, &m.data) {
+                Ok(payload) => m.data = payload.into_owned(),
+                Err(why) => {
+                    let topic = keys[&m.channel_id].topic.as_str();
+                    unreadable.entry(topic).or_insert((0, why)).0 += 1;
+                    continue;
+                }
+            }
+        }
+        messages.push(m);
+    }
+    for (topic, (count, why)) in &unreadable {
+        eprintln!(
+            "mecha10: warning: {}: skipping {count} message(s) on {topic} that give no payload: {why}",
+            args.file.display()
+        );
+    }
     // Arrival order across publishers is not quite publish order.
     messages.sort_by_key(|m| m.log_time);
     let first = messages.first().map_or(0, |m| m.log_time);

@@ -1,5 +1,5 @@
-//! Writing a recording: envelopes into an MCAP file laid out as `format` says, with the
-//! counts `mecha10 record` prints when it stops.
+//! Writing a recording: envelopes into an MCAP file laid out as `format` says, each in the
+//! shape `shape` gives it, with the counts `mecha10 record` prints when it stops.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -9,6 +9,7 @@ use std::path::Path;
 use anyhow::Context as _;
 
 use super::format::{ChannelKey, PROFILE};
+use super::shape::{self, Shape};
 
 /// What one topic's recording holds.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
@@ -22,7 +23,8 @@ pub(crate) struct TopicCounts {
 /// An MCAP file being written.
 pub(crate) struct RecordingWriter {
     writer: mcap::Writer<BufWriter<File>>,
-    channels: HashMap<ChannelKey, u16>,
+    /// The channel of each key's messages of each shape (a key has one shape or two).
+    channels: HashMap<ChannelKey, Vec<(Shape, u16)>>,
     /// The last sequence number seen from each (topic, publisher).
     last_seq: HashMap<(String, String), u64>,
     counts: BTreeMap<String, TopicCounts>,
@@ -52,42 +54,63 @@ impl RecordingWriter {
         })
     }
 
-    /// Writes one message: `seq` is the publisher's, `timestamp_ns` its publish time.
+    /// Writes one message: `seq` is the publisher's, `timestamp_ns` its publish time. The
+    /// first message that gets a lesser shape than its topic's usual one (a `/odom` message
+    /// that does not fit `Odometry`, ...) gives a warning that says why.
     pub(crate) fn write(
         &mut self,
         key: &ChannelKey,
         seq: u64,
         timestamp_ns: u64,
         payload: &[u8],
-    ) -> anyhow::Result<()> {
-        let channel_id = match self.channels.get(key) {
-            Some(id) => *id,
-            None => {
-                let record = key.encode();
-                let schema_id = match &record.schema {
-                    Some(s) => self.writer.add_schema(&s.name, &s.encoding, &s.data)?,
-                    None => 0,
-                };
-                let id = self.writer.add_channel(
-                    schema_id,
-                    &record.topic,
-                    &record.message_encoding,
-                    &record.metadata,
-                )?;
-                self.channels.insert(key.clone(), id);
-                id
-            }
-        };
-        self.writer.write_to_known_channel(
-            &mcap::records::MessageHeader {
-                channel_id,
-                // MCAP's sequence is 32 bits; the envelope's wraps into it.
-                sequence: seq as u32,
-                log_time: timestamp_ns,
-                publish_time: timestamp_ns,
-            },
-            payload,
-        )?;
+    ) -> anyhow::Result<Option<String>> {
+        let encoded = shape::encode(&key.topic, key.encoding, timestamp_ns, payload);
+        let mut warning = None;
+        for message in &encoded.messages {
+            let known = self
+                .channels
+                .get(key)
+                .and_then(|c| c.iter().find(|(shape, _)| *shape == message.shape));
+            let channel_id = match known {
+                Some((_, id)) => *id,
+                None => {
+                    let record = key.encode(message.shape);
+                    let schema_id = match &record.schema {
+                        Some(s) => self.writer.add_schema(&s.name, &s.encoding, &s.data)?,
+                        None => 0,
+                    };
+                    let id = self.writer.add_channel(
+                        schema_id,
+                        &record.topic,
+                        &record.message_encoding,
+                        &record.metadata,
+                    )?;
+                    if let Some(note) = &encoded.note {
+                        warning = Some(format!(
+                            "{} from `{}`: a message {note}; such messages are recorded as published, under {}",
+                            key.topic,
+                            key.publisher,
+                            record.schema.as_ref().map_or("no schema", |s| s.name.as_str())
+                        ));
+                    }
+                    self.channels
+                        .entry(key.clone())
+                        .or_default()
+                        .push((message.shape, id));
+                    id
+                }
+            };
+            self.writer.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id,
+                    // MCAP's sequence is 32 bits; the envelope's wraps into it.
+                    sequence: seq as u32,
+                    log_time: timestamp_ns,
+                    publish_time: timestamp_ns,
+                },
+                &message.data,
+            )?;
+        }
         let counts = self.counts.entry(key.topic.clone()).or_default();
         counts.messages += 1;
         counts.bytes += payload.len() as u64;
@@ -98,7 +121,7 @@ impl RecordingWriter {
         if let Some(last) = last.filter(|last| seq > *last) {
             counts.drops += seq - last - 1;
         }
-        Ok(())
+        Ok(warning)
     }
 
     /// Ends the current chunk and writes it to the file.
@@ -119,6 +142,25 @@ impl RecordingWriter {
 mod tests {
     use super::*;
     use mecha10_messaging::Encoding;
+
+    #[test]
+    fn a_misfit_is_reported_once_per_channel() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut writer = RecordingWriter::create(&dir.path().join("r.mcap"), None).unwrap();
+        let key = ChannelKey {
+            topic: "/odom".into(),
+            publisher: "mine".into(),
+            encoding: Encoding::Json,
+        };
+        assert_eq!(
+            writer.write(&key, 0, 0, br#"{"x":1}"#).unwrap().as_deref(),
+            Some("/odom from `mine`: a message does not fit mecha10.Odometry: at $: the member `timestamp` is missing; such messages are recorded as published, under mecha10.topic/odom")
+        );
+        assert_eq!(writer.write(&key, 1, 0, br#"{"x":2}"#).unwrap(), None);
+        let odom = br#"{"timestamp":1,"x":0,"y":0,"theta":0,"linear_vel":0,"angular_vel":0}"#;
+        assert_eq!(writer.write(&key, 2, 0, odom).unwrap(), None);
+        assert_eq!(writer.finish().unwrap()["/odom"].messages, 3);
+    }
 
     #[test]
     fn gaps_in_a_publishers_sequence_are_counted_as_drops() {

@@ -19,6 +19,8 @@ REQUIREMENTS = [
     "eclipse-zenoh==1.10.2",
     # The reference MCAP reader, for mecha10-cli's recording tests.
     "mcap",
+    # The reference JSON Schema validator, for the same: every message fits its channel's schema.
+    "jsonschema",
 ]
 
 

@@ -1,0 +1,823 @@
+//! Our message types' JSON Schemas (`mecha10.Odometry`, `mecha10.BehaviorStatus`, ...), all
+//! in one place, and the building blocks that `foxglove` writes Foxglove's shapes with.
+//!
+//! Each of our schemas says what the Rust type's serde reads: every field with its JSON type,
+//! `required` unless serde fills it in when it is missing (an `Option`, a `#[serde(default)]`
+//! field), more members allowed (serde ignores them). A unit test per type checks that a real
+//! serialized message of it validates.
+
+use std::sync::OnceLock;
+
+use mecha10_core::messages::topics;
+use serde_json::{json, Map, Value};
+
+/// The JSON Schema dialect of every channel schema.
+const DIALECT: &str = "https://json-schema.org/draft/2020-12/schema";
+
+/// One of our message types, with the topic the framework publishes it on.
+pub(crate) struct OwnType {
+    /// The type's name: `Odometry`. Its schema is `mecha10.Odometry`.
+    pub(crate) name: &'static str,
+    pub(crate) topic: &'static str,
+    /// What the message is, for the schema's description.
+    about: &'static str,
+    body: fn() -> Value,
+    schema: OnceLock<Value>,
+}
+
+impl std::fmt::Debug for OwnType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "mecha10.{}", self.name)
+    }
+}
+
+// A type is its name: the table has one row per name.
+impl PartialEq for OwnType {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
+    }
+}
+
+impl Eq for OwnType {}
+
+impl std::hash::Hash for OwnType {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        self.name.hash(state);
+    }
+}
+
+impl OwnType {
+    const fn new(
+        name: &'static str,
+        topic: &'static str,
+        about: &'static str,
+        body: fn() -> Value,
+    ) -> OwnType {
+        OwnType {
+            name,
+            topic,
+            about,
+            body,
+            schema: OnceLock::new(),
+        }
+    }
+
+    /// The schema's name in the file.
+    pub(crate) fn schema_name(&self) -> String {
+        format!("mecha10.{}", self.name)
+    }
+
+    /// The type's schema, as a channel's schema (built once).
+    pub(crate) fn schema(&self) -> &Value {
+        self.schema
+            .get_or_init(|| root(&self.schema_name(), self.about, (self.body)()))
+    }
+}
+
+/// Our message types, by topic.
+static OWN_TYPES: [OwnType; 12] = [
+    OwnType::new("Twist", topics::CMD_VEL, "a velocity command", twist),
+    OwnType::new("Odometry", topics::ODOM, "odometry", odometry),
+    OwnType::new(
+        "ObstacleDistance",
+        topics::OBSTACLE,
+        "the distance to the nearest obstacle ahead",
+        obstacle_distance,
+    ),
+    OwnType::new("LaserScan", topics::SCAN, "a planar laser scan", laser_scan),
+    OwnType::new("Imu", topics::IMU, "inertial measurements", imu),
+    OwnType::new("Chatter", topics::CHATTER, "what the speaker says", chatter),
+    OwnType::new(
+        "TeleopCommand",
+        topics::TELEOP_CMD,
+        "a velocity command from one of teleop's sources",
+        teleop_command,
+    ),
+    OwnType::new(
+        "EStop",
+        topics::TELEOP_ESTOP,
+        "engages or releases teleop's e-stop",
+        estop,
+    ),
+    OwnType::new(
+        "TeleopStatus",
+        topics::TELEOP_STATUS,
+        "what teleop is doing",
+        teleop_status,
+    ),
+    OwnType::new(
+        "MotorStatus",
+        topics::MOTOR_STATUS,
+        "what the motor controller is doing",
+        motor_status,
+    ),
+    OwnType::new(
+        "BehaviorStatus",
+        topics::BEHAVIOR_STATUS,
+        "the behavior executor's report, with the tree's last statuses",
+        behavior_status,
+    ),
+    OwnType::new(
+        "SimState",
+        topics::SIM_STATE,
+        "the simulator's state",
+        sim_state,
+    ),
+];
+
+/// The type of a framework topic, where we know it.
+pub(crate) fn own_type(topic: &str) -> Option<&'static OwnType> {
+    OWN_TYPES.iter().find(|t| t.topic == topic)
+}
+
+/// The schema of a topic whose type we do not know: any JSON object, or when `object` is
+/// false any JSON value (which Foxglove, whose messages are objects, cannot show).
+pub(crate) fn any_json(name: &str, topic: &str, object: bool) -> Value {
+    let (what, body) = match object {
+        true => (
+            "any JSON object",
+            json!({"type": "object", "properties": {}}),
+        ),
+        false => ("any JSON value", json!({})),
+    };
+    root(
+        name,
+        &format!("a message on {topic}, of a type mecha10 has no schema for: {what}"),
+        body,
+    )
+}
+
+/// A schema as a channel carries it: the dialect, the name as its title, a description.
+pub(super) fn root(name: &str, about: &str, body: Value) -> Value {
+    let mut schema = Map::new();
+    schema.insert("$schema".into(), DIALECT.into());
+    schema.insert("title".into(), name.into());
+    schema.insert("description".into(), about.into());
+    if let Value::Object(body) = body {
+        schema.extend(body);
+    }
+    Value::Object(schema)
+}
+
+// The building blocks.
+
+/// An object with these members, all `required`, and the `optional` ones (which serde
+/// fills in when they are missing).
+pub(super) fn object(required: &[(&str, Value)], optional: &[(&str, Value)]) -> Value {
+    // Foxglove reads an object's `properties` as its message's fields, each of one `type`, and
+    // refuses the whole channel for a member of a list of types. So a member that may be null
+    // is declared under `allOf` instead, which validators check and Foxglove does not read.
+    let (plain, nullable): (Vec<_>, Vec<_>) = required
+        .iter()
+        .chain(optional)
+        .map(|(name, schema)| ((*name).to_owned(), schema.clone()))
+        .partition(|(_, schema)| schema["type"].is_string());
+    let names: Vec<&str> = required.iter().map(|(name, _)| *name).collect();
+    let mut schema = json!({
+        "type": "object",
+        "properties": Map::from_iter(plain),
+        "required": names,
+    });
+    if !nullable.is_empty() {
+        schema["allOf"] = json!([{"properties": Map::from_iter(nullable)}]);
+    }
+    schema
+}
+
+/// Makes `schema` (an object of `type` and more) accept null too: a Rust `Option`.
+fn nullable(mut schema: Value) -> Value {
+    if let Some(ty) = schema.get_mut("type") {
+        *ty = json!([ty.clone(), "null"]);
+    }
+    if let Some(choices) = schema.get_mut("enum").and_then(Value::as_array_mut) {
+        choices.push(Value::Null);
+    }
+    schema
+}
+
+pub(super) fn number(about: &str) -> Value {
+    json!({"type": "number", "description": about})
+}
+
+pub(super) fn string(about: &str) -> Value {
+    json!({"type": "string", "description": about})
+}
+
+fn boolean(about: &str) -> Value {
+    json!({"type": "boolean", "description": about})
+}
+
+/// An integer of `bits` unsigned bits, as serde reads a `u16`, `u32` or `u64`.
+pub(super) fn unsigned(bits: u32, about: &str) -> Value {
+    let mut schema = json!({"type": "integer", "minimum": 0, "description": about});
+    if bits < 64 {
+        schema["maximum"] = json!((1u64 << bits) - 1);
+    }
+    schema
+}
+
+pub(super) fn array(items: Value, about: &str) -> Value {
+    json!({"type": "array", "items": items, "description": about})
+}
+
+/// A string that is one of `names`: a Rust enum of unit variants.
+fn one_of(names: &[&str], about: &str) -> Value {
+    json!({"type": "string", "enum": names, "description": about})
+}
+
+// Our types (mecha10_core::messages, mecha10_behavior_runtime, mecha10_sim).
+
+fn twist() -> Value {
+    object(
+        &[
+            ("linear", number("forward speed, m/s")),
+            ("angular", number("turn rate, rad/s, positive to the left")),
+        ],
+        &[],
+    )
+}
+
+pub(super) fn odometry() -> Value {
+    object(
+        &[
+            ("timestamp", number("seconds on the publisher's clock")),
+            ("x", number("position, m")),
+            ("y", number("position, m")),
+            ("theta", number("heading, rad, counter-clockwise from +x")),
+            ("linear_vel", number("forward speed, m/s")),
+            ("angular_vel", number("turn rate, rad/s")),
+        ],
+        &[],
+    )
+}
+
+fn obstacle_distance() -> Value {
+    object(
+        &[("distance", number("m; the sensor's range when clear"))],
+        &[],
+    )
+}
+
+pub(super) fn laser_scan() -> Value {
+    object(
+        &[
+            ("timestamp", number("seconds on the publisher's clock")),
+            ("angle_min", number("angle of the first ray, rad")),
+            ("angle_max", number("angle of the last ray, rad")),
+            ("angle_increment", number("angle between rays, rad")),
+            ("range_min", number("shortest range reported, m")),
+            ("range_max", number("longest range reported, m")),
+            ("ranges", array(json!({"type": "number"}), "one per ray, m")),
+        ],
+        &[],
+    )
+}
+
+fn imu() -> Value {
+    object(
+        &[
+            ("timestamp", number("seconds on the publisher's clock")),
+            ("yaw", number("heading, rad")),
+            ("angular_velocity_z", number("turn rate about z, rad/s")),
+            ("linear_acceleration_x", number("forward, m/s²")),
+            ("linear_acceleration_y", number("leftward, m/s²")),
+        ],
+        &[],
+    )
+}
+
+fn chatter() -> Value {
+    object(
+        &[
+            ("message", string("the words")),
+            (
+                "count",
+                unsigned(64, "messages sent before this one, plus one"),
+            ),
+        ],
+        &[],
+    )
+}
+
+fn teleop_command() -> Value {
+    object(
+        &[
+            (
+                "source",
+                string("the source's name, one of teleop's sources"),
+            ),
+            ("linear", number("forward speed, m/s")),
+            ("angular", number("turn rate, rad/s")),
+        ],
+        &[],
+    )
+}
+
+fn estop() -> Value {
+    object(
+        &[("engaged", boolean("whether the robot must stand still"))],
+        &[],
+    )
+}
+
+fn teleop_status() -> Value {
+    let source = object(
+        &[
+            ("name", string("the source's name")),
+            ("priority", unsigned(32, "the highest live one drives")),
+            ("live", boolean("heard within its timeout")),
+        ],
+        &[(
+            "last_heard_secs",
+            nullable(number("seconds since last heard; null if never")),
+        )],
+    );
+    object(
+        &[
+            ("timestamp", number("seconds on teleop's clock")),
+            ("estop", boolean("whether the e-stop is engaged")),
+            ("output", twist()),
+            (
+                "sources",
+                array(source, "every source, highest priority first"),
+            ),
+        ],
+        &[(
+            "active",
+            nullable(string("the source that drives; null when none")),
+        )],
+    )
+}
+
+fn motor_status() -> Value {
+    let limits = object(
+        &[
+            ("max_linear_vel", number("m/s")),
+            ("max_angular_vel", number("rad/s")),
+            ("max_linear_accel", number("m/s²")),
+            ("max_angular_accel", number("rad/s²")),
+            ("cmd_timeout_secs", number("s")),
+        ],
+        &[],
+    );
+    object(
+        &[
+            ("timestamp", number("seconds on the motor node's clock")),
+            ("driver", string("the driver, e.g. `simulated`")),
+            ("requested", twist()),
+            ("commanded", twist()),
+            (
+                "watchdog",
+                one_of(&["waiting", "ok", "timed_out"], "the command watchdog"),
+            ),
+            ("limits", limits),
+        ],
+        &[("actual", nullable(twist()))],
+    )
+}
+
+/// A behavior node's status: `mecha10_core::NodeStatus`, or null when there is none.
+fn node_status(about: &str) -> Value {
+    nullable(one_of(&["success", "failure", "running"], about))
+}
+
+fn tree_snapshot() -> Value {
+    let node = object(
+        &[
+            ("id", unsigned(32, "position in pre-order; the root is 0")),
+            ("depth", unsigned(16, "distance from the root")),
+            ("path", string("where the node is written: its JSON path")),
+            (
+                "kind",
+                string("the node's type: sequence, node, timeout, ..."),
+            ),
+            ("name", string("its label")),
+            ("active", boolean("ticked in the latest tick")),
+        ],
+        &[
+            (
+                "parent",
+                nullable(unsigned(32, "the parent's id; null for the root")),
+            ),
+            (
+                "status",
+                node_status("what it returned when last ticked; null if never or halted"),
+            ),
+        ],
+    );
+    object(
+        &[
+            ("behavior", string("the behavior's name")),
+            ("tick", unsigned(64, "ticks so far")),
+            ("nodes", array(node, "every node, in pre-order, root first")),
+        ],
+        &[("status", node_status("what the root returned last"))],
+    )
+}
+
+fn behavior_status() -> Value {
+    let completions = object(
+        &[],
+        &[
+            ("success", unsigned(64, "runs that ended in success")),
+            ("failure", unsigned(64, "runs that ended in failure")),
+        ],
+    );
+    object(
+        &[
+            ("behavior", string("the behavior running")),
+            (
+                "state",
+                one_of(
+                    &["running", "disabled", "interrupted", "finished"],
+                    "what the executor is doing",
+                ),
+            ),
+            ("tick", unsigned(64, "ticks so far")),
+        ],
+        &[
+            ("status", node_status("what the root returned last")),
+            (
+                "error",
+                nullable(string("the last load error; null when it loaded")),
+            ),
+            ("tree", nullable(tree_snapshot())),
+            ("dropped", unsigned(64, "messages the executor lost")),
+            ("completions", completions),
+        ],
+    )
+}
+
+fn sim_state() -> Value {
+    let pose = object(
+        &[
+            ("x", number("m")),
+            ("y", number("m")),
+            ("theta", number("heading, rad")),
+        ],
+        &[],
+    );
+    let velocity = object(
+        &[("linear", number("m/s")), ("angular", number("rad/s"))],
+        &[],
+    );
+    let mut wheels = array(json!({"type": "number"}), "left and right, rad/s");
+    wheels["minItems"] = json!(2);
+    wheels["maxItems"] = json!(2);
+    object(
+        &[
+            ("timestamp", number("simulated seconds")),
+            ("tick", unsigned(64, "physics steps taken")),
+            ("pose", pose),
+            ("velocity", velocity),
+            ("command", twist()),
+            ("collisions", unsigned(64, "starts of contact so far")),
+            ("in_contact", boolean("touching a wall or object now")),
+            ("wheel_speeds", wheels),
+        ],
+        &[],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::foxglove::Foxglove;
+    use super::super::validate::{check, KEYWORDS};
+    use super::*;
+    use mecha10_behavior_runtime::{
+        BehaviorStatus, Completions, ExecutorState, NodeSnapshot, NodeStatus, TreeSnapshot,
+    };
+    use mecha10_core::messages::*;
+    use serde::Serialize;
+
+    /// Checks that `message`, serialized, validates against its topic's schema, and that a
+    /// copy of it without the named member (or with it of the wrong type) does not.
+    fn fits<T: Serialize>(topic: &str, message: &T, required: &str) {
+        let ty = own_type(topic).unwrap_or_else(|| panic!("no type for {topic}"));
+        let value = serde_json::to_value(message).unwrap();
+        check(ty.schema(), &value).unwrap_or_else(|e| panic!("{ty:?}: {e}\n{value}"));
+        let mut missing = value.clone();
+        missing.as_object_mut().unwrap().remove(required);
+        assert!(
+            check(ty.schema(), &missing).is_err(),
+            "{ty:?} requires {required}"
+        );
+        let mut wrong = value;
+        wrong[required] = json!([[]]);
+        assert!(check(ty.schema(), &wrong).is_err(), "{ty:?}'s {required}");
+    }
+
+    fn twist() -> Twist {
+        Twist {
+            linear: 0.5,
+            angular: -0.25,
+        }
+    }
+
+    #[test]
+    fn twist_fits() {
+        fits(topics::CMD_VEL, &twist(), "angular");
+    }
+
+    #[test]
+    fn odometry_fits() {
+        let odom = Odometry {
+            timestamp: 1.5,
+            x: 2.0,
+            y: -3.0,
+            theta: 0.5,
+            linear_vel: 0.1,
+            angular_vel: 0.2,
+        };
+        fits(topics::ODOM, &odom, "theta");
+    }
+
+    #[test]
+    fn obstacle_distance_fits() {
+        fits(
+            topics::OBSTACLE,
+            &ObstacleDistance { distance: 3.25 },
+            "distance",
+        );
+    }
+
+    #[test]
+    fn laser_scan_fits() {
+        let scan = LaserScan {
+            timestamp: 0.1,
+            angle_min: -std::f64::consts::PI,
+            angle_max: 3.12,
+            angle_increment: 0.0175,
+            range_min: 0.05,
+            range_max: 12.0,
+            ranges: vec![6.69, 6.67, 12.0],
+        };
+        fits(topics::SCAN, &scan, "ranges");
+    }
+
+    #[test]
+    fn imu_fits() {
+        let imu = Imu {
+            timestamp: 0.01,
+            yaw: 0.1,
+            angular_velocity_z: 0.2,
+            linear_acceleration_x: 0.3,
+            linear_acceleration_y: 0.4,
+        };
+        fits(topics::IMU, &imu, "yaw");
+    }
+
+    #[test]
+    fn chatter_fits() {
+        let chatter = Chatter {
+            message: "Hello from speaker #3".into(),
+            count: 3,
+        };
+        fits(topics::CHATTER, &chatter, "count");
+    }
+
+    #[test]
+    fn teleop_command_fits() {
+        let command = TeleopCommand {
+            source: "keyboard".into(),
+            linear: 0.2,
+            angular: 0.0,
+        };
+        fits(topics::TELEOP_CMD, &command, "source");
+    }
+
+    #[test]
+    fn estop_fits() {
+        fits(topics::TELEOP_ESTOP, &EStop { engaged: true }, "engaged");
+    }
+
+    #[test]
+    fn teleop_status_fits_with_and_without_a_driver() {
+        let mut status = TeleopStatus {
+            timestamp: 12.5,
+            active: Some("keyboard".into()),
+            estop: false,
+            output: twist(),
+            sources: vec![
+                TeleopSourceStatus {
+                    name: "keyboard".into(),
+                    priority: 100,
+                    live: true,
+                    last_heard_secs: Some(0.05),
+                },
+                TeleopSourceStatus {
+                    name: "behavior".into(),
+                    priority: 10,
+                    live: false,
+                    last_heard_secs: None,
+                },
+            ],
+        };
+        fits(topics::TELEOP_STATUS, &status, "sources");
+        status.active = None;
+        fits(topics::TELEOP_STATUS, &status, "output");
+    }
+
+    #[test]
+    fn motor_status_fits_before_and_after_the_driver_reports() {
+        let mut status = MotorStatus {
+            timestamp: 1.0,
+            driver: "simulated".into(),
+            requested: twist(),
+            commanded: twist(),
+            actual: None,
+            watchdog: Watchdog::TimedOut,
+            limits: MotorLimits {
+                max_linear_vel: 0.5,
+                max_angular_vel: 1.5,
+                max_linear_accel: 2.0,
+                max_angular_accel: 6.0,
+                cmd_timeout_secs: 0.5,
+            },
+        };
+        fits(topics::MOTOR_STATUS, &status, "watchdog");
+        status.actual = Some(twist());
+        status.watchdog = Watchdog::Ok;
+        fits(topics::MOTOR_STATUS, &status, "limits");
+    }
+
+    #[test]
+    fn behavior_status_fits_with_its_tree_and_before_the_first_tick() {
+        let node = |id: u32, parent: Option<u32>, status: Option<NodeStatus>| NodeSnapshot {
+            id,
+            parent,
+            depth: parent.map_or(0, |_| 1),
+            path: format!("root.children[{id}]"),
+            kind: "node".into(),
+            name: "wander".into(),
+            status,
+            active: status.is_some(),
+        };
+        let mut status = BehaviorStatus {
+            behavior: "patrol_simple".into(),
+            state: ExecutorState::Running,
+            status: Some(NodeStatus::Running),
+            tick: 29,
+            error: None,
+            tree: Some(TreeSnapshot {
+                behavior: "patrol_simple".into(),
+                tick: 29,
+                status: Some(NodeStatus::Running),
+                nodes: vec![
+                    node(0, None, Some(NodeStatus::Running)),
+                    node(1, Some(0), Some(NodeStatus::Success)),
+                    node(2, Some(0), None),
+                ],
+            }),
+            dropped: 0,
+            completions: Completions {
+                success: 2,
+                failure: 1,
+            },
+        };
+        fits(topics::BEHAVIOR_STATUS, &status, "state");
+        fits(topics::BEHAVIOR_STATUS, &status, "tick");
+        let schema = own_type(topics::BEHAVIOR_STATUS).unwrap().schema();
+        let mut bad = serde_json::to_value(&status).unwrap();
+        bad["tree"]["nodes"][1]["status"] = "idle".into();
+        assert_eq!(
+            check(schema, &bad).unwrap_err().at,
+            "$.tree.nodes[1].status",
+            "the tree's nodes are checked"
+        );
+        status.state = ExecutorState::Finished;
+        status.status = None;
+        status.tree = None;
+        status.error = Some("behaviors/x.json:1:1: expected a value".into());
+        fits(topics::BEHAVIOR_STATUS, &status, "behavior");
+        // A report from before `dropped` and `completions` existed still fits, as it still
+        // reads.
+        let old = json!({"behavior": "explore", "state": "finished", "status": "success",
+                         "tick": 7, "error": null, "tree": null});
+        let _: BehaviorStatus = serde_json::from_value(old.clone()).unwrap();
+        check(schema, &old).unwrap();
+    }
+
+    #[test]
+    fn sim_state_fits() {
+        let state = mecha10_sim::SimState {
+            timestamp: 5.5,
+            tick: 550,
+            pose: mecha10_sim::Pose2 {
+                x: 1.5,
+                y: -0.5,
+                theta: -0.2,
+            },
+            velocity: mecha10_sim::Velocity2 {
+                linear: 0.3,
+                angular: 0.1,
+            },
+            command: twist(),
+            collisions: 0,
+            in_contact: false,
+            wheel_speeds: [5.6, 6.3],
+        };
+        fits(topics::SIM_STATE, &state, "wheel_speeds");
+        let mut three = serde_json::to_value(&state).unwrap();
+        three["wheel_speeds"] = json!([1.0, 2.0, 3.0]);
+        assert!(check(own_type(topics::SIM_STATE).unwrap().schema(), &three).is_err());
+    }
+
+    #[test]
+    fn each_topic_has_one_type_and_each_type_one_topic() {
+        for (i, a) in OWN_TYPES.iter().enumerate() {
+            for b in &OWN_TYPES[i + 1..] {
+                assert!(a.name != b.name && a.topic != b.topic, "{a:?} and {b:?}");
+            }
+        }
+    }
+
+    /// Every keyword of every schema is one `validate::check` checks (or an annotation), so
+    /// the recorder's check and Python's `jsonschema` decide alike.
+    #[test]
+    fn every_schema_uses_only_the_keywords_the_recorder_checks() {
+        fn walk(schema: &Value, at: &str) {
+            let object = schema
+                .as_object()
+                .unwrap_or_else(|| panic!("{at}: not an object"));
+            for (keyword, arg) in object {
+                assert!(KEYWORDS.contains(&keyword.as_str()), "{at}: {keyword}");
+                match keyword.as_str() {
+                    "properties" => {
+                        for (name, sub) in arg.as_object().unwrap() {
+                            walk(sub, &format!("{at}.{name}"));
+                        }
+                    }
+                    "items" => walk(arg, &format!("{at}[]")),
+                    "allOf" => {
+                        for (i, sub) in arg.as_array().unwrap().iter().enumerate() {
+                            walk(sub, &format!("{at}.allOf[{i}]"));
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        for ty in &OWN_TYPES {
+            walk(ty.schema(), &ty.schema_name());
+        }
+        for shape in Foxglove::ALL {
+            walk(&shape.schema(), shape.name());
+        }
+        walk(&any_json("mecha10.topic/x", "/x", true), "any object");
+        walk(&any_json("mecha10.topic/x", "/x", false), "any value");
+    }
+
+    /// Whether Foxglove makes message fields of `schema`, as its JSON Schema reader does: an
+    /// object with `properties`, each of one `type` (boolean, string, maybe base64, number,
+    /// integer, an object of the same, or an array of one of those), or it refuses the
+    /// channel.
+    fn foxglove_reads(schema: &Value, at: &str) {
+        assert_eq!(schema["type"], "object", "{at}");
+        let properties = schema["properties"]
+            .as_object()
+            .unwrap_or_else(|| panic!("{at}: no properties"));
+        for (name, field) in properties {
+            let at = format!("{at}.{name}");
+            assert!(field.get("oneOf").is_none(), "{at}");
+            match field["type"].as_str() {
+                Some("boolean" | "number" | "integer") => {}
+                Some("string") => assert!(
+                    field.get("contentEncoding").is_none_or(|e| e == "base64"),
+                    "{at}"
+                ),
+                Some("object") => foxglove_reads(field, &at),
+                Some("array") => match field["items"]["type"].as_str() {
+                    Some("boolean" | "number" | "integer") => {}
+                    Some("string") => assert!(field["items"].get("contentEncoding").is_none()),
+                    Some("object") => foxglove_reads(&field["items"], &format!("{at}[]")),
+                    other => panic!("{at}: items of type {other:?}"),
+                },
+                other => panic!("{at}: type {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn foxglove_reads_every_schema_of_an_object() {
+        for ty in &OWN_TYPES {
+            foxglove_reads(ty.schema(), &ty.schema_name());
+        }
+        for shape in Foxglove::ALL {
+            foxglove_reads(&shape.schema(), shape.name());
+        }
+        foxglove_reads(&any_json("mecha10.topic/x", "/x", true), "any");
+    }
+
+    #[test]
+    fn a_schema_names_itself_and_its_dialect() {
+        let schema = own_type(topics::ODOM).unwrap().schema();
+        assert_eq!(schema["$schema"], DIALECT);
+        assert_eq!(schema["title"], "mecha10.Odometry");
+        assert_eq!(schema["type"], "object");
+        assert_eq!(
+            schema["required"],
+            json!(["timestamp", "x", "y", "theta", "linear_vel", "angular_vel"])
+        );
+    }
+}
