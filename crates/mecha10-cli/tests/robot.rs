@@ -19,8 +19,16 @@ fn run_starts_the_default_mode() {
     let project = TestProject::init("robot");
     let out = project.run(&["run", "--for", "6"]);
     assert_success(&out, "mecha10 run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("mecha10 run: project `robot`, mode `dev`"),
+        stderr.contains("mecha10 run: project `robot`, mode `dev`"),
+        "{}",
+        text(&out)
+    );
+    // `run` serves the web view too, on loopback (the dev environment's `godot.headless` is
+    // false, so it is served without being asked).
+    assert!(
+        stderr.contains("mecha10 run: web view at http://127.0.0.1:"),
         "{}",
         text(&out)
     );
