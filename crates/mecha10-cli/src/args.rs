@@ -46,11 +46,12 @@ pub(crate) enum Command {
     /// Switch the running `mecha10 dev` session to another mode: stop the nodes it lacks,
     /// start the ones it adds, keep the rest running.
     Mode(crate::mode::ModeArgs),
-    /// Record a running session's topics into an MCAP file (Foxglove opens it), or say what a
-    /// recording holds (`record info FILE`). See docs/VISUALIZE.md.
+    /// Record a running session's topics into an MCAP file (Foxglove opens it), say what a
+    /// recording holds (`record info FILE`), or recover a damaged one (`record recover
+    /// FILE`). See docs/VISUALIZE.md.
     Record(crate::record::RecordArgs),
     /// Publish a recording's messages into a running session, byte for byte, at their
-    /// recorded times (or `--rate` times as fast).
+    /// recorded times (or `--rate` times as fast), on their topics or others (`--remap`).
     Replay(crate::record::ReplayArgs),
     /// Show a node's log (`logs/<node>.log`), or all of them interleaved by time; filter by
     /// text, level and time.
@@ -116,6 +117,19 @@ pub(crate) struct RunArgs {
     /// Serve no web view.
     #[arg(long)]
     pub(crate) no_web: bool,
+    /// Record every topic of the session, from when its bus is up until it stops, into FILE
+    /// (default: `recordings/<UTC time>.mcap` in the project), as `mecha10 record --all`
+    /// does; its summary is printed at the end.
+    #[arg(long, value_name = "FILE", num_args = 0..=1)]
+    pub(crate) record: Option<Option<PathBuf>>,
+    /// With --record: start a new file once the current one holds this many megabytes, as
+    /// `mecha10 record --split-size` does.
+    #[arg(long, value_name = "MB", requires = "record", value_parser = crate::record::parse_megabytes)]
+    pub(crate) record_split_size: Option<u64>,
+    /// With --record: start a new file once the current one's messages span SECS seconds, as
+    /// `mecha10 record --split-duration` does.
+    #[arg(long, value_name = "SECS", requires = "record")]
+    pub(crate) record_split_duration: Option<mecha10_core::bounded::Interval>,
 }
 
 #[derive(Debug, Args)]

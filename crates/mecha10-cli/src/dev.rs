@@ -118,13 +118,31 @@ fn run_session(
     options: SupervisorOptions,
     environment: Environment,
 ) -> anyhow::Result<Summary> {
+    let what = match flavor {
+        Flavor::Dev => "dev",
+        Flavor::Robot => "run",
+    };
+    // Before the session file: a FILE that cannot be written stops the session first.
+    let recording = match &args.record {
+        Some(file) => {
+            let split = crate::record::Split {
+                size: args.record_split_size,
+                duration: args.record_split_duration.map(Interval::duration),
+            };
+            let recording =
+                crate::record::SessionRecording::create(&project.root, file.as_deref(), split)?;
+            eprintln!(
+                "mecha10 {what}: recording into {}",
+                recording.file().display()
+            );
+            Some(recording)
+        }
+        None => None,
+    };
     let names: Vec<String> = plan.nodes.iter().map(|n| n.name().to_owned()).collect();
     let recorder = crate::session::Recorder::start(
         &project.root,
-        match flavor {
-            Flavor::Dev => "dev",
-            Flavor::Robot => "run",
-        },
+        what,
         &plan.mode,
         environment.as_str(),
         &names,
@@ -168,10 +186,7 @@ fn run_session(
         godot_headless,
         interactive,
     );
-    let what = match flavor {
-        Flavor::Dev => "dev",
-        Flavor::Robot => "run",
-    };
+    let quiet = dashboard.is_some();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let summary = runtime.block_on(async move {
         let (events_tx, events_rx) = event_channel();
@@ -187,6 +202,7 @@ fn run_session(
             running: std::sync::Mutex::new(names.clone()),
         });
         let control = tokio::spawn(crate::mode::serve(switcher.clone(), recorder.router()));
+        let recording = recording.map(|r| r.start(network.clone(), recorder.router(), quiet));
         if let Some(options) = web_options {
             let info = crate::web::SessionInfo {
                 project: project.config.name.clone(),
@@ -255,6 +271,9 @@ fn run_session(
         drop(commands_tx);
         if let Ok(recorder) = printer.await {
             recorder.finish();
+        }
+        if let Some(recording) = recording {
+            recording.finish().await;
         }
         summary
     })?;

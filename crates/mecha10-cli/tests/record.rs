@@ -444,6 +444,55 @@ fn kill_9_of_the_recorder_loses_at_most_the_last_second() {
         "{}",
         text(&out)
     );
+
+    // `record recover` makes it a sound file with the same messages.
+    let out = project.run(&["record", "recover", &file.display().to_string()]);
+    assert_success(&out, "record recover");
+    let recovered = project.path("killed.recovered.mcap");
+    let said = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        said.starts_with(&format!("recovered {} message(s) ", messages.len()))
+            && said.contains("killed.mcap (damaged at offset ")
+            && said
+                .trim_end()
+                .ends_with(&format!("into {}", recovered.display())),
+        "{said}"
+    );
+    let (doc, out) = info(&project, &recovered);
+    assert_success(&out, "record info of the recovered file");
+    assert_eq!(doc["damage"], Value::Null, "{doc}");
+    assert_eq!(topic_count(&doc, "/chatter"), chatter.len() as u64, "{doc}");
+    let again = read_messages(&recovered);
+    assert_eq!(again.len(), messages.len());
+    for (a, b) in again.iter().zip(&messages) {
+        assert_eq!(
+            (
+                &a.topic,
+                &a.schema,
+                &a.publisher,
+                a.log_time,
+                a.sequence,
+                &a.data
+            ),
+            (
+                &b.topic,
+                &b.schema,
+                &b.publisher,
+                b.log_time,
+                b.sequence,
+                &b.data
+            )
+        );
+    }
+    // Python's `mcap` reads it with its summary.
+    let python = support::shared_test_venv().join("bin/python");
+    let out = Command::new(python)
+        .args(["-c", PYTHON_READER, &recovered.display().to_string()])
+        .output()
+        .expect("run python");
+    assert_success(&out, "python mcap reader of the recovered file");
+    let said: Value = serde_json::from_slice(&out.stdout).expect("python's json");
+    assert_eq!(said["summary_messages"], messages.len(), "{said}");
 }
 
 /// The bus payload a recorded message holds, read as docs/VISUALIZE.md says: a Foxglove
@@ -777,4 +826,278 @@ fn a_recording_from_before_the_foxglove_shapes_still_replays_byte_for_byte() {
     assert!(again
         .iter()
         .any(|m| m.schema.as_deref() == Some("foxglove.RawImage")));
+}
+
+/// The template's project with its speaker at 100 Hz, for a session that records itself.
+fn fast_speaker_project() -> (std::sync::MutexGuard<'static, ()>, TestProject) {
+    let turn = ONE_SESSION_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let project = TestProject::init("robot");
+    let env = r#"{ "interval_secs": 0.01 }"#;
+    project.write(
+        "configs/nodes/@mecha10/speaker/config.json",
+        &format!(r#"{{ "dev": {env}, "production": {env} }}"#),
+    );
+    (turn, project)
+}
+
+/// The `/chatter` row's message count in a recorder's summary.
+fn summary_count(summary: &str, topic: &str) -> u64 {
+    let row = summary
+        .lines()
+        .find(|l| l.starts_with(&format!("{topic} ")))
+        .unwrap_or_else(|| panic!("no {topic} row in\n{summary}"));
+    row.split_whitespace()
+        .nth(1)
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count in {row}"))
+}
+
+#[test]
+fn dev_record_records_the_session_into_a_file_that_record_info_reads() {
+    let (_turn, project) = fast_speaker_project();
+    let file = project.path("session.mcap");
+    let out = project.run(&[
+        "dev",
+        "--for",
+        "4",
+        "--headless",
+        "--no-web",
+        "--record",
+        &file.display().to_string(),
+    ]);
+    assert_success(&out, "dev --record");
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(
+        stderr.contains(&format!("mecha10 dev: recording into {}", file.display())),
+        "{stderr}"
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    let summary = &stdout[stdout
+        .find("recorded ")
+        .unwrap_or_else(|| panic!("no summary:\n{}", text(&out)))..];
+    let (doc, info_out) = info(&project, &file);
+    assert_success(&info_out, "record info");
+    assert_eq!(doc["damage"], Value::Null, "the file was finished: {doc}");
+    let chatter = topic_count(&doc, "/chatter");
+    // 100 Hz for most of 4 s.
+    assert!(chatter >= 100, "{chatter} /chatter messages: {doc}");
+    assert_eq!(summary_count(summary, "/chatter"), chatter, "{summary}");
+    assert!(
+        summary.starts_with(&format!(
+            "recorded {} message(s), ",
+            doc["messages"].as_u64().unwrap_or(0)
+        )) && summary
+            .lines()
+            .next()
+            .is_some_and(|l| l.ends_with(&format!("into {}", file.display()))),
+        "{summary}\n{doc}"
+    );
+}
+
+#[test]
+fn run_record_without_a_file_writes_recordings_utc_time_mcap_in_the_project() {
+    let (_turn, project) = fast_speaker_project();
+    let out = project.run(&["run", "--for", "2", "--no-web", "--record"]);
+    assert_success(&out, "run --record");
+    let files: Vec<std::path::PathBuf> = std::fs::read_dir(project.path("recordings"))
+        .expect("recordings/")
+        .map(|e| e.expect("an entry").path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let name = files[0]
+        .file_name()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .to_string();
+    // 20261224T025614Z.mcap
+    let stamp = name
+        .strip_suffix("Z.mcap")
+        .unwrap_or_else(|| panic!("{name}"));
+    assert!(
+        stamp.len() == 15
+            && stamp.as_bytes()[8] == b'T'
+            && stamp.chars().filter(char::is_ascii_digit).count() == 14,
+        "{name}"
+    );
+    let (doc, info_out) = info(&project, &files[0]);
+    assert_success(&info_out, "record info");
+    assert!(topic_count(&doc, "/chatter") > 0, "{doc}");
+}
+
+#[test]
+fn a_recording_split_by_duration_is_files_each_complete_whose_counts_add_up() {
+    let (_turn, project, _dev) = session();
+    let output = project.path("split.mcap");
+    let out = project.run(&[
+        "record",
+        "/chatter",
+        "--duration",
+        "3.5",
+        "--split-duration",
+        "1",
+        "-o",
+        &output.display().to_string(),
+    ]);
+    assert_success(&out, "record --split-duration 1");
+    let summary = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(!output.exists(), "a split recording has no unsplit file");
+    let mut files = Vec::new();
+    for k in 0.. {
+        let file = project.path(&format!("split_{k:03}.mcap"));
+        if !file.exists() {
+            break;
+        }
+        files.push(file);
+    }
+    assert!(files.len() >= 2, "{files:?}\n{summary}");
+    let mut sum = 0;
+    let mut last_end = 0;
+    for file in &files {
+        let (doc, info_out) = info(&project, file);
+        assert_success(&info_out, "record info of a split file");
+        assert_eq!(doc["damage"], Value::Null, "{doc}");
+        assert_eq!(
+            doc["topics"][0]["schema"], "mecha10.Chatter",
+            "each file has its schema: {doc}"
+        );
+        let count = topic_count(&doc, "/chatter");
+        // The summary lists each file with its messages.
+        let name = file.display().to_string();
+        let row = summary
+            .lines()
+            .find(|l| l.starts_with(&format!("{name} ")))
+            .unwrap_or_else(|| panic!("no {name} row in\n{summary}"));
+        assert_eq!(
+            row.split_whitespace().nth(1),
+            Some(count.to_string().as_str()),
+            "{summary}"
+        );
+        sum += count;
+        // In order, and no file spans more than a second.
+        let (start, end) = (
+            doc["start_ns"].as_u64().unwrap_or(0),
+            doc["end_ns"].as_u64().unwrap_or(0),
+        );
+        assert!(start > last_end, "{doc}");
+        assert!(end - start < 1_000_000_000, "{doc}");
+        last_end = end;
+    }
+    assert_eq!(sum, summary_count(&summary, "/chatter"), "{summary}");
+    assert!(
+        summary
+            .lines()
+            .next()
+            .is_some_and(|l| l.ends_with(&format!("into {} file(s)", files.len()))),
+        "{summary}"
+    );
+}
+
+#[test]
+fn replay_remap_publishes_a_recorded_topic_on_another() {
+    let (_turn, project, _dev) = session();
+    let file = project.path("chatter.mcap");
+    let out = project.run(&[
+        "record",
+        "/chatter",
+        "--duration",
+        "1",
+        "-o",
+        &file.display().to_string(),
+    ]);
+    assert_success(&out, "record --duration 1");
+    let recorded = read_messages(&file);
+    assert!(!recorded.is_empty());
+
+    let said = project.path("echo.stderr");
+    let mut echo = support::mecha10(&project.root);
+    echo.args([
+        "topics",
+        "echo",
+        "/chatter2",
+        "--json",
+        "-n",
+        &recorded.len().to_string(),
+    ]);
+    echo.stderr(std::fs::File::create(&said).expect("create"));
+    let echo = Running {
+        child: Some(
+            echo.stdout(Stdio::piped())
+                .spawn()
+                .expect("start mecha10 topics echo"),
+        ),
+    };
+    until("the echo's subscription", || {
+        std::fs::read_to_string(&said).is_ok_and(|s| s.contains("echoing /chatter2"))
+    });
+    let out = project.run(&[
+        "replay",
+        &file.display().to_string(),
+        "--remap",
+        "/chatter:=/chatter2",
+    ]);
+    assert_success(&out, "replay --remap");
+    let mut echo = echo;
+    until("the echo to hear every replayed message", || {
+        echo.child
+            .as_mut()
+            .is_some_and(|c| matches!(c.try_wait(), Ok(Some(_))))
+    });
+    let out = echo.stop();
+    assert_success(&out, "topics echo /chatter2");
+    let heard: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(heard.len(), recorded.len());
+    for (h, r) in heard.iter().zip(&recorded) {
+        assert_eq!(h["topic"], "/chatter2", "{h}");
+        assert_eq!(h["publisher"], "mecha10-replay", "{h}");
+        let payload: Value = serde_json::from_slice(&r.data).expect("JSON");
+        assert_eq!(h["data"], payload, "the recorded payload, in order");
+    }
+
+    // A remap that is not one is a usage error naming it, before anything is published.
+    for (bad, why) in [
+        ("/chatter=/chatter2", "no `:=`"),
+        ("/chatter:=chatter2", "`chatter2` is not a topic"),
+    ] {
+        let out = project.run(&["replay", &file.display().to_string(), "--remap", bad]);
+        support::assert_fails_with(&out, 2, &[&format!("mecha10: --remap `{bad}`: {why}")]);
+    }
+}
+
+#[test]
+fn dev_record_stopped_by_ctrl_c_finishes_its_file_and_prints_the_summary() {
+    let (_turn, project) = fast_speaker_project();
+    let file = project.path("stopped.mcap");
+    let mut dev = support::mecha10(&project.root);
+    dev.args([
+        "dev",
+        "--headless",
+        "--no-web",
+        "--for",
+        "120",
+        "--record",
+        &file.display().to_string(),
+    ]);
+    let dev = Running::spawn(&mut dev);
+    until_recorded(&file, "the session's first /chatter", |m| {
+        m.iter().any(|m| m.topic == "/chatter")
+    });
+    let out = dev.stop();
+    assert_success(&out, "dev --record, stopped with SIGINT");
+    let (doc, info_out) = info(&project, &file);
+    assert_success(&info_out, "record info");
+    assert_eq!(doc["damage"], Value::Null, "{doc}");
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    let summary = &stdout[stdout
+        .find("recorded ")
+        .unwrap_or_else(|| panic!("no summary:\n{}", text(&out)))..];
+    assert_eq!(
+        summary_count(summary, "/chatter"),
+        topic_count(&doc, "/chatter"),
+        "{summary}"
+    );
 }

@@ -6,13 +6,16 @@
 //!   one), and the payload a recorded message gives back;
 //! - `schema`, `foxglove`: the channels' JSON Schemas, ours and Foxglove's; `validate`
 //!   checks a message against ours;
-//! - `writer`: the recorder's side of it, with the counts it reports;
-//! - `reader`: reading any prefix of a file, naming the offset of the damage;
+//! - `writer`: the recorder's side of it, one file or a row of them (`--split-*`), with the
+//!   counts it reports;
+//! - `reader`: reading any prefix of a file, naming the offset of the damage; `recover`
+//!   writing that prefix out as a sound file;
 //! - `replay`: publishing a file's messages at their recorded times.
 
 mod format;
 mod foxglove;
 mod reader;
+mod recover;
 mod replay;
 mod schema;
 mod shape;
@@ -26,12 +29,14 @@ use std::time::Duration;
 use anyhow::Context as _;
 use clap::{Args, Subcommand, ValueEnum};
 use mecha10_core::bounded::Interval;
-use mecha10_messaging::{QueueOptions, TopicPath, TopicPattern};
+use mecha10_messaging::{Bus, NetworkConfig, QueueOptions, TopicPath, TopicPattern};
 use serde_json::{json, Value};
 
 use crate::introspect::{self, BusArgs};
 use format::ChannelKey;
-use writer::{RecordingWriter, TopicCounts};
+use writer::{Finished, RecordingWriter, TopicCounts};
+
+pub(crate) use writer::Split;
 
 pub(crate) use replay::{run_replay, ReplayArgs};
 
@@ -62,11 +67,46 @@ pub(crate) struct RecordArgs {
     /// Stop after this many seconds, 0.001 to 604800 (default: until Ctrl-C).
     #[arg(long, value_name = "SECONDS")]
     duration: Option<Interval>,
+    #[command(flatten)]
+    split: SplitArgs,
     /// How chunks are compressed: `none` writes larger files with the least CPU.
     #[arg(long, value_enum, default_value_t = Compression::Zstd)]
     compression: Compression,
     #[command(flatten)]
     bus: BusArgs,
+}
+
+/// `--split-size` and `--split-duration`, of `mecha10 record`.
+#[derive(Debug, Args)]
+struct SplitArgs {
+    /// Start a new file once the current one holds this many megabytes (10^6 bytes, as
+    /// written: compressed; e.g. 100 or 0.5). The files are FILE's name with `_000`, `_001`,
+    /// ... before `.mcap`, each a complete recording.
+    #[arg(long, value_name = "MB", value_parser = parse_megabytes)]
+    split_size: Option<u64>,
+    /// Start a new file once the current one's messages span this many seconds, 0.001 to
+    /// 604800 (by their publish times). Named as with --split-size.
+    #[arg(long, value_name = "SECONDS")]
+    split_duration: Option<Interval>,
+}
+
+impl SplitArgs {
+    fn split(&self) -> Split {
+        Split {
+            size: self.split_size,
+            duration: self.split_duration.map(Interval::duration),
+        }
+    }
+}
+
+/// `--split-size MB`: bytes, at least one.
+pub(crate) fn parse_megabytes(text: &str) -> Result<u64, String> {
+    match text.parse::<f64>() {
+        Ok(mb) if mb.is_finite() && mb * 1e6 >= 1.0 && mb <= 1e9 => Ok((mb * 1e6) as u64),
+        _ => Err(format!(
+            "`{text}` is not a size in megabytes from 0.000001 to 1000000000"
+        )),
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -80,6 +120,16 @@ enum RecordCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Make a damaged or unfinished recording (a recorder killed with `kill -9`, a full
+    /// disk) a sound MCAP file again, with every message before the damage.
+    Recover {
+        /// The damaged MCAP file (left as it is).
+        file: PathBuf,
+        /// The file to write (replaced if it exists; default: FILE with `.recovered.mcap`
+        /// for its `.mcap`).
+        #[arg(short = 'o', long = "output", value_name = "OUT")]
+        output: Option<PathBuf>,
+    },
 }
 
 /// Chunk compression. (lz4, which the issue names too, is not built in: the `mcap` crate's
@@ -91,8 +141,12 @@ enum Compression {
 }
 
 pub(crate) fn run_record(args: RecordArgs) -> anyhow::Result<()> {
-    if let Some(RecordCommand::Info { file, json }) = args.command {
-        return info(&file, json);
+    match args.command {
+        Some(RecordCommand::Info { file, json }) => return info(&file, json),
+        Some(RecordCommand::Recover { file, output }) => {
+            return recover::run(&file, output.as_deref())
+        }
+        None => {}
     }
     let filter = TopicFilter::new(&args)?;
     let output = args.output.clone().context("-o FILE is required")?;
@@ -106,6 +160,7 @@ pub(crate) fn run_record(args: RecordArgs) -> anyhow::Result<()> {
         filter,
         &output,
         compression,
+        args.split.split(),
         args.duration.map(Interval::duration),
     ))
 }
@@ -148,6 +203,16 @@ impl TopicFilter {
         })
     }
 
+    /// Every topic, as `--all` says.
+    fn all() -> Self {
+        Self {
+            all: true,
+            patterns: Vec::new(),
+            include: None,
+            exclude: None,
+        }
+    }
+
     fn wants(&self, topic: &TopicPath) -> bool {
         let name = topic.as_str();
         let chosen = self.all
@@ -157,68 +222,277 @@ impl TopicFilter {
     }
 }
 
-async fn record(
-    bus_args: &BusArgs,
-    filter: TopicFilter,
-    output: &Path,
-    compression: Option<mcap::Compression>,
-    duration: Option<Duration>,
-) -> anyhow::Result<()> {
-    let (bus, how) = introspect::join(bus_args).await?;
+/// What a recorder did: its files and counts, and what its queue dropped.
+struct Report {
+    finished: Finished,
+    queue_drops: u64,
+}
+
+/// The recorder, for `mecha10 record` and `mecha10 dev --record`: records what `bus`
+/// carries and `filter` wants into `file`, writing a chunk out every [`FLUSH_EVERY`], until
+/// `stop` (or the bus) ends; then finishes the file, also after an error, so that what was
+/// written stays readable. Each warning goes to `warn`.
+async fn record_bus(
+    bus: &Bus,
+    filter: &TopicFilter,
+    mut file: RecordingWriter,
+    stop: impl std::future::Future<Output = ()>,
+    warn: &mut impl FnMut(String),
+) -> anyhow::Result<Report> {
     // Best effort, with a deep queue: a slow disk costs the recording messages (counted),
     // never the publishers time.
-    let sub = bus
+    let sub = match bus
         .subscribe_as(
             TopicPattern::new("/**").map_err(|e| anyhow::anyhow!("{e}"))?,
             QueueOptions { capacity: 1 << 14 },
             introspect::TOOL,
         )
-        .await?;
-    let mut file = RecordingWriter::create(output, compression)?;
-    eprintln!(
-        "mecha10: recording from {how} into {} (Ctrl-C to stop)",
-        output.display()
-    );
-    let end = duration.map(|d| tokio::time::Instant::now() + d);
+        .await
+    {
+        Ok(sub) => sub,
+        Err(e) => {
+            file.finish()?;
+            return Err(e.into());
+        }
+    };
     let mut flush = tokio::time::interval(FLUSH_EVERY);
+    tokio::pin!(stop);
+    let written: anyhow::Result<()> = async {
+        loop {
+            tokio::select! {
+                envelope = sub.recv() => {
+                    let Some(envelope) = envelope else { break };
+                    if !filter.wants(&envelope.topic) {
+                        continue;
+                    }
+                    let key = ChannelKey {
+                        topic: envelope.topic.as_str().to_owned(),
+                        publisher: envelope.publisher.to_string(),
+                        encoding: envelope.encoding,
+                    };
+                    let payload = envelope.payload.bytes();
+                    if let Some(warning) = file.write(&key, envelope.seq, envelope.timestamp_ns, &payload)? {
+                        warn(warning);
+                    }
+                }
+                _ = flush.tick() => file.flush()?,
+                () = &mut stop => break,
+            }
+        }
+        Ok(())
+    }
+    .await;
+    let queue_drops = sub.dropped();
+    drop(sub);
+    let finished = file.finish();
+    written?;
+    Ok(Report {
+        finished: finished?,
+        queue_drops,
+    })
+}
+
+async fn record(
+    bus_args: &BusArgs,
+    filter: TopicFilter,
+    output: &Path,
+    compression: Option<mcap::Compression>,
+    split: Split,
+    duration: Option<Duration>,
+) -> anyhow::Result<()> {
+    let (bus, how) = introspect::join(bus_args).await?;
+    let file = RecordingWriter::create(output, compression, split)?;
     // Listened for from here on: a `ctrl_c()` made afresh on each turn of the loop would miss
-    // a signal that comes while a message is being written.
+    // a signal that comes while a message is being written; and before the line below, which
+    // a script may answer with a signal at once.
     let listen = |kind| tokio::signal::unix::signal(kind).context("cannot listen for signals");
     let mut interrupt = listen(tokio::signal::unix::SignalKind::interrupt())?;
     let mut terminate = listen(tokio::signal::unix::SignalKind::terminate())?;
-    loop {
-        let stop = crate::introspect::until(end);
+    eprintln!(
+        "mecha10: recording from {how} into {} (Ctrl-C to stop)",
+        file.current_file().display()
+    );
+    let end = duration.map(|d| tokio::time::Instant::now() + d);
+    let stop = async move {
         tokio::select! {
-            envelope = sub.recv() => {
-                let Some(envelope) = envelope else { break };
-                if !filter.wants(&envelope.topic) {
-                    continue;
-                }
-                let key = ChannelKey {
-                    topic: envelope.topic.as_str().to_owned(),
-                    publisher: envelope.publisher.to_string(),
-                    encoding: envelope.encoding,
-                };
-                let payload = envelope.payload.bytes();
-                if let Some(warning) = file.write(&key, envelope.seq, envelope.timestamp_ns, &payload)? {
-                    eprintln!("mecha10: warning: {warning}");
-                }
-            }
-            _ = flush.tick() => file.flush()?,
-            _ = stop => break,
-            _ = interrupt.recv() => break,
-            _ = terminate.recv() => break,
+            _ = introspect::until(end) => {}
+            _ = interrupt.recv() => {}
+            _ = terminate.recv() => {}
         }
-    }
-    let queue_drops = sub.dropped();
-    drop(sub);
+    };
+    let report = record_bus(&bus, &filter, file, stop, &mut |warning| {
+        eprintln!("mecha10: warning: {warning}")
+    })
+    .await;
     bus.close().await;
-    let counts = file.finish()?;
-    print_summary(output, &counts, queue_drops);
+    let report = report?;
+    print_summary(output, &report);
     Ok(())
 }
 
-fn print_summary(output: &Path, counts: &BTreeMap<String, TopicCounts>, queue_drops: u64) {
+/// `mecha10 dev --record` and `mecha10 run --record`, before the session starts: the file is
+/// made then, so that a path that cannot be written stops the session before its nodes start.
+pub(crate) struct SessionRecording {
+    output: PathBuf,
+    file: RecordingWriter,
+}
+
+impl SessionRecording {
+    /// Creates `file`, or `recordings/<UTC time>.mcap` in the project at `root` (and its
+    /// directory); with `split`, its first file.
+    pub(crate) fn create(
+        root: &Path,
+        file: Option<&Path>,
+        split: Split,
+    ) -> anyhow::Result<SessionRecording> {
+        let output = match file {
+            Some(file) => file.to_owned(),
+            None => {
+                let dir = root.join(RECORDINGS_DIR);
+                std::fs::create_dir_all(&dir)
+                    .with_context(|| format!("cannot create {}", dir.display()))?;
+                dir.join(format!("{}.mcap", utc_stamp(std::time::SystemTime::now())))
+            }
+        };
+        let file = RecordingWriter::create(&output, Some(mcap::Compression::Zstd), split)?;
+        Ok(SessionRecording { output, file })
+    }
+
+    /// The (first) file being written.
+    pub(crate) fn file(&self) -> &Path {
+        self.file.current_file()
+    }
+
+    /// Records every topic on the session's runtime from when `router` (the session's router
+    /// endpoint) has a value until [`RunningRecording::finish`]. With `quiet` (a dashboard
+    /// has the screen) its warnings wait for the end.
+    pub(crate) fn start(
+        self,
+        network: NetworkConfig,
+        mut router: tokio::sync::watch::Receiver<Option<String>>,
+        quiet: bool,
+    ) -> RunningRecording {
+        let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+        let output = self.output.clone();
+        let task = tokio::spawn(async move {
+            let mut warnings = Vec::new();
+            let mut warn = |warning: String| {
+                if quiet {
+                    warnings.push(warning);
+                } else {
+                    eprintln!("mecha10: warning: {warning}");
+                }
+            };
+            let stop = async move {
+                let _ = stop_rx.await;
+            };
+            tokio::pin!(stop);
+            let endpoint = tokio::select! {
+                endpoint = async {
+                    loop {
+                        if let Some(endpoint) = router.borrow_and_update().clone() {
+                            return Some(endpoint);
+                        }
+                        if router.changed().await.is_err() {
+                            return None;
+                        }
+                    }
+                } => endpoint,
+                () = &mut stop => None,
+            };
+            let Some(endpoint) = endpoint else {
+                // The session ended before its router was up: an empty recording.
+                let report = self.file.finish().map(|finished| Report {
+                    finished,
+                    queue_drops: 0,
+                });
+                return (report, warnings);
+            };
+            let bus = match crate::session::join_as_tool(&network, vec![endpoint.clone()]).await {
+                Ok(bus) => bus,
+                Err(e) => {
+                    let _ = self.file.finish();
+                    let e = anyhow::Error::from(e)
+                        .context(format!("cannot join the session's bus at {endpoint}"));
+                    return (Err(e), warnings);
+                }
+            };
+            let report = record_bus(&bus, &TopicFilter::all(), self.file, stop, &mut warn).await;
+            bus.close().await;
+            (report, warnings)
+        });
+        RunningRecording {
+            output,
+            stop: stop_tx,
+            task,
+        }
+    }
+}
+
+/// Where `mecha10 dev --record` puts its recordings, in the project.
+const RECORDINGS_DIR: &str = "recordings";
+
+/// A session's recorder at work.
+pub(crate) struct RunningRecording {
+    output: PathBuf,
+    stop: tokio::sync::oneshot::Sender<()>,
+    task: tokio::task::JoinHandle<(anyhow::Result<Report>, Vec<String>)>,
+}
+
+impl RunningRecording {
+    /// Stops the recorder, finishes its file and prints its summary (as `mecha10 record`
+    /// does), or a warning that says why there is none.
+    pub(crate) async fn finish(self) {
+        let _ = self.stop.send(());
+        match self.task.await {
+            Ok((report, warnings)) => {
+                for warning in warnings {
+                    eprintln!("mecha10: warning: {warning}");
+                }
+                match report {
+                    Ok(report) => print_summary(&self.output, &report),
+                    Err(e) => eprintln!(
+                        "mecha10: warning: the recording {} stopped: {e:#}",
+                        self.output.display()
+                    ),
+                }
+            }
+            Err(e) => eprintln!(
+                "mecha10: warning: the recorder of {} failed: {e}",
+                self.output.display()
+            ),
+        }
+    }
+}
+
+/// `at` as a file name's UTC time, ISO 8601's basic format: `20261224T025614Z` (no `:`,
+/// which some file systems and `scp` do not take).
+fn utc_stamp(at: std::time::SystemTime) -> String {
+    let secs = at
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs() as i64);
+    let (days, rest) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Howard Hinnant's `civil_from_days`.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}T{:02}{:02}{:02}Z",
+        rest / 3600,
+        rest / 60 % 60,
+        rest % 60
+    )
+}
+
+fn print_summary(output: &Path, report: &Report) {
+    let counts = &report.finished.topics;
+    let files = &report.finished.files;
     let total = counts
         .values()
         .fold(TopicCounts::default(), |a, c| TopicCounts {
@@ -226,12 +500,15 @@ fn print_summary(output: &Path, counts: &BTreeMap<String, TopicCounts>, queue_dr
             bytes: a.bytes + c.bytes,
             drops: a.drops + c.drops,
         });
+    let into = match files.as_slice() {
+        [one] if one.path == output => one.path.display().to_string(),
+        _ => format!("{} file(s)", files.len()),
+    };
     println!(
-        "recorded {} message(s), {} byte(s), {} topic(s) into {}",
+        "recorded {} message(s), {} byte(s), {} topic(s) into {into}",
         total.messages,
         total.bytes,
         counts.len(),
-        output.display()
     );
     let width = counts.keys().map(String::len).max().unwrap_or(5).max(5);
     println!(
@@ -244,6 +521,15 @@ fn print_summary(output: &Path, counts: &BTreeMap<String, TopicCounts>, queue_dr
             c.messages, c.bytes, c.drops
         );
     }
+    if !matches!(files.as_slice(), [one] if one.path == output) {
+        let names: Vec<String> = files.iter().map(|f| f.path.display().to_string()).collect();
+        let width = names.iter().map(String::len).max().unwrap_or(4).max(4);
+        println!("{:<width$}  {:>9}  {:>11}", "FILE", "MESSAGES", "SIZE");
+        for (name, f) in names.iter().zip(files) {
+            println!("{name:<width$}  {:>9}  {:>11}", f.messages, f.bytes);
+        }
+    }
+    let queue_drops = report.queue_drops;
     if total.drops > 0 || queue_drops > 0 {
         println!(
             "dropped: {} message(s) missing from publishers' sequences, {queue_drops} dropped by the recorder's queue",
@@ -341,4 +627,26 @@ fn damage_error(file: &Path, damage: &reader::Damage, read: usize) -> anyhow::Er
         damage.offset,
         damage.why
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_session_recordings_name_is_its_utc_time() {
+        let at = |secs| std::time::UNIX_EPOCH + Duration::from_secs(secs);
+        assert_eq!(utc_stamp(at(0)), "19700101T000000Z");
+        assert_eq!(utc_stamp(at(951_782_400 + 3_723)), "20000229T010203Z");
+        assert_eq!(utc_stamp(at(1_798_080_974)), "20261224T025614Z");
+    }
+
+    #[test]
+    fn split_size_is_in_megabytes() {
+        assert_eq!(parse_megabytes("100"), Ok(100_000_000));
+        assert_eq!(parse_megabytes("0.5"), Ok(500_000));
+        assert!(parse_megabytes("0").is_err());
+        assert!(parse_megabytes("-1").is_err());
+        assert!(parse_megabytes("big").is_err());
+    }
 }

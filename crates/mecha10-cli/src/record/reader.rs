@@ -18,6 +18,7 @@ pub(crate) struct RecordedMessage {
     pub(crate) channel_id: u16,
     /// The envelope's publish time, ns since the UNIX epoch.
     pub(crate) log_time: u64,
+    pub(crate) publish_time: u64,
     pub(crate) sequence: u32,
     pub(crate) data: Vec<u8>,
 }
@@ -146,6 +147,7 @@ fn take(record: Record<'_>, scan: &mut Scan, schemas: &mut HashMap<u16, SchemaRe
         Record::Message { header, data } => scan.messages.push(RecordedMessage {
             channel_id: header.channel_id,
             log_time: header.log_time,
+            publish_time: header.publish_time,
             sequence: header.sequence,
             data: data.into_owned(),
         }),
@@ -156,14 +158,14 @@ fn take(record: Record<'_>, scan: &mut Scan, schemas: &mut HashMap<u16, SchemaRe
 #[cfg(test)]
 mod tests {
     use super::super::format::ChannelKey;
-    use super::super::writer::RecordingWriter;
+    use super::super::writer::{RecordingWriter, Split};
     use super::*;
     use mecha10_messaging::Encoding;
 
     fn recording(messages: u64) -> Vec<u8> {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("r.mcap");
-        let mut writer = RecordingWriter::create(&path, None).unwrap();
+        let mut writer = RecordingWriter::create(&path, None, Split::default()).unwrap();
         let key = ChannelKey {
             topic: "/chatter".into(),
             publisher: "speaker".into(),

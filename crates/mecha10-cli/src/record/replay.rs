@@ -1,6 +1,7 @@
 //! `mecha10 replay`: a recording's payloads back onto the bus, byte for byte, at their
 //! recorded times. A message in one of Foxglove's shapes gives back the payload it was made
-//! from (`shape::payload`); the `/tf` written beside `/odom` is not replayed.
+//! from (`shape::payload`); the `/tf` written beside `/odom` is not replayed. `--remap`
+//! publishes a recorded topic on another.
 //!
 //! Message k goes out at `t0 + (t_k - t_first) / rate`, every deadline computed from the one
 //! start instant `t0`, so sleeps that wake late never add up.
@@ -19,6 +20,7 @@ use super::format::{ChannelKey, Recorded};
 use super::reader::{self, RecordedMessage};
 use super::shape::{self, Unwrap};
 use crate::introspect::{self, BusArgs};
+use crate::report::UsageError;
 
 /// The name replayed messages are published under: a replay does not impersonate the
 /// recorded node, whose name stays in the file's channel metadata.
@@ -41,9 +43,13 @@ pub(crate) struct ReplayArgs {
     /// Skip the recording's first SECONDS.
     #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
     start: f64,
-    /// Replay only these topics (default: all).
+    /// Replay only these topics (default: all), by their recorded names.
     #[arg(long, value_name = "TOPIC", num_args = 1..)]
     topics: Vec<String>,
+    /// Publish the recorded topic FROM on TO instead, e.g. `/chatter:=/chatter2` (ROS 2's
+    /// syntax); repeat for several.
+    #[arg(long, value_name = "FROM:=TO")]
+    remap: Vec<String>,
     #[command(flatten)]
     bus: BusArgs,
 }
@@ -55,6 +61,7 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
     if !(args.start >= 0.0 && args.start.is_finite()) {
         anyhow::bail!("--start {} must be 0 or more seconds", args.start);
     }
+    let remaps = parse_remaps(&args.remap)?;
     let bytes = std::fs::read(&args.file)
         .with_context(|| format!("cannot read {}", args.file.display()))?;
     let scan = reader::scan(&bytes);
@@ -69,14 +76,26 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
     let mut unwraps = HashMap::new();
     for (id, channel) in &scan.channels {
         match ChannelKey::decode(channel) {
-            Ok(Recorded::Replay { key, unwrap })
+            Ok(Recorded::Replay { mut key, unwrap })
                 if args.topics.is_empty() || args.topics.contains(&key.topic) =>
             {
+                if let Some(to) = remaps.get(&key.topic) {
+                    key.topic = to.clone();
+                }
                 keys.insert(*id, key);
                 unwraps.insert(*id, unwrap);
             }
             Ok(_) => {}
             Err(e) => eprintln!("mecha10: warning: skipping {e}"),
+        }
+    }
+    for from in remaps.keys() {
+        let recorded = scan.channels.values().any(|c| &c.topic == from);
+        if !recorded {
+            eprintln!(
+                "mecha10: warning: --remap {from}:=...: {} has no topic {from}",
+                args.file.display()
+            );
         }
     }
     // The payloads, got back before the first is published, so that the pacing does not
@@ -115,6 +134,31 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
     }
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     replay(&runtime, &args, &keys, &messages)
+}
+
+/// `--remap FROM:=TO`s: recorded topic → the topic it is published on. A remap that is not
+/// two topic paths around `:=`, or a FROM given twice, is a usage error that names it.
+fn parse_remaps(remaps: &[String]) -> anyhow::Result<HashMap<String, String>> {
+    let mut map = HashMap::new();
+    for remap in remaps {
+        let bad = |why: String| {
+            anyhow::Error::from(UsageError(format!(
+                "--remap `{remap}`: {why}\n  = hint: --remap FROM:=TO, e.g. --remap /chatter:=/chatter2"
+            )))
+        };
+        let Some((from, to)) = remap.split_once(":=") else {
+            return Err(bad(
+                "no `:=` between the recorded topic and the new one".into()
+            ));
+        };
+        for topic in [from, to] {
+            TopicPath::new(topic).map_err(|e| bad(format!("`{topic}` is not a topic: {e}")))?;
+        }
+        if map.insert(from.to_owned(), to.to_owned()).is_some() {
+            return Err(bad(format!("{from} is remapped twice")));
+        }
+    }
+    Ok(map)
 }
 
 /// Replays on this thread, which sleeps to each deadline with the OS's timer (tens of
@@ -280,5 +324,46 @@ impl Lateness {
 
     fn mean(&self) -> Duration {
         self.total.checked_div(self.count).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn remaps(args: &[&str]) -> Result<HashMap<String, String>, String> {
+        let args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+        parse_remaps(&args).map_err(|e| {
+            assert!(
+                e.downcast_ref::<UsageError>().is_some(),
+                "{e}: a usage error"
+            );
+            e.to_string()
+        })
+    }
+
+    #[test]
+    fn a_remap_is_from_colon_equals_to() {
+        let map = remaps(&["/chatter:=/chatter2", "/odom:=/replayed/odom"]).unwrap();
+        assert_eq!(map["/chatter"], "/chatter2");
+        assert_eq!(map["/odom"], "/replayed/odom");
+    }
+
+    #[test]
+    fn a_bad_remap_is_a_usage_error_that_names_it() {
+        let e = remaps(&["/chatter=/chatter2"]).unwrap_err();
+        assert!(
+            e.starts_with("--remap `/chatter=/chatter2`: no `:=`"),
+            "{e}"
+        );
+        let e = remaps(&["chatter:=/chatter2"]).unwrap_err();
+        assert!(
+            e.starts_with("--remap `chatter:=/chatter2`: `chatter` is not a topic"),
+            "{e}"
+        );
+        let e = remaps(&["/chatter:="]).unwrap_err();
+        assert!(e.contains("`` is not a topic"), "{e}");
+        let e = remaps(&["/a:=/b", "/a:=/c"]).unwrap_err();
+        assert!(e.contains("/a is remapped twice"), "{e}");
     }
 }
