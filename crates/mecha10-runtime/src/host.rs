@@ -74,9 +74,22 @@ fn toml_string(path: &Path) -> String {
     format!("{:?}", path.display().to_string())
 }
 
+/// The features of `mecha10-runtime` the node host asks for: those of this binary's own
+/// framework that change what a node does, so a custom node that uses the framework's vision
+/// code runs `"backend": "auto"` on the engine the framework's nodes use. `tract` when this
+/// binary has the vision nodes' tract backend.
+fn runtime_features() -> &'static [&'static str] {
+    if mecha10_nodes::vision::BackendKind::Tract.is_built() {
+        &["tract"]
+    } else {
+        &[]
+    }
+}
+
 fn manifest(
     framework: &Path,
     package: &str,
+    features: &[&str],
     crates: &[NodeCrate],
     actions: &[ActionCrate],
 ) -> String {
@@ -89,9 +102,16 @@ fn manifest(
         "[package]\nname = \"{package}\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\
          publish = false\n\n[dependencies]\n"
     );
+    let features = match features {
+        [] => String::new(),
+        some => {
+            let quoted: Vec<String> = some.iter().map(|f| format!("{f:?}")).collect();
+            format!(", features = [{}]", quoted.join(", "))
+        }
+    };
     let _ = writeln!(
         out,
-        "mecha10-runtime = {{ path = {} }}",
+        "mecha10-runtime = {{ path = {}{features} }}",
         toml_string(&framework.join("crates/mecha10-runtime"))
     );
     let _ = writeln!(
@@ -279,7 +299,7 @@ fn cargo_build(
         .map_err(Error::io(format!("creating {}", dir.display())))?;
     write_if_changed(
         &dir.join("Cargo.toml"),
-        &manifest(&framework, package, crates, actions),
+        &manifest(&framework, package, runtime_features(), crates, actions),
     )?;
     write_if_changed(&dir.join("src/main.rs"), &main_rs(crates, actions))?;
     let lock = dir.join("Cargo.lock");
@@ -350,7 +370,13 @@ mod tests {
             "mecha10_runtime::node_host_main(LINKED_CRATES, register_project_actions, &args)"
         ));
         assert!(!main.contains("unsafe"));
-        let manifest = manifest(Path::new("/fw"), "mecha10-node-host-p-1", &crates, &actions);
+        let manifest = manifest(
+            Path::new("/fw"),
+            "mecha10-node-host-p-1",
+            &[],
+            &crates,
+            &actions,
+        );
         assert!(manifest.contains("custom-behaviors = { path = \"/p/nodes/custom-behaviors\" }"));
         assert!(manifest.contains("my-custom-node = { path = \"/p/nodes/my-custom-node\" }"));
         assert!(manifest.contains("mecha10-core = { path = \"/fw/crates/mecha10-core\" }"));
@@ -365,7 +391,13 @@ mod tests {
 
     #[test]
     fn node_hosts_compile_the_framework_with_its_own_profiles() {
-        let manifest = manifest(&framework_root(), "mecha10-node-host-prepare", &[], &[]);
+        let manifest = manifest(
+            &framework_root(),
+            "mecha10-node-host-prepare",
+            runtime_features(),
+            &[],
+            &[],
+        );
         let parsed: toml::Table = manifest.parse().expect("a valid manifest");
         assert_eq!(
             parsed["profile"]["dev"]["package"]["*"]["debug"].as_integer(),
@@ -373,5 +405,26 @@ mod tests {
         );
         assert!(manifest.contains("mecha10-messaging = { path = "));
         assert!(main_rs(&[], &[]).contains("pub const LINKED_CRATES: &[&str] = &[];"));
+    }
+
+    #[test]
+    fn the_node_host_has_tract_exactly_when_this_binary_does() {
+        let features = |manifest: &str| {
+            let parsed: toml::Table = manifest.parse().expect("a valid manifest");
+            parsed["dependencies"]["mecha10-runtime"]
+                .get("features")
+                .and_then(|f| f.as_array())
+                .map(|f| f.iter().filter_map(|f| f.as_str()).map(str::to_string))
+                .into_iter()
+                .flatten()
+                .collect::<Vec<_>>()
+        };
+        let with = manifest(Path::new("/fw"), "h", &["tract"], &[], &[]);
+        assert_eq!(features(&with), ["tract"]);
+        let without = manifest(Path::new("/fw"), "h", &[], &[], &[]);
+        assert!(features(&without).is_empty());
+        let built = mecha10_nodes::vision::BackendKind::Tract.is_built();
+        assert_eq!(runtime_features() == ["tract"], built);
+        assert_eq!(runtime_features().is_empty(), !built);
     }
 }

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::backend::built_engine;
 use crate::error::{Error, ModelFile, Result};
 use crate::manifest::{
     check_input_size, ModelManifest, OutputKind, Preprocessing, ResizeMode, Task, LABELS_FILE,
@@ -39,7 +40,7 @@ pub struct ModelConfig {
     /// How a frame becomes the model's input.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub preprocessing: Option<Preprocessing>,
-    /// The inference engine; default `tract`.
+    /// The inference engine; default `auto` (tract in a build with it, else onnxruntime).
     #[serde(default)]
     pub backend: BackendKind,
 }
@@ -56,22 +57,51 @@ pub struct ModelRef {
 }
 
 /// Which inference engine runs the model.
+///
+/// The default is `auto` rather than one engine, because the engines a build has are its
+/// cargo features while a project's config files are shared: `mecha10 add` writes `auto`, and
+/// the same file runs on tract where mecha10 was installed with `--features tract` and on
+/// onnxruntime elsewhere.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
-    /// `tract-onnx`: pure Rust, in every build.
+    /// tract when this build has it (cargo feature `tract`), else onnxruntime: see
+    /// [`BackendKind::engine`].
     #[default]
+    Auto,
+    /// `tract-onnx`: pure Rust; only in a build with the cargo feature `tract`.
     Tract,
-    /// ONNX Runtime, loaded at run time from the project's `.venv` or `ORT_DYLIB_PATH`.
+    /// ONNX Runtime, loaded at run time from the project's `.venv` or `ORT_DYLIB_PATH`
+    /// (cargo feature `onnxruntime`, on by default).
     Onnxruntime,
 }
 
 impl BackendKind {
-    /// `tract` or `onnxruntime`, as config spells it.
+    /// `auto`, `tract` or `onnxruntime`, as config spells it.
     pub fn as_str(self) -> &'static str {
         match self {
+            BackendKind::Auto => "auto",
             BackendKind::Tract => "tract",
             BackendKind::Onnxruntime => "onnxruntime",
+        }
+    }
+
+    /// The engine this value runs on in this build: `auto` is tract when the build has it,
+    /// else onnxruntime; the others are themselves.
+    pub const fn engine(self) -> BackendKind {
+        match self {
+            BackendKind::Auto if cfg!(feature = "tract") => BackendKind::Tract,
+            BackendKind::Auto => BackendKind::Onnxruntime,
+            engine => engine,
+        }
+    }
+
+    /// Whether this build can run this value: its engine's cargo feature was compiled in.
+    pub const fn is_built(self) -> bool {
+        match self {
+            BackendKind::Auto => cfg!(feature = "tract") || cfg!(feature = "onnxruntime"),
+            BackendKind::Tract => cfg!(feature = "tract"),
+            BackendKind::Onnxruntime => cfg!(feature = "onnxruntime"),
         }
     }
 }
@@ -102,7 +132,8 @@ pub struct ResolvedModel {
     /// The output layout; `None` for a custom classifier, whose output is read as
     /// probabilities when it already sums to one and as logits otherwise.
     pub output: Option<OutputKind>,
-    /// The engine to run it on.
+    /// The engine to run it on, as the config names it; one this build has
+    /// ([`BackendKind::is_built`]).
     pub backend: BackendKind,
     /// How to get or fix the model, for errors found later.
     pub hint: String,
@@ -183,6 +214,9 @@ impl ModelConfig {
     /// Every error names the file at fault and says how to get the model; [`Error::field`]
     /// names the config field to point at.
     pub fn resolve(&self, project_root: &Path, task: Task) -> Result<ResolvedModel> {
+        // First, as the other checks of the config's own values: an engine this build lacks
+        // is the config's mistake whatever the files hold.
+        built_engine(self.backend)?;
         if let Some(size) = self.input_size {
             if let Some(message) = check_input_size(size) {
                 return Err(Error::Config {
@@ -453,9 +487,24 @@ mod tests {
     }
 
     #[test]
-    fn backend_defaults_to_tract() {
+    fn backend_defaults_to_auto_which_is_tract_only_in_a_build_with_it() {
         let config: ModelConfig = serde_json::from_str(r#"{ "model": { "name": "m" } }"#).unwrap();
-        assert_eq!(config.backend, BackendKind::Tract);
+        assert_eq!(config.backend, BackendKind::Auto);
+        let written = serde_json::to_value(&config).unwrap();
+        assert_eq!(written["backend"], "auto");
         assert!(serde_json::from_str::<ModelConfig>(r#"{ "backend": "cuda" }"#).is_err());
+        let auto = if cfg!(feature = "tract") {
+            BackendKind::Tract
+        } else {
+            BackendKind::Onnxruntime
+        };
+        assert_eq!(BackendKind::Auto.engine(), auto);
+        assert_eq!(BackendKind::Tract.engine(), BackendKind::Tract);
+        assert_eq!(BackendKind::Onnxruntime.engine(), BackendKind::Onnxruntime);
+        assert_eq!(BackendKind::Tract.is_built(), cfg!(feature = "tract"));
+        assert_eq!(
+            BackendKind::Onnxruntime.is_built(),
+            cfg!(feature = "onnxruntime")
+        );
     }
 }

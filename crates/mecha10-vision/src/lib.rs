@@ -9,9 +9,11 @@
 //!   field to point at.
 //! - [`Preprocessor`] turns an RGB8 [`Frame`] into the model's NCHW `f32` input (stretch or
 //!   YOLOv8 letterbox, `(x / 255 - mean) / std`, RGB or BGR), reusing one buffer.
-//! - [`InferenceBackend`] runs the graph: `tract-onnx` (pure Rust, always built) or ONNX
-//!   Runtime (cargo feature `onnxruntime`, loading the `libonnxruntime` pip installed in the
-//!   project's `.venv`, or `ORT_DYLIB_PATH`). Symbolic input dimensions are fixed from
+//! - [`InferenceBackend`] runs the graph: ONNX Runtime (cargo feature `onnxruntime`, on by
+//!   default, loading the `libonnxruntime` pip installed in the project's `.venv`, or
+//!   `ORT_DYLIB_PATH`) or `tract-onnx` (pure Rust; cargo feature `tract`, off by default, as it
+//!   is a third of `mecha10`'s compile time). A config's [`BackendKind`] defaults to `auto`:
+//!   tract in a build with it, else onnxruntime. Symbolic input dimensions are fixed from
 //!   `input_size`.
 //! - [`Classifier`] and [`Detector`] own a backend, a preprocessor and the labels, and take a
 //!   frame to a [`Classification`] or to [`Detection`]s (YOLOv8 decoding, class-wise

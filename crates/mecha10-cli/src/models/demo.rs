@@ -229,6 +229,10 @@ pub(crate) fn run(root: &Path, force: bool) -> anyhow::Result<()> {
     println!(
         "  then in configs/nodes/@mecha10/image-classifier/config.json, in dev and production: \"model\": {{ \"name\": \"{NAME}\" }}"
     );
+    if !mecha10_vision::BackendKind::Tract.is_built() {
+        // This binary runs `auto` on onnxruntime: say so before `dev` fails on a missing .venv.
+        println!("  mecha10 setup      # this mecha10 has no tract backend (`--features tract`), so the classifier runs on onnxruntime from .venv");
+    }
     println!("  mecha10 dev        # and in another terminal: mecha10 topics echo /vision/classification");
     Ok(())
 }
@@ -268,7 +272,7 @@ mod tests {
     use mecha10_vision::{BackendOptions, Classifier, Frame, ModelConfig, ModelRef};
 
     /// The demo as `models demo` writes it, in a temporary project, loaded as the classifier
-    /// node loads it (tract).
+    /// node loads it (`auto`: tract, which the tests' build has).
     fn demo_classifier() -> (tempfile::TempDir, Classifier) {
         let root = tempfile::tempdir().unwrap();
         run(root.path(), false).unwrap();

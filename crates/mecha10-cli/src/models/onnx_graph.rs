@@ -6,7 +6,7 @@
 //! take a field encoder of a few lines, so this needs neither a protobuf code generator nor
 //! Python's `onnx` package. The field numbers are those of `onnx.proto` (IR version 8).
 //! Reading is not done here: [`super::onnx_file`] checks a file's shape, the vision nodes'
-//! tract loads it.
+//! backend (tract or onnxruntime) loads it.
 
 /// One protobuf message being written: its fields, in order.
 #[derive(Debug, Default)]

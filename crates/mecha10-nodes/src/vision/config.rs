@@ -97,8 +97,8 @@ macro_rules! vision_config {
             /// Mean, std, channel order and resize mode; a named model's manifest gives them.
             #[serde(skip_serializing_if = "Option::is_none")]
             pub preprocessing: Option<mecha10_vision::Preprocessing>,
-            /// `tract` (default, pure Rust) or `onnxruntime` (the library `mecha10 setup`
-            /// installs).
+            /// `auto` (default: tract in a build with the `tract` feature, else onnxruntime),
+            /// `tract` (pure Rust) or `onnxruntime` (the library `mecha10 setup` installs).
             pub backend: mecha10_vision::BackendKind,
             /// Threads for one inference on onnxruntime, 1 to 256; default: its own choice.
             #[serde(skip_serializing_if = "Option::is_none")]
@@ -259,6 +259,93 @@ mod tests {
         assert_eq!(model(bare.model_fields()).as_deref(), Some("mobilenet-v2"));
         let written = serde_json::to_value(ObjectDetectorConfig::default()).unwrap();
         assert_eq!(written["model"]["name"], "yolov8n");
+    }
+
+    /// A config that names an engine the build lacks fails `build`'s check at its `backend`,
+    /// saying how to get it; `auto` passes in every build. `cargo test -p mecha10-nodes` builds
+    /// without tract and sees the refusal; the workspace's tests build with it.
+    #[test]
+    fn a_backend_the_build_lacks_is_refused_at_build_with_its_place_and_how_to_get_it() {
+        use mecha10_core::config::{Environment, ResolvedConfig};
+        let project = tempfile::tempdir().unwrap();
+        let dir = project.path().join("models/m");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("model.onnx"), b"graph").unwrap();
+        std::fs::write(dir.join("labels.txt"), "a\nb\n").unwrap();
+        std::fs::write(
+            dir.join("config.json"),
+            r#"{ "task": "classification", "input_size": [8, 8], "output": "logits" }"#,
+        )
+        .unwrap();
+        let file = "configs/nodes/@mecha10/image-classifier/config.json";
+        let check = |backend: &str| {
+            let text = format!(
+                "{{\"dev\": {{\n  \"model\": {{ \"name\": \"m\" }},\n  \"backend\": \"{backend}\"\n}}}}"
+            );
+            let config = ResolvedConfig {
+                file: file.into(),
+                document: std::sync::Arc::new(Document::parse(file, &text).unwrap()),
+                section: JsonPath::root().key("dev"),
+                environment: Environment::Dev,
+            };
+            let check = crate::framework_node("image-classifier")
+                .unwrap()
+                .check_config;
+            check(project.path(), Environment::Dev, Some(&config)).map_err(|e| e.to_string())
+        };
+        assert_eq!(check("auto"), Ok(()));
+        let tract = check("tract");
+        if BackendKind::Tract.is_built() {
+            assert_eq!(tract, Ok(()));
+        } else {
+            let error = tract.unwrap_err();
+            let expected = format!(
+                "{file}:3:14: dev.backend: tract backend unavailable: this build of mecha10 has \
+                 no tract backend (its cargo feature `tract`); reinstall mecha10 with `cargo \
+                 install --path crates/mecha10-cli --locked --features tract`, or use \
+                 `\"backend\": \"onnxruntime\"` (or `\"auto\"`) after `mecha10 setup`"
+            );
+            assert!(error.starts_with(&expected), "{error}\nwanted: {expected}");
+        }
+    }
+
+    /// `auto` in a build without tract is onnxruntime; when its library is missing, the node's
+    /// error says so, and that reinstalling with tract needs no library.
+    #[test]
+    fn auto_without_tract_or_an_onnxruntime_library_says_both_ways_to_run_the_model() {
+        if BackendKind::Tract.is_built() || !BackendKind::Onnxruntime.is_built() {
+            return;
+        }
+        let project = tempfile::tempdir().unwrap();
+        let model = mecha10_vision::ModelConfig {
+            model_path: Some("m.onnx".into()),
+            labels_path: Some("labels.txt".into()),
+            input_size: Some([8, 8]),
+            ..mecha10_vision::ModelConfig::default()
+        };
+        std::fs::write(project.path().join("m.onnx"), b"graph").unwrap();
+        std::fs::write(project.path().join("labels.txt"), "a\n").unwrap();
+        let resolved = model
+            .resolve(project.path(), mecha10_vision::Task::Classification)
+            .unwrap();
+        let options = BackendOptions {
+            project_root: project.path().to_path_buf(),
+            onnxruntime_library: Some(project.path().join("no-libonnxruntime.so")),
+            threads: None,
+        };
+        let error = mecha10_vision::Classifier::load(resolved, &options).unwrap_err();
+        assert_eq!(error.field(), Some("backend"));
+        let error = error.to_string();
+        assert!(
+            error.starts_with("onnxruntime backend unavailable: cannot load libonnxruntime: ")
+                && error.contains("; run `mecha10 setup`")
+                && error.ends_with(
+                    "; `\"auto\"` is onnxruntime in this build of mecha10, which has no tract \
+                     backend: reinstalling mecha10 with `cargo install --path crates/mecha10-cli \
+                     --locked --features tract` gives it the pure-Rust one, which needs no .venv"
+                ),
+            "{error}"
+        );
     }
 
     #[test]

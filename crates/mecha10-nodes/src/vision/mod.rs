@@ -12,6 +12,10 @@
 //! missing, unreadable, corrupt, of another task, with labels that do not match its outputs,
 //! or that cannot take the input size is a config error (exit 78): the node is not
 //! restarted, and the message names the file and the command that gets the model.
+//!
+//! `backend` defaults to `auto`: tract in a build with this crate's `tract` feature, else
+//! onnxruntime. A config that names an engine the build lacks is a config error that says how
+//! to get it, at `build` as at the node's start.
 
 mod classifier;
 mod config;
@@ -31,6 +35,8 @@ use self::config::ModelFields;
 
 pub use self::classifier::{ClassificationMessage, ImageClassifier, ImageClassifierConfig};
 pub use self::detector::{DetectionsMessage, ObjectDetector, ObjectDetectorConfig};
+/// The configs' `backend`; [`BackendKind::is_built`] says which engines this build has.
+pub use mecha10_vision::BackendKind;
 
 /// The classifier's config file as `mecha10 add` writes it: the README's values (5 Hz in
 /// `dev`, 15 in `production`).

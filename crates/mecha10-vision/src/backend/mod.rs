@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 pub(crate) mod onnxruntime;
 #[cfg(feature = "onnxruntime")]
 pub use onnxruntime::loaded_onnxruntime_library;
+#[cfg(feature = "tract")]
 pub(crate) mod tract;
 
 /// One output of a model run: its shape and its values, row-major.
@@ -58,26 +59,97 @@ pub struct LoadRequest<'a> {
     pub input_size_field: &'static str,
 }
 
-/// Loads `request.path` on the engine `kind`, input fixed to `[1, 3, h, w]`.
+/// Loads `request.path` on the engine `kind` stands for ([`BackendKind::engine`]), input
+/// fixed to `[1, 3, h, w]`. An engine this build lacks is [`Error::BackendUnavailable`],
+/// saying how to get it.
 pub fn load_backend(
     kind: BackendKind,
     request: &LoadRequest<'_>,
     options: &BackendOptions,
 ) -> Result<Box<dyn InferenceBackend>> {
-    match kind {
-        BackendKind::Tract => Ok(Box::new(tract::TractBackend::load(request)?)),
+    let loaded: Result<Box<dyn InferenceBackend>> = match built_engine(kind)? {
+        #[cfg(feature = "tract")]
+        BackendKind::Tract => tract::TractBackend::load(request).map(|b| Box::new(b) as _),
         #[cfg(feature = "onnxruntime")]
-        BackendKind::Onnxruntime => Ok(Box::new(onnxruntime::OrtBackend::load(request, options)?)),
-        #[cfg(not(feature = "onnxruntime"))]
         BackendKind::Onnxruntime => {
-            let _ = options;
-            Err(Error::BackendUnavailable {
-                backend: "onnxruntime",
-                reason: "this build of mecha10 has no onnxruntime backend (cargo feature `onnxruntime` of mecha10-vision); use `\"backend\": \"tract\"`".to_string(),
-                looked_for: Vec::new(),
-            })
+            onnxruntime::OrtBackend::load(request, options).map(|b| Box::new(b) as _)
         }
+        // `built_engine` gives only an engine this build has; this arm is the others.
+        other => {
+            let _ = (request, options);
+            Err(not_built(other))
+        }
+    };
+    loaded.map_err(|error| match error {
+        // The config said `auto`, not `onnxruntime`: say why that is onnxruntime here, and
+        // the other way to run the model.
+        Error::BackendUnavailable {
+            backend: "onnxruntime",
+            reason,
+            looked_for,
+        } if kind == BackendKind::Auto => Error::BackendUnavailable {
+            backend: "onnxruntime",
+            reason: format!("{reason}; `\"auto\"` is onnxruntime in this build of mecha10, which has no tract backend: reinstalling mecha10 with `{TRACT_INSTALL}` gives it the pure-Rust one, which needs no .venv"),
+            looked_for,
+        },
+        other => other,
+    })
+}
+
+/// The install that has the tract backend.
+const TRACT_INSTALL: &str = "cargo install --path crates/mecha10-cli --locked --features tract";
+
+/// The engine `kind` stands for, if this build has it; else the error that says how to get it.
+pub(crate) fn built_engine(kind: BackendKind) -> Result<BackendKind> {
+    if kind.is_built() {
+        Ok(kind.engine())
+    } else {
+        Err(not_built(kind.engine()))
     }
+}
+
+/// The error for a config that asks for `engine` in a build without it.
+fn not_built(engine: BackendKind) -> Error {
+    let reason = match engine {
+        BackendKind::Tract => {
+            let instead = if BackendKind::Onnxruntime.is_built() {
+                ", or use `\"backend\": \"onnxruntime\"` (or `\"auto\"`) after `mecha10 setup`"
+            } else {
+                ""
+            };
+            format!(
+                "this build of mecha10 has no tract backend (its cargo feature `tract`); reinstall \
+                 mecha10 with `{TRACT_INSTALL}`{instead}"
+            )
+        }
+        _ => {
+            let instead = if BackendKind::Tract.is_built() {
+                "; use `\"backend\": \"tract\"` (or `\"auto\"`)"
+            } else {
+                ""
+            };
+            format!(
+                "this build of mecha10 has no onnxruntime backend (cargo feature `onnxruntime` \
+                 of mecha10-vision){instead}"
+            )
+        }
+    };
+    Error::BackendUnavailable {
+        backend: engine.as_str(),
+        reason,
+        looked_for: Vec::new(),
+    }
+}
+
+/// A panic caught from an engine, as the reason of an error.
+#[cfg_attr(not(any(feature = "tract", feature = "onnxruntime")), allow(dead_code))]
+pub(crate) fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    let text = panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".to_string());
+    format!("the engine panicked: {text}")
 }
 
 /// The `libonnxruntime.so*` (or `.dylib`) files `pip install onnxruntime` put in the venv at
@@ -121,6 +193,7 @@ pub fn onnxruntime_libraries_in_venv(venv: &Path) -> Vec<PathBuf> {
 
 /// Checks a model's declared input shape (`None` for a symbolic dimension) against
 /// `[1, 3, h, w]`; the error says what the model takes.
+#[cfg_attr(not(any(feature = "tract", feature = "onnxruntime")), allow(dead_code))]
 pub(crate) fn check_input_shape(dims: &[Option<i64>], request: &LoadRequest<'_>) -> Result<()> {
     let [w, h] = request.input_size;
     let shown = dims
@@ -165,6 +238,49 @@ mod tests {
             hint: "",
             model_field: "model",
             input_size_field: "input_size",
+        }
+    }
+
+    /// What a build without tract says to a config that asks for it: where (`backend`) and how
+    /// to get it. Rendered here in every build; the refusal itself needs a build without it.
+    #[test]
+    fn a_backend_the_build_lacks_is_a_located_config_error_that_says_how_to_get_it() {
+        let text = "{\n  \"dev\": {\n    \"backend\": \"tract\"\n  }\n}";
+        let document = mecha10_jsonc::Document::parse("config.json", text).unwrap();
+        let node = mecha10_jsonc::JsonPath::root().key("dev");
+        let error = not_built(BackendKind::Tract);
+        assert_eq!(error.field(), Some("backend"));
+        let located = error.locate(&document, &node).to_string();
+        let expected = "config.json:3:16: dev.backend: tract backend unavailable: this build of \
+                        mecha10 has no tract backend (its cargo feature `tract`); reinstall \
+                        mecha10 with `cargo install --path crates/mecha10-cli --locked --features \
+                        tract`";
+        assert!(located.starts_with(expected), "{located}");
+        if BackendKind::Onnxruntime.is_built() {
+            assert!(
+                located.contains(
+                    ", or use `\"backend\": \"onnxruntime\"` (or `\"auto\"`) after `mecha10 setup`"
+                ),
+                "{located}"
+            );
+        }
+        let error = not_built(BackendKind::Onnxruntime).to_string();
+        assert!(
+            error.starts_with(
+                "onnxruntime backend unavailable: this build of mecha10 has no onnxruntime backend"
+            ),
+            "{error}"
+        );
+        // In this build, the engines it has load and the others are refused the same way.
+        for kind in [
+            BackendKind::Auto,
+            BackendKind::Tract,
+            BackendKind::Onnxruntime,
+        ] {
+            match built_engine(kind) {
+                Ok(engine) => assert!(kind.is_built() && engine == kind.engine()),
+                Err(e) => assert!(!kind.is_built() && e.field() == Some("backend"), "{e}"),
+            }
         }
     }
 

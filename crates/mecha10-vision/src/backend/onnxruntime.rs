@@ -13,10 +13,9 @@ use std::sync::{Mutex, OnceLock};
 use ort::session::Session;
 use ort::value::{TensorRef, ValueType};
 
-use super::tract::panic_message;
 use super::{
-    check_input_shape, onnxruntime_libraries_in_venv, BackendOptions, InferenceBackend,
-    LoadRequest, OutputTensor,
+    check_input_shape, onnxruntime_libraries_in_venv, panic_message, BackendOptions,
+    InferenceBackend, LoadRequest, OutputTensor,
 };
 use crate::error::{Error, Result};
 

@@ -1,11 +1,11 @@
-//! The `tract-onnx` backend: pure Rust, in every build.
+//! The `tract-onnx` backend: pure Rust, in a build with the cargo feature `tract`.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use tract_onnx::prelude::*;
 use tract_onnx::tract_hir::infer::Factoid;
 
-use super::{check_input_shape, InferenceBackend, LoadRequest, OutputTensor};
+use super::{check_input_shape, panic_message, InferenceBackend, LoadRequest, OutputTensor};
 use crate::error::{Error, Result};
 
 /// A model optimised by tract for one input shape.
@@ -102,15 +102,6 @@ fn plan(
         .and_then(|model| model.into_optimized())
         .and_then(|model| model.into_runnable())
         .map_err(|e| Stage::Optimise(format!("{e:#}")))
-}
-
-pub(crate) fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
-    let text = panic
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| panic.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".to_string());
-    format!("the engine panicked: {text}")
 }
 
 impl InferenceBackend for TractBackend {
