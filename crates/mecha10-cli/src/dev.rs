@@ -175,7 +175,7 @@ fn run_session(
     let mut recorder = recorder;
     let network = project.config.network.clone();
     let interactive = std::io::stdout().is_terminal() && std::io::stdin().is_terminal();
-    let (_, godot_headless) = crate::web::godot(&project.root, environment);
+    let (viewport, godot_headless) = crate::web::godot(&project.root, environment);
     let web_options = crate::web::options(
         crate::web::WebFlags {
             port: args.web_port,
@@ -217,6 +217,7 @@ fn run_session(
                     .map(|(name, mode)| (name.clone(), mode.nodes.clone()))
                     .collect(),
                 environment,
+                viewport,
                 nodes: names.clone(),
                 network: network.clone(),
                 router: recorder.router(),

@@ -53,6 +53,24 @@ pub(crate) struct NodeState {
     pub(crate) error_is_earlier: bool,
 }
 
+impl NodeState {
+    /// A node the supervisor is about to start.
+    pub(crate) fn starting() -> NodeState {
+        NodeState {
+            state: "starting".into(),
+            ..Default::default()
+        }
+    }
+}
+
+/// The node table of a session about to start `names`.
+pub(crate) fn starting_nodes(names: &[String]) -> BTreeMap<String, NodeState> {
+    names
+        .iter()
+        .map(|n| (n.clone(), NodeState::starting()))
+        .collect()
+}
+
 /// What an event changed in a node table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Change {
@@ -80,10 +98,9 @@ pub(crate) fn apply_to_nodes(
         SupervisorEvent::ModeActive { nodes: names, .. } => {
             nodes.retain(|name, _| names.contains(name));
             for name in names {
-                nodes.entry(name.clone()).or_insert_with(|| NodeState {
-                    state: "starting".into(),
-                    ..Default::default()
-                });
+                nodes
+                    .entry(name.clone())
+                    .or_insert_with(NodeState::starting);
             }
         }
         SupervisorEvent::Started {
@@ -179,16 +196,7 @@ impl Recorder {
             mode: mode.to_owned(),
             environment: environment.to_owned(),
             started_unix_ms: unix_ms(),
-            nodes: nodes
-                .iter()
-                .map(|n| {
-                    let state = NodeState {
-                        state: "starting".into(),
-                        ..Default::default()
-                    };
-                    (n.clone(), state)
-                })
-                .collect(),
+            nodes: starting_nodes(nodes),
         };
         let mut recorder = Recorder {
             web: None,
@@ -325,6 +333,27 @@ pub(crate) fn live(root: &Path, start: &str) -> anyhow::Result<Session> {
         ),
         Found::None => anyhow::bail!("no session is running in {}: {start}", root.display()),
     }
+}
+
+/// Teleop's two inputs as a tool drives them (the dashboard's teleop pane, the web view):
+/// commands for `@mecha10/teleop`'s sources and the e-stop.
+pub(crate) struct Teleop {
+    pub(crate) cmd: mecha10_messaging::Publisher,
+    pub(crate) estop: mecha10_messaging::Publisher,
+}
+
+/// Declares [`Teleop`]'s publishers on `bus` as `name`, with the topics' default QoS, as
+/// teleop's other sources have (the stop is reliable); `None` when the bus refuses.
+pub(crate) async fn join_teleop(bus: &mecha10_messaging::Bus, name: &str) -> Option<Teleop> {
+    use mecha10_core::messages::topics;
+    let publisher = |path: &'static str| async move {
+        let topic = mecha10_messaging::TopicPath::new(path).ok()?;
+        let qos = mecha10_core::default_qos(&topic);
+        bus.publisher_with(&topic, name, qos).await.ok()
+    };
+    let cmd = publisher(topics::TELEOP_CMD).await?;
+    let estop = publisher(topics::TELEOP_ESTOP).await?;
+    Some(Teleop { cmd, estop })
 }
 
 /// Joins the bus at `endpoints` as the tools do (`topics`, `mode`, the dashboard): a zenoh

@@ -18,7 +18,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use mecha10_core::messages::{topics, EStop, TeleopCommand};
-use mecha10_messaging::{Bus, NetworkConfig, Publisher, QueueOptions, Subscription, TopicPath};
+use mecha10_messaging::{Bus, NetworkConfig, QueueOptions, Subscription, TopicPath};
 use mecha10_runtime::{EventReceiver, SupervisorCommand};
 use ratatui::crossterm::event::{self, Event};
 use tokio::sync::mpsc;
@@ -27,20 +27,13 @@ use state::Action;
 pub(crate) use state::Dashboard;
 
 use crate::mode::Switcher;
-use crate::session::Recorder;
+use crate::session::{join_teleop, Recorder, Teleop};
 
 /// The shortest time between two draws: at most 20 a second.
 const FRAME: Duration = Duration::from_millis(50);
 
 /// How often the node table's message rates are asked for.
 const RATES_EVERY: Duration = Duration::from_secs(1);
-
-/// Teleop's two inputs, declared on the first key that drives (so the dashboard is not a
-/// publisher of them before it drives).
-struct Teleop {
-    cmd: Publisher,
-    estop: Publisher,
-}
 
 /// The next message of `sub`, or never without a subscription.
 async fn next<T: serde::de::DeserializeOwned>(sub: Option<&Subscription>) -> Option<T> {
@@ -62,18 +55,6 @@ async fn latest(bus: &Bus, path: &str) -> Option<Subscription> {
 struct TeleopReadings {
     status: Option<Subscription>,
     odom: Option<Subscription>,
-}
-
-async fn join_teleop(bus: &Bus) -> Option<Teleop> {
-    // With the topics' default QoS, as teleop's other sources have (the stop is reliable).
-    let publisher = |path: &'static str| async move {
-        let topic = TopicPath::new(path).ok()?;
-        let qos = mecha10_core::default_qos(&topic);
-        bus.publisher_with(&topic, "dashboard", qos).await.ok()
-    };
-    let cmd = publisher(topics::TELEOP_CMD).await?;
-    let estop = publisher(topics::TELEOP_ESTOP).await?;
-    Some(Teleop { cmd, estop })
 }
 
 /// Runs the dashboard until the supervisor's events end; gives the recorder back.
@@ -207,7 +188,9 @@ pub(crate) fn run(
                         for action in dashboard.on_key(key, clock.now()) {
                             if teleop.is_none() && matches!(action, Action::Drive { .. } | Action::EStop(_)) {
                                 if let Some(bus) = &bus {
-                                    teleop = join_teleop(bus).await;
+                                    // Declared on the first key that drives, so the dashboard is not a
+                                    // publisher of teleop's inputs before it drives.
+                                    teleop = join_teleop(bus, "dashboard").await;
                                 }
                             }
                             act(action, &mut dashboard, &switcher, teleop.as_ref()).await;

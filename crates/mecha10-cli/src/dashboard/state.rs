@@ -93,16 +93,7 @@ impl Dashboard {
             mode: mode.to_owned(),
             default_mode: default_mode.to_owned(),
             environment: environment.to_owned(),
-            nodes: nodes
-                .iter()
-                .map(|n| {
-                    let row = NodeState {
-                        state: "starting".into(),
-                        ..Default::default()
-                    };
-                    (n.clone(), row)
-                })
-                .collect(),
+            nodes: crate::session::starting_nodes(nodes),
             modes,
             note: KEYS.into(),
             dirty: true,

@@ -12,13 +12,13 @@ use std::time::{Duration, Instant};
 use mecha10_core::messages::topics;
 use mecha10_core::messages::{Image, ImageDecodeError, ImageEncoding};
 use mecha10_messaging::{
-    Bus, Direction, Encoding, Envelope, NetworkConfig, Publisher, QueueOptions, TopicPath,
-    TopicPattern,
+    Bus, Direction, Encoding, Envelope, NetworkConfig, QueueOptions, TopicPath, TopicPattern,
 };
 use serde_json::{json, Value};
 use tokio::sync::watch;
 
 use super::Hub;
+use crate::session::Teleop;
 
 /// The name the view's subscription and publishers go by.
 pub(crate) const NAME: &str = "web";
@@ -49,29 +49,12 @@ const GRACE: Duration = Duration::from_secs(5);
 /// Echoes larger than this are cut, with a note of the size.
 const ECHO_MAX_BYTES: usize = 16 * 1024;
 
-/// Teleop's two inputs, declared on a page's first drive or e-stop.
-pub(crate) struct Teleop {
-    pub(crate) cmd: Publisher,
-    pub(crate) estop: Publisher,
-}
-
-/// The publishers for a page's teleop, declared once per page; `None` while the bus is not
-/// joined.
+/// The publishers for a page's teleop, declared on its first drive or e-stop (once per page);
+/// `None` while the bus is not joined.
 pub(crate) async fn teleop<'a>(hub: &Hub, teleop: &'a mut Option<Teleop>) -> Option<&'a Teleop> {
     if teleop.is_none() {
         let bus = hub.bus.lock().ok()?.clone()?;
-        // With the topics' default QoS, as teleop's other sources have (the stop is reliable).
-        let publisher = |path: &'static str| {
-            let bus = bus.clone();
-            async move {
-                let topic = TopicPath::new(path).ok()?;
-                let qos = mecha10_core::default_qos(&topic);
-                bus.publisher_with(&topic, NAME, qos).await.ok()
-            }
-        };
-        let cmd = publisher(topics::TELEOP_CMD).await?;
-        let estop = publisher(topics::TELEOP_ESTOP).await?;
-        *teleop = Some(Teleop { cmd, estop });
+        *teleop = Some(crate::session::join_teleop(&bus, NAME).await?);
     }
     teleop.as_ref()
 }

@@ -105,6 +105,8 @@ pub(crate) struct SessionInfo {
     pub(crate) default_mode: String,
     pub(crate) modes: BTreeMap<String, Vec<String>>,
     pub(crate) environment: mecha10_core::config::Environment,
+    /// The arena view's size in CSS pixels ([`godot`]).
+    pub(crate) viewport: (u32, u32),
     pub(crate) nodes: Vec<String>,
     pub(crate) network: mecha10_messaging::NetworkConfig,
     pub(crate) router: tokio::sync::watch::Receiver<Option<String>>,
@@ -130,8 +132,7 @@ pub(crate) async fn start(options: WebOptions, info: SessionInfo) -> anyhow::Res
         Some(t) => format!("http://{shown_host}:{port}/?token={t}"),
         None => format!("http://{shown_host}:{port}/"),
     };
-    let (viewport, _) = arena::godot(&info.switcher.project.root, info.environment);
-    let hub = Arc::new(Hub::new(&info, viewport));
+    let hub = Arc::new(Hub::new(&info));
     let guard = http::Guard {
         port,
         token,
@@ -268,7 +269,7 @@ struct HubState {
 }
 
 impl Hub {
-    fn new(info: &SessionInfo, viewport: (u32, u32)) -> Hub {
+    fn new(info: &SessionInfo) -> Hub {
         let hello = json!({
             "type": "hello",
             "project": info.project,
@@ -277,25 +278,14 @@ impl Hub {
             "default_mode": info.default_mode,
             "modes": info.modes,
             "environment": info.environment.as_str(),
-            "viewport": [viewport.0, viewport.1],
+            "viewport": [info.viewport.0, info.viewport.1],
             "arena": null,
         });
-        let nodes = info
-            .nodes
-            .iter()
-            .map(|n| {
-                let row = NodeState {
-                    state: "starting".into(),
-                    ..Default::default()
-                };
-                (n.clone(), row)
-            })
-            .collect();
         Hub {
             hello: Mutex::new(hello),
             state: Mutex::new(HubState {
                 mode: info.mode.clone(),
-                nodes,
+                nodes: crate::session::starting_nodes(&info.nodes),
                 ..Default::default()
             }),
             pages: Mutex::new(Vec::new()),

@@ -264,7 +264,7 @@ async fn page_socket(socket: WebSocketStream<TcpStream>, hub: Arc<Hub>) {
     let reader = {
         let (hub, page) = (hub.clone(), page.clone());
         async move {
-            let mut teleop: Option<super::feed::Teleop> = None;
+            let mut teleop: Option<crate::session::Teleop> = None;
             while let Some(Ok(message)) = rx.next().await {
                 let text = match message {
                     Message::Text(text) => text,
@@ -296,7 +296,12 @@ fn note(text: &str) -> String {
     serde_json::json!({"type": "note", "text": text}).to_string()
 }
 
-async fn act(command: Command, hub: &Hub, page: &Page, teleop: &mut Option<super::feed::Teleop>) {
+async fn act(
+    command: Command,
+    hub: &Hub,
+    page: &Page,
+    teleop: &mut Option<crate::session::Teleop>,
+) {
     match command {
         Command::Drive { linear, angular } => {
             if !(linear.is_finite() && angular.is_finite()) {
