@@ -148,9 +148,9 @@ pub(crate) struct BuildArgs {
     /// `--prepare`: prepare only the debug builds that `mecha10 dev` makes.
     #[arg(long)]
     pub(crate) debug: bool,
-    /// Compile the framework once, in advance, into the build cache all your projects share
-    /// (for `mecha10 dev`'s debug builds and `mecha10 build`'s release ones), so a project's
-    /// first custom-node build compiles only its own crates. Needs no project.
+    /// Compile the framework once, in advance, into the build directory all your projects share
+    /// (for `mecha10 dev`'s debug builds, and the release ones of `mecha10 build` and the robot
+    /// binary), so a project's first build compiles only its own crates. Needs no project.
     #[arg(long)]
     pub(crate) prepare: bool,
     /// The project directory.

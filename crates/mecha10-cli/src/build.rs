@@ -1,6 +1,6 @@
 //! `mecha10 build`: every config and behavior file checked, then the custom nodes compiled
 //! (release unless `--debug`) and their configs checked by their own code; `--prepare`
-//! compiles the framework into the shared build cache ahead of any project.
+//! compiles the framework into the shared build directory ahead of any project.
 
 use anyhow::Context as _;
 use mecha10_runtime::{check_project, Project};
@@ -30,8 +30,9 @@ pub(crate) fn build(args: BuildArgs) -> anyhow::Result<()> {
     crate::check::check_custom_configs(&project, &binary, &custom)
 }
 
-/// `mecha10 build --prepare`: the framework compiled into the shared build cache, for the
-/// project's toolchain when run in a project (or `--project`), else the one here.
+/// `mecha10 build --prepare`: the framework compiled into the shared build directory: the
+/// project's (its `.cargo/config.toml`) when run in a project (or `--project`), else the
+/// default one.
 fn prepare(args: BuildArgs) -> anyhow::Result<()> {
     let root = match args.project {
         Some(dir) => dir,

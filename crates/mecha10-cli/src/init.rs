@@ -13,8 +13,9 @@ macro_rules! template {
     };
 }
 
-/// Every file of the template, by its path in the new project. `gitignore` is stored without
-/// its dot so that the framework's own `.gitignore` rules do not apply to it.
+/// Every file of the template, by its path in the new project. `gitignore` and
+/// `cargo-config.toml` (`.cargo/config.toml`) are stored without their dots so that the
+/// framework's own `.gitignore` and cargo settings do not apply to them.
 const TEMPLATE: &[(&str, &str)] = template![
     "README.md",
     "mecha10.json",
@@ -22,6 +23,7 @@ const TEMPLATE: &[(&str, &str)] = template![
     "build.rs",
     "src/main.rs",
     "gitignore",
+    "cargo-config.toml",
     "requirements.txt",
     "behaviors/idle_wander.json",
     "behaviors/patrol_simple.json",
@@ -57,6 +59,7 @@ pub(crate) fn run(args: InitArgs) -> anyhow::Result<()> {
     }
     let framework = mecha10_runtime::framework_root();
     let patch = mecha10_runtime::patch_table(&framework);
+    let profiles = mecha10_runtime::profile_tables(&framework);
     for (path, text) in TEMPLATE {
         let target = dir.join(target_path(path));
         if let Some(parent) = target.parent() {
@@ -65,10 +68,13 @@ pub(crate) fn run(args: InitArgs) -> anyhow::Result<()> {
         }
         let content = text
             .replace("{{project_name}}", &name)
-            .replace("{{patch_table}}", patch.trim_end());
+            .replace("{{patch_table}}", patch.trim_end())
+            .replace("{{profiles}}", profiles.trim())
+            .replace("{{shared_build_dir}}", mecha10_runtime::SHARED_BUILD_DIR);
         std::fs::write(&target, content)
             .with_context(|| format!("cannot write {}", target.display()))?;
     }
+    copy_lock(&framework, &dir)?;
     println!("Created robot project `{name}` in {}", dir.display());
     println!();
     println!("Next:");
@@ -78,9 +84,25 @@ pub(crate) fn run(args: InitArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The framework's own `Cargo.lock` as the project's first one, so that the project resolves
+/// to the versions the node host is built with and its builds reuse the node host's artifacts
+/// (cargo drops what the project does not use at its first build). A checkout without one
+/// leaves cargo to resolve afresh.
+fn copy_lock(framework: &Path, dir: &Path) -> anyhow::Result<()> {
+    let lock = framework.join("Cargo.lock");
+    let to = dir.join("Cargo.lock");
+    if !lock.is_file() || to.exists() {
+        return Ok(());
+    }
+    std::fs::copy(&lock, &to)
+        .map(drop)
+        .with_context(|| format!("cannot copy {} to {}", lock.display(), to.display()))
+}
+
 fn target_path(template_path: &str) -> PathBuf {
     match template_path {
         "gitignore" => PathBuf::from(".gitignore"),
+        "cargo-config.toml" => PathBuf::from(".cargo/config.toml"),
         other => PathBuf::from(other),
     }
 }
@@ -127,6 +149,31 @@ mod tests {
         );
         assert!(project_name(Path::new("9lives")).is_err());
         assert!(project_name(Path::new("my robot")).is_err());
+    }
+
+    #[test]
+    fn the_project_shares_the_node_hosts_build_directory() {
+        let (_, text) = TEMPLATE
+            .iter()
+            .find(|(path, _)| *path == "cargo-config.toml")
+            .expect("the template has a cargo config");
+        assert_eq!(
+            target_path("cargo-config.toml"),
+            PathBuf::from(".cargo/config.toml")
+        );
+        let config: toml_edit::DocumentMut = text
+            .replace("{{shared_build_dir}}", mecha10_runtime::SHARED_BUILD_DIR)
+            .parse()
+            .expect("TOML");
+        assert_eq!(
+            config["build"]["build-dir"].as_str(),
+            Some(mecha10_runtime::SHARED_BUILD_DIR)
+        );
+        let (_, manifest) = TEMPLATE
+            .iter()
+            .find(|(path, _)| *path == "Cargo.toml")
+            .expect("the template has a Cargo.toml");
+        assert!(manifest.contains("\n{{profiles}}\n"), "{manifest}");
     }
 
     #[test]

@@ -84,13 +84,12 @@ fn node_failing_on_its_config_at_start_fails_the_standalone_robot_binary() {
         std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
             .args(["build", "--features", "target-robot"])
             .current_dir(&project.root)
-            .env("CARGO_TARGET_DIR", support::shared_target_dir())
+            .env_remove("CARGO_TARGET_DIR")
+            .env("CARGO_BUILD_BUILD_DIR", support::shared_target_dir())
             .output()
             .expect("cargo build");
     assert_success(&build, "cargo build --features target-robot");
-    let binary = support::shared_target_dir()
-        .join("debug")
-        .join("calibrated-robot");
+    let binary = project.root.join("target/debug/calibrated-robot");
     let out = std::process::Command::new(&binary)
         .args(["run", "--for", "5"])
         .current_dir(&project.root)

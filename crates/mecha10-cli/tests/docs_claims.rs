@@ -113,7 +113,7 @@ fn init_writes_exactly_the_files_the_guide_lists() {
             || quoted == ".gitignore"
             || quoted
                 .rsplit_once('.')
-                .is_some_and(|(_, ext)| ["json", "md", "toml", "rs", "txt"].contains(&ext))
+                .is_some_and(|(_, ext)| ["json", "md", "toml", "rs", "txt", "lock"].contains(&ext))
     };
     for (i, quoted) in bullet.split('`').enumerate() {
         if i % 2 == 0 || !is_path(quoted) {
@@ -545,13 +545,19 @@ fn the_environment_table_names_every_variable_the_binary_reads() {
             }
         }
     }
-    assert!(read.contains("MECHA10_CACHE_DIR"), "{read:?}");
+    assert!(read.contains("MECHA10_FRAMEWORK_PATH"), "{read:?}");
     let missing: Vec<&String> = read.iter().filter(|v| row(v).is_none()).collect();
     assert!(missing.is_empty(), "the guide's table lacks {missing:?}");
-    let target = row("CARGO_TARGET_DIR").expect("CARGO_TARGET_DIR's row");
-    assert!(
-        target.contains("MECHA10_CACHE_DIR") && !target.contains("default `<project>/target`"),
-        "{target}"
+    // The variables of cargo's that the node host's build follows, as cargo does.
+    for name in ["CARGO_BUILD_BUILD_DIR", "CARGO_TARGET_DIR", "CARGO_HOME"] {
+        assert!(row(name).is_some(), "the guide's table lacks {name}");
+    }
+    let build = row("CARGO_BUILD_BUILD_DIR").expect("its row");
+    assert!(build.contains("~/.cargo/mecha10/build"), "{build}");
+    assert_eq!(
+        mecha10_runtime::SHARED_BUILD_DIR,
+        "{cargo-cache-home}/mecha10/build",
+        "the guide spells out where this is"
     );
 }
 

@@ -11,7 +11,8 @@ fn cargo_build(project: &TestProject) -> std::process::Output {
     std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .arg("build")
         .current_dir(&project.root)
-        .env("CARGO_TARGET_DIR", support::shared_target_dir())
+        .env_remove("CARGO_TARGET_DIR")
+        .env("CARGO_BUILD_BUILD_DIR", support::shared_target_dir())
         .output()
         .expect("cargo build")
 }

@@ -1,5 +1,5 @@
 //! Every command block of the README `mecha10 init` writes, run in order on a fresh project,
-//! with the real `mecha10` first on `PATH` and the tests' shared `CARGO_TARGET_DIR`.
+//! with the real `mecha10` first on `PATH` and the tests' shared `CARGO_BUILD_BUILD_DIR`.
 //!
 //! The walk keeps the directory the README leaves the user in (`cd`) and the variables it
 //! exports. A block that shows a file is written as it shows when the text says to create or
@@ -24,7 +24,7 @@
 //! | `wget .../model.onnx`, `wget .../labels.txt` | the tiny classifier and three labels written where wget saves them | placeholder URLs outside |
 //! | `export OPENAI_API_KEY="sk-..."` | as written (the placeholder); no block sends a command on `/ai/command`, so llm-command calls no provider | an API key |
 //! | `cargo build --release --features target-robot` | `cargo build --features target-robot` | release builds the framework in release |
-//! | `./target/release/NAME ...` | `$CARGO_TARGET_DIR/debug/NAME ...`, `run --for 4` | the debug build above, in the shared target directory; `run` runs until stopped |
+//! | `./target/release/NAME ...` | `./target/debug/NAME ...`, `run --for 4` | the debug build above (its intermediate files in the tests' shared build directory); `run` runs until stopped |
 //!
 //! Besides the blocks, the walk checks that `mecha10 build` passes after "Adding Framework
 //! Nodes" (the README says to run it), with a note naming each vision node's model and the
@@ -390,7 +390,8 @@ impl Walk {
             .arg(command)
             .current_dir(&self.cwd)
             .env("PATH", &self.path)
-            .env("CARGO_TARGET_DIR", shared_target_dir())
+            .env_remove("CARGO_TARGET_DIR")
+            .env("CARGO_BUILD_BUILD_DIR", shared_target_dir())
             .env("PIP_NO_INDEX", "1")
             .env_remove("MECHA10_ENVIRONMENT")
             .env_remove("OPENAI_API_KEY")
@@ -524,7 +525,7 @@ impl Walk {
                 Some("debug: a release build compiles the framework in release".into()),
             ),
             (binary, [sub, ..]) if binary == format!("./target/release/{NAME}") => {
-                let built = shared_target_dir().join("debug").join(NAME);
+                let built = self.cwd.join("target/debug").join(NAME);
                 let bound = if *sub == "run" {
                     format!(" --for {RUN_FOR}")
                 } else {

@@ -96,11 +96,12 @@ fn standalone_robot_binary_lists_informs_and_runs() {
         std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
             .args(["build", "--features", "target-robot"])
             .current_dir(&project.root)
-            .env("CARGO_TARGET_DIR", support::shared_target_dir())
+            .env_remove("CARGO_TARGET_DIR")
+            .env("CARGO_BUILD_BUILD_DIR", support::shared_target_dir())
             .output()
             .expect("cargo build");
     assert_success(&build, "cargo build --features target-robot");
-    let binary = support::shared_target_dir().join("debug").join("robot");
+    let binary = project.root.join("target/debug/robot");
     let run = |args: &[&str]| {
         std::process::Command::new(&binary)
             .args(args)
@@ -148,14 +149,15 @@ fn robot_binary_runs_the_custom_nodes_its_crate_links() {
         std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
             .args(["build", "--features", "target-robot"])
             .current_dir(&project.root)
-            .env("CARGO_TARGET_DIR", support::shared_target_dir())
+            .env_remove("CARGO_TARGET_DIR")
+            .env("CARGO_BUILD_BUILD_DIR", support::shared_target_dir())
             .output()
             .expect("cargo build");
     assert_success(
         &build,
         "cargo build --features target-robot with a custom node",
     );
-    let binary = support::shared_target_dir().join("debug").join("robot");
+    let binary = project.root.join("target/debug/robot");
     let run = |args: &[&str]| {
         std::process::Command::new(&binary)
             .args(args)

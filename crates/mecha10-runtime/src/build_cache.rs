@@ -1,103 +1,111 @@
-//! Where custom nodes are compiled: one cargo target directory per Rust toolchain, shared by
-//! all of a user's projects, so zenoh and the framework are compiled once, not once a project.
+//! Where custom nodes are compiled: one cargo **build directory** (cargo's `build.build-dir`,
+//! where its intermediate files live) shared by all of a user's projects and by each project's
+//! own `cargo build`, so zenoh and the framework are compiled once per profile on a machine,
+//! not once per project and again for the robot binary.
 //!
-//! `CARGO_TARGET_DIR`, when set, wins (relative to the project). Otherwise the directory is
-//! `$XDG_CACHE_HOME/mecha10/target/<toolchain>` (or `~/.cache/...`), where `<toolchain>` is
-//! the `rustc` release and commit: a new compiler gets a new directory instead of rebuilding
-//! (and growing) the old one. Without a home directory it falls back to `<project>/target`.
+//! The directory is the one cargo itself would use for the project, so that the node host
+//! that `mecha10 dev` and `build` compile and the spec's `cargo build --release --features
+//! target-robot` find each other's artifacts:
+//!
+//! 1. `CARGO_BUILD_BUILD_DIR`, when set;
+//! 2. else `build.build-dir` of the first cargo config file that sets it, from the project's
+//!    directory up, then `$CARGO_HOME/config.toml`. `mecha10 init` writes the project's
+//!    `.cargo/config.toml` with [`SHARED_BUILD_DIR`];
+//! 3. else `CARGO_TARGET_DIR` (cargo's default build directory is the target directory);
+//! 4. else, for the node host only, [`SHARED_BUILD_DIR`] expanded: `~/.cargo/mecha10/build`
+//!    (`<project>/target` without a home directory).
 //!
 //! Sharing works because every node host is built from the same resolution (the framework's
-//! own `Cargo.lock`) with the same features, so cargo finds the framework's artifacts already
-//! built. Each project's node host has its own package name, so two projects' binaries do not
-//! overwrite each other.
+//! own `Cargo.lock`, which `init` also gives the project) with the same features and profile
+//! settings, so cargo finds the framework's artifacts already built. The binaries themselves
+//! go to the project's own target directory.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-/// The variable that names the cache root in place of `$XDG_CACHE_HOME/mecha10`.
-pub const CACHE_DIR_VAR: &str = "MECHA10_CACHE_DIR";
+/// The build directory that `mecha10 init` writes into a project's `.cargo/config.toml`, as
+/// cargo spells it: under cargo's home, where the crates' sources already are.
+pub const SHARED_BUILD_DIR: &str = "{cargo-cache-home}/mecha10/build";
 
-/// The file a target directory holds once the framework is compiled in it for a profile.
+/// The file a build directory holds once the framework is compiled in it for a profile.
 const PREPARED_MARKER: &str = ".mecha10-prepared";
 
-/// The cargo target directory for the builds of the project at `root` (see the module's
+/// The cargo build directory for the builds of the project at `root` (see the module's
 /// documentation).
-pub fn target_dir(root: &Path) -> PathBuf {
-    if let Some(dir) = std::env::var_os("CARGO_TARGET_DIR").filter(|d| !d.is_empty()) {
-        let dir = PathBuf::from(dir);
-        return if dir.is_absolute() {
-            dir
-        } else {
-            root.join(dir)
-        };
+pub fn build_dir(root: &Path) -> PathBuf {
+    if let Some(dir) = env_path("CARGO_BUILD_BUILD_DIR") {
+        return std::path::absolute(&dir).unwrap_or(dir);
     }
-    match cache_root() {
-        Some(cache) => cache
-            .join("target")
-            .join(toolchain_key(&rustc_version(root))),
+    if let Some(dir) = configured_build_dir(root, cargo_home().as_deref()) {
+        return dir;
+    }
+    if let Some(dir) = env_path("CARGO_TARGET_DIR") {
+        return root.join(dir);
+    }
+    match cargo_home() {
+        Some(home) => expand(SHARED_BUILD_DIR, root, &home),
         None => root.join("target"),
     }
 }
 
-/// `MECHA10_CACHE_DIR`, else `$XDG_CACHE_HOME/mecha10`, else `~/.cache/mecha10`.
-pub fn cache_root() -> Option<PathBuf> {
+/// Where the project's own binaries go, the node host's among them: `CARGO_TARGET_DIR`
+/// (relative to the project), else `<project>/target`.
+pub fn target_dir(root: &Path) -> PathBuf {
+    env_path("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), |dir| root.join(dir))
+}
+
+fn env_path(name: &str) -> Option<PathBuf> {
+    std::env::var_os(name)
+        .filter(|d| !d.is_empty())
+        .map(PathBuf::from)
+}
+
+/// `$CARGO_HOME`, else `~/.cargo`.
+fn cargo_home() -> Option<PathBuf> {
     let absolute = |v: std::ffi::OsString| Some(PathBuf::from(v)).filter(|p| p.is_absolute());
-    if let Some(dir) = std::env::var_os(CACHE_DIR_VAR).and_then(absolute) {
-        return Some(dir);
-    }
-    if let Some(dir) = std::env::var_os("XDG_CACHE_HOME").and_then(absolute) {
-        return Some(dir.join("mecha10"));
-    }
-    std::env::var_os("HOME")
+    std::env::var_os("CARGO_HOME")
         .and_then(absolute)
-        .map(|home| home.join(".cache").join("mecha10"))
-}
-
-/// `rustc -vV` as run for the project (a `rust-toolchain.toml` there applies), or "" when
-/// rustc cannot run (cargo will then say why).
-fn rustc_version(root: &Path) -> String {
-    let rustc = std::env::var_os("RUSTC").unwrap_or_else(|| "rustc".into());
-    Command::new(rustc)
-        .arg("-vV")
-        .current_dir(root)
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-        .unwrap_or_default()
-}
-
-/// A directory name for the toolchain that `rustc -vV` printed: `<release>-<commit, 9 hex>`,
-/// e.g. `1.86.0-05f9846f8`; "unknown-toolchain" when the output has no release.
-fn toolchain_key(version: &str) -> String {
-    let field = |name: &str| {
-        version
-            .lines()
-            .find_map(|l| l.strip_prefix(name))
-            .map(|v| v.trim().to_string())
-    };
-    let Some(release) = field("release:") else {
-        return "unknown-toolchain".into();
-    };
-    let commit: String = field("commit-hash:")
-        .unwrap_or_default()
-        .chars()
-        .take(9)
-        .collect();
-    let key = if commit.is_empty() || commit == "unknown" {
-        release
-    } else {
-        format!("{release}-{commit}")
-    };
-    key.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                c
-            } else {
-                '_'
-            }
+        .or_else(|| {
+            std::env::var_os("HOME")
+                .and_then(absolute)
+                .map(|home| home.join(".cargo"))
         })
-        .collect()
+}
+
+/// `build.build-dir` as cargo reads it for a build started in `root`: the first config file
+/// that sets it, from `root` up, then cargo's home. A value with a template that only cargo
+/// can expand (`{workspace-path-hash}`) names no directory shared with the node host.
+fn configured_build_dir(root: &Path, home: Option<&Path>) -> Option<PathBuf> {
+    let mut files: Vec<PathBuf> = root
+        .ancestors()
+        .flat_map(|dir| {
+            let dot = dir.join(".cargo");
+            [dot.join("config.toml"), dot.join("config")]
+        })
+        .collect();
+    if let Some(home) = home {
+        files.push(home.join("config.toml"));
+        files.push(home.join("config"));
+    }
+    let (file, value) = files.iter().find_map(|file| {
+        let text = std::fs::read_to_string(file).ok()?;
+        let table = text.parse::<toml::Table>().ok()?;
+        let value = table.get("build")?.get("build-dir")?.as_str()?.to_owned();
+        Some((file, value))
+    })?;
+    // Relative values are relative to the directory that holds `.cargo/`.
+    let base = file.parent()?.parent()?;
+    let dir = expand(&value, root, home.unwrap_or(base));
+    let unknown = dir.to_string_lossy().contains('{');
+    (!unknown).then(|| base.join(dir))
+}
+
+/// `value` with cargo's `{workspace-root}` and `{cargo-cache-home}` expanded.
+fn expand(value: &str, root: &Path, cargo_home: &Path) -> PathBuf {
+    PathBuf::from(
+        value
+            .replace("{workspace-root}", &root.to_string_lossy())
+            .replace("{cargo-cache-home}", &cargo_home.to_string_lossy()),
+    )
 }
 
 /// The node host's package (and binary) name for the project at `root` named `name`:
@@ -165,18 +173,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_toolchain_key_is_release_and_commit() {
-        let out = "rustc 1.86.0 (05f9846f8 2025-03-31)\nbinary: rustc\n\
-                   commit-hash: 05f9846f893b09a1be1fc8560e33fc3c815cfecb\n\
-                   commit-date: 2025-03-31\nhost: x86_64-unknown-linux-gnu\nrelease: 1.86.0\n";
-        assert_eq!(toolchain_key(out), "1.86.0-05f9846f8");
-        let nightly = "release: 1.90.0-nightly\ncommit-hash: unknown\n";
-        assert_eq!(toolchain_key(nightly), "1.90.0-nightly");
-        assert_eq!(toolchain_key(""), "unknown-toolchain");
-        assert_eq!(toolchain_key("release: 1/2\n"), "1_2");
-    }
-
-    #[test]
     fn host_packages_differ_by_path_and_are_valid_names() {
         let a = host_package("My Robot", Path::new("/nonexistent/a/my-robot"));
         let b = host_package("My Robot", Path::new("/nonexistent/b/my-robot"));
@@ -196,6 +192,59 @@ mod tests {
     fn fnv1a_matches_its_reference_values() {
         assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c);
+    }
+
+    #[test]
+    fn the_build_dir_is_read_as_cargo_reads_it() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let home = dir.path().join("cargo-home");
+        let project = dir.path().join("robots/my-robot");
+        std::fs::create_dir_all(project.join(".cargo")).expect("mkdir");
+        assert_eq!(configured_build_dir(&project, Some(&home)), None);
+        let config =
+            |text: &str| std::fs::write(project.join(".cargo/config.toml"), text).expect("write");
+        config(&format!("[build]\nbuild-dir = \"{SHARED_BUILD_DIR}\"\n"));
+        assert_eq!(
+            configured_build_dir(&project, Some(&home)),
+            Some(home.join("mecha10/build"))
+        );
+        // Relative to the directory that holds `.cargo/`; `{workspace-root}` is the project.
+        config("[build]\nbuild-dir = \"b\"\n");
+        assert_eq!(
+            configured_build_dir(&project, Some(&home)),
+            Some(project.join("b"))
+        );
+        config("[build]\nbuild-dir = \"{workspace-root}/x\"\n");
+        assert_eq!(
+            configured_build_dir(&project, Some(&home)),
+            Some(project.join("x"))
+        );
+        // Only cargo can expand the workspace's hash: nothing to share.
+        config("[build]\nbuild-dir = \"{cargo-cache-home}/{workspace-path-hash}\"\n");
+        assert_eq!(configured_build_dir(&project, Some(&home)), None);
+        // A file without the key defers to the next one up, then cargo's home.
+        config("[build]\njobs = 1\n");
+        std::fs::create_dir_all(dir.path().join("robots/.cargo")).expect("mkdir");
+        std::fs::write(
+            dir.path().join("robots/.cargo/config.toml"),
+            "[build]\nbuild-dir = \"shared\"\n",
+        )
+        .expect("write");
+        assert_eq!(
+            configured_build_dir(&project, Some(&home)),
+            Some(dir.path().join("robots/shared"))
+        );
+        std::fs::remove_file(dir.path().join("robots/.cargo/config.toml")).expect("rm");
+        std::fs::create_dir_all(&home).expect("mkdir");
+        std::fs::write(
+            home.join("config.toml"),
+            "build.build-dir = \"/elsewhere\"\n",
+        )
+        .expect("write");
+        assert_eq!(
+            configured_build_dir(&project, Some(&home)),
+            Some(PathBuf::from("/elsewhere"))
+        );
     }
 
     #[test]

@@ -55,12 +55,8 @@ pub fn framework_root() -> PathBuf {
 
 /// The `[patch.crates-io]` table that points the framework crates at `framework`.
 pub fn patch_table(framework: &Path) -> String {
-    patch_table_of(framework, FRAMEWORK_CRATES)
-}
-
-fn patch_table_of(framework: &Path, crates: &[&str]) -> String {
     let mut out = String::from("[patch.crates-io]\n");
-    for name in crates {
+    for name in FRAMEWORK_CRATES {
         let _ = writeln!(
             out,
             "{name} = {{ path = {} }}",
@@ -136,15 +132,18 @@ fn manifest(
     for (package, dir) in linked_packages(crates, actions) {
         let _ = writeln!(out, "{package} = {{ path = {} }}", toml_string(dir));
     }
+    // The project's crate builds its robot binary with `mecha10-build` as a build dependency.
+    // Build dependencies unify features on the host's side (serde_json's `std`, which the
+    // proc macros below zenoh then see), so the node host takes it too: otherwise the robot
+    // binary's graph differs from this one from zenoh's macros up, and cargo compiles the
+    // framework a second time for it in the shared build directory.
+    let _ = write!(
+        out,
+        "\n[build-dependencies]\nmecha10-build = {{ path = {} }}\n",
+        toml_string(&framework.join("crates/mecha10-build"))
+    );
     out.push_str("\n[workspace]\n\n");
-    // Build-script support is for the project's own crate, never a node's: patching it here
-    // would only earn a cargo warning that the patch is unused.
-    let node_crates: Vec<&str> = FRAMEWORK_CRATES
-        .iter()
-        .copied()
-        .filter(|c| *c != "mecha10-build")
-        .collect();
-    out.push_str(&patch_table_of(framework, &node_crates));
+    out.push_str(&patch_table(framework));
     out.push_str(&profiles(framework, crates, actions));
     out
 }
@@ -167,16 +166,34 @@ fn linked_packages<'a>(
     out
 }
 
-/// The framework workspace's `[profile]` tables (so its crates are compiled as the framework
-/// compiles them, e.g. without debug info for dependencies), plus line tables for the custom
-/// node crates, whose backtraces a developer reads.
-fn profiles(framework: &Path, crates: &[NodeCrate], actions: &[ActionCrate]) -> String {
-    let mut profile = std::fs::read_to_string(framework.join("Cargo.toml"))
+/// The framework workspace's `[profile]` tables, as TOML: what a generated project's
+/// `Cargo.toml` carries so that its builds compile the framework as the node host does, and
+/// find the node host's artifacts in the shared build directory.
+pub fn profile_tables(framework: &Path) -> String {
+    render_profiles(framework_profiles(framework))
+}
+
+fn framework_profiles(framework: &Path) -> toml::Table {
+    std::fs::read_to_string(framework.join("Cargo.toml"))
         .ok()
         .and_then(|text| text.parse::<toml::Table>().ok())
         .and_then(|mut t| t.remove("profile"))
         .and_then(|p| p.as_table().cloned())
-        .unwrap_or_default();
+        .unwrap_or_default()
+}
+
+fn render_profiles(profile: toml::Table) -> String {
+    let mut root = toml::Table::new();
+    root.insert("profile".into(), toml::Value::Table(profile));
+    format!("\n{root}")
+}
+
+/// The framework workspace's `[profile]` tables (so its crates are compiled as the framework
+/// compiles them, e.g. without debug info for dependencies), plus line tables for the custom
+/// node crates, whose backtraces a developer reads (as the project's own `[profile.dev]`
+/// gives them to its workspace members, so the two builds' units are the same).
+fn profiles(framework: &Path, crates: &[NodeCrate], actions: &[ActionCrate]) -> String {
+    let mut profile = framework_profiles(framework);
     let dev = profile
         .entry("dev")
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
@@ -192,10 +209,15 @@ fn profiles(framework: &Path, crates: &[NodeCrate], actions: &[ActionCrate]) -> 
             }
         }
     }
-    let mut root = toml::Table::new();
-    root.insert("profile".into(), toml::Value::Table(profile));
-    format!("\n{root}")
+    render_profiles(profile)
 }
+
+/// The node host's build script: nothing to do; it exists so that its build dependency (see
+/// `manifest`) is part of the graph.
+const BUILD_RS: &str =
+    "// Written by `mecha10 dev`; do not edit. The build dependency on mecha10-build\n\
+                        // makes this graph the robot binary's, so the two share compiled crates.\n\
+                        fn main() {}\n";
 
 fn main_rs(crates: &[NodeCrate], actions: &[ActionCrate]) -> String {
     let libs: Vec<&str> = crates.iter().map(|c| c.lib_name.as_str()).collect();
@@ -223,6 +245,7 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
         .map(|n| NodeCrate::read(&project.root, n).map_err(Error::from))
         .collect::<Result<_>>()?;
     let actions = action_crates(&project.root, &project.enabled_custom_nodes())?;
+    let build = build_cache::build_dir(&project.root);
     let target = build_cache::target_dir(&project.root);
     let dir = project.root.join(layout::node_host_dir());
     let package = build_cache::host_package(&project.config.name, &project.root);
@@ -238,9 +261,9 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
         "mecha10: building {} custom node(s) ({}){with_actions} in {}",
         crates.len(),
         names.join(", "),
-        target.display()
+        build.display()
     );
-    if !build_cache::is_prepared(&target, release) {
+    if !build_cache::is_prepared(&build, release) {
         eprintln!(
             "mecha10: the framework is not compiled there yet; this first build compiles it \
              too, which takes minutes on a small machine (`mecha10 build --prepare` does it once \
@@ -248,7 +271,7 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
         );
     }
     let started = Instant::now();
-    let binary = cargo_build(&dir, &package, &crates, &actions, &target, release)?;
+    let binary = cargo_build(&dir, &package, &crates, &actions, &build, &target, release)?;
     eprintln!(
         "mecha10: custom node(s) built in {:.1} s",
         started.elapsed().as_secs_f64()
@@ -257,17 +280,17 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
 }
 
 /// Compiles the framework's part of every node host (zenoh, the runtime, the framework
-/// nodes) into the shared target directory, for the debug profile (`mecha10 dev`) or the
+/// nodes) into the shared build directory, for the debug profile (`mecha10 dev`) or the
 /// release one (`mecha10 build`), so that a project's first custom-node build compiles only
 /// its own crates. `root` is the project directory, or any directory outside a project.
-/// Returns the target directory.
+/// Returns the build directory.
 pub fn prepare_framework(root: &Path, release: bool) -> Result<PathBuf> {
-    let target = build_cache::target_dir(root);
-    let dir = target.join("mecha10-prepare");
+    let build = build_cache::build_dir(root);
+    let dir = build.join("mecha10-prepare");
     eprintln!(
         "mecha10: compiling the framework for {} builds in {}",
         if release { "release" } else { "debug" },
-        target.display()
+        build.display()
     );
     let started = Instant::now();
     cargo_build(
@@ -275,22 +298,25 @@ pub fn prepare_framework(root: &Path, release: bool) -> Result<PathBuf> {
         "mecha10-node-host-prepare",
         &[],
         &[],
-        &target,
+        &build,
+        &build,
         release,
     )?;
     eprintln!(
         "mecha10: framework compiled in {:.1} s",
         started.elapsed().as_secs_f64()
     );
-    Ok(target)
+    Ok(build)
 }
 
-/// Writes the node host crate for `crates` in `dir` and builds it into `target`.
+/// Writes the node host crate for `crates` in `dir` and builds it, its intermediate files in
+/// the build directory `build` and its binary in `target`.
 fn cargo_build(
     dir: &Path,
     package: &str,
     crates: &[NodeCrate],
     actions: &[ActionCrate],
+    build: &Path,
     target: &Path,
     release: bool,
 ) -> Result<PathBuf> {
@@ -302,6 +328,7 @@ fn cargo_build(
         &manifest(&framework, package, runtime_features(), crates, actions),
     )?;
     write_if_changed(&dir.join("src/main.rs"), &main_rs(crates, actions))?;
+    write_if_changed(&dir.join("build.rs"), BUILD_RS)?;
     let lock = dir.join("Cargo.lock");
     if !lock.exists() {
         // Start from the framework's own resolution: every node host then asks for the same
@@ -314,6 +341,7 @@ fn cargo_build(
         .arg("build")
         .arg("--manifest-path")
         .arg(dir.join("Cargo.toml"))
+        .env("CARGO_BUILD_BUILD_DIR", build)
         .env("CARGO_TARGET_DIR", target);
     if release {
         cargo.arg("--release");
@@ -334,7 +362,7 @@ fn cargo_build(
             binary.display()
         )));
     }
-    build_cache::mark_prepared(target, release);
+    build_cache::mark_prepared(build, release);
     Ok(binary)
 }
 

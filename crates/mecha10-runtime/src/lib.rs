@@ -9,7 +9,7 @@
 //!   is dropped with a count rather than ever making a node wait) and takes
 //!   [`SupervisorCommand`]s, so a console printer and an interactive dashboard drive it alike.
 //! - [`build_node_host`]: the generated binary that runs the project's custom nodes, built in
-//!   a [`target_dir`] shared by the user's projects ([`prepare_framework`] fills it ahead).
+//!   a [`build_dir`] shared by the user's projects ([`prepare_framework`] fills it ahead).
 //! - [`node_process_main`]: the inside of a node process.
 //!
 //! ```no_run
@@ -41,11 +41,11 @@ pub use behavior_host::{
     project_action_names, BehaviorCheck, CheckedFile, SimRun, LIST_ACTIONS_FLAG, SIM_RUN_FLAG,
     VALIDATE_BEHAVIORS_FLAG,
 };
-pub use build_cache::{cache_root, target_dir, CACHE_DIR_VAR};
+pub use build_cache::{build_dir, target_dir, SHARED_BUILD_DIR};
 pub use error::{Error, Result};
 pub use host::{
-    build_node_host, framework_root, patch_table, prepare_framework, FRAMEWORK_CRATES,
-    FRAMEWORK_PATH_VAR,
+    build_node_host, framework_root, patch_table, prepare_framework, profile_tables,
+    FRAMEWORK_CRATES, FRAMEWORK_PATH_VAR,
 };
 pub use mecha10_core::NodeEntry;
 pub use mecha10_project::{

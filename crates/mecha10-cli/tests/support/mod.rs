@@ -51,7 +51,8 @@ pub fn shared_test_venv() -> PathBuf {
 pub fn mecha10(cwd: &Path) -> Command {
     let mut c = Command::new(mecha10_bin());
     c.current_dir(cwd)
-        .env("CARGO_TARGET_DIR", shared_target_dir())
+        .env_remove("CARGO_TARGET_DIR")
+        .env("CARGO_BUILD_BUILD_DIR", shared_target_dir())
         .env_remove("MECHA10_ENVIRONMENT")
         .env_remove("RUST_LOG");
     c
