@@ -148,6 +148,14 @@ mod tests {
                 "{{patch_table}}",
                 &mecha10_runtime::patch_table(Path::new("/fw")),
             )
+            .replace(
+                "{{profiles}}",
+                &mecha10_runtime::profile_tables(
+                    Path::new(env!("CARGO_MANIFEST_DIR"))
+                        .join("../..")
+                        .as_path(),
+                ),
+            )
     }
 
     fn parsed(text: &str) -> toml_edit::DocumentMut {
