@@ -117,6 +117,15 @@ pub(crate) struct RunArgs {
     /// Serve no web view.
     #[arg(long)]
     pub(crate) no_web: bool,
+    /// Speak Foxglove's WebSocket protocol on 127.0.0.1:PORT (default 8765, what Foxglove's
+    /// "Open connection" offers), with every topic in the shapes `mecha10 record` writes; its
+    /// Teleop panel drives through teleop's keyboard source.
+    #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
+    pub(crate) foxglove: Option<u16>,
+    /// With --foxglove: also take connections from pages of this Origin (e.g. a self-hosted
+    /// Foxglove); Foxglove's own and tools without an Origin are always taken. Repeatable.
+    #[arg(long = "foxglove-origin", value_name = "ORIGIN", requires = "foxglove")]
+    pub(crate) foxglove_origins: Vec<String>,
     /// Record every topic of the session, from when its bus is up until it stops, into FILE
     /// (default: `recordings/<UTC time>.mcap` in the project), as `mecha10 record --all`
     /// does; its summary is printed at the end.

@@ -109,6 +109,19 @@ fn node_environment(
 /// Supervises the plan until time, a signal or a command ends it, with the dashboard on a
 /// terminal (`dev` only) or the console printer, the session file and `mecha10 mode`'s
 /// switcher beside it.
+/// Prints `line` once the router is up: the supervisor listens for Ctrl-C by then, so a script
+/// that stops the session as soon as it sees the line stops it cleanly.
+fn announce_when_up(mut router: tokio::sync::watch::Receiver<Option<String>>, line: String) {
+    tokio::spawn(async move {
+        while router.borrow_and_update().is_none() {
+            if router.changed().await.is_err() {
+                return;
+            }
+        }
+        eprintln!("{line}");
+    });
+}
+
 fn run_session(
     args: &RunArgs,
     flavor: Flavor,
@@ -186,6 +199,10 @@ fn run_session(
         godot_headless,
         interactive,
     );
+    let foxglove_options = args.foxglove.map(|port| crate::foxglove::FoxgloveOptions {
+        port,
+        origins: args.foxglove_origins.clone(),
+    });
     let quiet = dashboard.is_some();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let summary = runtime.block_on(async move {
@@ -232,24 +249,26 @@ fn run_session(
                             eprintln!("{line}");
                             d.web_url = Some(web.url.clone());
                         }
-                        // Once the router is up: the supervisor listens for Ctrl-C by then, so
-                        // a script that stops the session as soon as it sees the URL stops it
-                        // cleanly.
-                        None => {
-                            let mut router = recorder.router();
-                            tokio::spawn(async move {
-                                while router.borrow_and_update().is_none() {
-                                    if router.changed().await.is_err() {
-                                        return;
-                                    }
-                                }
-                                eprintln!("{line}");
-                            });
-                        }
+                        None => announce_when_up(recorder.router(), line),
                     }
                     recorder.feed_web(web.hub);
                 }
                 Err(e) => eprintln!("mecha10: warning: no web view: {e:#}"),
+            }
+        }
+        if let Some(options) = foxglove_options {
+            match crate::foxglove::start(options, network.clone(), recorder.router()).await {
+                Ok(foxglove) => {
+                    let line = format!(
+                        "mecha10 {what}: Foxglove at {} (Open connection, Foxglove WebSocket)",
+                        foxglove.url
+                    );
+                    match dashboard.as_ref() {
+                        Some(_) => eprintln!("{line}"),
+                        None => announce_when_up(recorder.router(), line),
+                    }
+                }
+                Err(e) => eprintln!("mecha10: warning: no Foxglove server: {e:#}"),
             }
         }
         // A thread of its own: a terminal that cannot keep up stalls only the printer, and the

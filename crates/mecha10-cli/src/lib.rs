@@ -13,6 +13,7 @@ mod check;
 mod console;
 mod dashboard;
 mod dev;
+mod foxglove;
 mod init;
 mod introspect;
 mod logs;

@@ -12,13 +12,13 @@
 //!   writing that prefix out as a sound file;
 //! - `replay`: publishing a file's messages at their recorded times.
 
-mod format;
+pub(crate) mod format;
 mod foxglove;
 mod reader;
 mod recover;
 mod replay;
 mod schema;
-mod shape;
+pub(crate) mod shape;
 mod validate;
 mod writer;
 

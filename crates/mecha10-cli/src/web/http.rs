@@ -189,7 +189,7 @@ impl Guard {
     }
 
     /// Whether `host` (a `Host` header: name or address, and port) names this server.
-    fn host_is_ours(&self, host: &str) -> bool {
+    pub(crate) fn host_is_ours(&self, host: &str) -> bool {
         let (name, port) = match host.rsplit_once(':') {
             // `[::1]:8710`, `127.0.0.1:8710`, `robot:8710`; a bare IPv6 address has no port.
             Some((name, port)) if !name.ends_with(':') && port.parse::<u16>().is_ok() => {

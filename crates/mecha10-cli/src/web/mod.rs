@@ -16,7 +16,7 @@ mod arena;
 pub(crate) use arena::godot;
 mod feed;
 pub(crate) mod http;
-mod server;
+pub(crate) mod server;
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::net::{IpAddr, Ipv4Addr};

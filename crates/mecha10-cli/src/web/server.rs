@@ -96,7 +96,7 @@ pub(super) async fn serve(listener: TcpListener, guard: Guard, hub: Arc<Hub>) {
 }
 
 /// Reads one request head: `Err` with the answer to send when it is not a request.
-async fn read_head(stream: &mut TcpStream) -> Result<(Request, Vec<u8>), Vec<u8>> {
+pub(crate) async fn read_head(stream: &mut TcpStream) -> Result<(Request, Vec<u8>), Vec<u8>> {
     let mut buf = Vec::with_capacity(1024);
     let mut chunk = [0u8; 2048];
     let reading = async {
