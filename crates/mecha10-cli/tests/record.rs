@@ -342,6 +342,51 @@ fn record_info_counts_chatter_and_a_cut_file_keeps_its_prefix() {
 }
 
 #[test]
+fn record_lz4_reliable_writes_lz4_chunks_and_tells_best_effort_publishers() {
+    let (_turn, project, _dev) = session();
+    let file = project.path("lz4.mcap");
+    let out = project.run(&[
+        "record",
+        "/chatter",
+        "--compression",
+        "lz4",
+        "--reliable",
+        "--duration",
+        "2",
+        "-o",
+        &file.display().to_string(),
+    ]);
+    assert_success(&out, "record --compression lz4 --reliable");
+    let bytes = std::fs::read(&file).expect("read the recording");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("a summary")
+        .expect("a finished file has one");
+    assert!(!summary.chunk_indexes.is_empty());
+    for chunk in &summary.chunk_indexes {
+        assert_eq!(chunk.compression, "lz4", "{chunk:?}");
+    }
+    let messages = read_messages(&file);
+    assert!(messages.len() >= 100, "{} messages", messages.len());
+    for pair in messages.windows(2) {
+        assert_eq!(pair[1].sequence, pair[0].sequence + 1);
+    }
+    let (doc, out) = info(&project, &file);
+    assert_success(&out, "record info of an lz4 file");
+    assert_eq!(
+        topic_count(&doc, "/chatter"),
+        messages.len() as u64,
+        "{doc}"
+    );
+    // The speaker publishes best effort: a reliable recorder cannot change that, and the
+    // speaker's log says so.
+    until("the speaker's warning about the reliable recorder", || {
+        project
+            .log("speaker")
+            .contains("asks for reliable delivery, but publisher")
+    });
+}
+
+#[test]
 fn record_replay_record_gives_the_same_payloads_at_the_same_relative_times() {
     let (_turn, project, _dev) = session();
     let first = project.path("first.mcap");

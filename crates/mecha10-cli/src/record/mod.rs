@@ -29,7 +29,9 @@ use std::time::Duration;
 use anyhow::Context as _;
 use clap::{Args, Subcommand, ValueEnum};
 use mecha10_core::bounded::Interval;
-use mecha10_messaging::{Bus, NetworkConfig, QueueOptions, TopicPath, TopicPattern};
+use mecha10_messaging::{
+    Bus, NetworkConfig, Qos, QueueOptions, Reliability, TopicPath, TopicPattern,
+};
 use serde_json::{json, Value};
 
 use crate::introspect::{self, BusArgs};
@@ -69,9 +71,15 @@ pub(crate) struct RecordArgs {
     duration: Option<Interval>,
     #[command(flatten)]
     split: SplitArgs,
-    /// How chunks are compressed: `none` writes larger files with the least CPU.
+    /// How chunks are compressed: `lz4` is faster and larger than `zstd`, `none` writes the
+    /// largest files with the least CPU.
     #[arg(long, value_enum, default_value_t = Compression::Zstd)]
     compression: Compression,
+    /// Subscribe reliably: a reliable publisher then waits for the recorder (up to its
+    /// max_block) rather than lose a message to it. Best-effort publishers stay best effort,
+    /// and each says so once in its node's log.
+    #[arg(long)]
+    reliable: bool,
     #[command(flatten)]
     bus: BusArgs,
 }
@@ -132,11 +140,11 @@ enum RecordCommand {
     },
 }
 
-/// Chunk compression. (lz4, which the issue names too, is not built in: the `mcap` crate's
-/// lz4 binds the C library.)
+/// Chunk compression.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Compression {
     Zstd,
+    Lz4,
     None,
 }
 
@@ -152,6 +160,7 @@ pub(crate) fn run_record(args: RecordArgs) -> anyhow::Result<()> {
     let output = args.output.clone().context("-o FILE is required")?;
     let compression = match args.compression {
         Compression::Zstd => Some(mcap::Compression::Zstd),
+        Compression::Lz4 => Some(mcap::Compression::Lz4),
         Compression::None => None,
     };
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
@@ -162,6 +171,7 @@ pub(crate) fn run_record(args: RecordArgs) -> anyhow::Result<()> {
         compression,
         args.split.split(),
         args.duration.map(Interval::duration),
+        args.reliable,
     ))
 }
 
@@ -238,13 +248,18 @@ async fn record_bus(
     mut file: RecordingWriter,
     stop: impl std::future::Future<Output = ()>,
     warn: &mut impl FnMut(String),
+    reliable: bool,
 ) -> anyhow::Result<Report> {
-    // Best effort, with a deep queue: a slow disk costs the recording messages (counted),
-    // never the publishers time.
+    // Best effort unless asked, with a deep queue: a slow disk costs the recording messages
+    // (counted), never the publishers time.
+    let mut qos = Qos::from(QueueOptions { capacity: 1 << 14 });
+    if reliable {
+        qos.reliability = Reliability::Reliable;
+    }
     let sub = match bus
         .subscribe_as(
             TopicPattern::new("/**").map_err(|e| anyhow::anyhow!("{e}"))?,
-            QueueOptions { capacity: 1 << 14 },
+            qos,
             introspect::TOOL,
         )
         .await
@@ -299,6 +314,7 @@ async fn record(
     compression: Option<mcap::Compression>,
     split: Split,
     duration: Option<Duration>,
+    reliable: bool,
 ) -> anyhow::Result<()> {
     let (bus, how) = introspect::join(bus_args).await?;
     let file = RecordingWriter::create(output, compression, split)?;
@@ -320,9 +336,14 @@ async fn record(
             _ = terminate.recv() => {}
         }
     };
-    let report = record_bus(&bus, &filter, file, stop, &mut |warning| {
-        eprintln!("mecha10: warning: {warning}")
-    })
+    let report = record_bus(
+        &bus,
+        &filter,
+        file,
+        stop,
+        &mut |warning| eprintln!("mecha10: warning: {warning}"),
+        reliable,
+    )
     .await;
     bus.close().await;
     let report = report?;
@@ -417,7 +438,8 @@ impl SessionRecording {
                     return (Err(e), warnings);
                 }
             };
-            let report = record_bus(&bus, &TopicFilter::all(), self.file, stop, &mut warn).await;
+            let report =
+                record_bus(&bus, &TopicFilter::all(), self.file, stop, &mut warn, false).await;
             bus.close().await;
             (report, warnings)
         });
