@@ -2,7 +2,7 @@
 
 /// What `--help` and a usage error print.
 pub const USAGE: &str =
-    "usage: mecha10-bench <pubsub|bt|sim|vision|all> [--json] [--load <threads>]
+    "usage: mecha10-bench <pubsub|bt|sim|vision|record|all> [--json] [--load <threads>]
 
 Prints one JSON object per suite (pretty-printed without --json).
 

@@ -19,6 +19,7 @@ pub mod load;
 mod peer_process;
 pub mod pubsub;
 mod pubsub_burst;
+pub mod record;
 mod redis_streams;
 mod shm_cleanup;
 pub mod sim;
@@ -27,7 +28,8 @@ pub mod vision;
 mod wake_floor;
 
 /// Runs this binary as one of the benchmarks' child processes when `args` (after the program
-/// name) start with one's hidden subcommand: `__pubsub-peer`, `__shm-peer` or `__load`.
+/// name) start with one's hidden subcommand: `__pubsub-peer`, `__shm-peer`, `__load` or
+/// `__record`.
 /// `None` when they do not.
 pub fn child_main(args: &[String]) -> Option<anyhow::Result<()>> {
     let (subcommand, rest) = args.split_first()?;
@@ -35,6 +37,7 @@ pub fn child_main(args: &[String]) -> Option<anyhow::Result<()>> {
         "__pubsub-peer" => pubsub::peer_main(rest),
         "__shm-peer" => shm_cleanup::peer_main(rest),
         "__load" => load::child_main(rest),
+        "__record" => record::recorder_main(rest),
         _ => return None,
     })
 }

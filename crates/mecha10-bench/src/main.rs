@@ -34,6 +34,7 @@ fn main() -> ExitCode {
         "bt" => vec![("bt", mecha10_bench::bt::run)],
         "sim" => vec![("sim", mecha10_bench::sim::run)],
         "vision" => vec![("vision", mecha10_bench::vision::run)],
+        "record" => vec![("record", mecha10_bench::record::run)],
         "all" => vec![
             ("pubsub", mecha10_bench::pubsub::run),
             ("bt", mecha10_bench::bt::run),

@@ -61,7 +61,7 @@ pub fn run() -> Result<Value> {
     ] {
         let mut per_size = serde_json::Map::new();
         for size in SIZES {
-            let stats = rt.block_on(latency_case(transport, size))?;
+            let stats = rt.block_on(latency_case(transport, size, None))?;
             per_size.insert(size_name(size), stats);
         }
         latency.insert(transport.name().into(), Value::Object(per_size));
@@ -234,7 +234,7 @@ fn size_name(size: usize) -> String {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Transport {
+pub(crate) enum Transport {
     /// Mecha10 as a node process runs it: the subscriber's `recv` on a current-thread runtime
     /// of its own, the bus (zenoh) on a two-worker one.
     Mecha10,
@@ -278,7 +278,14 @@ pub(crate) fn network(listen: Option<&str>, connect: Option<&str>) -> NetworkCon
     }
 }
 
-async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
+/// One latency run; with `recorder`, a recorder process (`__record`, as `mecha10 record --all`)
+/// joins the subscriber's endpoint first and records into that file throughout, and its
+/// counts are in the result's `recorder`.
+pub(crate) async fn latency_case(
+    transport: Transport,
+    size: usize,
+    recorder: Option<&std::path::Path>,
+) -> Result<Value> {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
     let (count, interval) = messages_for(size);
     let peer = PeerProcess::spawn(&[
@@ -287,6 +294,22 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
         endpoint.clone(),
         count.to_string(),
     ])?;
+    let recorder = match recorder {
+        Some(file) => {
+            let secs = (interval * (WARMUP + count) as u32).as_secs() + 5;
+            let process = PeerProcess::spawn_as(
+                "__record",
+                &[
+                    endpoint.clone(),
+                    file.display().to_string(),
+                    secs.to_string(),
+                ],
+            )?;
+            tokio::time::sleep(Duration::from_secs(1)).await;
+            Some(process)
+        }
+        None => None,
+    };
     let config = network(None, Some(&endpoint));
     match transport {
         Transport::Mecha10 | Transport::Mecha10TwoWorkers => {
@@ -332,6 +355,10 @@ async fn latency_case(transport: Transport, size: usize) -> Result<Value> {
             }
             result["producer_alloc_and_fill"] = summarize(fill);
             bus.close().await;
+            if let Some(recorder) = recorder {
+                result["recorder"] =
+                    tokio::task::spawn_blocking(move || recorder.result()).await??;
+            }
             Ok(result)
         }
         Transport::Zenoh => {

@@ -22,7 +22,8 @@ mod models;
 mod new;
 mod node_host;
 mod project;
-mod record;
+#[doc(hidden)]
+pub mod record;
 mod report;
 mod session;
 mod setup;

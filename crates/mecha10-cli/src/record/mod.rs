@@ -672,3 +672,76 @@ mod tests {
         assert!(parse_megabytes("big").is_err());
     }
 }
+
+/// What `mecha10-bench record` measures of the recorder, through the same code as
+/// `mecha10 record` (not a stable interface).
+#[doc(hidden)]
+pub mod bench {
+    use std::path::Path;
+    use std::time::{Duration, Instant};
+
+    use mecha10_messaging::{Encoding, NetworkConfig};
+
+    use super::{record_bus, ChannelKey, RecordingWriter, Split, TopicFilter};
+
+    /// Writes `count` messages of `payload` on `topic` into a new recording at `path`, as the
+    /// recorder writes each message it receives (zstd chunks of the `mcap` crate's default
+    /// size; the recorder's twice-a-second flush aside), then finishes the file; the time it
+    /// took.
+    pub fn write_messages(
+        path: &Path,
+        topic: &str,
+        encoding: Encoding,
+        payload: &[u8],
+        count: u64,
+    ) -> anyhow::Result<Duration> {
+        let started = Instant::now();
+        let mut file =
+            RecordingWriter::create(path, Some(mcap::Compression::Zstd), Split::default())?;
+        let key = ChannelKey {
+            topic: topic.to_owned(),
+            publisher: "bench".to_owned(),
+            encoding,
+        };
+        for seq in 0..count {
+            file.write(&key, seq, 1_000_000_000 + seq * 1000, payload)?;
+        }
+        file.finish()?;
+        Ok(started.elapsed())
+    }
+
+    /// Records every topic of the bus at `endpoint` into `path` for `duration`, as `mecha10
+    /// record --all --connect ENDPOINT` does; returns the messages recorded and missed.
+    pub async fn record_endpoint(
+        endpoint: &str,
+        path: &Path,
+        duration: Duration,
+    ) -> anyhow::Result<(u64, u64)> {
+        let network = NetworkConfig {
+            connect: vec![endpoint.to_owned()],
+            ..NetworkConfig::default()
+        };
+        let bus = crate::session::join_as_tool(&network, vec![endpoint.to_owned()]).await?;
+        let file = RecordingWriter::create(path, Some(mcap::Compression::Zstd), Split::default())?;
+        let report = record_bus(
+            &bus,
+            &TopicFilter::all(),
+            file,
+            tokio::time::sleep(duration),
+            &mut |_| {},
+            false,
+        )
+        .await;
+        bus.close().await;
+        let report = report?;
+        let messages = report.finished.topics.values().map(|t| t.messages).sum();
+        let drops = report
+            .finished
+            .topics
+            .values()
+            .map(|t| t.drops)
+            .sum::<u64>()
+            + report.queue_drops;
+        Ok((messages, drops))
+    }
+}

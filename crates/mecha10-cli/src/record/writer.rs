@@ -3,7 +3,7 @@
 //! recording split by size or duration is a row of files, each complete with its own schemas
 //! and channels.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -97,8 +97,6 @@ struct OpenFile {
     path: PathBuf,
     writer: mcap::Writer<CountedFile>,
     written: Arc<AtomicU64>,
-    /// The channel of each key's messages of each shape (a key has one shape or two).
-    channels: HashMap<ChannelKey, Vec<(Shape, u16)>>,
     /// The publish time of its first message.
     first_ns: Option<u64>,
     messages: u64,
@@ -124,7 +122,6 @@ impl OpenFile {
             path: path.to_owned(),
             writer,
             written,
-            channels: HashMap::new(),
             first_ns: None,
             messages: 0,
         })
@@ -154,11 +151,22 @@ pub(crate) struct RecordingWriter {
     split: Split,
     file: OpenFile,
     finished: Vec<FileCounts>,
-    /// The channels made so far, in any file.
-    shaped: HashSet<(ChannelKey, Shape)>,
-    /// The last sequence number seen from each (topic, publisher), across files.
-    last_seq: HashMap<(String, String), u64>,
-    counts: BTreeMap<String, TopicCounts>,
+    /// What is kept of each key: one lookup per message finds all of it.
+    keys: HashMap<ChannelKey, KeyState>,
+}
+
+/// What the writer keeps of one channel key (a publisher of a topic, in one encoding).
+#[derive(Debug, Default)]
+struct KeyState {
+    /// Its channels in the file numbered `file` (the count of files finished before it).
+    channels: Vec<(Shape, u16)>,
+    file: usize,
+    /// The shapes it has had a channel of, in any file: a lesser shape's note is given once
+    /// per recording.
+    shaped: Vec<Shape>,
+    /// The last sequence number seen, across files.
+    last_seq: Option<u64>,
+    counts: TopicCounts,
 }
 
 impl RecordingWriter {
@@ -180,9 +188,7 @@ impl RecordingWriter {
             compression,
             split,
             finished: Vec::new(),
-            shaped: HashSet::new(),
-            last_seq: HashMap::new(),
-            counts: BTreeMap::new(),
+            keys: HashMap::new(),
         })
     }
 
@@ -231,69 +237,26 @@ impl RecordingWriter {
         if self.is_full(timestamp_ns) {
             self.next_file()?;
         }
-        let file = &mut self.file;
         let encoded = shape::encode(&key.topic, key.encoding, timestamp_ns, payload);
-        let mut warning = None;
-        for message in &encoded.messages {
-            let known = file
-                .channels
-                .get(key)
-                .and_then(|c| c.iter().find(|(shape, _)| *shape == message.shape));
-            let channel_id = match known {
-                Some((_, id)) => *id,
-                None => {
-                    let record = key.encode(message.shape);
-                    let schema_id = match &record.schema {
-                        Some(s) => file.writer.add_schema(&s.name, &s.encoding, &s.data)?,
-                        None => 0,
-                    };
-                    let id = file.writer.add_channel(
-                        schema_id,
-                        &record.topic,
-                        &record.message_encoding,
-                        &record.metadata,
-                    )?;
-                    // Once per recording, not once per file of it.
-                    let first = self.shaped.insert((key.clone(), message.shape));
-                    if let Some(note) = encoded.note.as_ref().filter(|_| first) {
-                        warning = Some(format!(
-                            "{} from `{}`: a message {note}; such messages are recorded as published, under {}",
-                            key.topic,
-                            key.publisher,
-                            record.schema.as_ref().map_or("no schema", |s| s.name.as_str())
-                        ));
-                    }
-                    file.channels
-                        .entry(key.clone())
-                        .or_default()
-                        .push((message.shape, id));
-                    id
-                }
-            };
-            file.writer.write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id,
-                    // MCAP's sequence is 32 bits; the envelope's wraps into it.
-                    sequence: seq as u32,
-                    log_time: timestamp_ns,
-                    publish_time: timestamp_ns,
-                },
-                &message.data,
-            )?;
-        }
-        file.messages += 1;
-        file.first_ns.get_or_insert(timestamp_ns);
-        let counts = self.counts.entry(key.topic.clone()).or_default();
-        counts.messages += 1;
-        counts.bytes += payload.len() as u64;
-        let last = self
-            .last_seq
-            .insert((key.topic.clone(), key.publisher.clone()), seq);
-        // A sequence that goes back is a restarted publisher, not a drop.
-        if let Some(last) = last.filter(|last| seq > *last) {
-            counts.drops += seq - last - 1;
-        }
-        Ok(warning)
+        let file_index = self.finished.len();
+        let sent = Sent {
+            seq,
+            timestamp_ns,
+            bytes: payload.len() as u64,
+        };
+        let written = match self.keys.get_mut(key) {
+            Some(state) => write_shaped(&mut self.file, file_index, state, key, &encoded, sent),
+            None => {
+                let mut state = KeyState::default();
+                let written =
+                    write_shaped(&mut self.file, file_index, &mut state, key, &encoded, sent);
+                self.keys.insert(key.clone(), state);
+                written
+            }
+        };
+        self.file.messages += 1;
+        self.file.first_ns.get_or_insert(timestamp_ns);
+        written
     }
 
     /// Ends the current chunk and writes it to the file.
@@ -308,11 +271,105 @@ impl RecordingWriter {
     /// Writes the summary and closes the file (the last one); what was recorded.
     pub(crate) fn finish(mut self) -> anyhow::Result<Finished> {
         self.finished.push(self.file.finish()?);
+        let mut topics: BTreeMap<String, TopicCounts> = BTreeMap::new();
+        for (key, state) in self.keys {
+            let counts = topics.entry(key.topic).or_default();
+            counts.messages += state.counts.messages;
+            counts.bytes += state.counts.bytes;
+            counts.drops += state.counts.drops;
+        }
         Ok(Finished {
             files: self.finished,
-            topics: self.counts,
+            topics,
         })
     }
+}
+
+/// A bus message as the counts see it: its publisher's sequence number, its publish time and
+/// its payload's size.
+#[derive(Debug, Clone, Copy)]
+struct Sent {
+    seq: u64,
+    timestamp_ns: u64,
+    bytes: u64,
+}
+
+/// Writes one bus message's shaped messages into `file`, on the channels of `state` (made on
+/// their first message in this file), and counts it; a warning the first time the key's
+/// messages take a lesser shape.
+fn write_shaped(
+    file: &mut OpenFile,
+    file_index: usize,
+    state: &mut KeyState,
+    key: &ChannelKey,
+    encoded: &shape::Encoded<'_>,
+    sent: Sent,
+) -> anyhow::Result<Option<String>> {
+    let Sent {
+        seq,
+        timestamp_ns,
+        bytes,
+    } = sent;
+    if state.file != file_index {
+        state.channels.clear();
+        state.file = file_index;
+    }
+    let mut warning = None;
+    for message in &encoded.messages {
+        let known = state
+            .channels
+            .iter()
+            .find(|(shape, _)| *shape == message.shape);
+        let channel_id = match known {
+            Some((_, id)) => *id,
+            None => {
+                let record = key.encode(message.shape);
+                let schema_id = match &record.schema {
+                    Some(s) => file.writer.add_schema(&s.name, &s.encoding, &s.data)?,
+                    None => 0,
+                };
+                let id = file.writer.add_channel(
+                    schema_id,
+                    &record.topic,
+                    &record.message_encoding,
+                    &record.metadata,
+                )?;
+                // Once per recording, not once per file of it.
+                let first = !state.shaped.contains(&message.shape);
+                if first {
+                    state.shaped.push(message.shape);
+                }
+                if let Some(note) = encoded.note.as_ref().filter(|_| first) {
+                    warning = Some(format!(
+                        "{} from `{}`: a message {note}; such messages are recorded as published, under {}",
+                        key.topic,
+                        key.publisher,
+                        record.schema.as_ref().map_or("no schema", |s| s.name.as_str())
+                    ));
+                }
+                state.channels.push((message.shape, id));
+                id
+            }
+        };
+        file.writer.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id,
+                // MCAP's sequence is 32 bits; the envelope's wraps into it.
+                sequence: seq as u32,
+                log_time: timestamp_ns,
+                publish_time: timestamp_ns,
+            },
+            &message.data,
+        )?;
+    }
+    // A sequence that goes back is a restarted publisher, not a drop.
+    if let Some(last) = state.last_seq.filter(|last| seq > *last) {
+        state.counts.drops += seq - last - 1;
+    }
+    state.last_seq = Some(seq);
+    state.counts.messages += 1;
+    state.counts.bytes += bytes;
+    Ok(warning)
 }
 
 #[cfg(test)]
