@@ -156,7 +156,7 @@ pub(crate) struct RecordingWriter {
 }
 
 /// What the writer keeps of one channel key (a publisher of a topic, in one encoding).
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct KeyState {
     /// Its channels in the file numbered `file` (the count of files finished before it).
     channels: Vec<(Shape, u16)>,
@@ -164,9 +164,32 @@ struct KeyState {
     /// The shapes it has had a channel of, in any file: a lesser shape's note is given once
     /// per recording.
     shaped: Vec<Shape>,
-    /// The last sequence number seen, across files.
-    last_seq: Option<u64>,
+    /// The last sequence number seen from this publisher of this topic, across files, shared
+    /// with the key of its other encoding if it has one (one publisher numbers all it sends);
+    /// [`NO_SEQ`] before its first message.
+    last_seq: Arc<AtomicU64>,
     counts: TopicCounts,
+}
+
+/// [`KeyState::last_seq`] before a first message.
+const NO_SEQ: u64 = u64::MAX;
+
+impl KeyState {
+    /// The state of a key seen for the first time, sharing the sequence number of the same
+    /// publisher's key in another encoding, if `keys` has one.
+    fn new(key: &ChannelKey, keys: &HashMap<ChannelKey, KeyState>) -> Self {
+        let sibling = keys
+            .iter()
+            .find(|(k, _)| k.topic == key.topic && k.publisher == key.publisher)
+            .map(|(_, state)| state.last_seq.clone());
+        KeyState {
+            channels: Vec::new(),
+            file: 0,
+            shaped: Vec::new(),
+            last_seq: sibling.unwrap_or_else(|| Arc::new(AtomicU64::new(NO_SEQ))),
+            counts: TopicCounts::default(),
+        }
+    }
 }
 
 impl RecordingWriter {
@@ -247,7 +270,7 @@ impl RecordingWriter {
         let written = match self.keys.get_mut(key) {
             Some(state) => write_shaped(&mut self.file, file_index, state, key, &encoded, sent),
             None => {
-                let mut state = KeyState::default();
+                let mut state = KeyState::new(key, &self.keys);
                 let written =
                     write_shaped(&mut self.file, file_index, &mut state, key, &encoded, sent);
                 self.keys.insert(key.clone(), state);
@@ -363,10 +386,10 @@ fn write_shaped(
         )?;
     }
     // A sequence that goes back is a restarted publisher, not a drop.
-    if let Some(last) = state.last_seq.filter(|last| seq > *last) {
+    let last = state.last_seq.swap(seq, Ordering::Relaxed);
+    if last != NO_SEQ && seq > last {
         state.counts.drops += seq - last - 1;
     }
-    state.last_seq = Some(seq);
     state.counts.messages += 1;
     state.counts.bytes += bytes;
     Ok(warning)
@@ -418,6 +441,30 @@ mod tests {
                 drops: 3
             }
         );
+    }
+
+    #[test]
+    fn one_publisher_numbers_both_its_encodings_alike() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut writer =
+            RecordingWriter::create(&dir.path().join("r.mcap"), None, Split::default()).unwrap();
+        let key = |encoding| ChannelKey {
+            topic: "/mixed".into(),
+            publisher: "a".into(),
+            encoding,
+        };
+        for seq in 0..6 {
+            let (encoding, payload): (Encoding, &[u8]) = if seq % 2 == 0 {
+                (Encoding::Json, b"{}")
+            } else {
+                (Encoding::Raw, b"\x01\x02")
+            };
+            writer.write(&key(encoding), seq, 0, payload).unwrap();
+        }
+        // A gap seen from either encoding is one.
+        writer.write(&key(Encoding::Raw), 9, 0, b"\x01").unwrap();
+        let counts = writer.finish().unwrap().topics["/mixed"];
+        assert_eq!((counts.messages, counts.drops), (7, 3));
     }
 
     fn chatter() -> ChannelKey {
