@@ -181,7 +181,14 @@ async fn run(mut socket: WebSocketStream<TcpStream>, server: &Server, joined: su
                 }
             }
             _ = report.tick() => {
-                let dropped = server.take_dropped(id);
+                let (dropped, channels) = server.take_losses(id);
+                if let Some(channels) = channels {
+                    // An advertisement was lost with the rest: all of them again, ids and all.
+                    let text = super::advertise_text(&channels);
+                    if socket.send(Message::text(text)).await.is_err() {
+                        return;
+                    }
+                }
                 if dropped > 0 {
                     let message = format!("{dropped} message(s) dropped: this client reads more slowly than the robot publishes");
                     if status(&mut socket, 1, &message).await.is_err() {

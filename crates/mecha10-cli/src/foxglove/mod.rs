@@ -129,6 +129,8 @@ struct ClientSlot {
     subscriptions: HashMap<u32, u32>,
     /// Messages the queue had no room for since the client was last told.
     dropped: u64,
+    /// Whether an advertisement found the queue full: the client is sent every channel again.
+    readvertise: bool,
 }
 
 impl Server {
@@ -167,6 +169,7 @@ impl Server {
                 queued: queued.clone(),
                 subscriptions: HashMap::new(),
                 dropped: 0,
+                readvertise: false,
             },
         );
         let channels = state.channels.clone();
@@ -208,12 +211,19 @@ impl Server {
         }
     }
 
-    /// How many messages `client` lost to a full queue since last asked.
-    pub(crate) fn take_dropped(&self, client: u64) -> u64 {
-        self.state()
-            .clients
-            .get_mut(&client)
-            .map_or(0, |slot| std::mem::take(&mut slot.dropped))
+    /// How many messages `client` lost to a full queue since last asked, and every channel
+    /// when an advertisement was among them.
+    pub(crate) fn take_losses(&self, client: u64) -> (u64, Option<Vec<protocol::Channel>>) {
+        let mut state = self.state();
+        let state = &mut *state;
+        match state.clients.get_mut(&client) {
+            Some(slot) => {
+                let channels =
+                    std::mem::take(&mut slot.readvertise).then(|| state.channels.clone());
+                (std::mem::take(&mut slot.dropped), channels)
+            }
+            None => (0, None),
+        }
     }
 
     /// One bus message to every client subscribed to its channels, advertising a channel the
@@ -237,7 +247,9 @@ impl Server {
                     state.channels.push(channel);
                     state.by_source.insert(source, id);
                     for slot in state.clients.values_mut() {
-                        send(slot, Message::text(text.clone()));
+                        if !send(slot, Message::text(text.clone())) {
+                            slot.readvertise = true;
+                        }
                     }
                     id
                 }
@@ -312,16 +324,17 @@ pub(crate) fn advertise_text(channels: &[protocol::Channel]) -> String {
     serde_json::to_string(&protocol::Advertise { channels }).unwrap_or_default()
 }
 
-/// Queues a frame for a client, counting it when the client is behind.
-fn send(slot: &mut ClientSlot, message: Message) {
+/// Queues a frame for a client; `false`, counted, when the client is behind.
+fn send(slot: &mut ClientSlot, message: Message) -> bool {
     let len = message.len();
     if slot.queued.load(Ordering::Acquire) + len > CLIENT_QUEUE_BYTES
         || slot.tx.try_send(message).is_err()
     {
         slot.dropped += 1;
-        return;
+        return false;
     }
     slot.queued.fetch_add(len, Ordering::AcqRel);
+    true
 }
 
 /// Runs for the session: joins the bus once the router is up, and subscribes to every topic
@@ -402,5 +415,53 @@ async fn wait_for_clients(server: &Server) {
             return;
         }
         joined.await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mecha10_messaging::{Encoding, TopicPath};
+
+    fn chatter(seq: u64, topic: &str) -> Envelope {
+        Envelope {
+            topic: TopicPath::new(topic).expect("a topic"),
+            publisher: Arc::from("speaker"),
+            timestamp_ns: 1_000 + seq,
+            seq,
+            encoding: Encoding::Json,
+            payload: br#"{"data": "hello"}"#.to_vec().into(),
+        }
+    }
+
+    #[test]
+    fn a_client_behind_loses_frames_counted_and_gets_lost_advertisements_again() {
+        let server = Server::new(0, Vec::new());
+        let mut joined = server.join().expect("room for a client");
+        assert!(joined.channels.is_empty());
+        server.publish(&chatter(0, "/chatter"));
+        assert!(server.subscribe(joined.id, 5, 1), "/chatter is channel 1");
+        assert!(!server.subscribe(joined.id, 6, 99), "no channel 99");
+        // Nobody reads the client's queue: it fills, then frames are dropped and counted.
+        for seq in 1..=CLIENT_QUEUE as u64 + 10 {
+            server.publish(&chatter(seq, "/chatter"));
+        }
+        // A new topic's advertisement finds the queue full too.
+        server.publish(&chatter(0, "/other"));
+        let (dropped, channels) = server.take_losses(joined.id);
+        assert!(dropped >= 11, "{dropped}");
+        let channels = channels.expect("the lost advertisement is owed");
+        let topics: Vec<&str> = channels.iter().map(|c| c.topic.as_str()).collect();
+        assert_eq!(topics, ["/chatter", "/other"]);
+        assert_eq!(server.take_losses(joined.id), (0, None), "told once");
+        // What did fit is in order: the advertisement first, then message data on the
+        // subscription, sequence after sequence.
+        let first = joined.queue.try_recv().expect("the first advertisement");
+        assert!(first.to_text().expect("text").contains("\"/chatter\""));
+        let frame = joined.queue.try_recv().expect("a frame").into_data();
+        assert_eq!(&frame[..5], &[1, 5, 0, 0, 0]);
+        assert_eq!(u64::from_le_bytes(frame[5..13].try_into().unwrap()), 1_001);
+        server.leave(joined.id);
+        assert_eq!(server.client_count(), 0);
     }
 }
