@@ -356,6 +356,65 @@ pub(crate) async fn join_teleop(bus: &mecha10_messaging::Bus, name: &str) -> Opt
     Some(Teleop { cmd, estop })
 }
 
+/// What [`viewer_bus`] found.
+pub(crate) enum ViewerBus {
+    /// The bus, joined now or before.
+    Joined(mecha10_messaging::Bus),
+    /// The join failed (said, after a second's pause): try again later.
+    NotYet,
+    /// The session's router is gone: nothing more to join.
+    SessionOver,
+}
+
+/// The bus a viewer of the session (the web view's feed, the Foxglove server) reads: the one
+/// kept in `slot`, else joined as a tool once the router is up, and kept there for next time.
+/// `who` names the viewer in the warning a failed join gives.
+pub(crate) async fn viewer_bus(
+    slot: &std::sync::Mutex<Option<mecha10_messaging::Bus>>,
+    network: &mecha10_messaging::NetworkConfig,
+    router: &mut tokio::sync::watch::Receiver<Option<String>>,
+    who: &str,
+) -> ViewerBus {
+    let endpoint = loop {
+        if let Some(endpoint) = router.borrow().clone() {
+            break endpoint;
+        }
+        if router.changed().await.is_err() {
+            return ViewerBus::SessionOver;
+        }
+    };
+    if let Some(bus) = slot.lock().ok().and_then(|b| b.clone()) {
+        return ViewerBus::Joined(bus);
+    }
+    match join_as_tool(network, vec![endpoint]).await {
+        Ok(bus) => {
+            if let Ok(mut kept) = slot.lock() {
+                *kept = Some(bus.clone());
+            }
+            ViewerBus::Joined(bus)
+        }
+        Err(e) => {
+            tracing::warn!("{who}: cannot join the bus: {e}");
+            tokio::time::sleep(Duration::from_secs(1)).await;
+            ViewerBus::NotYet
+        }
+    }
+}
+
+/// Waits until `ready` holds, checking it whenever `changed` is notified (`notify_waiters`).
+pub(crate) async fn until_notified(changed: &tokio::sync::Notify, ready: impl Fn() -> bool) {
+    loop {
+        let notified = changed.notified();
+        tokio::pin!(notified);
+        // Registered before `ready` is asked, so a change in between is not missed.
+        notified.as_mut().enable();
+        if ready() {
+            return;
+        }
+        notified.await;
+    }
+}
+
 /// Joins the bus at `endpoints` as the tools do (`topics`, `mode`, the dashboard): a zenoh
 /// client, listening nowhere (the project's `listen` endpoints are the router's), without
 /// shared memory, the rest of `network` as configured.

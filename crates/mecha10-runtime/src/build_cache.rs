@@ -38,8 +38,8 @@ pub fn build_dir(root: &Path) -> PathBuf {
     if let Some(dir) = configured_build_dir(root, cargo_home().as_deref()) {
         return dir;
     }
-    if let Some(dir) = env_path("CARGO_TARGET_DIR") {
-        return root.join(dir);
+    if env_path("CARGO_TARGET_DIR").is_some() {
+        return target_dir(root);
     }
     match cargo_home() {
         Some(home) => expand(SHARED_BUILD_DIR, root, &home),

@@ -45,20 +45,10 @@ fn refusal(status: u16, reason: &str) -> Vec<u8> {
 
 /// The answer to a request head: the subprotocol to speak, or the refusal to send.
 fn admit(request: &http::Request, server: &Server) -> Result<&'static str, Vec<u8>> {
-    let guard = http::Guard {
-        port: server.port,
-        token: None,
-        hostnames: server.hostnames.clone(),
-    };
-    let host = request
-        .header("host")
-        .ok_or_else(|| refusal(400, "no Host header"))?;
-    if !guard.host_is_ours(host) {
-        return Err(refusal(
-            403,
-            &format!("Host `{host}` is not this server (a DNS-rebinding page?)"),
-        ));
-    }
+    server
+        .guard
+        .check_host(request)
+        .map_err(|r| refusal(r.status, &r.reason))?;
     let origin = request.header("origin");
     if !protocol::origin_allowed(origin, &server.origins) {
         return Err(refusal(

@@ -35,6 +35,7 @@ use tokio_tungstenite::tungstenite::Message;
 
 use crate::record::format::ChannelKey;
 use crate::record::shape::{self, Shape};
+use crate::session::ViewerBus;
 
 /// The name this server's subscriptions and teleop publishers have on the bus.
 const NAME: &str = "mecha10-foxglove";
@@ -100,9 +101,9 @@ pub(crate) struct Joined {
 
 /// What the clients and the bus side share.
 pub(crate) struct Server {
-    pub(crate) port: u16,
+    /// The web view's `Host` check, for this server's port (no token: loopback only).
+    pub(crate) guard: crate::web::http::Guard,
     pub(crate) origins: Vec<String>,
-    pub(crate) hostnames: Vec<String>,
     /// Woken when a client comes or goes.
     pub(crate) clients_changed: Notify,
     state: Mutex<State>,
@@ -116,7 +117,8 @@ pub(crate) struct Server {
 struct State {
     /// Every channel advertised so far, in order.
     channels: Vec<protocol::Channel>,
-    by_source: HashMap<(String, Shape), u32>,
+    /// Each bus topic's channels, by shape (a topic has one or two: `/odom` and its `/tf`).
+    by_source: HashMap<String, Vec<(Shape, u32)>>,
     clients: HashMap<u64, ClientSlot>,
     next_client: u64,
 }
@@ -136,9 +138,12 @@ struct ClientSlot {
 impl Server {
     fn new(port: u16, origins: Vec<String>) -> Self {
         Self {
-            port,
+            guard: crate::web::http::Guard {
+                port,
+                token: None,
+                hostnames: crate::web::http::hostname().into_iter().collect(),
+            },
             origins,
-            hostnames: crate::web::http::hostname().into_iter().collect(),
             clients_changed: Notify::new(),
             state: Mutex::new(State::default()),
             bus: Mutex::new(None),
@@ -237,15 +242,23 @@ impl Server {
             if message.shape == Shape::Bytes {
                 continue;
             }
-            let source = (topic.to_owned(), message.shape);
-            let id = match state.by_source.get(&source) {
-                Some(id) => *id,
+            // Looked up by the topic as it is: a message of a known channel allocates nothing.
+            let known = state
+                .by_source
+                .get(topic)
+                .and_then(|c| c.iter().find(|(shape, _)| *shape == message.shape));
+            let id = match known {
+                Some((_, id)) => *id,
                 None => {
                     let channel = advertised(&state, topic, envelope, message.shape);
                     let id = channel.id;
                     let text = advertise_text(std::slice::from_ref(&channel));
                     state.channels.push(channel);
-                    state.by_source.insert(source, id);
+                    state
+                        .by_source
+                        .entry(topic.to_owned())
+                        .or_default()
+                        .push((message.shape, id));
                     for slot in state.clients.values_mut() {
                         if !send(slot, Message::text(text.clone())) {
                             slot.readvertise = true;
@@ -348,31 +361,13 @@ async fn feed(
         return;
     };
     loop {
-        wait_for_clients(&server).await;
-        let endpoint = loop {
-            if let Some(endpoint) = router.borrow().clone() {
-                break endpoint;
-            }
-            if router.changed().await.is_err() {
-                return;
-            }
-        };
-        let joined = server.bus.lock().ok().and_then(|b| b.clone());
-        let bus = match joined {
-            Some(bus) => bus,
-            None => match crate::session::join_as_tool(&network, vec![endpoint]).await {
-                Ok(bus) => {
-                    if let Ok(mut slot) = server.bus.lock() {
-                        *slot = Some(bus.clone());
-                    }
-                    bus
-                }
-                Err(e) => {
-                    tracing::warn!("foxglove: cannot join the bus: {e}");
-                    tokio::time::sleep(Duration::from_secs(1)).await;
-                    continue;
-                }
-            },
+        crate::session::until_notified(&server.clients_changed, || server.client_count() > 0).await;
+        let bus = match crate::session::viewer_bus(&server.bus, &network, &mut router, "foxglove")
+            .await
+        {
+            ViewerBus::Joined(bus) => bus,
+            ViewerBus::NotYet => continue,
+            ViewerBus::SessionOver => return,
         };
         let sub = match bus
             .subscribe_as(all.clone(), QueueOptions { capacity: 4096 }, NAME)
@@ -402,19 +397,6 @@ async fn feed(
                 }
             }
         }
-    }
-}
-
-async fn wait_for_clients(server: &Server) {
-    loop {
-        let joined = server.clients_changed.notified();
-        tokio::pin!(joined);
-        // Registered before the count is read, so a client joining in between is not missed.
-        joined.as_mut().enable();
-        if server.client_count() > 0 {
-            return;
-        }
-        joined.await;
     }
 }
 

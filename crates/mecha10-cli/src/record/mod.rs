@@ -717,11 +717,10 @@ pub mod bench {
         path: &Path,
         duration: Duration,
     ) -> anyhow::Result<(u64, u64)> {
-        let network = NetworkConfig {
-            connect: vec![endpoint.to_owned()],
-            ..NetworkConfig::default()
-        };
-        let bus = crate::session::join_as_tool(&network, vec![endpoint.to_owned()]).await?;
+        // `join_as_tool` makes it a client of `endpoint` alone.
+        let bus =
+            crate::session::join_as_tool(&NetworkConfig::default(), vec![endpoint.to_owned()])
+                .await?;
         let file = RecordingWriter::create(path, Some(mcap::Compression::Zstd), Split::default())?;
         let report = record_bus(
             &bus,

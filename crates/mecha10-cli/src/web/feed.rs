@@ -18,7 +18,7 @@ use serde_json::{json, Value};
 use tokio::sync::watch;
 
 use super::Hub;
-use crate::session::Teleop;
+use crate::session::{Teleop, ViewerBus};
 
 /// The name the view's subscription and publishers go by.
 pub(crate) const NAME: &str = "web";
@@ -67,42 +67,13 @@ pub(super) async fn run(
     mut router: watch::Receiver<Option<String>>,
 ) {
     loop {
-        // Wait for a page.
-        loop {
-            let opened = hub.pages_changed.notified();
-            tokio::pin!(opened);
-            // Registered before the count is read, so a page opening in between is not missed.
-            opened.as_mut().enable();
-            if hub.page_count() > 0 {
-                break;
-            }
-            opened.await;
-        }
-        let endpoint = loop {
-            if let Some(endpoint) = router.borrow().clone() {
-                break endpoint;
-            }
-            if router.changed().await.is_err() {
-                return;
-            }
-        };
-        let joined = hub.bus.lock().ok().and_then(|b| b.clone());
-        let bus = match joined {
-            Some(bus) => bus,
-            None => match crate::session::join_as_tool(&network, vec![endpoint]).await {
-                Ok(bus) => {
-                    if let Ok(mut slot) = hub.bus.lock() {
-                        *slot = Some(bus.clone());
-                    }
-                    bus
-                }
-                Err(e) => {
-                    tracing::warn!("web view: cannot join the bus: {e}");
-                    tokio::time::sleep(Duration::from_secs(1)).await;
-                    continue;
-                }
-            },
-        };
+        crate::session::until_notified(&hub.pages_changed, || hub.page_count() > 0).await;
+        let bus =
+            match crate::session::viewer_bus(&hub.bus, &network, &mut router, "web view").await {
+                ViewerBus::Joined(bus) => bus,
+                ViewerBus::NotYet => continue,
+                ViewerBus::SessionOver => return,
+            };
         follow(&hub, &bus).await;
     }
 }

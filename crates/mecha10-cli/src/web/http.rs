@@ -148,15 +148,7 @@ pub(crate) struct Admitted {
 impl Guard {
     /// Judges a request head: every request, the WebSocket's upgrade included.
     pub(crate) fn check(&self, request: &Request) -> Result<Admitted, Refusal> {
-        let host = request
-            .header("host")
-            .ok_or_else(|| refuse(400, "no Host header"))?;
-        if !self.host_is_ours(host) {
-            return Err(refuse(
-                403,
-                format!("Host `{host}` is not this server (a DNS-rebinding page?)"),
-            ));
-        }
+        let host = self.check_host(request)?;
         if let Some(origin) = request.header("origin") {
             let ours = format!("http://{host}");
             if !origin.eq_ignore_ascii_case(&ours) {
@@ -188,8 +180,23 @@ impl Guard {
         ))
     }
 
+    /// The request's `Host`, if it names this server: none, or another name (a DNS-rebinding
+    /// page's), is refused. The web view's check, and the Foxglove server's.
+    pub(crate) fn check_host<'r>(&self, request: &'r Request) -> Result<&'r str, Refusal> {
+        let host = request
+            .header("host")
+            .ok_or_else(|| refuse(400, "no Host header"))?;
+        if !self.host_is_ours(host) {
+            return Err(refuse(
+                403,
+                format!("Host `{host}` is not this server (a DNS-rebinding page?)"),
+            ));
+        }
+        Ok(host)
+    }
+
     /// Whether `host` (a `Host` header: name or address, and port) names this server.
-    pub(crate) fn host_is_ours(&self, host: &str) -> bool {
+    fn host_is_ours(&self, host: &str) -> bool {
         let (name, port) = match host.rsplit_once(':') {
             // `[::1]:8710`, `127.0.0.1:8710`, `robot:8710`; a bare IPv6 address has no port.
             Some((name, port)) if !name.ends_with(':') && port.parse::<u16>().is_ok() => {
