@@ -1,15 +1,16 @@
 //! `mecha10 sim run`: the project's simulation, live in real time or as a headless batch.
 //! The work is in `mecha10_nodes::sim_batch`; this is the command line around it.
 
-use clap::{Args, Subcommand};
+use clap::{ArgGroup, Args, Subcommand};
 use mecha10_behavior_runtime::LoadError;
 use mecha10_core::bounded::Interval;
 use mecha10_core::config::Environment;
 use mecha10_nodes::sim_batch::{self, Speed};
-use mecha10_runtime::SimRun;
+use mecha10_runtime::{SimExtras, SimRun};
 use std::path::{Path, PathBuf};
 
 use crate::node_host::{has_project_actions, NodeHost};
+use crate::record::{self, SimRecording};
 use crate::report::UsageError;
 
 #[derive(Debug, Subcommand)]
@@ -23,19 +24,32 @@ pub(crate) enum SimCommand {
     /// Headless (`--headless --duration SECS`): a batch on a simulated clock, one physics step
     /// at a time, the tree ticked at the behavior executor's `tick_rate_hz` in lockstep, as
     /// fast as the machine allows with `--speed max`; prints a JSON report (or writes it to
-    /// `--report`) and with `--trajectory` draws the run as a PNG.
+    /// `--report`) and with `--trajectory` draws the run as a PNG. The report's
+    /// `trajectory_hash` tells two runs' paths apart to the last bit.
     ///
-    /// Runs are not recorded (there is no `--record`): `--report` and `--trajectory` keep a
-    /// headless run's results.
+    /// `--record FILE` records the run's bus as MCAP (a batch's on its simulated clock).
+    /// `--inputs FILE` re-simulates: the recording's commands (`/cmd_vel`, `/teleop/estop`)
+    /// are fed in at their recorded times on the simulated clock, with no tree, for as long
+    /// as the recording lasts; the same seed and inputs give the same trajectory_hash.
     #[command(verbatim_doc_comment)]
     Run(SimRunArgs),
 }
 
 #[derive(Debug, Args)]
+#[command(group(ArgGroup::new("batch").args(["headless", "inputs"]).multiple(true)))]
 pub(crate) struct SimRunArgs {
     /// Run a batch on a simulated clock instead of live.
     #[arg(long, requires = "duration")]
     headless: bool,
+    /// Re-simulate: feed FILE's recorded commands (`/cmd_vel`, `/teleop/estop`) in at their
+    /// recorded times on the simulated clock, instead of a tree; a batch, as long as the
+    /// recording unless `--duration` says.
+    #[arg(long, value_name = "FILE.mcap", conflicts_with = "behavior")]
+    inputs: Option<PathBuf>,
+    /// Record the run's bus into FILE (MCAP, as `mecha10 record` writes it; a batch's
+    /// messages at their simulated times).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
     /// The behavior to run, `behaviors/<NAME>.json` (default: the behavior executor's
     /// `behavior_name`).
     #[arg(long, value_name = "NAME")]
@@ -45,16 +59,16 @@ pub(crate) struct SimRunArgs {
     duration: Option<Interval>,
     /// Headless only: `max` (as fast as possible) or simulated seconds per wall-clock second
     /// (1 = real time).
-    #[arg(long, value_name = "max|FACTOR", requires = "headless", value_parser = parse_speed)]
+    #[arg(long, value_name = "max|FACTOR", requires = "batch", value_parser = parse_speed)]
     speed: Option<Speed>,
     /// Noise seed of the world and of `wander` nodes without a seed of their own.
     #[arg(long, value_name = "N")]
     seed: Option<u64>,
     /// Headless only: write the JSON report to FILE instead of stdout.
-    #[arg(long, value_name = "FILE", requires = "headless")]
+    #[arg(long, value_name = "FILE", requires = "batch")]
     report: Option<PathBuf>,
     /// Headless only: draw the arena, the objects and the path to FILE (PNG).
-    #[arg(long, value_name = "FILE", requires = "headless")]
+    #[arg(long, value_name = "FILE", requires = "batch")]
     trajectory: Option<PathBuf>,
     /// Do not render the camera (faster; nothing is published on `/camera/rgb`).
     #[arg(long)]
@@ -86,17 +100,29 @@ pub(crate) fn run(command: SimCommand) -> anyhow::Result<()> {
 fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
     let project = crate::project::load_project(args.project.clone())?;
     let environment = Environment::from_env()?;
-    let behavior = match &args.behavior {
-        Some(name) => name.clone(),
-        None => configured_behavior(&project.root, environment)?,
+    let inputs = args
+        .inputs
+        .as_deref()
+        .map(record::load_inputs)
+        .transpose()?;
+    let behavior = match (&args.behavior, &inputs) {
+        (Some(name), _) => name.clone(),
+        // A re-simulation ticks no tree.
+        (None, Some(_)) => String::new(),
+        (None, None) => configured_behavior(&project.root, environment)?,
+    };
+    let duration_secs = match (args.duration, &inputs) {
+        (Some(d), _) => Some(d.get()),
+        (None, Some(inputs)) => Some(resim_duration(inputs.span)?),
+        (None, None) => None,
     };
     let run = SimRun {
         root: project.root.clone(),
         environment,
         behavior,
-        headless: args.headless,
+        headless: args.headless || inputs.is_some(),
         // `requires = "duration"` makes it present when headless.
-        duration_secs: args.duration.map(Interval::get),
+        duration_secs,
         speed: match args.speed {
             None | Some(Speed::Max) => None,
             Some(Speed::Factor(f)) => Some(f),
@@ -106,10 +132,28 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
         trajectory: args.trajectory,
         camera: !args.no_camera,
     };
-    match run.run(sim_batch::no_project_actions) {
+    // Made before the run, so that a path that cannot be written stops it before it starts.
+    let mut recording = args
+        .record
+        .as_deref()
+        .map(SimRecording::create)
+        .transpose()?;
+    let extras = SimExtras {
+        inputs: inputs.as_ref().map(|i| i.messages.as_slice()),
+        tap: recording.as_mut().map(|r| r as &mut dyn sim_batch::Tap),
+    };
+    let result = match run.run_with(sim_batch::no_project_actions, extras) {
         // A tree that does not load with the built-in actions alone may use the project's
         // own: the node host, which links the crates that register them, runs it instead.
         Err(e) if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? => {
+            if let Some(recording) = recording.take() {
+                recording.discard();
+                return Err(UsageError(format!(
+                    "`{}` needs the project's own actions, which only the node host runs, and the node host does not record yet: record the run with `mecha10 dev --mode simulation --record` instead",
+                    run.behavior
+                ))
+                .into());
+            }
             eprintln!(
                 "mecha10: `{}` needs the project's own actions: running it in the node host",
                 run.behavior
@@ -117,7 +161,26 @@ fn run_sim(args: SimRunArgs) -> anyhow::Result<()> {
             Err(NodeHost::new(&project, false).exec_sim_run(&run))
         }
         other => other,
+    };
+    // What was recorded stays readable, also after an error.
+    if let Some(recording) = recording {
+        recording.finish()?;
     }
+    result
+}
+
+/// The simulated seconds a re-simulation runs without `--duration`: the recording's span,
+/// which holds every input (a batch covers `[0, duration]`).
+fn resim_duration(span: std::time::Duration) -> anyhow::Result<f64> {
+    let secs = span.as_secs_f64();
+    mecha10_core::bounded::ranges::INTERVAL
+        .check(secs)
+        .map_err(|why| {
+            UsageError(format!(
+                "the recording spans {secs} s, which is no run: {why}; give --duration SECS"
+            ))
+            .into()
+        })
 }
 
 /// The behavior executor's `behavior_name`, for a run that names none. Its config is decoded

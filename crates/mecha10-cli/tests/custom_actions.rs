@@ -178,6 +178,29 @@ fn the_spec_custom_executor_walkthrough_passes_every_check_and_ticks_in_sim_run(
     assert!(held["distance_m"].as_f64() < Some(0.05), "{held:#}");
     // Ticked throughout, at the executor's 5 Hz: 0 s, 0.2 s, ... 3.8 s.
     assert_eq!(held["behavior_ticks"].as_u64(), Some(20), "{held:#}");
+
+    // The node host does not record: asked to, it says so before it starts.
+    let record = project.run(&[
+        "sim",
+        "run",
+        "--headless",
+        "--duration",
+        "1",
+        "--behavior",
+        "my_tree",
+        "--record",
+        "my_tree.mcap",
+    ]);
+    assert_fails_with(
+        &record,
+        2,
+        &[
+            "`my_tree` needs the project's own actions",
+            "the node host does not record yet",
+            "mecha10 dev --mode simulation --record",
+        ],
+    );
+    assert!(!project.path("my_tree.mcap").exists());
 }
 
 #[test]

@@ -371,6 +371,101 @@ fn same_seed_same_run() {
     assert_eq!(c["final_pose"], given["final_pose"]);
 }
 
+/// The messages `mecha10 record info --json` counts on `topic`.
+fn recorded_messages(project: &TestProject, file: &str, topic: &str) -> u64 {
+    let info = report(project, &["record", "info", "--json", file]);
+    info["topics"]
+        .as_array()
+        .expect("topics")
+        .iter()
+        .filter(|t| t["topic"] == topic)
+        .map(|t| t["messages"].as_u64().expect("messages"))
+        .sum()
+}
+
+#[test]
+fn a_recorded_batch_re_simulates_to_its_trajectory_bit_for_bit() {
+    let project = TestProject::init("robot");
+    let record = |seed: &str, file: &str| {
+        let mut args = headless("idle_wander", "5", seed);
+        args.extend(["--no-camera", "--record", file].map(String::from));
+        run_report(&project, &args)
+    };
+    let a = record("3", "a.mcap");
+    let b = record("4", "b.mcap");
+    let hash = |v: &Value| v["trajectory_hash"].as_str().expect("a hash").to_owned();
+    assert_eq!(hash(&a).len(), 16, "{a}");
+    // Seeded differently, the wander drives elsewhere: the hash tells them apart.
+    assert_ne!(hash(&a), hash(&b));
+    assert_ne!(a["final_pose"], b["final_pose"]);
+
+    // The batch was recorded on its simulated clock: the file spans the 5 s it simulated,
+    // however fast it ran.
+    let info = report(&project, &["record", "info", "--json", "a.mcap"]);
+    assert_eq!(info["duration_s"], 5.0, "{info}");
+    let commands = recorded_messages(&project, "a.mcap", "/motor/cmd_vel");
+    assert!(commands >= 10, "{info}");
+
+    // Fed back its own commands, with no tree, the simulator drives the same path to the last
+    // bit, as long as the recording lasts; and again.
+    for _ in 0..2 {
+        let resim = report(
+            &project,
+            &["sim", "run", "--inputs", "a.mcap", "--seed", "3"],
+        );
+        assert_eq!(hash(&resim), hash(&a), "{resim}\n{a}");
+        assert_eq!(resim["final_pose"], a["final_pose"]);
+        assert_eq!(resim["distance_m"], a["distance_m"]);
+        assert_eq!(resim["sim_seconds"], 5.0);
+        assert_eq!(resim["behavior"], Value::Null);
+        assert_eq!(resim["behavior_ticks"], 0);
+        assert_eq!(resim["inputs_fed"], commands);
+    }
+    let resim = report(
+        &project,
+        &["sim", "run", "--inputs", "b.mcap", "--seed", "4"],
+    );
+    assert_eq!(hash(&resim), hash(&b));
+
+    // A shorter run feeds fewer of them, and drives a prefix: another hash.
+    let short = report(
+        &project,
+        &["sim", "run", "--inputs", "a.mcap", "--duration", "2.5"],
+    );
+    assert!(short["inputs_fed"].as_u64().unwrap() < commands, "{short}");
+    assert_ne!(hash(&short), hash(&a));
+
+    // A file with no commands, or none at all, says so and names it.
+    project.write(
+        "behaviors/still.json",
+        r#"{"name": "still", "root": {"type": "node", "node": "idle"}}"#,
+    );
+    let out = project.run(&[
+        "sim",
+        "run",
+        "--headless",
+        "--duration",
+        "1",
+        "--no-camera",
+        "--behavior",
+        "still",
+        "--record",
+        "idle.mcap",
+    ]);
+    assert_success(&out, "an idle run recorded");
+    assert_fails_with(
+        &project.run(&["sim", "run", "--inputs", "idle.mcap"]),
+        1,
+        &["idle.mcap: no commands to feed", "/motor/cmd_vel"],
+    );
+    project.write("junk.mcap", "not a recording");
+    assert_fails_with(
+        &project.run(&["sim", "run", "--inputs", "junk.mcap"]),
+        1,
+        &["junk.mcap", "offset 0", "not an MCAP file"],
+    );
+}
+
 #[test]
 fn trajectory_is_a_png_and_report_can_go_to_a_file() {
     let project = TestProject::init("robot");
@@ -497,6 +592,15 @@ fn senseless_flag_combinations_are_usage_errors() {
             "--headless",
             "--duration",
             "-3",
+            "--behavior",
+            "patrol_simple",
+        ],
+        // A re-simulation ticks no tree.
+        &[
+            "sim",
+            "run",
+            "--inputs",
+            "a.mcap",
             "--behavior",
             "patrol_simple",
         ],

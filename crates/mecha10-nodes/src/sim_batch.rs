@@ -35,7 +35,10 @@ use mecha10_behavior_runtime::{
 };
 use mecha10_core::bounded::{ranges, Range};
 use mecha10_core::config::{decode_node_config, resolve_node_config, Environment, NodeRef};
-use mecha10_core::messaging::Bus;
+use mecha10_core::messaging::{
+    wall_clock_ns, Bus, Encoding, Envelope, Payload, Publisher, QueueOptions, Subscription,
+    TopicPath, TopicPattern,
+};
 use mecha10_core::{Clock, Context, Node, NodeImpl, NodeStatus, TopicsConfig};
 use mecha10_jsonc::Document;
 use mecha10_sim::{Recorder, Report, World};
@@ -91,12 +94,81 @@ impl Default for BatchOptions {
     }
 }
 
+/// A message fed into a batch at a simulated time: a recorded command, for a re-simulation
+/// (`mecha10 sim run --inputs`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Input {
+    /// When it is published: simulated ns from the start of the run. It goes out in the first
+    /// physics step that starts at or after this time, before the bridge takes its commands.
+    pub at_ns: u64,
+    /// The topic it is published on.
+    pub topic: TopicPath,
+    /// How its payload is encoded.
+    pub encoding: Encoding,
+    /// The payload, byte for byte.
+    pub payload: Vec<u8>,
+}
+
+/// The topics a re-simulation feeds: the simulation bridge's inputs, its drive command and
+/// its e-stop (`/cmd_vel`, `/teleop/estop`).
+pub fn command_topics() -> Vec<TopicPath> {
+    let topics = SimulationBridge::default_topics();
+    ["cmd_vel", "estop"]
+        .into_iter()
+        .filter_map(|semantic| topics.subscribe_path(semantic).cloned())
+        .collect()
+}
+
+/// Something that sees every message a simulation's bus carries (`sim run --record`).
+pub trait Tap: Send {
+    /// One message. `time_ns` is ns since the UNIX epoch: the envelope's own publish time in
+    /// a live run; in a batch, the batch's wall-clock start plus the simulated time it was
+    /// published at, so that a batch's recording has the simulated clock's spacing.
+    fn message(&mut self, envelope: &Envelope, time_ns: u64) -> anyhow::Result<()>;
+}
+
+/// The queue of a [`Tap`]'s subscription: a batch drains it twice a physics step, a live
+/// run as the messages come.
+const TAP_QUEUE: usize = 1 << 14;
+
+async fn tap_subscription(bus: &Bus) -> anyhow::Result<Subscription> {
+    let all = TopicPattern::new("/**").map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(bus
+        .subscribe(
+            all,
+            QueueOptions {
+                capacity: TAP_QUEUE,
+            },
+        )
+        .await?)
+}
+
+/// A batch's tap and its subscription, drained in step with the simulated clock.
+struct BatchTap<'a> {
+    tap: &'a mut dyn Tap,
+    sub: Subscription,
+    /// The wall clock at the start of the batch, ns since the UNIX epoch.
+    base_ns: u64,
+}
+
+impl BatchTap<'_> {
+    /// Hands every waiting message to the tap as published at simulated time `sim_ns`.
+    fn drain(&mut self, sim_ns: u64) -> anyhow::Result<()> {
+        while let Some(envelope) = self.sub.try_recv() {
+            self.tap.message(&envelope, self.base_ns + sim_ns)?;
+        }
+        Ok(())
+    }
+}
+
 /// A finished batch.
 pub struct BatchRun {
     /// The simulator's summary.
     pub report: Report,
-    /// The behavior's name.
-    pub behavior: String,
+    /// The behavior's name; `None` for a re-simulation, which runs no tree.
+    pub behavior: Option<String>,
+    /// Recorded commands fed in ([`run_batch_with`]'s `inputs` up to the end of the run).
+    pub inputs_fed: u64,
     /// Times the tree was ticked.
     pub behavior_ticks: u64,
     /// The tree's last status (`success` or `failure` once it has finished).
@@ -122,13 +194,15 @@ impl std::fmt::Debug for BatchRun {
 
 impl BatchRun {
     /// The report as `mecha10 sim run --headless` prints it: the simulator's [`Report`]
-    /// (`ticks` counts physics steps) plus `behavior`, `behavior_ticks`,
+    /// (`ticks` counts physics steps) plus `behavior` (null for a re-simulation),
+    /// `inputs_fed`, `behavior_ticks`,
     /// `behavior_status`, `completions` (`{"success": N, "failure": N}`), `on_finish` and
     /// `tick_rate_hz`.
     pub fn report_json(&self) -> Value {
         let mut value = serde_json::to_value(&self.report).unwrap_or(Value::Null);
         if let Value::Object(map) = &mut value {
             map.insert("behavior".into(), Value::from(self.behavior.clone()));
+            map.insert("inputs_fed".into(), Value::from(self.inputs_fed));
             map.insert("behavior_ticks".into(), Value::from(self.behavior_ticks));
             map.insert(
                 "behavior_status".into(),
@@ -295,8 +369,28 @@ fn seed_wanders(value: &mut Value, seed: u64, index: &mut u64) -> bool {
 /// and the bridge's safety stop halts the rover.
 pub async fn run_batch(
     setup: &SimulationSetup,
-    mut tree: BehaviorTree,
+    tree: BehaviorTree,
     options: &BatchOptions,
+) -> anyhow::Result<BatchRun> {
+    run_batch_with(setup, Some(tree), options, &[], None).await
+}
+
+/// [`run_batch`] with what a re-simulation and a recording need:
+///
+/// - `inputs`, sorted by time, are published each in the first step that starts at or after
+///   its time, where the tree's commands would be (a re-simulation runs no `tree`). The same
+///   seed and the same inputs give the same trajectory, bit for bit
+///   ([`Report::trajectory_hash`]); a batch recorded with its tap and fed its own commands
+///   back drives the path it drove.
+/// - `tap` sees every message on the batch's bus, stamped with the simulated time it was
+///   published at: the start's readings and each step's commands at the step's start, the
+///   readings a step publishes at its end.
+pub async fn run_batch_with(
+    setup: &SimulationSetup,
+    mut tree: Option<BehaviorTree>,
+    options: &BatchOptions,
+    inputs: &[Input],
+    tap: Option<&mut dyn Tap>,
 ) -> anyhow::Result<BatchRun> {
     in_range("the duration", &ranges::INTERVAL, options.duration_secs)?;
     in_range("the tick rate", &ranges::RATE, options.tick_rate_hz)?;
@@ -309,13 +403,22 @@ pub async fn run_batch(
         in_range("the speed", &ranges::SPEED, f)?;
         anyhow::ensure!(f > 0.0, "the speed: 0 is written `max`");
     }
+    anyhow::ensure!(
+        inputs.windows(2).all(|w| w[0].at_ns <= w[1].at_ns),
+        "the inputs are not in time order"
+    );
     let clock = Clock::simulated();
-    let (bridge_ctx, ctx) = contexts(
-        Bus::in_process(),
-        &clock,
-        SimulationBridge::default_topics(),
-    )
-    .await?;
+    let bus = Bus::in_process();
+    let mut tap = match tap {
+        Some(tap) => Some(BatchTap {
+            tap,
+            sub: tap_subscription(&bus).await?,
+            base_ns: wall_clock_ns(),
+        }),
+        None => None,
+    };
+    let mut feed = Feed::new(&bus, inputs).await?;
+    let (bridge_ctx, ctx) = contexts(bus, &clock, SimulationBridge::default_topics()).await?;
     let world = setup.world(options.seed)?;
     let physics_hz = world.config().physics_hz;
     let mut bridge = Bridge::new(
@@ -340,19 +443,28 @@ pub async fn run_batch(
     let started = Instant::now();
     for k in 0..steps {
         let now = step_ns(k);
-        if !stopped && now >= step_due(next_tick, tick_ns) {
-            if status.is_some_and(NodeStatus::is_done) {
-                tree.restart();
+        feed.publish_due(now).await?;
+        if let Some(tree) = tree.as_mut() {
+            if !stopped && now >= step_due(next_tick, tick_ns) {
+                if status.is_some_and(NodeStatus::is_done) {
+                    tree.restart();
+                }
+                let done = tree.tick(&ctx).await?;
+                completions.record(done);
+                stopped = done.is_done() && options.on_finish == OnFinish::Stop;
+                status = Some(done);
+                ticks += 1;
+                next_tick += 1;
             }
-            let done = tree.tick(&ctx).await?;
-            completions.record(done);
-            stopped = done.is_done() && options.on_finish == OnFinish::Stop;
-            status = Some(done);
-            ticks += 1;
-            next_tick += 1;
+        }
+        if let Some(tap) = tap.as_mut() {
+            tap.drain(now)?;
         }
         bridge.step().await?;
         recorder.record(bridge.world());
+        if let Some(tap) = tap.as_mut() {
+            tap.drain(step_ns(k + 1))?;
+        }
         clock.advance_to(Duration::from_nanos(step_ns(k + 1)));
         if let Speed::Factor(factor) = options.speed {
             let due = started + Duration::from_secs_f64(step_ns(k + 1) as f64 / 1e9 / factor);
@@ -363,7 +475,8 @@ pub async fn run_batch(
     let world = bridge.into_world();
     Ok(BatchRun {
         report: recorder.report(&world, wall),
-        behavior: tree.name().to_owned(),
+        behavior: tree.as_ref().map(|t| t.name().to_owned()),
+        inputs_fed: feed.fed,
         behavior_ticks: ticks,
         behavior_status: status,
         completions,
@@ -372,6 +485,57 @@ pub async fn run_batch(
         world,
         recorder,
     })
+}
+
+/// A re-simulation's inputs, published as the simulated clock reaches them, each topic by
+/// one publisher.
+struct Feed<'a> {
+    inputs: &'a [Input],
+    publishers: Vec<(TopicPath, Publisher)>,
+    next: usize,
+    fed: u64,
+}
+
+impl<'a> Feed<'a> {
+    async fn new(bus: &Bus, inputs: &'a [Input]) -> anyhow::Result<Feed<'a>> {
+        let mut publishers: Vec<(TopicPath, Publisher)> = Vec::new();
+        for input in inputs {
+            if !publishers.iter().any(|(topic, _)| *topic == input.topic) {
+                let publisher = bus
+                    .publisher_with(
+                        &input.topic,
+                        "mecha10-resim",
+                        mecha10_core::default_qos(&input.topic),
+                    )
+                    .await?;
+                publishers.push((input.topic.clone(), publisher));
+            }
+        }
+        Ok(Feed {
+            inputs,
+            publishers,
+            next: 0,
+            fed: 0,
+        })
+    }
+
+    /// Publishes every input whose time has come by `now_ns`.
+    async fn publish_due(&mut self, now_ns: u64) -> anyhow::Result<()> {
+        while let Some(input) = self.inputs.get(self.next).filter(|i| i.at_ns <= now_ns) {
+            let publisher = self
+                .publishers
+                .iter()
+                .find(|(topic, _)| *topic == input.topic)
+                .map(|(_, p)| p)
+                .ok_or_else(|| anyhow::anyhow!("no publisher for {}", input.topic))?;
+            publisher
+                .publish(input.encoding, Payload::from(input.payload.clone()))
+                .await?;
+            self.next += 1;
+            self.fed += 1;
+        }
+        Ok(())
+    }
 }
 
 /// The bridge's context, with the topics `bridge`, and the tree's, with the behavior
@@ -403,7 +567,8 @@ fn step_due(n: u64, tick_ns: f64) -> u64 {
 
 /// Runs the simulation bridge and, when given, `tree` at `tick_rate_hz`, on one in-process
 /// bus and the wall clock, for `duration` or until Ctrl-C. A finished tree restarts or
-/// stops as `on_finish` says.
+/// stops as `on_finish` says. A `tap` sees every message the bus carries, at its publish
+/// time.
 pub async fn run_live(
     setup: SimulationSetup,
     bridge_config: SimulationBridgeConfig,
@@ -411,6 +576,7 @@ pub async fn run_live(
     tick_rate_hz: f64,
     on_finish: OnFinish,
     duration: Option<Duration>,
+    tap: Option<&mut dyn Tap>,
 ) -> anyhow::Result<()> {
     in_range("the tick rate", &ranges::RATE, tick_rate_hz)?;
     let clock = Clock::wall();
@@ -420,8 +586,22 @@ pub async fn run_live(
         .topics
         .clone()
         .with_defaults(&SimulationBridge::default_topics());
-    let (bridge_ctx, behavior_ctx) = contexts(Bus::in_process(), &clock, bridge_topics).await?;
+    let bus = Bus::in_process();
+    let tapped = match tap {
+        Some(tap) => Some((tap, tap_subscription(&bus).await?)),
+        None => None,
+    };
+    let (bridge_ctx, behavior_ctx) = contexts(bus, &clock, bridge_topics).await?;
     let bridge = SimulationBridge::with_setup(bridge_config, setup)?;
+    let record = async move {
+        let Some((tap, sub)) = tapped else {
+            return std::future::pending::<anyhow::Result<()>>().await;
+        };
+        while let Some(envelope) = sub.recv().await {
+            tap.message(&envelope, envelope.timestamp_ns)?;
+        }
+        Ok(())
+    };
     let behavior = async move {
         let Some(mut tree) = tree else {
             return std::future::pending::<anyhow::Result<()>>().await;
@@ -462,6 +642,7 @@ pub async fn run_live(
     tokio::select! {
         result = bridge.run(bridge_ctx) => result,
         result = behavior => result,
+        result = record => result,
         () = stop => Ok(()),
     }
 }

@@ -21,7 +21,7 @@ use mecha10_behavior_runtime::{
 };
 use mecha10_core::bounded::Speed as SpeedFactor;
 use mecha10_core::config::Environment;
-use mecha10_nodes::sim_batch::{self, BatchOptions, RegisterActions, Speed};
+use mecha10_nodes::sim_batch::{self, BatchOptions, Input, RegisterActions, Speed, Tap};
 use mecha10_nodes::simulation_bridge::{SimulationBridgeConfig, SimulationSetup};
 use serde::{Deserialize, Serialize};
 
@@ -181,10 +181,26 @@ pub struct SimRun {
     pub camera: bool,
 }
 
+/// What `mecha10 sim run` can add to a [`SimRun`] in its own process, which the node host
+/// is not handed: a re-simulation's inputs and a recording's tap.
+#[derive(Default)]
+pub struct SimExtras<'a> {
+    /// Recorded commands to feed on the simulated clock instead of ticking a tree
+    /// (`--inputs`): the run is then a batch, and no behavior is loaded.
+    pub inputs: Option<&'a [Input]>,
+    /// Sees every message of the run (`--record`).
+    pub tap: Option<&'a mut dyn Tap>,
+}
+
 impl SimRun {
     /// Runs it with the built-in actions and those that `actions` registers. A behavior that
     /// does not load is a [`mecha10_behavior_runtime::LoadError`] in the error's chain.
     pub fn run(&self, actions: RegisterActions) -> anyhow::Result<()> {
+        self.run_with(actions, SimExtras::default())
+    }
+
+    /// [`SimRun::run`], with `extras`.
+    pub fn run_with(&self, actions: RegisterActions, extras: SimExtras<'_>) -> anyhow::Result<()> {
         let root = self.root.as_path();
         let setup = SimulationSetup::load(root, self.environment)?;
         let executor = sim_batch::executor_settings(root, self.environment)?;
@@ -193,9 +209,17 @@ impl SimRun {
         // The seed the report gives also seeds the wanders, so a report's run repeats: the
         // simulation's `seed` (0 unless set) when none is given.
         let seed = self.seed.unwrap_or(setup.settings.seed);
-        let tree = sim_batch::load_behavior(&behaviors_dir, &self.behavior, Some(seed), actions)?;
+        let tree = match extras.inputs {
+            Some(_) => None,
+            None => Some(sim_batch::load_behavior(
+                &behaviors_dir,
+                &self.behavior,
+                Some(seed),
+                actions,
+            )?),
+        };
         let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
-        if !self.headless {
+        if !self.headless && extras.inputs.is_none() {
             crate::init_logging();
             let mut setup = setup;
             if let Some(seed) = self.seed {
@@ -214,10 +238,11 @@ impl SimRun {
             return runtime.block_on(sim_batch::run_live(
                 setup,
                 bridge,
-                Some(tree),
+                tree,
                 tick_rate_hz,
                 executor.on_finish,
                 duration,
+                extras.tap,
             ));
         }
         let options = BatchOptions {
@@ -229,7 +254,13 @@ impl SimRun {
             on_finish: executor.on_finish,
             ..BatchOptions::default()
         };
-        let run = runtime.block_on(sim_batch::run_batch(&setup, tree, &options))?;
+        let run = runtime.block_on(sim_batch::run_batch_with(
+            &setup,
+            tree,
+            &options,
+            extras.inputs.unwrap_or_default(),
+            extras.tap,
+        ))?;
         let text = serde_json::to_string_pretty(&run.report_json())?;
         match &self.report {
             Some(file) => write_report(file, &text)?,

@@ -38,8 +38,8 @@ mod supervisor;
 mod traffic;
 
 pub use behavior_host::{
-    project_action_names, BehaviorCheck, CheckedFile, SimRun, LIST_ACTIONS_FLAG, SIM_RUN_FLAG,
-    VALIDATE_BEHAVIORS_FLAG,
+    project_action_names, BehaviorCheck, CheckedFile, SimExtras, SimRun, LIST_ACTIONS_FLAG,
+    SIM_RUN_FLAG, VALIDATE_BEHAVIORS_FLAG,
 };
 pub use build_cache::{build_dir, target_dir, SHARED_BUILD_DIR};
 pub use error::{Error, Result};

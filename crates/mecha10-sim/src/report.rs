@@ -34,6 +34,11 @@ pub struct Report {
     pub coverage_cell_m: f64,
     /// The world's noise seed.
     pub seed: u64,
+    /// A hash of the trajectory: 16 hex digits of FNV-1a (64 bit) over the exact bits of the
+    /// pose (x, y, heading) at the start and after every physics step. Two runs with the same
+    /// hash drove the same path, bit for bit; one differing bit changes it.
+    #[serde(default)]
+    pub trajectory_hash: String,
 }
 
 /// Default side of a coverage cell, m.
@@ -54,6 +59,25 @@ pub struct Recorder {
     last: Pose2,
     last_marked: Option<Pose2>,
     path: Vec<(f64, f64)>,
+    hash: Fnv1a,
+}
+
+/// FNV-1a, 64 bit: a hash with no dependency and no state beyond one word, enough to tell
+/// two trajectories apart (it is not meant to resist a forger).
+#[derive(Debug, Clone, Copy)]
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+
+    fn pose(&mut self, pose: &Pose2) {
+        for value in [pose.x, pose.y, pose.theta] {
+            for byte in value.to_bits().to_le_bytes() {
+                self.0 = (self.0 ^ u64::from(byte)).wrapping_mul(Self::PRIME);
+            }
+        }
+    }
 }
 
 /// A new path point is kept once the robot has moved this far from the last one, m.
@@ -88,7 +112,9 @@ impl Recorder {
             last: start,
             last_marked: None,
             path: vec![(start.x, start.y)],
+            hash: Fnv1a(Fnv1a::OFFSET),
         };
+        recorder.hash.pose(&start);
         recorder.mark(world);
         recorder
     }
@@ -96,6 +122,7 @@ impl Recorder {
     /// Takes in the world after a step.
     pub fn record(&mut self, world: &World) {
         let pose = world.pose();
+        self.hash.pose(&pose);
         self.distance += pose.distance_to(&self.last);
         self.last = pose;
         if let Some(&(x, y)) = self.path.last() {
@@ -154,6 +181,11 @@ impl Recorder {
         &self.path
     }
 
+    /// The trajectory's hash so far, as [`Report::trajectory_hash`] gives it.
+    pub fn trajectory_hash(&self) -> String {
+        format!("{:016x}", self.hash.0)
+    }
+
     /// Where the run started.
     pub fn start_pose(&self) -> Pose2 {
         self.start
@@ -180,6 +212,7 @@ impl Recorder {
             coverage: self.coverage(),
             coverage_cell_m: self.cell,
             seed: world.config().seed,
+            trajectory_hash: self.trajectory_hash(),
         }
     }
 }

@@ -19,6 +19,7 @@ mod recover;
 mod replay;
 mod schema;
 pub(crate) mod shape;
+mod sim;
 mod validate;
 mod writer;
 
@@ -41,6 +42,7 @@ use writer::{Finished, RecordingWriter, TopicCounts};
 pub(crate) use writer::Split;
 
 pub(crate) use replay::{run_replay, ReplayArgs};
+pub(crate) use sim::{load_inputs, SimRecording};
 
 /// How often the recorder writes its chunk out, at least: what a `kill -9` can lose.
 const FLUSH_EVERY: Duration = Duration::from_millis(500);
@@ -347,7 +349,7 @@ async fn record(
     .await;
     bus.close().await;
     let report = report?;
-    print_summary(output, &report);
+    print_summary(&mut std::io::stdout(), output, &report);
     Ok(())
 }
 
@@ -472,7 +474,7 @@ impl RunningRecording {
                     eprintln!("mecha10: warning: {warning}");
                 }
                 match report {
-                    Ok(report) => print_summary(&self.output, &report),
+                    Ok(report) => print_summary(&mut std::io::stdout(), &self.output, &report),
                     Err(e) => eprintln!(
                         "mecha10: warning: the recording {} stopped: {e:#}",
                         self.output.display()
@@ -512,7 +514,9 @@ fn utc_stamp(at: std::time::SystemTime) -> String {
     )
 }
 
-fn print_summary(output: &Path, report: &Report) {
+/// Writes the summary of a recording to `out` (a summary that cannot be written is not worth
+/// failing a finished recording for).
+fn print_summary(out: &mut impl std::io::Write, output: &Path, report: &Report) {
     let counts = &report.finished.topics;
     let files = &report.finished.files;
     let total = counts
@@ -526,19 +530,22 @@ fn print_summary(output: &Path, report: &Report) {
         [one] if one.path == output => one.path.display().to_string(),
         _ => format!("{} file(s)", files.len()),
     };
-    println!(
+    let _ = writeln!(
+        out,
         "recorded {} message(s), {} byte(s), {} topic(s) into {into}",
         total.messages,
         total.bytes,
         counts.len(),
     );
     let width = counts.keys().map(String::len).max().unwrap_or(5).max(5);
-    println!(
+    let _ = writeln!(
+        out,
         "{:<width$}  {:>9}  {:>11}  {:>6}",
         "TOPIC", "MESSAGES", "BYTES", "DROPS"
     );
     for (topic, c) in counts {
-        println!(
+        let _ = writeln!(
+            out,
             "{topic:<width$}  {:>9}  {:>11}  {:>6}",
             c.messages, c.bytes, c.drops
         );
@@ -546,14 +553,15 @@ fn print_summary(output: &Path, report: &Report) {
     if !matches!(files.as_slice(), [one] if one.path == output) {
         let names: Vec<String> = files.iter().map(|f| f.path.display().to_string()).collect();
         let width = names.iter().map(String::len).max().unwrap_or(4).max(4);
-        println!("{:<width$}  {:>9}  {:>11}", "FILE", "MESSAGES", "SIZE");
+        let _ = writeln!(out, "{:<width$}  {:>9}  {:>11}", "FILE", "MESSAGES", "SIZE");
         for (name, f) in names.iter().zip(files) {
-            println!("{name:<width$}  {:>9}  {:>11}", f.messages, f.bytes);
+            let _ = writeln!(out, "{name:<width$}  {:>9}  {:>11}", f.messages, f.bytes);
         }
     }
     let queue_drops = report.queue_drops;
     if total.drops > 0 || queue_drops > 0 {
-        println!(
+        let _ = writeln!(
+        out,
             "dropped: {} message(s) missing from publishers' sequences, {queue_drops} dropped by the recorder's queue",
             total.drops
         );

@@ -7,7 +7,7 @@
 //! start instant `t0`, so sleeps that wake late never add up.
 
 use std::collections::{BTreeMap, HashMap};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -62,14 +62,39 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
         anyhow::bail!("--start {} must be 0 or more seconds", args.start);
     }
     let remaps = parse_remaps(&args.remap)?;
-    let bytes = std::fs::read(&args.file)
-        .with_context(|| format!("cannot read {}", args.file.display()))?;
+    let Loaded { keys, mut messages } = load(&args.file, &args.topics, &remaps)?;
+    let first = messages.first().map_or(0, |m| m.log_time);
+    let skip = (args.start * 1e9) as u64;
+    messages.retain(|m| m.log_time - first >= skip);
+    if messages.is_empty() {
+        anyhow::bail!("{}: nothing to replay", args.file.display());
+    }
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    replay(&runtime, &args, &keys, &messages)
+}
+
+/// A recording's replayable messages: the channels by id, with their keys (remapped), and
+/// the messages that give back a payload, in time order.
+pub(super) struct Loaded {
+    pub(super) keys: HashMap<u16, ChannelKey>,
+    pub(super) messages: Vec<RecordedMessage>,
+}
+
+/// Reads `file`'s messages on `topics` (all when empty) as a replay publishes them: each
+/// payload as it was published (`shape::payload`), `remaps` applied to the topics. Damage and
+/// messages that give no payload are warned of; the valid prefix is kept.
+pub(super) fn load(
+    file: &Path,
+    topics: &[String],
+    remaps: &HashMap<String, String>,
+) -> anyhow::Result<Loaded> {
+    let bytes = std::fs::read(file).with_context(|| format!("cannot read {}", file.display()))?;
     let scan = reader::scan(&bytes);
     if let Some(damage) = &scan.damage {
         // The valid prefix still replays.
         eprintln!(
             "mecha10: warning: {}",
-            super::damage_error(&args.file, damage, scan.messages.len())
+            super::damage_error(file, damage, scan.messages.len())
         );
     }
     let mut keys: HashMap<u16, ChannelKey> = HashMap::new();
@@ -77,7 +102,7 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
     for (id, channel) in &scan.channels {
         match ChannelKey::decode(channel) {
             Ok(Recorded::Replay { mut key, unwrap })
-                if args.topics.is_empty() || args.topics.contains(&key.topic) =>
+                if topics.is_empty() || topics.contains(&key.topic) =>
             {
                 if let Some(to) = remaps.get(&key.topic) {
                     key.topic = to.clone();
@@ -94,7 +119,7 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
         if !recorded {
             eprintln!(
                 "mecha10: warning: --remap {from}:=...: {} has no topic {from}",
-                args.file.display()
+                file.display()
             );
         }
     }
@@ -121,19 +146,12 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
     for (topic, (count, why)) in &unreadable {
         eprintln!(
             "mecha10: warning: {}: skipping {count} message(s) on {topic} that give no payload: {why}",
-            args.file.display()
+            file.display()
         );
     }
     // Arrival order across publishers is not quite publish order.
     messages.sort_by_key(|m| m.log_time);
-    let first = messages.first().map_or(0, |m| m.log_time);
-    let skip = (args.start * 1e9) as u64;
-    messages.retain(|m| m.log_time - first >= skip);
-    if messages.is_empty() {
-        anyhow::bail!("{}: nothing to replay", args.file.display());
-    }
-    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
-    replay(&runtime, &args, &keys, &messages)
+    Ok(Loaded { keys, messages })
 }
 
 /// `--remap FROM:=TO`s: recorded topic → the topic it is published on. A remap that is not

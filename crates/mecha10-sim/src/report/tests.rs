@@ -125,3 +125,30 @@ fn trajectory_picture_shows_arena_objects_path_and_marks() {
         std::fs::write(std::path::Path::new(&dir).join("trajectory.png"), &bytes).unwrap();
     }
 }
+
+#[test]
+fn the_trajectory_hash_repeats_with_the_drive_and_changes_with_one_bit() {
+    let drive = |angular: f64| {
+        let mut world = World::new(
+            RobotModel::builtin("rover").unwrap(),
+            arena_with_objects(),
+            WorldConfig::default(),
+        )
+        .unwrap();
+        let mut recorder = Recorder::new(&world);
+        for k in 0..100 {
+            world.step(Twist {
+                linear: 0.5,
+                angular: if k == 50 { angular } else { 0.0 },
+            });
+            recorder.record(&world);
+        }
+        recorder.report(&world, 1.0).trajectory_hash
+    };
+    let hash = drive(0.0);
+    assert_eq!(hash.len(), 16);
+    assert!(hash.chars().all(|c| c.is_ascii_hexdigit()), "{hash}");
+    assert_eq!(drive(0.0), hash);
+    // A nanoradian-per-second turn for one step of a hundred.
+    assert_ne!(drive(1e-9), hash);
+}
