@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 
 /// Mecha10: build robots in Rust.
 #[derive(Debug, Parser)]
@@ -139,6 +139,20 @@ pub(crate) struct RunArgs {
     /// `mecha10 record --split-duration` does.
     #[arg(long, value_name = "SECS", requires = "record")]
     pub(crate) record_split_duration: Option<mecha10_core::bounded::Interval>,
+    /// The nodes' clock: `wall`, or `bus` to live by the recorded time that
+    /// `mecha10 replay --clock` publishes on `/clock` (ROS 2's `use_sim_time`): time starts at
+    /// 0 with the first `/clock` message and stands still without one.
+    #[arg(long, value_enum, default_value_t = NodeClock::Wall)]
+    pub(crate) clock: NodeClock,
+}
+
+/// `--clock`: which clock the nodes' contexts have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum NodeClock {
+    // The machine's. (No doc comments here: they would turn `--help` into its long form.)
+    Wall,
+    // A replay's `/clock`.
+    Bus,
 }
 
 #[derive(Debug, Args)]

@@ -48,7 +48,7 @@ fn run_mode(args: RunArgs, flavor: Flavor, release: bool) -> anyhow::Result<()> 
     let launchers = launchers(&project, &plan, release)?;
     let options = SupervisorOptions {
         run_for: args.run_for.map(Interval::duration),
-        env: node_environment(&project, &plan, environment),
+        env: node_environment(&project, &plan, environment, args.clock),
         ..Default::default()
     };
     print_plan(&project, &plan, flavor);
@@ -90,11 +90,17 @@ fn node_environment(
     project: &Project,
     plan: &RunPlan,
     environment: Environment,
+    clock: crate::args::NodeClock,
 ) -> Vec<(String, String)> {
     let mut env = vec![(
         mecha10_core::config::ENVIRONMENT_VAR.to_string(),
         environment.as_str().to_string(),
     )];
+    let clock = match clock {
+        crate::args::NodeClock::Wall => "wall",
+        crate::args::NodeClock::Bus => "bus",
+    };
+    env.push((mecha10_runtime::env::CLOCK.to_string(), clock.to_string()));
     if let Ok(topics) = crate::topology::subscribed_topics(project, &plan.mode, environment) {
         if !topics.is_empty() {
             env.push((

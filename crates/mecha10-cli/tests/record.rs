@@ -1146,3 +1146,113 @@ fn dev_record_stopped_by_ctrl_c_finishes_its_file_and_prints_the_summary() {
         "{summary}"
     );
 }
+
+/// The `tick` and log time of every `/behavior/status` in `file`.
+fn status_ticks(file: &Path) -> Vec<(u64, u64)> {
+    read_messages(file)
+        .iter()
+        .filter(|m| m.topic == "/behavior/status")
+        .map(|m| {
+            let status: Value = serde_json::from_slice(&m.data).expect("a status");
+            (status["tick"].as_u64().expect("its tick"), m.log_time)
+        })
+        .collect()
+}
+
+#[test]
+fn a_replay_at_rate_10_drives_a_bus_clock_executor_to_the_recorded_tick_count() {
+    let _turn = ONE_SESSION_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let project = TestProject::init("robot");
+    project.edit_project(|p| {
+        p["lifecycle"]["modes"]["bt"] = serde_json::json!({
+            "description": "the behavior executor alone",
+            "nodes": ["@mecha10/behavior-executor"]
+        });
+    });
+    // The original: the executor at its 5 Hz on the wall clock, recorded for 3 s.
+    let original = project.path("original.mcap");
+    let out = project.run(&[
+        "dev",
+        "--mode",
+        "bt",
+        "--headless",
+        "--no-web",
+        "--for",
+        "3",
+        "--record",
+        &original.display().to_string(),
+    ]);
+    assert_success(&out, "the original session");
+    let recorded = status_ticks(&original);
+    let recorded_ticks = recorded.last().expect("statuses were recorded").0;
+    assert!(recorded_ticks >= 10, "{recorded:?}");
+
+    // A session on the bus clock: it ticks once at its time 0, then waits for /clock. (Its
+    // log starts afresh; the original's goes first, so that the wait below is for this one.)
+    std::fs::remove_file(project.path("logs/behavior-executor.log")).expect("the original's log");
+    let replayed = project.path("replayed.mcap");
+    let mut dev = support::mecha10(&project.root);
+    dev.args([
+        "dev",
+        "--mode",
+        "bt",
+        "--headless",
+        "--no-web",
+        "--for",
+        "120",
+        "--clock",
+        "bus",
+        "--record",
+    ])
+    .arg(&replayed);
+    let session = Running::spawn(&mut dev);
+    until("the bus-clock executor's start", || {
+        project.log("behavior-executor").contains("ticking at 5 Hz")
+    });
+    // Time for the session's recorder to join, and for a wall clock to show itself.
+    std::thread::sleep(Duration::from_millis(1500));
+    let before = status_ticks(&replayed);
+    assert!(
+        before.iter().all(|(tick, _)| *tick <= 1),
+        "the clock stands still without /clock: {before:?}"
+    );
+
+    // Ten times as fast, the recorded time alone.
+    let started = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .expect("time")
+        .as_nanos() as u64;
+    let out = project.run(&[
+        "replay",
+        &original.display().to_string(),
+        "--rate",
+        "10",
+        "--clock",
+        "--topics",
+        "/clock",
+    ]);
+    assert_success(&out, "replay --clock");
+    until("the executor's last replayed tick", || {
+        status_ticks(&replayed)
+            .last()
+            .is_some_and(|(tick, _)| *tick >= recorded_ticks)
+    });
+    // Time stands still again after the replay: no tick beyond the recorded count.
+    std::thread::sleep(Duration::from_millis(1000));
+    let out = session.stop();
+    assert_success(&out, "the bus-clock session");
+    let ticks = status_ticks(&replayed);
+    assert_eq!(
+        ticks.last().expect("a status").0,
+        recorded_ticks,
+        "the replayed session ticked as often as the recorded one: {ticks:?} vs {recorded:?}"
+    );
+    // Every tick after the first came with the replay's clock, in its tenth of the time.
+    for (tick, at) in &ticks {
+        if *tick >= 2 {
+            assert!(*at >= started, "tick {tick} before the replay started");
+        }
+    }
+}

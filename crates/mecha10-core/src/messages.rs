@@ -50,6 +50,9 @@ pub mod topics {
     pub const AI_COMMAND: &str = "/ai/command";
     /// What `@mecha10/llm-command` did about each command.
     pub const AI_RESPONSE: &str = "/ai/response";
+    /// A replay's recorded time ([`ClockTime`](super::ClockTime)), which nodes started with
+    /// `MECHA10_CLOCK=bus` (`mecha10 dev --clock bus`) live by.
+    pub const CLOCK: &str = "/clock";
 }
 
 /// A velocity command: `linear` m/s forward, `angular` rad/s counter-clockwise.
@@ -153,6 +156,14 @@ pub struct TeleopCommand {
 pub struct EStop {
     /// Whether the robot must stand still, whatever any source says.
     pub engaged: bool,
+}
+
+/// A moment of recorded time on `/clock`, as `mecha10 replay --clock` publishes it: ns since
+/// the UNIX epoch on the recording's clock. Like ROS 2's `/clock` for `use_sim_time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct ClockTime {
+    /// The recorded time, ns since the UNIX epoch.
+    pub time_ns: u64,
 }
 
 /// What `@mecha10/teleop` is doing.

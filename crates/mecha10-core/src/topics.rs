@@ -93,8 +93,8 @@ impl QosOverride {
 ///
 /// - status topics (`/behavior/status`, any `.../status`): reliable and `transient_local`
 ///   with a queue of 10, so a late subscriber gets the last ten;
-/// - discrete commands (`/behavior/control`, `/teleop/estop`, `/ai/command`): reliable,
-///   with a queue of 10;
+/// - discrete commands (`/behavior/control`, `/teleop/estop`, `/ai/command`) and a replay's
+///   `/clock`, whose every moment counts: reliable, with a queue of 10;
 /// - everything else, sensor streams and velocity setpoints (`/motor/cmd_vel`,
 ///   `/teleop/cmd`): best effort with a queue of 64, dropping the oldest.
 ///
@@ -108,7 +108,7 @@ pub fn default_qos(topic: &TopicPath) -> Qos {
         Qos::reliable().transient_local(10)
     } else if matches!(
         topic.as_str(),
-        "/behavior/control" | "/teleop/estop" | "/ai/command"
+        "/behavior/control" | "/teleop/estop" | "/ai/command" | "/clock"
     ) {
         Qos::reliable()
     } else {

@@ -21,6 +21,58 @@ pub mod env {
     /// Set to `1` by the supervisor: logs go to its pipes, so no colour and no timestamps of
     /// our own (the supervisor stamps lines).
     pub const SUPERVISED: &str = "MECHA10_SUPERVISED";
+    /// Which clock the node's context has: `wall` (the default) or `bus`, a simulated clock
+    /// that follows the recorded time a replay publishes on `/clock`
+    /// (`mecha10 replay --clock`), starting at 0 with the first message and standing still
+    /// between them.
+    pub const CLOCK: &str = "MECHA10_CLOCK";
+}
+
+/// The clock `MECHA10_CLOCK` asks for; a value that is neither `wall` nor `bus` is an error
+/// that says so.
+fn clock_choice() -> Result<bool, String> {
+    match std::env::var(env::CLOCK) {
+        Err(_) => Ok(false),
+        Ok(v) if v.is_empty() || v == "wall" => Ok(false),
+        Ok(v) if v == "bus" => Ok(true),
+        Ok(v) => Err(format!("{}={v:?}: expected `wall` or `bus`", env::CLOCK)),
+    }
+}
+
+/// A simulated clock that follows `/clock` on `bus`: the first message is its 0, and each
+/// later one moves it to its time since the first. Time that goes back (a replay started
+/// again) is ignored, so the clock never runs backwards. Returns the clock and the task that
+/// moves it.
+async fn bus_clock(bus: &Bus) -> mecha10_messaging::Result<(Clock, tokio::task::JoinHandle<()>)> {
+    let clock = Clock::simulated();
+    let path = mecha10_messaging::TopicPath::new(mecha10_core::messages::topics::CLOCK)
+        .map_err(|e| mecha10_messaging::Error::Envelope(e.to_string()))?;
+    // Reliable, as the replay publishes it: every recorded moment is applied, in order.
+    let sub = bus
+        .subscribe_as(path.clone(), mecha10_core::default_qos(&path), "clock")
+        .await?;
+    let follower = clock.clone();
+    let task = tokio::spawn(async move {
+        let mut origin = None;
+        let mut warned = false;
+        while let Some(envelope) = sub.recv().await {
+            match envelope.decode::<mecha10_core::messages::ClockTime>() {
+                Ok(t) => {
+                    let origin = *origin.get_or_insert(t.time_ns);
+                    let at = Duration::from_nanos(t.time_ns.saturating_sub(origin));
+                    if at > follower.now() {
+                        follower.advance_to(at);
+                    }
+                }
+                Err(e) if !warned => {
+                    warned = true;
+                    tracing::warn!("ignoring a /clock message that is not a ClockTime: {e}");
+                }
+                Err(_) => {}
+            }
+        }
+    });
+    Ok((clock, task))
 }
 
 /// Exit code of a node whose config is wrong: the supervisor does not restart it, since
@@ -226,6 +278,24 @@ fn run_node_process(
             return ExitCode::from(1);
         }
     };
+    let on_bus_clock = match clock_choice() {
+        Ok(choice) => choice,
+        Err(why) => {
+            eprintln!("mecha10: node {}: {why}", node.name);
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    let (clock, _following) = if on_bus_clock {
+        match bus_runtime.block_on(bus_clock(&bus)) {
+            Ok((clock, task)) => (clock, Some(task)),
+            Err(e) => {
+                eprintln!("mecha10: node {}: cannot follow /clock: {e}", node.name);
+                return ExitCode::from(1);
+            }
+        }
+    } else {
+        (Clock::wall(), None)
+    };
     await_subscribers(&bus);
     let (stop_tx, stop_rx) = watch::channel(false);
     let traffic = mecha10_core::Traffic::default();
@@ -237,7 +307,7 @@ fn run_node_process(
             .unwrap_or_default(),
         config_source: launch_config,
         bus: bus.clone(),
-        clock: Clock::wall(),
+        clock,
         shutdown: stop_rx,
         traffic,
     };

@@ -50,6 +50,11 @@ pub(crate) struct ReplayArgs {
     /// syntax); repeat for several.
     #[arg(long, value_name = "FROM:=TO")]
     remap: Vec<String>,
+    /// Also publish the recorded time on `/clock`, HZ times per recorded second (default
+    /// 100), from the first message to the last: nodes of a `mecha10 dev --clock bus` session
+    /// live by it, so a behavior executor replays in step at any `--rate`.
+    #[arg(long, value_name = "HZ", num_args = 0..=1, default_missing_value = "100", conflicts_with = "repeat")]
+    clock: Option<f64>,
     #[command(flatten)]
     bus: BusArgs,
 }
@@ -61,11 +66,23 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
     if !(args.start >= 0.0 && args.start.is_finite()) {
         anyhow::bail!("--start {} must be 0 or more seconds", args.start);
     }
+    if let Some(hz) = args.clock {
+        if !(0.1..=10_000.0).contains(&hz) {
+            anyhow::bail!("--clock {hz} is out of range: 0.1 to 10000 Hz");
+        }
+    }
     let remaps = parse_remaps(&args.remap)?;
-    let Loaded { keys, mut messages } = load(&args.file, &args.topics, &remaps)?;
-    let first = messages.first().map_or(0, |m| m.log_time);
+    let Loaded {
+        mut keys,
+        mut messages,
+        span,
+    } = load(&args.file, &args.topics, &remaps)?;
+    let (first, last) = span;
     let skip = (args.start * 1e9) as u64;
     messages.retain(|m| m.log_time - first >= skip);
+    if let Some(hz) = args.clock {
+        add_clock(&mut keys, &mut messages, first + skip, last, hz);
+    }
     if messages.is_empty() {
         anyhow::bail!("{}: nothing to replay", args.file.display());
     }
@@ -78,6 +95,9 @@ pub(crate) fn run_replay(args: ReplayArgs) -> anyhow::Result<()> {
 pub(super) struct Loaded {
     pub(super) keys: HashMap<u16, ChannelKey>,
     pub(super) messages: Vec<RecordedMessage>,
+    /// The time of the file's first and last message, of every topic (those left out too),
+    /// ns since the UNIX epoch.
+    pub(super) span: (u64, u64),
 }
 
 /// Reads `file`'s messages on `topics` (all when empty) as a replay publishes them: each
@@ -97,6 +117,8 @@ pub(super) fn load(
             super::damage_error(file, damage, scan.messages.len())
         );
     }
+    let times = scan.messages.iter().map(|m| m.log_time);
+    let span = (times.clone().min().unwrap_or(0), times.max().unwrap_or(0));
     let mut keys: HashMap<u16, ChannelKey> = HashMap::new();
     let mut unwraps = HashMap::new();
     for (id, channel) in &scan.channels {
@@ -151,7 +173,59 @@ pub(super) fn load(
     }
     // Arrival order across publishers is not quite publish order.
     messages.sort_by_key(|m| m.log_time);
-    Ok(Loaded { keys, messages })
+    Ok(Loaded {
+        keys,
+        messages,
+        span,
+    })
+}
+
+/// The channel id the `--clock` messages are given: one past any the file can hold is not
+/// possible in a `u16`, so the highest, which `mecha10 record` never reaches.
+const CLOCK_CHANNEL: u16 = u16::MAX;
+
+/// `--clock HZ`: a `/clock` message (`ClockTime`) every `1 / hz` recorded seconds from
+/// `from` to `to`, both included, merged into `messages` in time order (a clock message
+/// before the recorded messages of its instant, so that nodes see the time before what
+/// happened at it).
+fn add_clock(
+    keys: &mut HashMap<u16, ChannelKey>,
+    messages: &mut Vec<RecordedMessage>,
+    from: u64,
+    to: u64,
+    hz: f64,
+) {
+    keys.insert(
+        CLOCK_CHANNEL,
+        ChannelKey {
+            topic: mecha10_core::messages::topics::CLOCK.to_owned(),
+            publisher: REPLAYER.to_owned(),
+            encoding: mecha10_messaging::Encoding::Json,
+        },
+    );
+    let step = (1e9 / hz).round().max(1.0) as u64;
+    let mut ticks = Vec::new();
+    let mut at = from;
+    loop {
+        let time = at.min(to);
+        let data = serde_json::to_vec(&mecha10_core::messages::ClockTime { time_ns: time })
+            .unwrap_or_default();
+        ticks.push(RecordedMessage {
+            channel_id: CLOCK_CHANNEL,
+            log_time: time,
+            publish_time: time,
+            sequence: 0,
+            data,
+        });
+        if time >= to {
+            break;
+        }
+        at += step;
+    }
+    ticks.append(messages);
+    // Stable: at one instant the clock's message, put first, stays first.
+    ticks.sort_by_key(|m| m.log_time);
+    *messages = ticks;
 }
 
 /// `--remap FROM:=TO`s: recorded topic → the topic it is published on. A remap that is not
@@ -348,6 +422,51 @@ impl Lateness {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn recorded(channel_id: u16, log_time: u64) -> RecordedMessage {
+        RecordedMessage {
+            channel_id,
+            log_time,
+            publish_time: log_time,
+            sequence: 0,
+            data: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_clock_ticks_from_the_start_to_the_end_before_what_happened_at_each_instant() {
+        let mut keys = HashMap::new();
+        let mut messages = vec![recorded(1, 1_000), recorded(1, 21_000), recorded(1, 25_500)];
+        // 100 kHz from 1 µs to 25.5 µs: every 10 µs, and the end itself.
+        add_clock(&mut keys, &mut messages, 1_000, 25_500, 100_000.0);
+        assert_eq!(keys[&CLOCK_CHANNEL].topic, "/clock");
+        let order: Vec<(u16, u64)> = messages
+            .iter()
+            .map(|m| (m.channel_id, m.log_time))
+            .collect();
+        assert_eq!(
+            order,
+            [
+                (CLOCK_CHANNEL, 1_000),
+                (1, 1_000),
+                (CLOCK_CHANNEL, 11_000),
+                (CLOCK_CHANNEL, 21_000),
+                (1, 21_000),
+                (CLOCK_CHANNEL, 25_500),
+                (1, 25_500),
+            ]
+        );
+        let times: Vec<u64> = messages
+            .iter()
+            .filter(|m| m.channel_id == CLOCK_CHANNEL)
+            .map(|m| {
+                serde_json::from_slice::<mecha10_core::messages::ClockTime>(&m.data)
+                    .expect("a ClockTime")
+                    .time_ns
+            })
+            .collect();
+        assert_eq!(times, [1_000, 11_000, 21_000, 25_500]);
+    }
 
     fn remaps(args: &[&str]) -> Result<HashMap<String, String>, String> {
         let args: Vec<String> = args.iter().map(|a| a.to_string()).collect();

@@ -91,7 +91,7 @@ pub(crate) struct Inputs {
 /// payload as published and its time from the first message of the file. A file with none
 /// is an error that names the topics looked for.
 pub(crate) fn load_inputs(file: &Path) -> anyhow::Result<Inputs> {
-    let Loaded { keys, messages } = load(file, &[], &Default::default())?;
+    let Loaded { keys, messages, .. } = load(file, &[], &Default::default())?;
     let first = messages.first().map_or(0, |m| m.log_time);
     let last = messages.last().map_or(0, |m| m.log_time);
     let commands = sim_batch::command_topics();

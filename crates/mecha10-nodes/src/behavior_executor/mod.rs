@@ -425,17 +425,20 @@ impl Executor {
                     if let AfterTick::Exit = self.tick(ctx).await {
                         return Ok(());
                     }
-                    next = self.next_deadline(next, ctx.now());
+                    next = self.next_deadline(next, ctx.now(), ctx.clock().is_simulated());
                 }
             }
         }
     }
 
-    /// The tick after the one due at `due`; ticks whose time has already passed are
-    /// skipped, not caught up in a burst.
-    fn next_deadline(&self, due: Duration, now: Duration) -> Duration {
+    /// The tick after the one due at `due`. On the wall clock, ticks whose time has already
+    /// passed are skipped, not caught up in a burst. On a simulated clock (a replay's
+    /// `/clock`) none is skipped: the clock, not how fast this process keeps up with it, says
+    /// how many ticks there are, so a replay at any rate ticks the tree as often as the
+    /// recorded run did.
+    fn next_deadline(&self, due: Duration, now: Duration, simulated: bool) -> Duration {
         let next = due + self.period;
-        if next > now {
+        if next > now || simulated {
             return next;
         }
         let behind = (now - next).as_nanos() / self.period.as_nanos().max(1) + 1;
