@@ -240,7 +240,14 @@ fn foxglove_sees_the_simulation_in_its_shapes_and_its_teleop_panel_drives() {
     runtime.block_on(async {
         let mut socket = connect(port).await;
         let mut seen = Seen::default();
-        let topics = ["/odom", "/tf", "/scan", "/camera/rgb", "/teleop/status"];
+        let topics = [
+            "/odom",
+            "/tf",
+            "/scan",
+            "/camera/rgb",
+            "/teleop/status",
+            "/sim/arena",
+        ];
         until(
             &mut socket,
             &mut seen,
@@ -256,6 +263,7 @@ fn foxglove_sees_the_simulation_in_its_shapes_and_its_teleop_panel_drives() {
         assert_eq!(schema("/tf"), "foxglove.FrameTransform");
         assert_eq!(schema("/scan"), "foxglove.LaserScan");
         assert_eq!(schema("/camera/rgb"), "foxglove.RawImage");
+        assert_eq!(schema("/sim/arena"), "foxglove.SceneUpdate");
         for (topic, channel) in &seen.channels {
             assert_eq!(channel["encoding"], "json", "{topic}: {channel}");
             assert_eq!(
@@ -271,6 +279,7 @@ fn foxglove_sees_the_simulation_in_its_shapes_and_its_teleop_panel_drives() {
             (10u32, "/odom"),
             (11, "/camera/rgb"),
             (12, "/teleop/status"),
+            (13, "/sim/arena"),
         ];
         let subscribe = json!({
             "op": "subscribe",
@@ -295,6 +304,20 @@ fn foxglove_sees_the_simulation_in_its_shapes_and_its_teleop_panel_drives() {
             },
         )
         .await;
+        // The arena, drawn by Foxglove's 3D panel: the floor, the walls, in the odom frame.
+        let (_, scene) = &seen.latest[&13];
+        let ids: Vec<&str> = scene["entities"]
+            .as_array()
+            .expect("entities")
+            .iter()
+            .map(|e| e["id"].as_str().expect("an id"))
+            .collect();
+        assert_eq!(ids[..2], ["floor", "walls"], "{scene}");
+        assert_eq!(
+            scene["entities"][1]["cubes"].as_array().map(Vec::len),
+            Some(4)
+        );
+        assert_eq!(scene["entities"][0]["frame_id"], "odom");
         let (_, odom) = &seen.latest[&10];
         assert!(odom["pose"]["position"]["x"].is_number(), "{odom}");
         assert_eq!(odom["frame_id"], "odom", "{odom}");

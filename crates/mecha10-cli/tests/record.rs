@@ -632,6 +632,7 @@ fn a_simulation_recording_reads_in_python_and_every_message_fits_its_channels_sc
         ("/tf", "foxglove.FrameTransform"),
         ("/behavior/status", "mecha10.BehaviorStatus"),
         ("/sim/state", "mecha10.SimState"),
+        ("/sim/arena", "foxglove.SceneUpdate"),
         ("/imu", "mecha10.Imu"),
     ] {
         assert_eq!(

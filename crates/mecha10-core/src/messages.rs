@@ -24,6 +24,9 @@ pub mod topics {
     pub const CAMERA_RGB: &str = "/camera/rgb";
     /// Simulator state.
     pub const SIM_STATE: &str = "/sim/state";
+    /// The simulated arena: floor, walls and objects (`mecha10_sim::Arena`), once a
+    /// simulated second.
+    pub const SIM_ARENA: &str = "/sim/arena";
     /// Behavior executor status.
     pub const BEHAVIOR_STATUS: &str = "/behavior/status";
     /// Behavior executor control commands.

@@ -43,6 +43,7 @@
 //! ```
 #![warn(missing_docs, unreachable_pub)]
 
+mod arena;
 mod color;
 mod environment;
 mod environment_load;
@@ -58,6 +59,7 @@ mod settings;
 mod trajectory;
 mod world;
 
+pub use crate::arena::{Arena, ArenaObject, ArenaShape};
 pub use crate::color::{Color, ParseColorError};
 pub use crate::environment::{
     file_to_world, file_yaw_to_heading, AmbientLight, Appearance, Dimensions, DirectionalLight,

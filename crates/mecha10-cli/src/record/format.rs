@@ -163,7 +163,10 @@ impl ChannelKey {
         let unwrap = match schema_name.map(|name| (name, Foxglove::named(name))) {
             Some((_, Some(Foxglove::RawImage))) => Unwrap::RawImage,
             Some((_, Some(Foxglove::CompressedImage))) => Unwrap::CompressedImage,
-            Some((_, Some(Foxglove::LaserScan | Foxglove::PoseInFrame))) => Unwrap::Embedded,
+            Some((
+                _,
+                Some(Foxglove::LaserScan | Foxglove::PoseInFrame | Foxglove::SceneUpdate),
+            )) => Unwrap::Embedded,
             Some((name, _)) if name.starts_with("foxglove.") => {
                 return foreign(format!(
                     "has the schema {name}, which mecha10 does not replay"
@@ -348,13 +351,12 @@ mod tests {
                 "channel /points has message encoding `cdr`, which mecha10 cannot publish".into()
             ))
         );
-        let mut record = key("/scene", Encoding::Json).encode(Shape::AnyJson { object: true });
-        record.schema.as_mut().unwrap().name = "foxglove.SceneUpdate".into();
+        let mut record = key("/rosout", Encoding::Json).encode(Shape::AnyJson { object: true });
+        record.schema.as_mut().unwrap().name = "foxglove.Log".into();
         assert_eq!(
             ChannelKey::decode(&record),
             Err(ForeignChannel(
-                "channel /scene has the schema foxglove.SceneUpdate, which mecha10 does not replay"
-                    .into()
+                "channel /rosout has the schema foxglove.Log, which mecha10 does not replay".into()
             ))
         );
     }

@@ -7,7 +7,9 @@
 
 use serde_json::{json, Value};
 
-use super::schema::{array, laser_scan, number, object, odometry, root, string, unsigned};
+use super::schema::{
+    arena, array, boolean, laser_scan, number, object, odometry, root, string, unsigned,
+};
 
 /// The Foxglove schemas the recorder writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -17,15 +19,17 @@ pub(crate) enum Foxglove {
     LaserScan,
     PoseInFrame,
     FrameTransform,
+    SceneUpdate,
 }
 
 impl Foxglove {
-    pub(crate) const ALL: [Foxglove; 5] = [
+    pub(crate) const ALL: [Foxglove; 6] = [
         Foxglove::RawImage,
         Foxglove::CompressedImage,
         Foxglove::LaserScan,
         Foxglove::PoseInFrame,
         Foxglove::FrameTransform,
+        Foxglove::SceneUpdate,
     ];
 
     pub(crate) fn name(self) -> &'static str {
@@ -35,6 +39,7 @@ impl Foxglove {
             Foxglove::LaserScan => "foxglove.LaserScan",
             Foxglove::PoseInFrame => "foxglove.PoseInFrame",
             Foxglove::FrameTransform => "foxglove.FrameTransform",
+            Foxglove::SceneUpdate => "foxglove.SceneUpdate",
         }
     }
 
@@ -133,6 +138,19 @@ impl Foxglove {
                     &[],
                 ),
             ),
+            Foxglove::SceneUpdate => (
+                "an update to the entities of a 3D scene",
+                object(
+                    &[
+                        ("deletions", array(scene_deletion(), "entities to delete")),
+                        (
+                            "entities",
+                            array(scene_entity(), "entities to add or replace"),
+                        ),
+                    ],
+                    &[("mecha10", mecha10(arena()))],
+                ),
+            ),
         };
         root(self.name(), about, body)
     }
@@ -157,6 +175,121 @@ fn time() -> Value {
     schema["properties"]["nsec"]["maximum"] = json!(999_999_999);
     schema["description"] = "when mecha10 published the message".into();
     schema
+}
+
+/// A length of time: whole seconds and nanoseconds.
+fn duration(about: &str) -> Value {
+    let mut schema = object(
+        &[
+            (
+                "sec",
+                json!({"type": "integer", "description": "whole seconds"}),
+            ),
+            ("nsec", unsigned(32, "nanoseconds past sec")),
+        ],
+        &[],
+    );
+    schema["properties"]["nsec"]["maximum"] = json!(999_999_999);
+    schema["description"] = about.into();
+    schema
+}
+
+fn color() -> Value {
+    let channel = |about: &str| {
+        let mut schema = number(about);
+        schema["minimum"] = json!(0);
+        schema["maximum"] = json!(1);
+        schema
+    };
+    let mut schema = object(
+        &[
+            ("r", channel("red, 0 to 1")),
+            ("g", channel("green, 0 to 1")),
+            ("b", channel("blue, 0 to 1")),
+            ("a", channel("opacity, 0 to 1")),
+        ],
+        &[],
+    );
+    schema["description"] = "a colour".into();
+    schema
+}
+
+fn scene_deletion() -> Value {
+    object(
+        &[
+            ("timestamp", time()),
+            (
+                "type",
+                unsigned(32, "0: the entity of this id; 1: every entity"),
+            ),
+            ("id", string("the entity to delete")),
+        ],
+        &[],
+    )
+}
+
+/// A kind of primitive the recorder never writes: any object.
+fn unused_primitive(about: &str) -> Value {
+    array(json!({"type": "object", "properties": {}}), about)
+}
+
+fn scene_entity() -> Value {
+    let key_value = object(
+        &[("key", string("the key")), ("value", string("the value"))],
+        &[],
+    );
+    let cube = object(
+        &[
+            ("pose", pose("the centre and orientation of the box")),
+            ("size", vector3("the box's size along its axes, m")),
+            ("color", color()),
+        ],
+        &[],
+    );
+    let cylinder = object(
+        &[
+            (
+                "pose",
+                pose("the centre and orientation; the flat faces are normal to z"),
+            ),
+            ("size", vector3("the bounding box's size, m")),
+            (
+                "bottom_scale",
+                number("the bottom face's diameter, 0 to 1 of the box"),
+            ),
+            (
+                "top_scale",
+                number("the top face's diameter, 0 to 1 of the box"),
+            ),
+            ("color", color()),
+        ],
+        &[],
+    );
+    object(
+        &[
+            ("timestamp", time()),
+            ("frame_id", frame_id()),
+            (
+                "id",
+                string("replaces an earlier entity of the same id on the topic"),
+            ),
+            ("lifetime", duration("how long it stays; 0 until replaced")),
+            (
+                "frame_locked",
+                boolean("whether it follows frame_id as that frame moves"),
+            ),
+            ("metadata", array(key_value, "key-value pairs about it")),
+            ("arrows", unused_primitive("arrows")),
+            ("cubes", array(cube, "boxes")),
+            ("spheres", unused_primitive("spheres")),
+            ("cylinders", array(cylinder, "cylinders")),
+            ("lines", unused_primitive("lines")),
+            ("triangles", unused_primitive("triangle lists")),
+            ("texts", unused_primitive("texts")),
+            ("models", unused_primitive("3D models")),
+        ],
+        &[],
+    )
 }
 
 fn frame_id() -> Value {
@@ -247,7 +380,7 @@ mod tests {
         for shape in Foxglove::ALL {
             assert_eq!(Foxglove::named(shape.name()), Some(shape));
         }
-        assert_eq!(Foxglove::named("foxglove.SceneUpdate"), None);
+        assert_eq!(Foxglove::named("foxglove.Log"), None);
     }
 
     #[test]

@@ -75,7 +75,7 @@ impl OwnType {
 }
 
 /// Our message types, by topic.
-static OWN_TYPES: [OwnType; 12] = [
+static OWN_TYPES: [OwnType; 13] = [
     OwnType::new("Twist", topics::CMD_VEL, "a velocity command", twist),
     OwnType::new("Odometry", topics::ODOM, "odometry", odometry),
     OwnType::new(
@@ -122,6 +122,12 @@ static OWN_TYPES: [OwnType; 12] = [
         topics::SIM_STATE,
         "the simulator's state",
         sim_state,
+    ),
+    OwnType::new(
+        "Arena",
+        topics::SIM_ARENA,
+        "the simulated arena: floor, walls and objects, in the world frame",
+        arena,
     ),
 ];
 
@@ -185,7 +191,7 @@ pub(super) fn object(required: &[(&str, Value)], optional: &[(&str, Value)]) -> 
 }
 
 /// Makes `schema` (an object of `type` and more) accept null too: a Rust `Option`.
-fn nullable(mut schema: Value) -> Value {
+pub(super) fn nullable(mut schema: Value) -> Value {
     if let Some(ty) = schema.get_mut("type") {
         *ty = json!([ty.clone(), "null"]);
     }
@@ -203,7 +209,7 @@ pub(super) fn string(about: &str) -> Value {
     json!({"type": "string", "description": about})
 }
 
-fn boolean(about: &str) -> Value {
+pub(super) fn boolean(about: &str) -> Value {
     json!({"type": "boolean", "description": about})
 }
 
@@ -221,7 +227,7 @@ pub(super) fn array(items: Value, about: &str) -> Value {
 }
 
 /// A string that is one of `names`: a Rust enum of unit variants.
-fn one_of(names: &[&str], about: &str) -> Value {
+pub(super) fn one_of(names: &[&str], about: &str) -> Value {
     json!({"type": "string", "enum": names, "description": about})
 }
 
@@ -479,8 +485,57 @@ fn sim_state() -> Value {
     )
 }
 
+/// `count` numbers: a Rust `[f64; N]` (or, with `items`, of another type).
+fn tuple(items: Value, count: usize, about: &str) -> Value {
+    let mut schema = array(items, about);
+    schema["minItems"] = json!(count);
+    schema["maxItems"] = json!(count);
+    schema
+}
+
+pub(super) fn arena() -> Value {
+    let rgb = || tuple(unsigned(8, "0 to 255"), 3, "red, green, blue");
+    let xyz = |about: &str| tuple(json!({"type": "number"}), 3, about);
+    let object_schema = object(
+        &[
+            ("name", nullable(string("its label"))),
+            ("kind", one_of(&["box", "cylinder"], "its shape")),
+            ("center", xyz("the centre of its bounding box, world frame, m")),
+            (
+                "size",
+                xyz("its bounding box along its own x, y, z, m (a cylinder: diameter, diameter, height)"),
+            ),
+            ("yaw", number("its heading about z, rad")),
+            ("color", rgb()),
+        ],
+        &[],
+    );
+    object(
+        &[
+            ("name", string("the environment's name")),
+            (
+                "half_extents",
+                tuple(
+                    json!({"type": "number"}),
+                    2,
+                    "half the floor inside the walls, along x and y, m",
+                ),
+            ),
+            ("wall_height", number("m")),
+            (
+                "wall_thickness",
+                number("m; the walls stand outside the floor"),
+            ),
+            ("floor_color", rgb()),
+            ("wall_color", rgb()),
+            ("objects", array(object_schema, "the static objects")),
+        ],
+        &[],
+    )
+}
+
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::super::foxglove::Foxglove;
     use super::super::validate::{check, KEYWORDS};
     use super::*;
@@ -721,6 +776,30 @@ mod tests {
         let mut three = serde_json::to_value(&state).unwrap();
         three["wheel_speeds"] = json!([1.0, 2.0, 3.0]);
         assert!(check(own_type(topics::SIM_STATE).unwrap().schema(), &three).is_err());
+    }
+
+    /// The built-in arena with a named box and an unnamed cylinder.
+    pub(in super::super) fn an_arena() -> mecha10_sim::Arena {
+        let mut env = mecha10_sim::Environment::builtin("basic_arena").unwrap();
+        env.objects = serde_json::from_value(json!([
+            {"type": "box", "name": "crate", "position": [2.0, 0.5, -1.0], "rotation": [0, 30, 0], "scale": [1.5, 1.0, 0.5], "properties": {"color": "#FF0000"}},
+            {"type": "cylinder", "position": [-1.0, 0.75, 2.0], "scale": [0.4, 1.5, 0.6]}
+        ]))
+        .unwrap();
+        env.arena()
+    }
+
+    #[test]
+    fn arena_fits() {
+        let arena = an_arena();
+        fits(topics::SIM_ARENA, &arena, "objects");
+        let schema = own_type(topics::SIM_ARENA).unwrap().schema();
+        let mut bad = serde_json::to_value(&arena).unwrap();
+        bad["objects"][1]["kind"] = json!("sphere");
+        assert!(check(schema, &bad).is_err());
+        let mut bad = serde_json::to_value(&arena).unwrap();
+        bad["objects"][0]["color"] = json!([255, 0]);
+        assert!(check(schema, &bad).is_err());
     }
 
     #[test]

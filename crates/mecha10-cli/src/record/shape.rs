@@ -5,7 +5,9 @@
 //!   `foxglove.CompressedImage` for a JPEG or PNG frame. The frame header's fields that
 //!   Foxglove's shape has no place for go under `mecha10`, so the frame rebuilds exactly.
 //! - `/scan` becomes `foxglove.LaserScan`, and `/odom` `foxglove.PoseInFrame` with a
-//!   `foxglove.FrameTransform` (`odom` to `base_link`) beside it. Their `mecha10` member, the
+//!   `foxglove.FrameTransform` (`odom` to `base_link`) beside it; `/sim/arena` becomes a
+//!   `foxglove.SceneUpdate` of the floor, the walls and the objects in their colours, in the
+//!   `odom` frame (the simulator's odometry is its world pose). Their `mecha10` member, the
 //!   object's first, is the published payload itself, so it is cut out again as it was.
 //! - Other topics of a type we know are written as published, under that type's schema, once
 //!   the message is checked against it; topics of a type we do not know, under a schema that
@@ -151,6 +153,7 @@ pub(crate) fn encode<'a>(
     let shaped = match topic {
         topics::ODOM => Some(odometry_messages(&value, publish_ns, payload)),
         topics::SCAN => Some(laser_scan_message(&value, publish_ns, payload).map(|m| vec![m])),
+        topics::SIM_ARENA => Some(arena_message(&value, publish_ns, payload).map(|m| vec![m])),
         _ => None,
     };
     match shaped {
@@ -487,6 +490,186 @@ fn laser_scan_message(
     ))
 }
 
+#[derive(Debug, Serialize)]
+struct SceneUpdate {
+    deletions: [(); 0],
+    entities: Vec<SceneEntity>,
+}
+
+#[derive(Debug, Serialize)]
+struct SceneEntity {
+    timestamp: Time,
+    frame_id: &'static str,
+    id: String,
+    lifetime: Time,
+    frame_locked: bool,
+    metadata: Vec<KeyValue>,
+    arrows: [(); 0],
+    cubes: Vec<Cube>,
+    spheres: [(); 0],
+    cylinders: Vec<Cylinder>,
+    lines: [(); 0],
+    triangles: [(); 0],
+    texts: [(); 0],
+    models: [(); 0],
+}
+
+impl SceneEntity {
+    fn new(timestamp: Time, id: String) -> SceneEntity {
+        SceneEntity {
+            timestamp,
+            frame_id: ODOM_FRAME,
+            id,
+            // Zero: until replaced.
+            lifetime: Time { sec: 0, nsec: 0 },
+            frame_locked: false,
+            metadata: Vec::new(),
+            arrows: [],
+            cubes: Vec::new(),
+            spheres: [],
+            cylinders: Vec::new(),
+            lines: [],
+            triangles: [],
+            texts: [],
+            models: [],
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct KeyValue {
+    key: &'static str,
+    value: String,
+}
+
+#[derive(Debug, Serialize)]
+struct Cube {
+    pose: Pose,
+    size: Vector3,
+    color: Rgba,
+}
+
+#[derive(Debug, Serialize)]
+struct Cylinder {
+    pose: Pose,
+    size: Vector3,
+    bottom_scale: f64,
+    top_scale: f64,
+    color: Rgba,
+}
+
+#[derive(Debug, Serialize)]
+struct Rgba {
+    r: f64,
+    g: f64,
+    b: f64,
+    a: f64,
+}
+
+impl Rgba {
+    fn of([r, g, b]: [u8; 3]) -> Rgba {
+        let unit = |c: u8| f64::from(c) / 255.0;
+        Rgba {
+            r: unit(r),
+            g: unit(g),
+            b: unit(b),
+            a: 1.0,
+        }
+    }
+}
+
+/// A box of `size` centred at `center`, turned by `yaw`.
+fn cube(center: [f64; 3], size: [f64; 3], yaw: f64, color: [u8; 3]) -> Cube {
+    Cube {
+        pose: Pose {
+            position: Vector3 {
+                x: center[0],
+                y: center[1],
+                z: center[2],
+            },
+            orientation: Quaternion::yaw(yaw),
+        },
+        size: Vector3 {
+            x: size[0],
+            y: size[1],
+            z: size[2],
+        },
+        color: Rgba::of(color),
+    }
+}
+
+/// The floor 1 cm thick below z = 0.
+const FLOOR_THICKNESS: f64 = 0.01;
+
+/// `/sim/arena` as a scene: an entity `floor`, one `walls` of four boxes around it, and one
+/// per object, `object/<index>`, its label (if any) in its metadata.
+fn arena_message(
+    value: &Value,
+    publish_ns: u64,
+    payload: &[u8],
+) -> Result<Shaped<'static>, String> {
+    let arena = mecha10_sim::Arena::deserialize(value)
+        .map_err(|e| format!("does not read as Arena: {e}"))?;
+    let timestamp = Time::from_ns(publish_ns);
+    let [hx, hy] = arena.half_extents;
+    let (h, t) = (arena.wall_height, arena.wall_thickness);
+    let mut floor = SceneEntity::new(timestamp, "floor".into());
+    floor.cubes.push(cube(
+        [0.0, 0.0, -FLOOR_THICKNESS / 2.0],
+        [2.0 * hx, 2.0 * hy, FLOOR_THICKNESS],
+        0.0,
+        arena.floor_color,
+    ));
+    let mut walls = SceneEntity::new(timestamp, "walls".into());
+    let color = arena.wall_color;
+    walls.cubes.extend([
+        cube(
+            [0.0, hy + t / 2.0, h / 2.0],
+            [2.0 * (hx + t), t, h],
+            0.0,
+            color,
+        ),
+        cube(
+            [0.0, -hy - t / 2.0, h / 2.0],
+            [2.0 * (hx + t), t, h],
+            0.0,
+            color,
+        ),
+        cube([hx + t / 2.0, 0.0, h / 2.0], [t, 2.0 * hy, h], 0.0, color),
+        cube([-hx - t / 2.0, 0.0, h / 2.0], [t, 2.0 * hy, h], 0.0, color),
+    ]);
+    let mut entities = vec![floor, walls];
+    for (index, object) in arena.objects.iter().enumerate() {
+        let mut entity = SceneEntity::new(timestamp, format!("object/{index}"));
+        if let Some(name) = &object.name {
+            entity.metadata.push(KeyValue {
+                key: "name",
+                value: name.clone(),
+            });
+        }
+        let shape = cube(object.center, object.size, object.yaw, object.color);
+        match object.kind {
+            mecha10_sim::ArenaShape::Box => entity.cubes.push(shape),
+            mecha10_sim::ArenaShape::Cylinder => entity.cylinders.push(Cylinder {
+                pose: shape.pose,
+                size: shape.size,
+                bottom_scale: 1.0,
+                top_scale: 1.0,
+                color: shape.color,
+            }),
+        }
+        entities.push(entity);
+    }
+    let scene = SceneUpdate {
+        deletions: [],
+        entities,
+    };
+    Ok(Shaped::made(
+        Shape::Foxglove(Foxglove::SceneUpdate),
+        embed(payload, &scene)?,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -536,6 +719,69 @@ mod tests {
         assert_eq!(value["child_frame_id"], "base_link");
         assert_eq!(value["translation"], json!({"x": 1.5, "y": -0.5, "z": 0.0}));
         assert_eq!(value["rotation"], *q);
+    }
+
+    #[test]
+    fn the_arena_is_a_scene_of_floor_walls_and_objects_and_comes_back_exactly() {
+        let arena = super::super::schema::tests::an_arena();
+        let published = serde_json::to_vec(&arena).unwrap();
+        let encoded = encode(topics::SIM_ARENA, Encoding::Json, AT, &published);
+        assert_eq!(encoded.note, None);
+        let [scene] = &encoded.messages[..] else {
+            panic!("{encoded:?}")
+        };
+        assert_eq!(scene.shape, Shape::Foxglove(Foxglove::SceneUpdate));
+        let value = valid(Foxglove::SceneUpdate, &scene.data);
+        let entities = value["entities"].as_array().unwrap();
+        let ids: Vec<&str> = entities.iter().map(|e| e["id"].as_str().unwrap()).collect();
+        assert_eq!(ids, ["floor", "walls", "object/0", "object/1"]);
+        for entity in entities {
+            assert_eq!(entity["frame_id"], "odom");
+            assert_eq!(entity["lifetime"], json!({"sec": 0, "nsec": 0}));
+        }
+        let (hx, hy) = (arena.half_extents[0], arena.half_extents[1]);
+        let floor = &entities[0]["cubes"][0];
+        assert_eq!(floor["size"]["x"], 2.0 * hx);
+        assert_eq!(floor["size"]["y"], 2.0 * hy);
+        assert_eq!(entities[1]["cubes"].as_array().unwrap().len(), 4);
+        let north = &entities[1]["cubes"][0];
+        assert_eq!(
+            north["pose"]["position"]["y"],
+            hy + arena.wall_thickness / 2.0
+        );
+        assert_eq!(north["size"]["z"], arena.wall_height);
+        // The named red box, turned 30° in the file: world (2, 1), 0.5 m up.
+        let crate_box = &entities[2];
+        assert_eq!(
+            crate_box["metadata"],
+            json!([{"key": "name", "value": "crate"}])
+        );
+        let cube = &crate_box["cubes"][0];
+        assert_eq!(
+            cube["pose"]["position"],
+            json!({"x": 2.0, "y": 1.0, "z": 0.5})
+        );
+        assert_eq!(cube["size"], json!({"x": 1.5, "y": 0.5, "z": 1.0}));
+        assert_eq!(
+            cube["color"],
+            json!({"r": 1.0, "g": 0.0, "b": 0.0, "a": 1.0})
+        );
+        let q = &cube["pose"]["orientation"];
+        assert!(
+            (q["z"].as_f64().unwrap() - 15f64.to_radians().sin()).abs() < 1e-12,
+            "{q}"
+        );
+        let post = &entities[3];
+        assert_eq!(post["metadata"], json!([]));
+        assert_eq!(post["cubes"], json!([]));
+        assert_eq!(
+            post["cylinders"][0]["size"],
+            json!({"x": 0.6, "y": 0.6, "z": 1.5})
+        );
+        assert_eq!(
+            payload(Unwrap::Embedded, &scene.data).unwrap(),
+            &published[..]
+        );
     }
 
     #[test]

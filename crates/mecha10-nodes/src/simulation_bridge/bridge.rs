@@ -8,7 +8,7 @@ use std::sync::Arc;
 use mecha10_core::messages::{EStop, Image, Twist};
 use mecha10_core::messaging::{Publisher, TopicPath};
 use mecha10_core::Context;
-use mecha10_sim::{StepInfo, World};
+use mecha10_sim::{Arena, StepInfo, World};
 
 /// The publishers of the simulator's outputs.
 struct Outputs {
@@ -18,7 +18,12 @@ struct Outputs {
     imu: Arc<Publisher>,
     state: Arc<Publisher>,
     camera: Arc<Publisher>,
+    arena: Arc<Publisher>,
 }
+
+/// How often the arena goes out again, simulated seconds: a late subscriber (a recorder, a
+/// Foxglove client) has it within this long.
+const ARENA_EVERY: f64 = 1.0;
 
 /// The simulator bridged to a bus.
 pub(crate) struct Bridge {
@@ -42,6 +47,10 @@ pub(crate) struct Bridge {
     timed_out: bool,
     camera: bool,
     image: Image,
+    /// What `/sim/arena` carries, made once.
+    arena: Arena,
+    /// Simulated time the arena is next published at.
+    arena_due: f64,
 }
 
 impl Bridge {
@@ -66,9 +75,11 @@ impl Bridge {
             imu: output("imu").await?,
             state: output("state").await?,
             camera: output("camera").await?,
+            arena: output("arena").await?,
         };
         let cmd_vel_topic = ctx.subscribed_topic("cmd_vel")?.clone();
         let estop_topic = ctx.subscribed_topic("estop")?.clone();
+        let world_arena = world.environment().arena();
         Ok(Bridge {
             ctx: ctx.clone(),
             cmd_vel_topic,
@@ -82,6 +93,8 @@ impl Bridge {
             timed_out: false,
             camera,
             image: Image::default(),
+            arena: world_arena,
+            arena_due: 0.0,
         })
     }
 
@@ -222,6 +235,11 @@ impl Bridge {
             let mut frame = o.camera.buffer(self.image.frame_len());
             self.image.write_frame(&mut frame);
             o.camera.publish_buffer(frame).await?;
+        }
+        let now = self.world.time();
+        if now + 1e-9 >= self.arena_due {
+            o.arena.publish_json(&self.arena).await?;
+            self.arena_due = now + ARENA_EVERY;
         }
         Ok(())
     }

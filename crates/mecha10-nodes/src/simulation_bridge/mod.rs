@@ -69,6 +69,7 @@ fn bridge_topics() -> TopicsConfig {
             ("imu", topics::IMU),
             ("state", topics::SIM_STATE),
             ("camera", topics::CAMERA_RGB),
+            ("arena", topics::SIM_ARENA),
         ],
         &[
             ("cmd_vel", topics::CMD_VEL),
