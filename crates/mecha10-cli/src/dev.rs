@@ -226,6 +226,10 @@ fn run_session(
         });
         let control = tokio::spawn(crate::mode::serve(switcher.clone(), recorder.router()));
         let recording = recording.map(|r| r.start(network.clone(), recorder.router(), quiet));
+        recorder.feed_log(crate::log_topic::LogFeed::start(
+            network.clone(),
+            recorder.router(),
+        ));
         if let Some(options) = web_options {
             let info = crate::web::SessionInfo {
                 project: project.config.name.clone(),

@@ -16,6 +16,7 @@ mod dev;
 mod foxglove;
 mod init;
 mod introspect;
+mod log_topic;
 mod logs;
 mod mode;
 mod models;

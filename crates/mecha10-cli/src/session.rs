@@ -168,6 +168,8 @@ pub(crate) struct Recorder {
     failed: bool,
     /// The web view, which sees every event too.
     web: Option<std::sync::Arc<crate::web::Hub>>,
+    /// Where the nodes' lines go to `/log`.
+    log: Option<crate::log_topic::LogFeed>,
 }
 
 /// The shortest time between two writes for a new last error alone (a node that prints
@@ -200,6 +202,7 @@ impl Recorder {
         };
         let mut recorder = Recorder {
             web: None,
+            log: None,
             path: root.join(SESSION_FILE),
             router: tokio::sync::watch::Sender::new(None),
             session,
@@ -221,10 +224,18 @@ impl Recorder {
         self.web = Some(hub);
     }
 
+    /// Hands every line a node prints to `feed`, for `/log`.
+    pub(crate) fn feed_log(&mut self, feed: crate::log_topic::LogFeed) {
+        self.log = Some(feed);
+    }
+
     /// Takes in one event; writes the file when the session's state changed.
     pub(crate) fn observe(&mut self, event: &SupervisorEvent) {
         if let Some(web) = &self.web {
             web.observe(event);
+        }
+        if let (Some(log), SupervisorEvent::Output { node, line }) = (&self.log, event) {
+            log.offer(node, line);
         }
         let urgent = self.apply(event);
         if urgent

@@ -633,6 +633,7 @@ fn a_simulation_recording_reads_in_python_and_every_message_fits_its_channels_sc
         ("/behavior/status", "mecha10.BehaviorStatus"),
         ("/sim/state", "mecha10.SimState"),
         ("/sim/arena", "foxglove.SceneUpdate"),
+        ("/log", "foxglove.Log"),
         ("/imu", "mecha10.Imu"),
     ] {
         assert_eq!(

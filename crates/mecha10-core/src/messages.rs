@@ -53,6 +53,9 @@ pub mod topics {
     pub const AI_COMMAND: &str = "/ai/command";
     /// What `@mecha10/llm-command` did about each command.
     pub const AI_RESPONSE: &str = "/ai/response";
+    /// Every line a session's nodes print ([`LogLine`](super::LogLine)), as ROS 2's
+    /// `/rosout`.
+    pub const LOG: &str = "/log";
     /// A replay's recorded time ([`ClockTime`](super::ClockTime)), which nodes started with
     /// `MECHA10_CLOCK=bus` (`mecha10 dev --clock bus`) live by.
     pub const CLOCK: &str = "/clock";
@@ -161,6 +164,67 @@ pub struct EStop {
     pub engaged: bool,
 }
 
+/// One line a node of a session printed, as `mecha10 dev` and `mecha10 run` publish it on
+/// `/log` while something subscribes.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LogLine {
+    /// When the supervisor read it, ns since the UNIX epoch.
+    pub timestamp_ns: u64,
+    /// The node that printed it.
+    pub node: String,
+    /// Its level, from the word it starts with.
+    pub level: LogLevel,
+    /// The line without its level.
+    pub message: String,
+}
+
+/// A [`LogLine`]'s level: the word a node's log line starts with, `unknown` for a line
+/// without one (a `println!`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LogLevel {
+    /// No level word.
+    Unknown,
+    /// `TRACE`.
+    Trace,
+    /// `DEBUG`.
+    Debug,
+    /// `INFO`.
+    Info,
+    /// `WARN`.
+    Warn,
+    /// `ERROR`.
+    Error,
+}
+
+impl LogLine {
+    /// The line `text` that `node` printed, read at `timestamp_ns`: a leading `TRACE`,
+    /// `DEBUG`, `INFO`, `WARN` or `ERROR` (as our nodes' logs start, padded or not) is its
+    /// level; any other line is `unknown`, and kept whole.
+    pub fn parse(node: &str, text: &str, timestamp_ns: u64) -> LogLine {
+        let trimmed = text.trim_start();
+        let (word, rest) = trimmed.split_once(' ').unwrap_or((trimmed, ""));
+        let level = match word {
+            "TRACE" => LogLevel::Trace,
+            "DEBUG" => LogLevel::Debug,
+            "INFO" => LogLevel::Info,
+            "WARN" => LogLevel::Warn,
+            "ERROR" => LogLevel::Error,
+            _ => LogLevel::Unknown,
+        };
+        let message = match level {
+            LogLevel::Unknown => text.to_owned(),
+            _ => rest.trim_start().to_owned(),
+        };
+        LogLine {
+            timestamp_ns,
+            node: node.to_owned(),
+            level,
+            message,
+        }
+    }
+}
+
 /// A moment of recorded time on `/clock`, as `mecha10 replay --clock` publishes it: ns since
 /// the UNIX epoch on the recording's clock. Like ROS 2's `/clock` for `use_sim_time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -248,6 +312,31 @@ pub struct MotorLimits {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_log_line_is_read_for_its_level() {
+        let line = LogLine::parse("speaker", " INFO said: hello", 7);
+        assert_eq!(
+            line,
+            LogLine {
+                timestamp_ns: 7,
+                node: "speaker".into(),
+                level: LogLevel::Info,
+                message: "said: hello".into(),
+            }
+        );
+        assert_eq!(LogLine::parse("n", "ERROR x  y", 0).message, "x  y");
+        assert_eq!(LogLine::parse("n", "WARN", 0).level, LogLevel::Warn);
+        let plain = LogLine::parse("n", "  hello INFO", 0);
+        assert_eq!(
+            (plain.level, plain.message.as_str()),
+            (LogLevel::Unknown, "  hello INFO")
+        );
+        assert_eq!(
+            serde_json::to_value(LogLine::parse("n", "DEBUG d", 1)).unwrap(),
+            serde_json::json!({"timestamp_ns": 1, "node": "n", "level": "debug", "message": "d"})
+        );
+    }
 
     #[test]
     fn twist_wire_format_is_pinned() {

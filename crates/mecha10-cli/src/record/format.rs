@@ -165,7 +165,12 @@ impl ChannelKey {
             Some((_, Some(Foxglove::CompressedImage))) => Unwrap::CompressedImage,
             Some((
                 _,
-                Some(Foxglove::LaserScan | Foxglove::PoseInFrame | Foxglove::SceneUpdate),
+                Some(
+                    Foxglove::LaserScan
+                    | Foxglove::PoseInFrame
+                    | Foxglove::SceneUpdate
+                    | Foxglove::Log,
+                ),
             )) => Unwrap::Embedded,
             Some((name, _)) if name.starts_with("foxglove.") => {
                 return foreign(format!(
@@ -351,12 +356,12 @@ mod tests {
                 "channel /points has message encoding `cdr`, which mecha10 cannot publish".into()
             ))
         );
-        let mut record = key("/rosout", Encoding::Json).encode(Shape::AnyJson { object: true });
-        record.schema.as_mut().unwrap().name = "foxglove.Log".into();
+        let mut record = key("/map", Encoding::Json).encode(Shape::AnyJson { object: true });
+        record.schema.as_mut().unwrap().name = "foxglove.Grid".into();
         assert_eq!(
             ChannelKey::decode(&record),
             Err(ForeignChannel(
-                "channel /rosout has the schema foxglove.Log, which mecha10 does not replay".into()
+                "channel /map has the schema foxglove.Grid, which mecha10 does not replay".into()
             ))
         );
     }

@@ -8,7 +8,7 @@
 use serde_json::{json, Value};
 
 use super::schema::{
-    arena, array, boolean, laser_scan, number, object, odometry, root, string, unsigned,
+    arena, array, boolean, laser_scan, log_line, number, object, odometry, root, string, unsigned,
 };
 
 /// The Foxglove schemas the recorder writes.
@@ -20,16 +20,18 @@ pub(crate) enum Foxglove {
     PoseInFrame,
     FrameTransform,
     SceneUpdate,
+    Log,
 }
 
 impl Foxglove {
-    pub(crate) const ALL: [Foxglove; 6] = [
+    pub(crate) const ALL: [Foxglove; 7] = [
         Foxglove::RawImage,
         Foxglove::CompressedImage,
         Foxglove::LaserScan,
         Foxglove::PoseInFrame,
         Foxglove::FrameTransform,
         Foxglove::SceneUpdate,
+        Foxglove::Log,
     ];
 
     pub(crate) fn name(self) -> &'static str {
@@ -40,6 +42,7 @@ impl Foxglove {
             Foxglove::PoseInFrame => "foxglove.PoseInFrame",
             Foxglove::FrameTransform => "foxglove.FrameTransform",
             Foxglove::SceneUpdate => "foxglove.SceneUpdate",
+            Foxglove::Log => "foxglove.Log",
         }
     }
 
@@ -149,6 +152,23 @@ impl Foxglove {
                         ),
                     ],
                     &[("mecha10", mecha10(arena()))],
+                ),
+            ),
+            Foxglove::Log => (
+                "a log message",
+                object(
+                    &[
+                        ("timestamp", time()),
+                        (
+                            "level",
+                            unsigned(8, "0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal"),
+                        ),
+                        ("message", string("the message")),
+                        ("name", string("the node that logged it")),
+                        ("file", string("the source file, when known (empty here)")),
+                        ("line", unsigned(32, "the source line, when known (0 here)")),
+                    ],
+                    &[("mecha10", mecha10(log_line()))],
                 ),
             ),
         };
@@ -380,7 +400,7 @@ mod tests {
         for shape in Foxglove::ALL {
             assert_eq!(Foxglove::named(shape.name()), Some(shape));
         }
-        assert_eq!(Foxglove::named("foxglove.Log"), None);
+        assert_eq!(Foxglove::named("foxglove.Grid"), None);
     }
 
     #[test]

@@ -75,7 +75,7 @@ impl OwnType {
 }
 
 /// Our message types, by topic.
-static OWN_TYPES: [OwnType; 13] = [
+static OWN_TYPES: [OwnType; 14] = [
     OwnType::new("Twist", topics::CMD_VEL, "a velocity command", twist),
     OwnType::new("Odometry", topics::ODOM, "odometry", odometry),
     OwnType::new(
@@ -128,6 +128,12 @@ static OWN_TYPES: [OwnType; 13] = [
         topics::SIM_ARENA,
         "the simulated arena: floor, walls and objects, in the world frame",
         arena,
+    ),
+    OwnType::new(
+        "LogLine",
+        topics::LOG,
+        "a line a node of the session printed",
+        log_line,
     ),
 ];
 
@@ -485,6 +491,27 @@ fn sim_state() -> Value {
     )
 }
 
+pub(super) fn log_line() -> Value {
+    object(
+        &[
+            (
+                "timestamp_ns",
+                unsigned(64, "when the supervisor read it, ns since the UNIX epoch"),
+            ),
+            ("node", string("the node that printed it")),
+            (
+                "level",
+                one_of(
+                    &["unknown", "trace", "debug", "info", "warn", "error"],
+                    "the word it started with",
+                ),
+            ),
+            ("message", string("the line without its level")),
+        ],
+        &[],
+    )
+}
+
 /// `count` numbers: a Rust `[f64; N]` (or, with `items`, of another type).
 fn tuple(items: Value, count: usize, about: &str) -> Value {
     let mut schema = array(items, about);
@@ -787,6 +814,15 @@ pub(super) mod tests {
         ]))
         .unwrap();
         env.arena()
+    }
+
+    #[test]
+    fn log_line_fits() {
+        let line = LogLine::parse("speaker", "INFO said: hello", 5);
+        fits(topics::LOG, &line, "level");
+        let mut bad = serde_json::to_value(&line).unwrap();
+        bad["level"] = json!("loud");
+        assert!(check(own_type(topics::LOG).unwrap().schema(), &bad).is_err());
     }
 
     #[test]

@@ -9,6 +9,7 @@
 //!   `foxglove.SceneUpdate` of the floor, the walls and the objects in their colours, in the
 //!   `odom` frame (the simulator's odometry is its world pose). Their `mecha10` member, the
 //!   object's first, is the published payload itself, so it is cut out again as it was.
+//!   `/log`, the session's log lines, becomes `foxglove.Log` the same way.
 //! - Other topics of a type we know are written as published, under that type's schema, once
 //!   the message is checked against it; topics of a type we do not know, under a schema that
 //!   takes any JSON; payloads that are not JSON, or raw and not a frame, as bytes.
@@ -154,6 +155,7 @@ pub(crate) fn encode<'a>(
         topics::ODOM => Some(odometry_messages(&value, publish_ns, payload)),
         topics::SCAN => Some(laser_scan_message(&value, publish_ns, payload).map(|m| vec![m])),
         topics::SIM_ARENA => Some(arena_message(&value, publish_ns, payload).map(|m| vec![m])),
+        topics::LOG => Some(log_message(&value, payload).map(|m| vec![m])),
         _ => None,
     };
     match shaped {
@@ -491,6 +493,41 @@ fn laser_scan_message(
 }
 
 #[derive(Debug, Serialize)]
+struct Log {
+    timestamp: Time,
+    level: u8,
+    message: String,
+    name: String,
+    file: &'static str,
+    line: u32,
+}
+
+/// A `/log` line as a `foxglove.Log`, stamped with the time the supervisor read it.
+fn log_message(value: &Value, payload: &[u8]) -> Result<Shaped<'static>, String> {
+    use mecha10_core::messages::{LogLevel, LogLine};
+    let line = LogLine::deserialize(value).map_err(|e| format!("does not read as LogLine: {e}"))?;
+    let level = match line.level {
+        LogLevel::Unknown => 0,
+        LogLevel::Trace | LogLevel::Debug => 1,
+        LogLevel::Info => 2,
+        LogLevel::Warn => 3,
+        LogLevel::Error => 4,
+    };
+    let log = Log {
+        timestamp: Time::from_ns(line.timestamp_ns),
+        level,
+        message: line.message,
+        name: line.node,
+        file: "",
+        line: 0,
+    };
+    Ok(Shaped::made(
+        Shape::Foxglove(Foxglove::Log),
+        embed(payload, &log)?,
+    ))
+}
+
+#[derive(Debug, Serialize)]
 struct SceneUpdate {
     deletions: [(); 0],
     entities: Vec<SceneEntity>,
@@ -719,6 +756,28 @@ mod tests {
         assert_eq!(value["child_frame_id"], "base_link");
         assert_eq!(value["translation"], json!({"x": 1.5, "y": -0.5, "z": 0.0}));
         assert_eq!(value["rotation"], *q);
+    }
+
+    #[test]
+    fn a_log_line_is_a_foxglove_log_and_comes_back_exactly() {
+        let published = br#"{"timestamp_ns":1700000000500000000,"node":"speaker","level":"warn","message":"said: hello"}"#;
+        let encoded = encode(topics::LOG, Encoding::Json, AT, published);
+        let [log] = &encoded.messages[..] else {
+            panic!("{encoded:?}")
+        };
+        assert_eq!(log.shape, Shape::Foxglove(Foxglove::Log));
+        let value = valid(Foxglove::Log, &log.data);
+        assert_eq!(
+            value["timestamp"],
+            json!({"sec": 1_700_000_000u32, "nsec": 500_000_000})
+        );
+        assert_eq!(value["level"], 3);
+        assert_eq!(value["message"], "said: hello");
+        assert_eq!(value["name"], "speaker");
+        assert_eq!(
+            payload(Unwrap::Embedded, &log.data).unwrap(),
+            &published[..]
+        );
     }
 
     #[test]
