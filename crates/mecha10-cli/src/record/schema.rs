@@ -75,7 +75,7 @@ impl OwnType {
 }
 
 /// Our message types, by topic.
-static OWN_TYPES: [OwnType; 14] = [
+static OWN_TYPES: [OwnType; 18] = [
     OwnType::new("Twist", topics::CMD_VEL, "a velocity command", twist),
     OwnType::new("Odometry", topics::ODOM, "odometry", odometry),
     OwnType::new(
@@ -134,6 +134,31 @@ static OWN_TYPES: [OwnType; 14] = [
         topics::LOG,
         "a line a node of the session printed",
         log_line,
+    ),
+    OwnType::new(
+        "ClassificationMessage",
+        topics::VISION_CLASSIFICATION,
+        "what the image classifier sees in one frame",
+        classification,
+    ),
+    OwnType::new(
+        "DetectionsMessage",
+        topics::VISION_DETECTIONS,
+        "the objects the object detector finds in one frame",
+        detections,
+    ),
+    // One type on two topics: the two vision nodes report alike.
+    OwnType::new(
+        "VisionStatus",
+        topics::VISION_CLASSIFIER_STATUS,
+        "what the image classifier has seen",
+        vision_status,
+    ),
+    OwnType::new(
+        "VisionStatus",
+        topics::VISION_DETECTOR_STATUS,
+        "what the object detector has seen",
+        vision_status,
     ),
 ];
 
@@ -491,6 +516,108 @@ fn sim_state() -> Value {
     )
 }
 
+fn class_score() -> Value {
+    object(
+        &[
+            ("label", string("the class's label")),
+            (
+                "class_index",
+                unsigned(
+                    64,
+                    "its index in the model's output (its line in labels.txt)",
+                ),
+            ),
+            ("confidence", number("its probability, 0 to 1")),
+        ],
+        &[],
+    )
+}
+
+fn classification() -> Value {
+    object(
+        &[
+            ("label", string("the most likely class's label")),
+            (
+                "class_index",
+                unsigned(64, "its index in the model's output"),
+            ),
+            ("confidence", number("its probability, 0 to 1")),
+            (
+                "top_k",
+                array(class_score(), "the best classes, most likely first"),
+            ),
+            (
+                "frame_timestamp_ns",
+                unsigned(64, "the frame's capture time, ns on its publisher's clock"),
+            ),
+            ("model", string("the model file")),
+        ],
+        &[],
+    )
+}
+
+fn detections() -> Value {
+    let bbox = object(
+        &[
+            ("x", number("left edge, pixels from the frame's left")),
+            ("y", number("top edge, pixels from the frame's top")),
+            ("width", number("pixels")),
+            ("height", number("pixels")),
+        ],
+        &[],
+    );
+    let detection = object(
+        &[
+            ("label", string("the class's label")),
+            (
+                "class_index",
+                unsigned(64, "its index in the model's output"),
+            ),
+            ("confidence", number("the class score, 0 to 1")),
+            ("bbox", bbox),
+        ],
+        &[],
+    );
+    object(
+        &[
+            (
+                "detections",
+                array(detection, "most confident first, boxes in frame pixels"),
+            ),
+            ("frame_width", unsigned(32, "pixels")),
+            ("frame_height", unsigned(32, "pixels")),
+            (
+                "frame_timestamp_ns",
+                unsigned(64, "the frame's capture time, ns on its publisher's clock"),
+            ),
+            ("model", string("the model file")),
+        ],
+        &[],
+    )
+}
+
+fn vision_status() -> Value {
+    let count = |about: &str| unsigned(64, about);
+    object(
+        &[
+            ("model", string("the model file")),
+            ("backend", string("tract or onnxruntime")),
+            ("frames", count("frames taken from the queue")),
+            ("processed", count("frames the model ran on")),
+            (
+                "dropped",
+                count("frames replaced by newer ones while the node was busy"),
+            ),
+            ("rejected", count("frames that could not be read or failed")),
+            ("inference_ms", number("the last inference, ms")),
+        ],
+        &[(
+            "last_error",
+            string("why the last rejected frame was rejected"),
+        )],
+    )
+}
+
 pub(super) fn log_line() -> Value {
     object(
         &[
@@ -839,12 +966,65 @@ pub(super) mod tests {
     }
 
     #[test]
-    fn each_topic_has_one_type_and_each_type_one_topic() {
+    fn each_topic_has_one_type_and_a_name_one_schema() {
         for (i, a) in OWN_TYPES.iter().enumerate() {
             for b in &OWN_TYPES[i + 1..] {
-                assert!(a.name != b.name && a.topic != b.topic, "{a:?} and {b:?}");
+                assert!(a.topic != b.topic, "{a:?} and {b:?}");
+                if a.name == b.name {
+                    assert_eq!(
+                        a.schema()["properties"],
+                        b.schema()["properties"],
+                        "{a:?} and {b:?}"
+                    );
+                }
             }
         }
+    }
+
+    #[test]
+    fn the_vision_messages_fit() {
+        use mecha10_nodes::vision::{ClassificationMessage, DetectionsMessage, VisionStatus};
+        use mecha10_vision::{BoundingBox, ClassScore, Detection};
+        let score = ClassScore {
+            label: "cat".into(),
+            class_index: 3,
+            confidence: 0.75,
+        };
+        let classification = ClassificationMessage {
+            label: "cat".into(),
+            class_index: 3,
+            confidence: 0.75,
+            top_k: vec![score],
+            frame_timestamp_ns: 1,
+            model: "models/demo/model.onnx".into(),
+        };
+        fits(topics::VISION_CLASSIFICATION, &classification, "top_k");
+        let detections = DetectionsMessage {
+            detections: vec![Detection {
+                label: "box".into(),
+                class_index: 0,
+                confidence: 0.9,
+                bbox: BoundingBox {
+                    x: 1.0,
+                    y: 2.0,
+                    width: 30.0,
+                    height: 40.0,
+                },
+            }],
+            frame_width: 320,
+            frame_height: 240,
+            frame_timestamp_ns: 2,
+            model: "models/det/model.onnx".into(),
+        };
+        fits(topics::VISION_DETECTIONS, &detections, "detections");
+        let mut status = VisionStatus {
+            model: "m".into(),
+            backend: "tract".into(),
+            ..VisionStatus::default()
+        };
+        fits(topics::VISION_DETECTOR_STATUS, &status, "processed");
+        status.last_error = Some("too small".into());
+        fits(topics::VISION_CLASSIFIER_STATUS, &status, "rejected");
     }
 
     /// Every keyword of every schema is one `validate::check` checks (or an annotation), so
