@@ -29,6 +29,7 @@ mod report;
 mod session;
 mod setup;
 mod sim;
+mod sim_eval;
 mod topology;
 mod traffic;
 mod venv;

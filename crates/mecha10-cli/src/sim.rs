@@ -33,6 +33,16 @@ pub(crate) enum SimCommand {
     /// as the recording lasts; the same seed and inputs give the same trajectory_hash.
     #[command(verbatim_doc_comment)]
     Run(SimRunArgs),
+    /// Run a behavior over many seeds, headless and in parallel, and sum it up.
+    ///
+    /// Episode S is `sim run --headless --seed S` of the same behavior and duration, which
+    /// replays it exactly. Prints a Markdown summary (or `--json`): the success rate with its
+    /// Wilson 95 % interval, when the environment has `goals`; the median collisions,
+    /// distance, coverage and time to goal with bootstrap 95 % intervals. `--out DIR` also
+    /// writes `episodes.jsonl`, `summary.json` and `summary.md`. `--min-success P` fails
+    /// (exit 1) when the interval's lower bound is below P: a gate for CI.
+    #[command(verbatim_doc_comment)]
+    Eval(crate::sim_eval::SimEvalArgs),
 }
 
 #[derive(Debug, Args)]
@@ -94,6 +104,7 @@ fn parse_speed(text: &str) -> Result<Speed, String> {
 pub(crate) fn run(command: SimCommand) -> anyhow::Result<()> {
     match command {
         SimCommand::Run(args) => run_sim(args),
+        SimCommand::Eval(args) => crate::sim_eval::run(args),
     }
 }
 
@@ -186,7 +197,7 @@ fn resim_duration(span: std::time::Duration) -> anyhow::Result<f64> {
 /// The behavior executor's `behavior_name`, for a run that names none. Its config is decoded
 /// as the node decodes it, in every section: a section without `behavior_name` is reported at
 /// its place in the file, as `dev` and `build` report it.
-fn configured_behavior(root: &Path, environment: Environment) -> anyhow::Result<String> {
+pub(crate) fn configured_behavior(root: &Path, environment: Environment) -> anyhow::Result<String> {
     let executor = sim_batch::executor_settings(root, environment)?;
     executor.behavior_name.ok_or_else(|| {
         UsageError(

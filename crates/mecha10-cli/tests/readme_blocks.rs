@@ -179,6 +179,11 @@ const FILE_BLOCKS: &[(&str, usize, FileBlock)] = &[
     ),
     ("#### Customizing Environments", 2, MergeProject),
     (
+        "#### Customizing Environments",
+        5,
+        Skip("a CI job's step, for a project whose environment has goals"),
+    ),
+    (
         "#### Using ML Models in Nodes",
         1,
         Write("configs/nodes/@mecha10/image-classifier/config.json"),

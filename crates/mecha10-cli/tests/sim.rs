@@ -702,3 +702,155 @@ fn a_live_run_restarts_a_finished_tree_or_stops_as_on_finish_says() {
     );
     assert!(!log.contains("(run 2)"), "{log}");
 }
+
+/// Replaces the project's local environment with `json` (over `basic_arena`).
+fn write_environment(project: &TestProject, json: &str) {
+    project.write("simulation/environments/basic_arena/environment.json", json);
+}
+
+fn eval_json(project: &TestProject, args: &[&str]) -> Value {
+    let mut all = vec!["sim", "eval", "--json"];
+    all.extend_from_slice(args);
+    report(project, &all)
+}
+
+#[test]
+fn sim_eval_sums_up_seeds_the_same_each_time_and_gates_on_the_success_interval() {
+    let project = TestProject::init("robot");
+    // A goal 2 m ahead of the centre spawn point, which faces +x.
+    write_environment(
+        &project,
+        r#"{"goals": [{"name": "ahead", "position": [2.0, 0.0, 0.0], "radius": 0.6}]}"#,
+    );
+    project.write(
+        "behaviors/to_goal.json",
+        r#"{"name": "to_goal", "root": {"type": "node", "node": "move", "config": {"linear": 0.5, "duration_secs": 8.0}}}"#,
+    );
+    project.write(
+        "behaviors/into_wall.json",
+        r#"{"name": "into_wall", "root": {"type": "node", "node": "move", "config": {"linear": -0.8, "duration_secs": 60.0}}}"#,
+    );
+
+    // The same summary twice, whatever the jobs: nothing in it depends on the machine.
+    let seeds = [
+        "--seeds",
+        "0..20",
+        "--duration",
+        "20",
+        "--behavior",
+        "idle_wander",
+    ];
+    let one = eval_json(&project, &[&seeds[..], &["--jobs", "1"]].concat());
+    let two = eval_json(
+        &project,
+        &[&seeds[..], &["--jobs", "2", "--out", "eval"]].concat(),
+    );
+    assert_eq!(one, two);
+    assert_eq!(one["episodes"], 20);
+    assert_eq!(one["seeds"], "0..20");
+    let metrics = &one["metrics"]["distance_m"];
+    assert_eq!(metrics["n"], 20);
+    let (lo, median, hi) = (
+        metrics["ci95"][0].as_f64().unwrap(),
+        metrics["median"].as_f64().unwrap(),
+        metrics["ci95"][1].as_f64().unwrap(),
+    );
+    assert!(lo <= median && median <= hi && lo > 0.0, "{metrics}");
+    assert_eq!(one["success"]["trials"], 20, "{one}");
+
+    // Episode 13 is `sim run --seed 13`, to the last bit.
+    let lines = project.read("eval/episodes.jsonl");
+    let episodes: Vec<Value> = lines
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(episodes.len(), 20);
+    let thirteen = episodes.iter().find(|e| e["seed"] == 13).expect("seed 13");
+    let run = run_report(&project, &headless("idle_wander", "20", "13"));
+    assert_eq!(run["trajectory_hash"], thirteen["trajectory_hash"]);
+    assert_eq!(run["collisions"], thirteen["collisions"]);
+    assert_eq!(
+        serde_json::from_str::<Value>(&project.read("eval/summary.json")).unwrap(),
+        one
+    );
+    assert!(project
+        .read("eval/summary.md")
+        .contains("| distance_m | 20 |"));
+
+    // Backing into the wall never reaches the goal: 0 of 20, the interval below 20 %.
+    let wall = eval_json(
+        &project,
+        &[
+            "--seeds",
+            "0..20",
+            "--duration",
+            "15",
+            "--behavior",
+            "into_wall",
+        ],
+    );
+    assert_eq!(wall["success"]["successes"], 0, "{wall}");
+    assert!(wall["success"]["ci95"][1].as_f64().unwrap() < 0.2, "{wall}");
+    assert!(wall["metrics"]["collisions"]["min"].as_f64().unwrap() >= 1.0);
+    let gated = project.run(&[
+        "sim",
+        "eval",
+        "--seeds",
+        "0..20",
+        "--duration",
+        "15",
+        "--behavior",
+        "into_wall",
+        "--min-success",
+        "0.5",
+    ]);
+    assert_fails_with(
+        &gated,
+        1,
+        &["the success rate's 95 % interval starts at 0.000, below --min-success 0.5"],
+    );
+    assert!(
+        text(&gated).contains("Gate: --min-success 0.5 FAILED"),
+        "{}",
+        text(&gated)
+    );
+
+    // Driving to it succeeds every time, and passes the gate.
+    let goal = project.run(&[
+        "sim",
+        "eval",
+        "--seeds",
+        "0..20",
+        "--duration",
+        "15",
+        "--behavior",
+        "to_goal",
+        "--min-success",
+        "0.5",
+    ]);
+    assert_success(&goal, "the goal-seeker passes the gate");
+    let said = text(&goal);
+    assert!(
+        said.contains("**Success: 20 of 20 (100.0 %), 95 % interval 83.9–100.0 %**"),
+        "{said}"
+    );
+    assert!(said.contains("Gate: --min-success 0.5 passed"), "{said}");
+}
+
+#[test]
+fn sim_eval_refuses_an_empty_range_no_jobs_and_a_gate_without_goals() {
+    let project = TestProject::init("robot");
+    for (args, says) in [
+        (&["--seeds", "5..1"][..], "holds no seed"),
+        (&["--seeds", "0..4", "--jobs", "0"][..], "--jobs"),
+        (
+            &["--seeds", "0..4", "--min-success", "1.5"][..],
+            "not a fraction",
+        ),
+    ] {
+        let out = project.run(&[&["sim", "eval"][..], args].concat());
+        assert_fails_with(&out, 2, &[says]);
+    }
+    let out = project.run(&["sim", "eval", "--seeds", "0..4", "--min-success", "0.5"]);
+    assert_fails_with(&out, 2, &["--min-success needs goals", "basic_arena"]);
+}

@@ -24,6 +24,20 @@ pub struct Arena {
     pub wall_color: [u8; 3],
     /// The static objects.
     pub objects: Vec<ArenaObject>,
+    /// The goal regions, if the environment has any.
+    #[serde(default)]
+    pub goals: Vec<ArenaGoal>,
+}
+
+/// A goal region of the [`Arena`]: a disc on the floor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArenaGoal {
+    /// Its label, if it has one.
+    pub name: Option<String>,
+    /// Its centre, world x and y.
+    pub center: [f64; 2],
+    /// Its radius.
+    pub radius: f64,
 }
 
 /// One static object of the [`Arena`].
@@ -89,6 +103,18 @@ impl Environment {
             floor_color: self.appearance.floor_color.to_array(),
             wall_color: self.appearance.wall_color.to_array(),
             objects,
+            goals: self
+                .goals
+                .iter()
+                .map(|g| {
+                    let (x, y) = file_to_world(g.position);
+                    ArenaGoal {
+                        name: g.name.clone(),
+                        center: [x, y],
+                        radius: g.radius,
+                    }
+                })
+                .collect(),
         }
     }
 }

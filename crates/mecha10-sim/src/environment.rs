@@ -43,6 +43,31 @@ pub struct Environment {
     /// Static obstacles.
     #[serde(default)]
     pub objects: Vec<SceneObject>,
+    /// Regions the robot should reach: an episode of `mecha10 sim eval` succeeds when the
+    /// robot's centre enters one before the end, without a collision before it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub goals: Vec<Goal>,
+}
+
+/// A goal region: a disc on the floor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Goal {
+    /// Optional label.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Centre `[x, y, z]`, m, file axes; `y` (height) is ignored.
+    pub position: [f64; 3],
+    /// Radius, m.
+    pub radius: f64,
+}
+
+impl Goal {
+    /// Whether the world point `(x, y)` lies in this goal.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        let (gx, gy) = file_to_world(self.position);
+        (x - gx).hypot(y - gy) <= self.radius
+    }
 }
 
 /// Arena size and walls.
@@ -264,6 +289,21 @@ impl Environment {
         for (i, object) in self.objects.iter().enumerate() {
             let at = Fields::at(objects.clone().index(i));
             at.each("scale", object.scale, &ranges::DISTANCE)?;
+        }
+        let goals = JsonPath::root().key("goals");
+        for (i, goal) in self.goals.iter().enumerate() {
+            let at = goals.clone().index(i);
+            Fields::at(at.clone()).range("radius", goal.radius, &ranges::DISTANCE)?;
+            let [x, _, z] = goal.position;
+            let r = goal.radius;
+            if !(x.abs() + r <= hx && z.abs() + r <= hz) {
+                return Err(Invalid::new(
+                    vec![at.key("position")],
+                    format!(
+                        "goal ({x}, {z}) of radius {r} reaches into the walls: the floor spans x and z within ±{hx} and ±{hz}"
+                    ),
+                ));
+            }
         }
         Ok(())
     }

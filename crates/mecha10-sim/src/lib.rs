@@ -59,11 +59,11 @@ mod settings;
 mod trajectory;
 mod world;
 
-pub use crate::arena::{Arena, ArenaObject, ArenaShape};
+pub use crate::arena::{Arena, ArenaGoal, ArenaObject, ArenaShape};
 pub use crate::color::{Color, ParseColorError};
 pub use crate::environment::{
     file_to_world, file_yaw_to_heading, AmbientLight, Appearance, Dimensions, DirectionalLight,
-    Environment, Lighting, ObjectKind, ObjectProperties, SceneObject, SpawnPoint,
+    Environment, Goal, Lighting, ObjectKind, ObjectProperties, SceneObject, SpawnPoint,
 };
 pub use crate::error::{Result, SimError};
 pub use crate::model::{

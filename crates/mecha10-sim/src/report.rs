@@ -39,6 +39,17 @@ pub struct Report {
     /// hash drove the same path, bit for bit; one differing bit changes it.
     #[serde(default)]
     pub trajectory_hash: String,
+    /// Only with goals in the environment: whether the robot's centre entered a goal with no
+    /// collision before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success: Option<bool>,
+    /// Only once a goal was reached: the index of the first one entered (in the
+    /// environment's `goals`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal: Option<usize>,
+    /// Only once a goal was reached: simulated seconds until then.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_to_goal_s: Option<f64>,
 }
 
 /// Default side of a coverage cell, m.
@@ -60,6 +71,9 @@ pub struct Recorder {
     last_marked: Option<Pose2>,
     path: Vec<(f64, f64)>,
     hash: Fnv1a,
+    goals: Vec<crate::environment::Goal>,
+    /// The first goal entered: its index, the simulated time and the collisions by then.
+    reached: Option<(usize, f64, u64)>,
 }
 
 /// FNV-1a, 64 bit: a hash with no dependency and no state beyond one word, enough to tell
@@ -113,7 +127,10 @@ impl Recorder {
             last_marked: None,
             path: vec![(start.x, start.y)],
             hash: Fnv1a(Fnv1a::OFFSET),
+            goals: world.environment().goals.clone(),
+            reached: None,
         };
+        recorder.check_goals(world);
         recorder.hash.pose(&start);
         recorder.mark(world);
         recorder
@@ -123,6 +140,7 @@ impl Recorder {
     pub fn record(&mut self, world: &World) {
         let pose = world.pose();
         self.hash.pose(&pose);
+        self.check_goals(world);
         self.distance += pose.distance_to(&self.last);
         self.last = pose;
         if let Some(&(x, y)) = self.path.last() {
@@ -135,6 +153,17 @@ impl Recorder {
         });
         if moved {
             self.mark(world);
+        }
+    }
+
+    /// Notes the first goal the robot's centre is in, if it is in one now.
+    fn check_goals(&mut self, world: &World) {
+        if self.reached.is_some() {
+            return;
+        }
+        let pose = world.pose();
+        if let Some(index) = self.goals.iter().position(|g| g.contains(pose.x, pose.y)) {
+            self.reached = Some((index, world.time(), world.collisions()));
         }
     }
 
@@ -213,6 +242,12 @@ impl Recorder {
             coverage_cell_m: self.cell,
             seed: world.config().seed,
             trajectory_hash: self.trajectory_hash(),
+            success: (!self.goals.is_empty()).then(|| {
+                self.reached
+                    .is_some_and(|(_, _, collisions)| collisions == 0)
+            }),
+            goal: self.reached.map(|(index, _, _)| index),
+            time_to_goal_s: self.reached.map(|(_, time, _)| time),
         }
     }
 }

@@ -684,7 +684,23 @@ pub(super) fn arena() -> Value {
             ("wall_color", rgb()),
             ("objects", array(object_schema, "the static objects")),
         ],
-        &[],
+        &[(
+            "goals",
+            array(
+                object(
+                    &[
+                        ("name", nullable(string("its label"))),
+                        (
+                            "center",
+                            tuple(json!({"type": "number"}), 2, "world x and y, m"),
+                        ),
+                        ("radius", number("m")),
+                    ],
+                    &[],
+                ),
+                "the goal regions: discs on the floor",
+            ),
+        )],
     )
 }
 

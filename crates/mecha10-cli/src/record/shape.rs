@@ -638,8 +638,13 @@ fn cube(center: [f64; 3], size: [f64; 3], yaw: f64, color: [u8; 3]) -> Cube {
 /// The floor 1 cm thick below z = 0.
 const FLOOR_THICKNESS: f64 = 0.01;
 
-/// `/sim/arena` as a scene: an entity `floor`, one `walls` of four boxes around it, and one
-/// per object, `object/<index>`, its label (if any) in its metadata.
+/// A goal: a green disc 2 cm thick on the floor, half transparent.
+const GOAL_THICKNESS: f64 = 0.02;
+const GOAL_COLOR: [u8; 3] = [0x2e, 0xcc, 0x71];
+
+/// `/sim/arena` as a scene: an entity `floor`, one `walls` of four boxes around it, one per
+/// object, `object/<index>`, and one per goal, `goal/<index>` (a green disc), each's label
+/// (if any) in its metadata.
 fn arena_message(
     value: &Value,
     publish_ns: u64,
@@ -695,6 +700,32 @@ fn arena_message(
                 color: shape.color,
             }),
         }
+        entities.push(entity);
+    }
+    for (index, goal) in arena.goals.iter().enumerate() {
+        let mut entity = SceneEntity::new(timestamp, format!("goal/{index}"));
+        if let Some(name) = &goal.name {
+            entity.metadata.push(KeyValue {
+                key: "name",
+                value: name.clone(),
+            });
+        }
+        let disc = cube(
+            [goal.center[0], goal.center[1], GOAL_THICKNESS / 2.0],
+            [2.0 * goal.radius, 2.0 * goal.radius, GOAL_THICKNESS],
+            0.0,
+            GOAL_COLOR,
+        );
+        entity.cylinders.push(Cylinder {
+            pose: disc.pose,
+            size: disc.size,
+            bottom_scale: 1.0,
+            top_scale: 1.0,
+            color: Rgba {
+                a: 0.5,
+                ..disc.color
+            },
+        });
         entities.push(entity);
     }
     let scene = SceneUpdate {

@@ -49,8 +49,10 @@ pub(crate) fn load(root: &Path, environment: Environment) -> anyhow::Result<Valu
         "floor_color": hex(env.appearance.floor_color),
         "objects": objects,
         "spawn_points": spawns,
-        // Environments have no goal regions yet (they come with `sim eval`).
-        "goals": [],
+        "goals": env.goals.iter().map(|g| {
+            let (x, y) = file_to_world(g.position);
+            json!({ "x": x, "y": y, "r": g.radius, "name": g.name })
+        }).collect::<Vec<Value>>(),
     }))
 }
 

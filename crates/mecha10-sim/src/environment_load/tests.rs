@@ -118,3 +118,27 @@ fn spawn_point_outside_the_arena_is_refused_where_it_is_written() {
         "{message}"
     );
 }
+
+#[test]
+fn goals_load_and_one_reaching_into_the_walls_is_refused_where_it_is_written() {
+    let env = Environment::with_overrides(
+        "basic_arena",
+        &local(r#"{"goals": [{"name": "dock", "position": [3, 0, -2], "radius": 0.5}]}"#),
+    )
+    .unwrap();
+    assert_eq!(env.goals.len(), 1);
+    assert!(env.goals[0].contains(3.2, 2.3), "file -z is world y");
+    assert!(!env.goals[0].contains(3.0, -2.0));
+    let text = "{\n  \"goals\": [\n    {\"position\": [0, 0, 0], \"radius\": 1},\n    {\"position\": [4.8, 0, 0], \"radius\": 0.5}\n  ]\n}";
+    let message = error(text);
+    assert!(
+        message.starts_with(
+            "simulation/environments/basic_arena/environment.json:4:18: goals[1].position: goal (4.8, 0) of radius 0.5 reaches into the walls"
+        ),
+        "{message}"
+    );
+    let message = error(r#"{"goals": [{"position": [0, 0, 0], "radius": 0}]}"#);
+    assert!(message.contains("goals[0].radius: expected"), "{message}");
+    let message = error(r#"{"goals": [{"position": [0, 0, 0]}]}"#);
+    assert!(message.contains("radius"), "{message}");
+}

@@ -152,3 +152,56 @@ fn the_trajectory_hash_repeats_with_the_drive_and_changes_with_one_bit() {
     // A nanoradian-per-second turn for one step of a hundred.
     assert_ne!(drive(1e-9), hash);
 }
+
+#[test]
+fn a_goal_reached_without_a_collision_is_a_success_with_its_time() {
+    let drive = |goal: &str, seconds: u32| {
+        let env = Environment::with_overrides(
+            "basic_arena",
+            &Document::parse("environment.json", goal).unwrap(),
+        )
+        .unwrap();
+        let mut world = World::new(
+            RobotModel::builtin("rover").unwrap(),
+            env,
+            WorldConfig::default(),
+        )
+        .unwrap();
+        let mut recorder = Recorder::new(&world);
+        for _ in 0..seconds * 100 {
+            world.step(Twist {
+                linear: 0.5,
+                angular: 0.0,
+            });
+            recorder.record(&world);
+        }
+        recorder.report(&world, 1.0)
+    };
+    // One metre ahead, 0.2 m across: entered once the centre has gone 0.8 m.
+    let ahead = drive(r#"{"goals": [{"position": [1, 0, 0], "radius": 0.2}]}"#, 3);
+    assert_eq!(ahead.success, Some(true));
+    assert_eq!(ahead.goal, Some(0));
+    let t = ahead.time_to_goal_s.unwrap();
+    assert!((1.5..2.0).contains(&t), "{t}");
+    // Behind the rover: never reached.
+    let behind = drive(r#"{"goals": [{"position": [-2, 0, 0], "radius": 0.5}]}"#, 2);
+    assert_eq!(
+        (behind.success, behind.goal, behind.time_to_goal_s),
+        (Some(false), None, None)
+    );
+    // Past a box the rover hits first.
+    let blocked = drive(
+        r##"{"goals": [{"position": [3, 0, 0], "radius": 0.5}],
+             "objects": [{"type": "box", "position": [1.5, 0.5, 0], "scale": [0.4, 1, 3]}]}"##,
+        8,
+    );
+    assert_eq!(blocked.success, Some(false));
+    // No goals, no verdict: the report does not carry one.
+    let none = drive("{}", 1);
+    assert_eq!(none.success, None);
+    let json = serde_json::to_value(&none).unwrap();
+    assert!(
+        json.get("success").is_none() && json.get("goal").is_none(),
+        "{json}"
+    );
+}

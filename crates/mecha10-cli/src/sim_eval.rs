@@ -1,0 +1,482 @@
+//! `mecha10 sim eval`: a behavior over many seeds, headless, in parallel, summed up with
+//! intervals (docs/SIMULATION.md, "Evaluating over many seeds").
+//!
+//! Episode `s` is `mecha10 sim run --headless --seed s` of the same behavior and duration: the
+//! seed is the world's noise seed and seeds every `wander` without a seed of its own, so
+//! `sim run --seed s` replays it exactly (the same `trajectory_hash`). The summary is computed
+//! from the episodes alone, with no wall-clock time in it, so an evaluation gives the same
+//! summary every time.
+
+mod stats;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::Args;
+use mecha10_behavior_runtime::LoadError;
+use mecha10_core::bounded::Interval;
+use mecha10_core::config::Environment;
+use mecha10_nodes::sim_batch::{self, BatchOptions, ExecutorSettings, Speed};
+use mecha10_nodes::simulation_bridge::SimulationSetup;
+use serde::Serialize;
+use serde_json::{json, Value};
+
+use crate::node_host::has_project_actions;
+use crate::report::UsageError;
+
+/// `mecha10 sim eval`.
+#[derive(Debug, Args)]
+pub(crate) struct SimEvalArgs {
+    /// The seeds: `A..B` (A to B-1, as Rust writes ranges) or `A..=B` (B included).
+    #[arg(long, value_name = "A..B", value_parser = parse_seeds)]
+    seeds: Seeds,
+    /// The behavior, `behaviors/<NAME>.json` (default: the behavior executor's
+    /// `behavior_name`).
+    #[arg(long, value_name = "NAME")]
+    behavior: Option<String>,
+    /// Simulated seconds per episode.
+    #[arg(long, value_name = "SECS", default_value = "60")]
+    duration: Interval,
+    /// Episodes run at once, 1 to 256 (default: the machine's cores).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=256))]
+    jobs: Option<u16>,
+    /// Render the camera in each episode (slower; no tree of a batch reads it).
+    #[arg(long)]
+    camera: bool,
+    /// Write `episodes.jsonl` (one line per episode), `summary.json` and `summary.md` into
+    /// DIR (made if missing).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Print the summary as JSON instead of Markdown.
+    #[arg(long)]
+    json: bool,
+    /// Fail (exit 1) unless the success rate's 95 % interval lies wholly at or above P (0 to
+    /// 1): a CI gate. Needs goals in the environment.
+    #[arg(long, value_name = "P", value_parser = parse_fraction)]
+    min_success: Option<f64>,
+    /// The project directory (default: the nearest directory with a mecha10.json).
+    #[arg(long, value_name = "DIR")]
+    project: Option<PathBuf>,
+}
+
+/// A range of seeds, `start..end` (`end` excluded), not empty.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Seeds {
+    start: u64,
+    end: u64,
+}
+
+impl std::fmt::Display for Seeds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}..{}", self.start, self.end)
+    }
+}
+
+/// The most episodes one evaluation runs.
+const MAX_EPISODES: u64 = 100_000;
+
+fn parse_seeds(text: &str) -> Result<Seeds, String> {
+    let (a, b, inclusive) = match text.split_once("..=") {
+        Some((a, b)) => (a, b, true),
+        None => match text.split_once("..") {
+            Some((a, b)) => (a, b, false),
+            None => return Err("write a range: A..B (B not included) or A..=B".into()),
+        },
+    };
+    let number = |t: &str| {
+        t.trim()
+            .parse::<u64>()
+            .map_err(|e| format!("`{t}` is not a seed (0 or more): {e}"))
+    };
+    let (start, last) = (number(a)?, number(b)?);
+    let end = if inclusive {
+        last.checked_add(1)
+            .ok_or("the range ends past the last seed")?
+    } else {
+        last
+    };
+    if end <= start {
+        return Err(format!(
+            "{text} holds no seed: the end must come after the start (e.g. {start}..{})",
+            start.saturating_add(20)
+        ));
+    }
+    if end - start > MAX_EPISODES {
+        return Err(format!(
+            "{text} holds {} seeds; at most {MAX_EPISODES} in one evaluation",
+            end - start
+        ));
+    }
+    Ok(Seeds { start, end })
+}
+
+fn parse_fraction(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
+        Ok(p) => Err(format!("{p} is not a fraction from 0 to 1 (0.8 is 80 %)")),
+        Err(e) => Err(format!("expected a fraction from 0 to 1: {e}")),
+    }
+}
+
+/// One episode, as a line of `episodes.jsonl`.
+#[derive(Debug, Clone, Serialize)]
+struct Episode {
+    seed: u64,
+    /// `null` without goals in the environment.
+    success: Option<bool>,
+    goal: Option<usize>,
+    time_to_goal_s: Option<f64>,
+    collisions: u64,
+    distance_m: f64,
+    coverage: f64,
+    final_in_contact: bool,
+    ticks: u64,
+    behavior_ticks: u64,
+    completions: Value,
+    trajectory_hash: String,
+    wall_s: f64,
+}
+
+pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
+    let project = crate::project::load_project(args.project.clone())?;
+    let environment = Environment::from_env()?;
+    let root = project.root.as_path();
+    let behavior = match &args.behavior {
+        Some(name) => name.clone(),
+        None => crate::sim::configured_behavior(root, environment)?,
+    };
+    let setup = SimulationSetup::load(root, environment)?;
+    let executor = sim_batch::executor_settings(root, environment)?;
+    let dir = root.join(&executor.behaviors_dir);
+    // Loaded once before any episode, so that a mistake is told once.
+    if let Err(e) = sim_batch::load_behavior(
+        &dir,
+        &behavior,
+        Some(args.seeds.start),
+        sim_batch::no_project_actions,
+    ) {
+        if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? {
+            return Err(UsageError(format!(
+                "`{behavior}` needs the project's own actions, which only the node host runs; `sim eval` runs the built-in actions only, for now (run its episodes one by one with `mecha10 sim run --headless --seed S`)"
+            ))
+            .into());
+        }
+        return Err(e);
+    }
+    if args.min_success.is_some() && setup.environment.goals.is_empty() {
+        return Err(UsageError(format!(
+            "--min-success needs goals: the environment `{}` has none, so no episode can succeed (add `goals` to its environment.json)",
+            setup.environment.name
+        ))
+        .into());
+    }
+    let out = args.out.as_deref().map(prepare_out).transpose()?;
+    let jobs = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        usize::from,
+    );
+    let count = (args.seeds.end - args.seeds.start) as usize;
+    let jobs = jobs.min(count);
+    eprintln!(
+        "mecha10: evaluating `{behavior}` over seeds {} ({count} episodes of {} s) in {jobs} job(s)",
+        args.seeds,
+        args.duration.get()
+    );
+    let started = Instant::now();
+    let plan = Plan {
+        setup: &setup,
+        dir: &dir,
+        behavior: &behavior,
+        executor: &executor,
+        duration: args.duration.get(),
+        camera: args.camera,
+    };
+    let episodes = run_episodes(&plan, args.seeds, jobs)?;
+    let wall = started.elapsed().as_secs_f64();
+    let summary = summary(
+        &behavior,
+        &setup,
+        args.seeds,
+        args.duration.get(),
+        &episodes,
+        args.min_success,
+    );
+    let markdown = markdown(&summary);
+    if let Some(out) = &out {
+        write_out(out, &episodes, &summary, &markdown)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print!("{markdown}");
+    }
+    let simulated = args.duration.get() * count as f64;
+    eprintln!(
+        "mecha10: {count} episodes in {wall:.1} s wall, {:.0}x real time over {jobs} job(s){}",
+        simulated / wall.max(1e-9),
+        out.as_ref()
+            .map(|d| format!("; written to {}", d.display()))
+            .unwrap_or_default()
+    );
+    if let Some(gate) = summary.get("gate").filter(|g| !g.is_null()) {
+        if gate["passed"] != true {
+            anyhow::bail!(
+                "the success rate's 95 % interval starts at {:.3}, below --min-success {}",
+                gate["lower_bound"].as_f64().unwrap_or(0.0),
+                gate["min_success"]
+            );
+        }
+    }
+    Ok(())
+}
+
+/// What every episode shares.
+struct Plan<'a> {
+    setup: &'a SimulationSetup,
+    dir: &'a Path,
+    behavior: &'a str,
+    executor: &'a ExecutorSettings,
+    duration: f64,
+    camera: bool,
+}
+
+/// Runs every seed's episode, `jobs` at a time, each on a thread with a runtime of its own;
+/// the episodes in seed order, or the first error.
+fn run_episodes(plan: &Plan<'_>, seeds: Seeds, jobs: usize) -> anyhow::Result<Vec<Episode>> {
+    let count = (seeds.end - seeds.start) as usize;
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<anyhow::Result<Episode>>>> =
+        Mutex::new((0..count).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| loop {
+                let index = next.fetch_add(1, Ordering::Relaxed);
+                if index >= count {
+                    break;
+                }
+                let seed = seeds.start + index as u64;
+                let episode = episode(plan, seed);
+                let failed = episode.is_err();
+                if let Ok(mut results) = results.lock() {
+                    results[index] = Some(episode);
+                }
+                if failed {
+                    // The others stop at their next episode.
+                    next.store(count, Ordering::Relaxed);
+                }
+            });
+        }
+    });
+    let results = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("an episode's thread panicked"))?;
+    let mut episodes = Vec::with_capacity(count);
+    for (index, result) in results.into_iter().enumerate() {
+        match result {
+            Some(Ok(episode)) => episodes.push(episode),
+            Some(Err(e)) => {
+                return Err(e.context(format!("episode {}", seeds.start + index as u64)))
+            }
+            // Not run: an earlier error stopped the evaluation, and is reported above.
+            None => {}
+        }
+    }
+    if episodes.len() != count {
+        anyhow::bail!("the evaluation stopped before its last episode");
+    }
+    Ok(episodes)
+}
+
+fn episode(plan: &Plan<'_>, seed: u64) -> anyhow::Result<Episode> {
+    let tree = sim_batch::load_behavior(
+        plan.dir,
+        plan.behavior,
+        Some(seed),
+        sim_batch::no_project_actions,
+    )?;
+    let options = BatchOptions {
+        duration_secs: plan.duration,
+        speed: Speed::Max,
+        seed: Some(seed),
+        tick_rate_hz: plan.executor.tick_rate_hz,
+        camera: plan.camera,
+        on_finish: plan.executor.on_finish,
+        ..BatchOptions::default()
+    };
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("cannot start an episode's runtime")?;
+    let run = runtime.block_on(sim_batch::run_batch(plan.setup, tree, &options))?;
+    let r = &run.report;
+    Ok(Episode {
+        seed,
+        success: r.success,
+        goal: r.goal,
+        time_to_goal_s: r.time_to_goal_s,
+        collisions: r.collisions,
+        distance_m: r.distance_m,
+        coverage: r.coverage,
+        final_in_contact: r.final_in_contact,
+        ticks: r.ticks,
+        behavior_ticks: run.behavior_ticks,
+        completions: serde_json::to_value(run.completions)?,
+        trajectory_hash: r.trajectory_hash.clone(),
+        wall_s: r.wall_seconds,
+    })
+}
+
+/// The summary: what the episodes say, with intervals, and the gate's verdict.
+fn summary(
+    behavior: &str,
+    setup: &SimulationSetup,
+    seeds: Seeds,
+    duration: f64,
+    episodes: &[Episode],
+    min_success: Option<f64>,
+) -> Value {
+    let has_goals = !setup.environment.goals.is_empty();
+    let success = has_goals.then(|| {
+        let successes = episodes.iter().filter(|e| e.success == Some(true)).count();
+        stats::wilson(successes as u64, episodes.len() as u64)
+    });
+    let metric = |values: Vec<f64>| stats::spread(&values);
+    let metrics = json!({
+        "collisions": metric(episodes.iter().map(|e| e.collisions as f64).collect()),
+        "distance_m": metric(episodes.iter().map(|e| e.distance_m).collect()),
+        "coverage": metric(episodes.iter().map(|e| e.coverage).collect()),
+        "time_to_goal_s": metric(episodes.iter().filter_map(|e| e.time_to_goal_s).collect()),
+    });
+    let gate = match (min_success, &success) {
+        (Some(p), Some(s)) => json!({
+            "min_success": p,
+            "lower_bound": s.ci95[0],
+            "passed": s.ci95[0] >= p,
+        }),
+        _ => Value::Null,
+    };
+    json!({
+        "behavior": behavior,
+        "environment": setup.environment.name,
+        "seeds": seeds.to_string(),
+        "episodes": episodes.len(),
+        "duration_s": duration,
+        "success": success,
+        "metrics": metrics,
+        "gate": gate,
+    })
+}
+
+/// The summary for people: a line on the success rate, a table of the metrics.
+fn markdown(summary: &Value) -> String {
+    let mut text = format!(
+        "# `{}` over seeds {} ({} episodes of {} s in `{}`)\n\n",
+        summary["behavior"].as_str().unwrap_or_default(),
+        summary["seeds"].as_str().unwrap_or_default(),
+        summary["episodes"],
+        summary["duration_s"],
+        summary["environment"].as_str().unwrap_or_default(),
+    );
+    let success = &summary["success"];
+    if success.is_null() {
+        text.push_str("No goals in the environment: no success rate, only the metrics.\n\n");
+    } else {
+        let pct = |v: &Value| v.as_f64().unwrap_or(0.0) * 100.0;
+        text.push_str(&format!(
+            "**Success: {} of {} ({:.1} %), 95 % interval {:.1}–{:.1} %** (Wilson)\n\n",
+            success["successes"],
+            success["trials"],
+            pct(&success["rate"]),
+            pct(&success["ci95"][0]),
+            pct(&success["ci95"][1]),
+        ));
+    }
+    text.push_str(
+        "| metric | episodes | median | 95 % interval (bootstrap) | mean | min | max |\n",
+    );
+    text.push_str("|---|---|---|---|---|---|---|\n");
+    if let Some(metrics) = summary["metrics"].as_object() {
+        for (name, m) in metrics {
+            if m.is_null() {
+                text.push_str(&format!("| {name} | 0 | – | – | – | – | – |\n"));
+                continue;
+            }
+            let f = |v: &Value| format!("{:.3}", v.as_f64().unwrap_or(0.0));
+            text.push_str(&format!(
+                "| {name} | {} | {} | {}–{} | {} | {} | {} |\n",
+                m["n"],
+                f(&m["median"]),
+                f(&m["ci95"][0]),
+                f(&m["ci95"][1]),
+                f(&m["mean"]),
+                f(&m["min"]),
+                f(&m["max"]),
+            ));
+        }
+    }
+    let gate = &summary["gate"];
+    if !gate.is_null() {
+        text.push_str(&format!(
+            "\nGate: --min-success {} {} (the interval starts at {:.3})\n",
+            gate["min_success"],
+            if gate["passed"] == true {
+                "passed"
+            } else {
+                "FAILED"
+            },
+            gate["lower_bound"].as_f64().unwrap_or(0.0),
+        ));
+    }
+    text
+}
+
+/// Makes `dir`, so that a path that cannot be written stops the evaluation before it runs.
+fn prepare_out(dir: &Path) -> anyhow::Result<PathBuf> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    Ok(dir.to_owned())
+}
+
+fn write_out(
+    dir: &Path,
+    episodes: &[Episode],
+    summary: &Value,
+    markdown: &str,
+) -> anyhow::Result<()> {
+    let write = |name: &str, text: String| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
+    };
+    let mut lines = String::new();
+    for episode in episodes {
+        lines.push_str(&serde_json::to_string(episode)?);
+        lines.push('\n');
+    }
+    write("episodes.jsonl", lines)?;
+    write(
+        "summary.json",
+        format!("{}\n", serde_json::to_string_pretty(summary)?),
+    )?;
+    write("summary.md", markdown.to_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_are_ranges_as_rust_writes_them() {
+        assert_eq!(parse_seeds("0..20"), Ok(Seeds { start: 0, end: 20 }));
+        assert_eq!(parse_seeds("5..=9"), Ok(Seeds { start: 5, end: 10 }));
+        let empty = parse_seeds("5..1").unwrap_err();
+        assert!(empty.contains("holds no seed"), "{empty}");
+        assert!(parse_seeds("3..3").is_err());
+        assert!(parse_seeds("7").unwrap_err().contains("A..B"));
+        assert!(parse_seeds("-1..4").unwrap_err().contains("not a seed"));
+        assert!(parse_seeds("0..200000").unwrap_err().contains("at most"));
+        assert_eq!(parse_fraction("0.8"), Ok(0.8));
+        assert!(parse_fraction("80").is_err());
+    }
+}

@@ -1,0 +1,167 @@
+//! The statistics of an evaluation: a success rate's Wilson score interval, and a median's
+//! bootstrap percentile interval on a fixed random stream, so an evaluation's summary is the
+//! same every time it is computed from the same episodes.
+
+use serde::Serialize;
+
+/// The 97.5th percentile of the standard normal distribution: a two-sided 95 % interval.
+const Z95: f64 = 1.959_963_984_540_054;
+
+/// Bootstrap resamples per interval.
+const RESAMPLES: usize = 2000;
+
+/// The bootstrap's random stream starts here, always.
+const BOOTSTRAP_SEED: u64 = 0x6d65_6368_6131_3021;
+
+/// A proportion and its Wilson score 95 % interval (Wilson 1927), which, unlike the normal
+/// approximation, stays inside 0–1 and is honest at 0 and n successes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub(crate) struct Proportion {
+    pub(crate) successes: u64,
+    pub(crate) trials: u64,
+    pub(crate) rate: f64,
+    pub(crate) ci95: [f64; 2],
+}
+
+pub(crate) fn wilson(successes: u64, trials: u64) -> Proportion {
+    if trials == 0 {
+        return Proportion {
+            successes,
+            trials,
+            rate: 0.0,
+            ci95: [0.0, 1.0],
+        };
+    }
+    let n = trials as f64;
+    let p = successes as f64 / n;
+    let z2 = Z95 * Z95;
+    let denominator = 1.0 + z2 / n;
+    let centre = (p + z2 / (2.0 * n)) / denominator;
+    let half = Z95 * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / denominator;
+    Proportion {
+        successes,
+        trials,
+        rate: p,
+        ci95: [(centre - half).max(0.0), (centre + half).min(1.0)],
+    }
+}
+
+/// A metric over the episodes: its median with a bootstrap 95 % interval, and its mean,
+/// least and greatest value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub(crate) struct Spread {
+    pub(crate) n: usize,
+    pub(crate) median: f64,
+    pub(crate) ci95: [f64; 2],
+    pub(crate) mean: f64,
+    pub(crate) min: f64,
+    pub(crate) max: f64,
+}
+
+/// `values`' [`Spread`]; `None` for no values.
+pub(crate) fn spread(values: &[f64]) -> Option<Spread> {
+    if values.is_empty() {
+        return None;
+    }
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let mut random = SplitMix64(BOOTSTRAP_SEED);
+    let mut medians = Vec::with_capacity(RESAMPLES);
+    let mut sample = vec![0.0; values.len()];
+    for _ in 0..RESAMPLES {
+        for slot in sample.iter_mut() {
+            *slot = values[random.below(values.len())];
+        }
+        sample.sort_by(f64::total_cmp);
+        medians.push(median_of_sorted(&sample));
+    }
+    medians.sort_by(f64::total_cmp);
+    let at = |q: f64| medians[((RESAMPLES - 1) as f64 * q).round() as usize];
+    Some(Spread {
+        n: values.len(),
+        median: median_of_sorted(&sorted),
+        ci95: [at(0.025), at(0.975)],
+        mean: values.iter().sum::<f64>() / values.len() as f64,
+        min: sorted[0],
+        max: sorted[sorted.len() - 1],
+    })
+}
+
+fn median_of_sorted(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0
+    }
+}
+
+/// SplitMix64 (Steele, Lea and Flood 2014): a small, fast, fixed stream.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// A number below `n` (> 0), by Lemire's multiply-shift (its bias is 2^-64 × n).
+    fn below(&mut self, n: usize) -> usize {
+        ((u128::from(self.next()) * n as u128) >> 64) as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 5e-4
+    }
+
+    #[test]
+    fn wilson_intervals_match_the_textbook() {
+        // 0 of 20: the upper bound is z²/(n + z²) = 0.1611.
+        let none = wilson(0, 20);
+        assert_eq!(none.rate, 0.0);
+        assert_eq!(none.ci95[0], 0.0);
+        assert!(close(none.ci95[1], 0.1611), "{none:?}");
+        // 20 of 20 mirrors it.
+        let all = wilson(20, 20);
+        assert!(close(all.ci95[0], 1.0 - 0.1611), "{all:?}");
+        assert_eq!(all.ci95[1], 1.0);
+        // 8 of 10: 0.4902 to 0.9433 (Newcombe 1998, method 3).
+        let some = wilson(8, 10);
+        assert!(
+            close(some.ci95[0], 0.4902) && close(some.ci95[1], 0.9433),
+            "{some:?}"
+        );
+        assert_eq!(wilson(0, 0).ci95, [0.0, 1.0]);
+    }
+
+    #[test]
+    fn a_spread_is_the_same_every_time_and_its_interval_holds_the_median() {
+        let values: Vec<f64> = (0..25).map(|i| f64::from(i * i % 17)).collect();
+        let a = spread(&values).unwrap();
+        assert_eq!(spread(&values).unwrap(), a);
+        let mut sorted = values.clone();
+        sorted.sort_by(f64::total_cmp);
+        assert_eq!(a.median, sorted[12]);
+        assert!(a.ci95[0] <= a.median && a.median <= a.ci95[1], "{a:?}");
+        assert!(a.ci95[0] >= a.min && a.ci95[1] <= a.max, "{a:?}");
+        assert_eq!((a.min, a.max, a.n), (0.0, 16.0, 25));
+        assert_eq!(spread(&[2.0, 4.0]).unwrap().median, 3.0);
+        assert_eq!(spread(&[]), None);
+        let constant = spread(&[1.5; 9]).unwrap();
+        assert_eq!(constant.ci95, [1.5, 1.5]);
+    }
+
+    #[test]
+    fn the_stream_stays_below_its_bound() {
+        let mut random = SplitMix64(1);
+        assert!((0..10_000).all(|_| random.below(7) < 7));
+    }
+}
