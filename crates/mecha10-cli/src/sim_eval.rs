@@ -21,7 +21,7 @@ use mecha10_core::bounded::Interval;
 use mecha10_core::config::Environment;
 use mecha10_nodes::sim_batch::{self, BatchOptions, ExecutorSettings, Speed};
 use mecha10_nodes::simulation_bridge::SimulationSetup;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::node_host::has_project_actions;
@@ -29,10 +29,17 @@ use crate::report::UsageError;
 
 /// `mecha10 sim eval`.
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub(crate) struct SimEvalArgs {
+    #[command(subcommand)]
+    command: Option<EvalCommand>,
     /// The seeds: `A..B` (A to B-1, as Rust writes ranges) or `A..=B` (B included).
-    #[arg(long, value_name = "A..B", value_parser = parse_seeds)]
-    seeds: Seeds,
+    #[arg(long, value_name = "A..B", value_parser = parse_seeds, required = true)]
+    seeds: Option<Seeds>,
+    /// Run only the K-th of N slices of the seeds (1 to N), each with its `--out` DIR, for a
+    /// CI matrix or a cluster's array job; `mecha10 sim eval merge` sums the slices up.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard, requires = "out")]
+    shard: Option<Shard>,
     /// The behavior, `behaviors/<NAME>.json` (default: the behavior executor's
     /// `behavior_name`).
     #[arg(long, value_name = "NAME")]
@@ -60,6 +67,68 @@ pub(crate) struct SimEvalArgs {
     /// The project directory (default: the nearest directory with a mecha10.json).
     #[arg(long, value_name = "DIR")]
     project: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum EvalCommand {
+    /// Sum up the slices of an evaluation run with `--shard K/N`, from their `--out` DIRs,
+    /// into the summary one run of all the seeds gives.
+    Merge {
+        /// The slices' `--out` directories, every slice once.
+        #[arg(required = true, value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+        /// Write the merged `episodes.jsonl`, `summary.json` and `summary.md` into DIR.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Print the summary as JSON instead of Markdown.
+        #[arg(long)]
+        json: bool,
+        /// Fail (exit 1) unless the success rate's 95 % interval lies wholly at or above P.
+        #[arg(long, value_name = "P", value_parser = parse_fraction)]
+        min_success: Option<f64>,
+    },
+}
+
+/// `--shard K/N`: the K-th (1 to N) of N contiguous slices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Shard {
+    index: u64,
+    of: u64,
+}
+
+fn parse_shard(text: &str) -> Result<Shard, String> {
+    let (k, n) = text
+        .split_once('/')
+        .ok_or("write K/N: the K-th of N slices, e.g. 2/4")?;
+    let number = |t: &str| {
+        t.trim()
+            .parse::<u64>()
+            .map_err(|e| format!("`{t}` is not a count: {e}"))
+    };
+    let (index, of) = (number(k)?, number(n)?);
+    if of == 0 || index == 0 || index > of {
+        return Err(format!("{text}: K runs from 1 to N, and N from 1"));
+    }
+    Ok(Shard { index, of })
+}
+
+impl Seeds {
+    /// The `shard`'s slice: N nearly equal contiguous slices, the first ones a seed longer.
+    fn slice(self, shard: Shard) -> Seeds {
+        let count = self.end - self.start;
+        let (base, longer) = (count / shard.of, count % shard.of);
+        let k = shard.index - 1;
+        let start = self.start + k * base + k.min(longer);
+        let len = base + u64::from(k < longer);
+        Seeds {
+            start,
+            end: start + len,
+        }
+    }
+
+    fn count(self) -> usize {
+        (self.end - self.start) as usize
+    }
 }
 
 /// A range of seeds, `start..end` (`end` excluded), not empty.
@@ -122,7 +191,7 @@ fn parse_fraction(text: &str) -> Result<f64, String> {
 }
 
 /// One episode, as a line of `episodes.jsonl`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct Episode {
     seed: u64,
     /// `null` without goals in the environment.
@@ -141,6 +210,30 @@ struct Episode {
 }
 
 pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
+    if let Some(EvalCommand::Merge {
+        dirs,
+        out,
+        json,
+        min_success,
+    }) = &args.command
+    {
+        return merge(dirs, out.as_deref(), *json, *min_success);
+    }
+    let seeds = args.seeds.context("--seeds A..B is required")?;
+    let slice = match args.shard {
+        Some(shard) => {
+            let slice = seeds.slice(shard);
+            if slice.count() == 0 {
+                return Err(UsageError(format!(
+                    "--shard {}/{} of {seeds} holds no seed: there are fewer seeds than slices",
+                    shard.index, shard.of
+                ))
+                .into());
+            }
+            slice
+        }
+        None => seeds,
+    };
     let project = crate::project::load_project(args.project.clone())?;
     let environment = Environment::from_env()?;
     let root = project.root.as_path();
@@ -155,7 +248,7 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     if let Err(e) = sim_batch::load_behavior(
         &dir,
         &behavior,
-        Some(args.seeds.start),
+        Some(slice.start),
         sim_batch::no_project_actions,
     ) {
         if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? {
@@ -178,11 +271,10 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         usize::from,
     );
-    let count = (args.seeds.end - args.seeds.start) as usize;
+    let count = slice.count();
     let jobs = jobs.min(count);
     eprintln!(
-        "mecha10: evaluating `{behavior}` over seeds {} ({count} episodes of {} s) in {jobs} job(s)",
-        args.seeds,
+        "mecha10: evaluating `{behavior}` over seeds {slice} ({count} episodes of {} s) in {jobs} job(s)",
         args.duration.get()
     );
     let started = Instant::now();
@@ -194,33 +286,49 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
         duration: args.duration.get(),
         camera: args.camera,
     };
-    let episodes = run_episodes(&plan, args.seeds, jobs)?;
+    let episodes = run_episodes(&plan, slice, jobs)?;
     let wall = started.elapsed().as_secs_f64();
-    let summary = summary(
-        &behavior,
-        &setup,
-        args.seeds,
-        args.duration.get(),
-        &episodes,
-        args.min_success,
-    );
-    let markdown = markdown(&summary);
-    if let Some(out) = &out {
-        write_out(out, &episodes, &summary, &markdown)?;
+    let meta = Meta {
+        behavior: behavior.clone(),
+        environment: setup.environment.name.clone(),
+        has_goals: !setup.environment.goals.is_empty(),
+        seeds: slice,
+        duration: args.duration.get(),
+    };
+    let mut summary = summary(&meta, &episodes, args.min_success);
+    if let Some(shard) = args.shard {
+        summary["shard"] = json!({
+            "index": shard.index,
+            "of": shard.of,
+            "seeds": seeds.to_string(),
+        });
     }
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print!("{markdown}");
-    }
-    let simulated = args.duration.get() * count as f64;
     eprintln!(
         "mecha10: {count} episodes in {wall:.1} s wall, {:.0}x real time over {jobs} job(s){}",
-        simulated / wall.max(1e-9),
+        args.duration.get() * count as f64 / wall.max(1e-9),
         out.as_ref()
             .map(|d| format!("; written to {}", d.display()))
             .unwrap_or_default()
     );
+    finish(&summary, &episodes, out.as_deref(), args.json)
+}
+
+/// Writes and prints `summary`, then fails if its gate did.
+fn finish(
+    summary: &Value,
+    episodes: &[Episode],
+    out: Option<&Path>,
+    json: bool,
+) -> anyhow::Result<()> {
+    let markdown = markdown(summary);
+    if let Some(out) = out {
+        write_out(out, episodes, summary, &markdown)?;
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(summary)?);
+    } else {
+        print!("{markdown}");
+    }
     if let Some(gate) = summary.get("gate").filter(|g| !g.is_null()) {
         if gate["passed"] != true {
             anyhow::bail!(
@@ -231,6 +339,133 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// What a summary says of the evaluation beside its episodes.
+#[derive(Debug, Clone, PartialEq)]
+struct Meta {
+    behavior: String,
+    environment: String,
+    has_goals: bool,
+    seeds: Seeds,
+    duration: f64,
+}
+
+/// `mecha10 sim eval merge`: the slices' episodes, checked to be one evaluation's, every
+/// seed once, summed up as one run of them all would be.
+fn merge(
+    dirs: &[PathBuf],
+    out: Option<&Path>,
+    json: bool,
+    min_success: Option<f64>,
+) -> anyhow::Result<()> {
+    let mut meta: Option<(Meta, u64, PathBuf)> = None;
+    let mut slices = std::collections::BTreeSet::new();
+    let mut episodes: Vec<Episode> = Vec::new();
+    for dir in dirs {
+        let file = dir.join("summary.json");
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
+        let summary: Value = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a summary", file.display()))?;
+        let shard = &summary["shard"];
+        let field = |v: &Value, name: &str| -> anyhow::Result<String> {
+            v.as_str().map(str::to_owned).ok_or_else(|| {
+                anyhow::anyhow!("{}: `{name}` is missing or not a string", file.display())
+            })
+        };
+        if shard.is_null() {
+            anyhow::bail!(
+                "{} is not a slice: it has no `shard` (run the slices with --shard K/N)",
+                file.display()
+            );
+        }
+        let seeds = parse_seeds(&field(&shard["seeds"], "shard.seeds")?)
+            .map_err(|e| anyhow::anyhow!("{}: shard.seeds: {e}", file.display()))?;
+        let (index, of) = match (shard["index"].as_u64(), shard["of"].as_u64()) {
+            (Some(k), Some(n)) if k >= 1 && k <= n => (k, n),
+            _ => anyhow::bail!("{}: `shard` has no K/N", file.display()),
+        };
+        let this = Meta {
+            behavior: field(&summary["behavior"], "behavior")?,
+            environment: field(&summary["environment"], "environment")?,
+            has_goals: !summary["success"].is_null(),
+            seeds,
+            duration: summary["duration_s"].as_f64().unwrap_or(f64::NAN),
+        };
+        match &meta {
+            None => meta = Some((this.clone(), of, dir.clone())),
+            Some((first, first_of, first_dir)) => {
+                if *first != this || *first_of != of {
+                    anyhow::bail!(
+                        "{} and {} are slices of different evaluations: {:?} of {first_of} against {:?} of {of}",
+                        first_dir.display(),
+                        dir.display(),
+                        first,
+                        this
+                    );
+                }
+            }
+        }
+        if !slices.insert(index) {
+            anyhow::bail!(
+                "slice {index}/{of} is given twice (again in {})",
+                dir.display()
+            );
+        }
+        let expected = seeds.slice(Shard { index, of });
+        let lines = dir.join("episodes.jsonl");
+        let text = std::fs::read_to_string(&lines)
+            .with_context(|| format!("cannot read {}", lines.display()))?;
+        let mut count = 0;
+        for (n, line) in text.lines().enumerate() {
+            let episode: Episode = serde_json::from_str(line)
+                .with_context(|| format!("{}:{}: not an episode", lines.display(), n + 1))?;
+            if !(expected.start..expected.end).contains(&episode.seed) {
+                anyhow::bail!(
+                    "{}:{}: seed {} is not in slice {index}/{of}, {expected}",
+                    lines.display(),
+                    n + 1,
+                    episode.seed
+                );
+            }
+            episodes.push(episode);
+            count += 1;
+        }
+        if count != expected.count() {
+            anyhow::bail!(
+                "{} holds {count} episodes; slice {index}/{of} has {}",
+                lines.display(),
+                expected.count()
+            );
+        }
+    }
+    let Some((meta, of, _)) = meta else {
+        anyhow::bail!("no slices to merge");
+    };
+    let missing: Vec<String> = (1..=of)
+        .filter(|k| !slices.contains(k))
+        .map(|k| format!("{k}/{of}"))
+        .collect();
+    if !missing.is_empty() {
+        anyhow::bail!("slice(s) {} are missing", missing.join(", "));
+    }
+    episodes.sort_by_key(|e| e.seed);
+    if episodes.windows(2).any(|w| w[0].seed == w[1].seed) {
+        anyhow::bail!("a seed appears twice among the slices");
+    }
+    if min_success.is_some() && !meta.has_goals {
+        return Err(UsageError(format!(
+            "--min-success needs goals: the environment `{}` has none",
+            meta.environment
+        ))
+        .into());
+    }
+    let summary = summary(&meta, &episodes, min_success);
+    if let Some(out) = out {
+        prepare_out(out)?;
+    }
+    finish(&summary, &episodes, out, json)
 }
 
 /// What every episode shares.
@@ -246,7 +481,7 @@ struct Plan<'a> {
 /// Runs every seed's episode, `jobs` at a time, each on a thread with a runtime of its own;
 /// the episodes in seed order, or the first error.
 fn run_episodes(plan: &Plan<'_>, seeds: Seeds, jobs: usize) -> anyhow::Result<Vec<Episode>> {
-    let count = (seeds.end - seeds.start) as usize;
+    let count = seeds.count();
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<anyhow::Result<Episode>>>> =
         Mutex::new((0..count).map(|_| None).collect());
@@ -330,16 +565,8 @@ fn episode(plan: &Plan<'_>, seed: u64) -> anyhow::Result<Episode> {
 }
 
 /// The summary: what the episodes say, with intervals, and the gate's verdict.
-fn summary(
-    behavior: &str,
-    setup: &SimulationSetup,
-    seeds: Seeds,
-    duration: f64,
-    episodes: &[Episode],
-    min_success: Option<f64>,
-) -> Value {
-    let has_goals = !setup.environment.goals.is_empty();
-    let success = has_goals.then(|| {
+fn summary(meta: &Meta, episodes: &[Episode], min_success: Option<f64>) -> Value {
+    let success = meta.has_goals.then(|| {
         let successes = episodes.iter().filter(|e| e.success == Some(true)).count();
         stats::wilson(successes as u64, episodes.len() as u64)
     });
@@ -359,11 +586,11 @@ fn summary(
         _ => Value::Null,
     };
     json!({
-        "behavior": behavior,
-        "environment": setup.environment.name,
-        "seeds": seeds.to_string(),
+        "behavior": meta.behavior,
+        "environment": meta.environment,
+        "seeds": meta.seeds.to_string(),
         "episodes": episodes.len(),
-        "duration_s": duration,
+        "duration_s": meta.duration,
         "success": success,
         "metrics": metrics,
         "gate": gate,
@@ -478,5 +705,27 @@ mod tests {
         assert!(parse_seeds("0..200000").unwrap_err().contains("at most"));
         assert_eq!(parse_fraction("0.8"), Ok(0.8));
         assert!(parse_fraction("80").is_err());
+    }
+
+    #[test]
+    fn shards_are_contiguous_slices_that_cover_the_seeds_once() {
+        let seeds = Seeds { start: 10, end: 21 };
+        let slices: Vec<Seeds> = (1..=4)
+            .map(|index| seeds.slice(Shard { index, of: 4 }))
+            .collect();
+        assert_eq!(
+            slices,
+            [
+                Seeds { start: 10, end: 13 },
+                Seeds { start: 13, end: 16 },
+                Seeds { start: 16, end: 19 },
+                Seeds { start: 19, end: 21 },
+            ]
+        );
+        assert_eq!(parse_shard("2/4"), Ok(Shard { index: 2, of: 4 }));
+        assert!(parse_shard("0/4").is_err() && parse_shard("5/4").is_err());
+        assert!(parse_shard("2").is_err() && parse_shard("1/0").is_err());
+        let few = Seeds { start: 0, end: 2 };
+        assert_eq!(few.slice(Shard { index: 3, of: 3 }).count(), 0);
     }
 }

@@ -854,3 +854,56 @@ fn sim_eval_refuses_an_empty_range_no_jobs_and_a_gate_without_goals() {
     let out = project.run(&["sim", "eval", "--seeds", "0..4", "--min-success", "0.5"]);
     assert_fails_with(&out, 2, &["--min-success needs goals", "basic_arena"]);
 }
+
+#[test]
+fn four_shards_of_an_evaluation_merge_into_the_summary_of_one_run() {
+    let project = TestProject::init("robot");
+    write_environment(
+        &project,
+        r#"{"goals": [{"position": [2.0, 0.0, 0.0], "radius": 1.0}]}"#,
+    );
+    let common = [
+        "--seeds",
+        "0..40",
+        "--duration",
+        "10",
+        "--behavior",
+        "idle_wander",
+    ];
+    let whole = eval_json(&project, &common);
+    let mut dirs = Vec::new();
+    for k in 1..=4 {
+        let dir = format!("shard-{k}");
+        let shard = format!("{k}/4");
+        let part = eval_json(
+            &project,
+            &[&common[..], &["--shard", &shard, "--out", &dir]].concat(),
+        );
+        assert_eq!(part["episodes"], 10, "{part}");
+        assert_eq!(part["shard"]["seeds"], "0..40");
+        dirs.push(dir);
+    }
+    let dirs: Vec<&str> = dirs.iter().map(String::as_str).collect();
+    // In any order: the slices say which they are.
+    let shuffled = [dirs[2], dirs[0], dirs[3], dirs[1]];
+    let merged = report(
+        &project,
+        &[&["sim", "eval", "merge"][..], &shuffled, &["--json"]].concat(),
+    );
+    assert_eq!(merged, whole);
+    assert!(
+        merged["success"]["successes"].as_u64().is_some(),
+        "{merged}"
+    );
+
+    // A slice missing, or given twice, is named.
+    let out = project.run(&["sim", "eval", "merge", dirs[0], dirs[1], dirs[3]]);
+    assert_fails_with(&out, 1, &["slice(s) 3/4 are missing"]);
+    let out = project.run(&["sim", "eval", "merge", dirs[0], dirs[0]]);
+    assert_fails_with(&out, 1, &["slice 1/4 is given twice"]);
+    let out = project.run(&["sim", "eval", "merge", "nowhere"]);
+    assert_fails_with(&out, 1, &["cannot read nowhere/summary.json"]);
+    // A shard writes where merge reads: --out is required.
+    let out = project.run(&["sim", "eval", "--seeds", "0..4", "--shard", "1/2"]);
+    assert_fails_with(&out, 2, &["--out"]);
+}
