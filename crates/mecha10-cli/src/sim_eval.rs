@@ -44,6 +44,11 @@ pub(crate) struct SimEvalArgs {
     /// `behavior_name`).
     #[arg(long, value_name = "NAME")]
     behavior: Option<String>,
+    /// Run two behaviors over the same seeds and compare them, episode by episode: B's
+    /// difference from A with its interval, and how likely B is the better. `--min-success`
+    /// then gates B.
+    #[arg(long, num_args = 2, value_names = ["A", "B"], conflicts_with_all = ["behavior", "shard"])]
+    compare: Vec<String>,
     /// Simulated seconds per episode.
     #[arg(long, value_name = "SECS", default_value = "60")]
     duration: Interval,
@@ -237,27 +242,30 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     let project = crate::project::load_project(args.project.clone())?;
     let environment = Environment::from_env()?;
     let root = project.root.as_path();
-    let behavior = match &args.behavior {
-        Some(name) => name.clone(),
-        None => crate::sim::configured_behavior(root, environment)?,
+    let behaviors = match (&args.behavior, args.compare.as_slice()) {
+        (_, [a, b]) => vec![a.clone(), b.clone()],
+        (Some(name), _) => vec![name.clone()],
+        (None, _) => vec![crate::sim::configured_behavior(root, environment)?],
     };
     let setup = SimulationSetup::load(root, environment)?;
     let executor = sim_batch::executor_settings(root, environment)?;
     let dir = root.join(&executor.behaviors_dir);
     // Loaded once before any episode, so that a mistake is told once.
-    if let Err(e) = sim_batch::load_behavior(
-        &dir,
-        &behavior,
-        Some(slice.start),
-        sim_batch::no_project_actions,
-    ) {
-        if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? {
-            return Err(UsageError(format!(
-                "`{behavior}` needs the project's own actions, which only the node host runs; `sim eval` runs the built-in actions only, for now (run its episodes one by one with `mecha10 sim run --headless --seed S`)"
-            ))
-            .into());
+    for behavior in &behaviors {
+        if let Err(e) = sim_batch::load_behavior(
+            &dir,
+            behavior,
+            Some(slice.start),
+            sim_batch::no_project_actions,
+        ) {
+            if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? {
+                return Err(UsageError(format!(
+                    "`{behavior}` needs the project's own actions, which only the node host runs; `sim eval` runs the built-in actions only, for now (run its episodes one by one with `mecha10 sim run --headless --seed S`)"
+                ))
+                .into());
+            }
+            return Err(e);
         }
-        return Err(e);
     }
     if args.min_success.is_some() && setup.environment.goals.is_empty() {
         return Err(UsageError(format!(
@@ -273,27 +281,53 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     );
     let count = slice.count();
     let jobs = jobs.min(count);
-    eprintln!(
-        "mecha10: evaluating `{behavior}` over seeds {slice} ({count} episodes of {} s) in {jobs} job(s)",
-        args.duration.get()
-    );
+    let duration = args.duration.get();
+    let mut results = Vec::new();
     let started = Instant::now();
-    let plan = Plan {
-        setup: &setup,
-        dir: &dir,
-        behavior: &behavior,
-        executor: &executor,
-        duration: args.duration.get(),
-        camera: args.camera,
-    };
-    let episodes = run_episodes(&plan, slice, jobs)?;
+    for behavior in &behaviors {
+        eprintln!(
+            "mecha10: evaluating `{behavior}` over seeds {slice} ({count} episodes of {duration} s) in {jobs} job(s)"
+        );
+        let plan = Plan {
+            setup: &setup,
+            dir: &dir,
+            behavior,
+            executor: &executor,
+            duration,
+            camera: args.camera,
+        };
+        let episodes = run_episodes(&plan, slice, jobs)?;
+        let meta = Meta {
+            behavior: behavior.clone(),
+            environment: setup.environment.name.clone(),
+            has_goals: !setup.environment.goals.is_empty(),
+            seeds: slice,
+            duration,
+        };
+        results.push((meta, episodes));
+    }
     let wall = started.elapsed().as_secs_f64();
-    let meta = Meta {
-        behavior: behavior.clone(),
-        environment: setup.environment.name.clone(),
-        has_goals: !setup.environment.goals.is_empty(),
-        seeds: slice,
-        duration: args.duration.get(),
+    eprintln!(
+        "mecha10: {} episodes in {wall:.1} s wall, {:.0}x real time over {jobs} job(s){}",
+        count * behaviors.len(),
+        duration * (count * behaviors.len()) as f64 / wall.max(1e-9),
+        out.as_ref()
+            .map(|d| format!("; written to {}", d.display()))
+            .unwrap_or_default()
+    );
+    if let [(meta_a, a), (meta_b, b)] = results.as_slice() {
+        return compare(
+            meta_a,
+            a,
+            meta_b,
+            b,
+            args.min_success,
+            out.as_deref(),
+            args.json,
+        );
+    }
+    let Some((meta, episodes)) = results.pop() else {
+        anyhow::bail!("no behavior to evaluate");
     };
     let mut summary = summary(&meta, &episodes, args.min_success);
     if let Some(shard) = args.shard {
@@ -303,14 +337,102 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
             "seeds": seeds.to_string(),
         });
     }
-    eprintln!(
-        "mecha10: {count} episodes in {wall:.1} s wall, {:.0}x real time over {jobs} job(s){}",
-        args.duration.get() * count as f64 / wall.max(1e-9),
-        out.as_ref()
-            .map(|d| format!("; written to {}", d.display()))
-            .unwrap_or_default()
-    );
     finish(&summary, &episodes, out.as_deref(), args.json)
+}
+
+/// `--compare A B`: both summaries, and B against A seed by seed, for each metric that has a
+/// better direction. `min_success` gates B.
+fn compare(
+    meta_a: &Meta,
+    a: &[Episode],
+    meta_b: &Meta,
+    b: &[Episode],
+    min_success: Option<f64>,
+    out: Option<&Path>,
+    json: bool,
+) -> anyhow::Result<()> {
+    let summary_a = summary(meta_a, a, None);
+    let summary_b = summary(meta_b, b, min_success);
+    // (name, the value of an episode, whether more is better)
+    type Metric = (&'static str, fn(&Episode) -> f64, bool);
+    let mut metrics: Vec<Metric> = Vec::new();
+    if meta_a.has_goals {
+        metrics.push((
+            "success",
+            |e| f64::from(u8::from(e.success == Some(true))),
+            true,
+        ));
+    }
+    metrics.push(("collisions", |e| e.collisions as f64, false));
+    metrics.push(("coverage", |e| e.coverage, true));
+    let mut paired = serde_json::Map::new();
+    for (name, value, higher) in metrics {
+        let xs: Vec<f64> = a.iter().map(value).collect();
+        let ys: Vec<f64> = b.iter().map(value).collect();
+        paired.insert(name.to_owned(), json!(stats::paired(&xs, &ys, higher)));
+    }
+    // The better of the two: by success where there are goals, else by collisions.
+    let deciding = if meta_a.has_goals {
+        "success"
+    } else {
+        "collisions"
+    };
+    let p_b = paired[deciding]["p_b_better"].as_f64().unwrap_or(0.5);
+    let ranking = if p_b > 0.5 {
+        [&meta_b.behavior, &meta_a.behavior]
+    } else {
+        [&meta_a.behavior, &meta_b.behavior]
+    };
+    let summary = json!({
+        "a": summary_a,
+        "b": summary_b,
+        "paired": paired,
+        "decided_by": deciding,
+        "ranking": ranking,
+        "gate": summary_b["gate"].clone(),
+    });
+    let mut markdown = format!(
+        "# `{}` (A) against `{}` (B) over seeds {}\n\n",
+        meta_a.behavior, meta_b.behavior, meta_a.seeds
+    );
+    markdown.push_str(
+        "| metric | B − A, mean per seed | 95 % interval (paired bootstrap) | P(B better) |\n",
+    );
+    markdown.push_str("|---|---|---|---|\n");
+    for (name, p) in &paired {
+        markdown.push_str(&format!(
+            "| {name} | {:+.3} | {:+.3} to {:+.3} | {:.3} |\n",
+            p["mean_difference"].as_f64().unwrap_or(0.0),
+            p["ci95"][0].as_f64().unwrap_or(0.0),
+            p["ci95"][1].as_f64().unwrap_or(0.0),
+            p["p_b_better"].as_f64().unwrap_or(0.0),
+        ));
+    }
+    markdown.push_str(&format!(
+        "\nFirst: `{}` (by {deciding})\n\n## A\n\n{}\n## B\n\n{}",
+        ranking[0],
+        self::markdown(&summary_a).trim_start_matches("# "),
+        self::markdown(&summary_b).trim_start_matches("# "),
+    ));
+    if let Some(out) = out {
+        let write = |name: &str, text: String| {
+            let path = out.join(name);
+            std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
+        };
+        write("episodes-a.jsonl", episode_lines(a)?)?;
+        write("episodes-b.jsonl", episode_lines(b)?)?;
+        write(
+            "summary.json",
+            format!("{}\n", serde_json::to_string_pretty(&summary)?),
+        )?;
+        write("summary.md", markdown.clone())?;
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print!("{markdown}");
+    }
+    gate(&summary)
 }
 
 /// Writes and prints `summary`, then fails if its gate did.
@@ -329,6 +451,11 @@ fn finish(
     } else {
         print!("{markdown}");
     }
+    gate(summary)
+}
+
+/// Fails if `summary`'s gate did.
+fn gate(summary: &Value) -> anyhow::Result<()> {
     if let Some(gate) = summary.get("gate").filter(|g| !g.is_null()) {
         if gate["passed"] != true {
             anyhow::bail!(
@@ -339,6 +466,15 @@ fn finish(
         }
     }
     Ok(())
+}
+
+fn episode_lines(episodes: &[Episode]) -> anyhow::Result<String> {
+    let mut lines = String::new();
+    for episode in episodes {
+        lines.push_str(&serde_json::to_string(episode)?);
+        lines.push('\n');
+    }
+    Ok(lines)
 }
 
 /// What a summary says of the evaluation beside its episodes.
@@ -676,12 +812,7 @@ fn write_out(
         let path = dir.join(name);
         std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
     };
-    let mut lines = String::new();
-    for episode in episodes {
-        lines.push_str(&serde_json::to_string(episode)?);
-        lines.push('\n');
-    }
-    write("episodes.jsonl", lines)?;
+    write("episodes.jsonl", episode_lines(episodes)?)?;
     write(
         "summary.json",
         format!("{}\n", serde_json::to_string_pretty(summary)?),

@@ -835,6 +835,31 @@ fn sim_eval_sums_up_seeds_the_same_each_time_and_gates_on_the_success_interval()
         "{said}"
     );
     assert!(said.contains("Gate: --min-success 0.5 passed"), "{said}");
+
+    // Compared over the same seeds, the goal-seeker comes first, and surely.
+    let compared = eval_json(
+        &project,
+        &[
+            "--seeds",
+            "0..20",
+            "--duration",
+            "15",
+            "--compare",
+            "into_wall",
+            "to_goal",
+        ],
+    );
+    assert_eq!(
+        compared["ranking"],
+        serde_json::json!(["to_goal", "into_wall"]),
+        "{compared}"
+    );
+    assert_eq!(compared["decided_by"], "success");
+    let success = &compared["paired"]["success"];
+    assert_eq!(success["mean_difference"], 1.0, "{success}");
+    assert!(success["p_b_better"].as_f64().unwrap() > 0.95, "{success}");
+    assert_eq!(compared["a"]["behavior"], "into_wall");
+    assert_eq!(compared["b"]["success"]["successes"], 20);
 }
 
 #[test]

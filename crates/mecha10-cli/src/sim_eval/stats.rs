@@ -87,6 +87,55 @@ pub(crate) fn spread(values: &[f64]) -> Option<Spread> {
     })
 }
 
+/// B against A over the same seeds: the mean of the differences `b[i] - a[i]` with a paired
+/// bootstrap 95 % interval (seeds resampled together), and the share of resamples in which B
+/// does better (more when `higher_is_better`, else less; a tie counts half): how likely B is
+/// the better of the two, given these seeds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub(crate) struct Paired {
+    pub(crate) n: usize,
+    pub(crate) mean_difference: f64,
+    pub(crate) ci95: [f64; 2],
+    pub(crate) p_b_better: f64,
+    pub(crate) higher_is_better: bool,
+}
+
+pub(crate) fn paired(a: &[f64], b: &[f64], higher_is_better: bool) -> Paired {
+    let differences: Vec<f64> = a.iter().zip(b).map(|(x, y)| y - x).collect();
+    let n = differences.len();
+    if n == 0 {
+        return Paired {
+            n,
+            mean_difference: 0.0,
+            ci95: [0.0, 0.0],
+            p_b_better: 0.5,
+            higher_is_better,
+        };
+    }
+    let mean = |values: &mut dyn Iterator<Item = f64>| values.sum::<f64>() / n as f64;
+    let mut random = SplitMix64(BOOTSTRAP_SEED);
+    let mut means = Vec::with_capacity(RESAMPLES);
+    let mut better = 0.0;
+    for _ in 0..RESAMPLES {
+        let m = mean(&mut (0..n).map(|_| differences[random.below(n)]));
+        better += match (m > 0.0, m < 0.0) {
+            (true, _) => f64::from(u8::from(higher_is_better)),
+            (_, true) => f64::from(u8::from(!higher_is_better)),
+            _ => 0.5,
+        };
+        means.push(m);
+    }
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((RESAMPLES - 1) as f64 * q).round() as usize];
+    Paired {
+        n,
+        mean_difference: mean(&mut differences.iter().copied()),
+        ci95: [at(0.025), at(0.975)],
+        p_b_better: better / RESAMPLES as f64,
+        higher_is_better,
+    }
+}
+
 fn median_of_sorted(sorted: &[f64]) -> f64 {
     let n = sorted.len();
     if n % 2 == 1 {
@@ -157,6 +206,22 @@ mod tests {
         assert_eq!(spread(&[]), None);
         let constant = spread(&[1.5; 9]).unwrap();
         assert_eq!(constant.ci95, [1.5, 1.5]);
+    }
+
+    #[test]
+    fn a_paired_comparison_says_which_is_better_and_by_how_much() {
+        let a = [0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+        let b = [1.0, 1.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0];
+        let more = paired(&a, &b, true);
+        assert_eq!(more.mean_difference, 0.625);
+        assert!(more.ci95[0] > 0.0 && more.ci95[1] <= 1.0, "{more:?}");
+        assert!(more.p_b_better > 0.99, "{more:?}");
+        // The same numbers where less is better: B is worse.
+        assert!(paired(&a, &b, false).p_b_better < 0.01);
+        // No difference at all: a coin toss.
+        let same = paired(&a, &a, true);
+        assert_eq!((same.mean_difference, same.p_b_better), (0.0, 0.5));
+        assert_eq!(paired(&a, &b, true), more, "the same every time");
     }
 
     #[test]
