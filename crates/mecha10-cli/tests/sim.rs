@@ -932,3 +932,69 @@ fn four_shards_of_an_evaluation_merge_into_the_summary_of_one_run() {
     let out = project.run(&["sim", "eval", "--seeds", "0..4", "--shard", "1/2"]);
     assert_fails_with(&out, 2, &["--out"]);
 }
+
+#[test]
+fn a_randomize_section_varies_the_spawn_point_and_objects_by_seed_and_sim_run_repeats_it() {
+    let project = TestProject::init("robot");
+    write_environment(
+        &project,
+        r#"{
+  "objects": [{"type": "box", "position": [0.0, 0.5, 2.5], "scale": [1, 1, 1]}],
+  "randomize": {"spawn_point": true, "objects": [{"object": 0, "x": [-3.0, 3.0]}]}
+}"#,
+    );
+    let summary = eval_json(
+        &project,
+        &[
+            "--seeds",
+            "0..12",
+            "--duration",
+            "5",
+            "--behavior",
+            "idle_wander",
+            "--out",
+            "eval",
+        ],
+    );
+    assert_eq!(summary["episodes"], 12);
+    let episodes: Vec<Value> = project
+        .read("eval/episodes.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    let starts: std::collections::BTreeSet<String> = episodes
+        .iter()
+        .map(|e| e["start_pose"].to_string())
+        .collect();
+    assert!(
+        starts.len() >= 2,
+        "the seeds start at one spawn point: {starts:?}"
+    );
+    for seed in [3, 8] {
+        let episode = &episodes[seed];
+        let run = run_report(&project, &headless("idle_wander", "5", &seed.to_string()));
+        assert_eq!(run["start_pose"], episode["start_pose"], "seed {seed}");
+        assert_eq!(
+            run["trajectory_hash"], episode["trajectory_hash"],
+            "seed {seed}"
+        );
+    }
+    // A bound outside the arena is named where it is written.
+    write_environment(
+        &project,
+        r#"{"objects": [{"type": "box", "position": [0, 0.5, 2.5]}], "randomize": {"objects": [{"object": 0, "x": [-3, 9]}]}}"#,
+    );
+    let out = project.run(&[
+        "sim",
+        "eval",
+        "--seeds",
+        "0..2",
+        "--behavior",
+        "idle_wander",
+    ]);
+    assert_fails_with(
+        &out,
+        1,
+        &["randomize.objects[0].x: [-3, 9] is not a range inside the arena"],
+    );
+}

@@ -47,6 +47,9 @@ pub struct Environment {
     /// robot's centre enters one before the end, without a collision before it.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub goals: Vec<Goal>,
+    /// What each seed varies: the spawn point, objects within bounds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub randomize: Option<crate::randomize::Randomize>,
 }
 
 /// A goal region: a disc on the floor.
@@ -289,6 +292,41 @@ impl Environment {
         for (i, object) in self.objects.iter().enumerate() {
             let at = Fields::at(objects.clone().index(i));
             at.each("scale", object.scale, &ranges::DISTANCE)?;
+        }
+        if let Some(randomize) = &self.randomize {
+            let at = JsonPath::root().key("randomize").key("objects");
+            for (i, bounds) in randomize.objects.iter().enumerate() {
+                let at = at.clone().index(i);
+                if bounds.object >= self.objects.len() {
+                    return Err(Invalid::new(
+                        vec![at.key("object")],
+                        format!(
+                            "there is no object {} to move: `objects` has {} (from 0)",
+                            bounds.object,
+                            self.objects.len()
+                        ),
+                    ));
+                }
+                for (axis, range, half) in [("x", bounds.x, hx), ("z", bounds.z, hz)] {
+                    let Some([min, max]) = range else { continue };
+                    if !(min <= max && min.abs() < half && max.abs() < half) {
+                        return Err(Invalid::new(
+                            vec![at.clone().key(axis)],
+                            format!(
+                                "[{min}, {max}] is not a range inside the arena: it must run from min to max within ±{half}"
+                            ),
+                        ));
+                    }
+                }
+                if let Some([min, max]) = bounds.yaw {
+                    if !(min <= max && min.is_finite() && max.is_finite()) {
+                        return Err(Invalid::new(
+                            vec![at.key("yaw")],
+                            format!("[{min}, {max}] is not a range of degrees from min to max"),
+                        ));
+                    }
+                }
+            }
         }
         let goals = JsonPath::root().key("goals");
         for (i, goal) in self.goals.iter().enumerate() {

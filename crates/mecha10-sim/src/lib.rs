@@ -51,6 +51,7 @@ mod error;
 mod loading;
 mod model;
 mod model_load;
+mod randomize;
 mod render;
 mod report;
 mod scene;
@@ -70,6 +71,7 @@ pub use crate::model::{
     Camera, CameraProperties, ImuProperties, ImuSensor, Lidar, LidarProperties, Locomotion,
     LocomotionKind, ObstacleProperties, ObstacleSensor, PhysicalProperties, RobotModel, Sensors,
 };
+pub use crate::randomize::{ObjectBounds, Randomize, SplitMix64};
 pub use crate::report::{Recorder, Report, DEFAULT_COVERAGE_CELL};
 pub use crate::settings::{GodotSettings, SimulationSettings};
 pub use crate::trajectory::image_to_png;

@@ -2,6 +2,7 @@
 //! bootstrap percentile interval on a fixed random stream, so an evaluation's summary is the
 //! same every time it is computed from the same episodes.
 
+use mecha10_sim::SplitMix64;
 use serde::Serialize;
 
 /// The 97.5th percentile of the standard normal distribution: a two-sided 95 % interval.
@@ -65,7 +66,7 @@ pub(crate) fn spread(values: &[f64]) -> Option<Spread> {
     }
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
-    let mut random = SplitMix64(BOOTSTRAP_SEED);
+    let mut random = SplitMix64::new(BOOTSTRAP_SEED);
     let mut medians = Vec::with_capacity(RESAMPLES);
     let mut sample = vec![0.0; values.len()];
     for _ in 0..RESAMPLES {
@@ -113,7 +114,7 @@ pub(crate) fn paired(a: &[f64], b: &[f64], higher_is_better: bool) -> Paired {
         };
     }
     let mean = |values: &mut dyn Iterator<Item = f64>| values.sum::<f64>() / n as f64;
-    let mut random = SplitMix64(BOOTSTRAP_SEED);
+    let mut random = SplitMix64::new(BOOTSTRAP_SEED);
     let mut means = Vec::with_capacity(RESAMPLES);
     let mut better = 0.0;
     for _ in 0..RESAMPLES {
@@ -142,24 +143,6 @@ fn median_of_sorted(sorted: &[f64]) -> f64 {
         sorted[n / 2]
     } else {
         (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0
-    }
-}
-
-/// SplitMix64 (Steele, Lea and Flood 2014): a small, fast, fixed stream.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// A number below `n` (> 0), by Lemire's multiply-shift (its bias is 2^-64 × n).
-    fn below(&mut self, n: usize) -> usize {
-        ((u128::from(self.next()) * n as u128) >> 64) as usize
     }
 }
 
@@ -226,7 +209,7 @@ mod tests {
 
     #[test]
     fn the_stream_stays_below_its_bound() {
-        let mut random = SplitMix64(1);
+        let mut random = SplitMix64::new(1);
         assert!((0..10_000).all(|_| random.below(7) < 7));
     }
 }

@@ -102,13 +102,19 @@ impl SimulationSetup {
         })
     }
 
-    /// A fresh world; `seed` overrides the settings' seed.
+    /// A fresh world; `seed` overrides the settings' seed. The seed also varies what the
+    /// environment's `randomize` section names (the spawn point, objects within bounds).
     pub fn world(&self, seed: Option<u64>) -> anyhow::Result<World> {
-        let config = WorldConfig {
-            seed: seed.unwrap_or(self.settings.seed),
+        let seed = seed.unwrap_or(self.settings.seed);
+        let (environment, spawn) = self.environment.randomized(seed);
+        let mut config = WorldConfig {
+            seed,
             ..self.settings.world_config()
         };
-        World::new(self.model.clone(), self.environment.clone(), config).map_err(sim_error)
+        if let Some(spawn) = spawn {
+            config.spawn_point = spawn;
+        }
+        World::new(self.model.clone(), environment, config).map_err(sim_error)
     }
 }
 

@@ -142,3 +142,40 @@ fn goals_load_and_one_reaching_into_the_walls_is_refused_where_it_is_written() {
     let message = error(r#"{"goals": [{"position": [0, 0, 0]}]}"#);
     assert!(message.contains("radius"), "{message}");
 }
+
+#[test]
+fn a_randomize_section_loads_and_its_mistakes_are_refused_where_they_are_written() {
+    let objects = r#""objects": [{"type": "box", "position": [2, 0.5, 0]}]"#;
+    let env = Environment::with_overrides(
+        "basic_arena",
+        &local(&format!(
+            r#"{{{objects}, "randomize": {{"spawn_point": true, "objects": [{{"object": 0, "x": [-4, 4], "yaw": [0, 180]}}]}}}}"#
+        )),
+    )
+    .unwrap();
+    assert!(env.randomize.as_ref().unwrap().spawn_point);
+    let text = format!(
+        "{{{objects},\n  \"randomize\": {{\"objects\": [{{\"object\": 0, \"z\": [-1, 6]}}]}}\n}}"
+    );
+    let message = error(&text);
+    assert!(
+        message.contains("randomize.objects[0].z: [-1, 6] is not a range inside the arena"),
+        "{message}"
+    );
+    let message = error(&format!(
+        r#"{{{objects}, "randomize": {{"objects": [{{"object": 3}}]}}}}"#
+    ));
+    assert!(
+        message.contains("randomize.objects[0].object: there is no object 3 to move"),
+        "{message}"
+    );
+    let message = error(&format!(
+        r#"{{{objects}, "randomize": {{"objects": [{{"object": 0, "x": [2, 1]}}]}}}}"#
+    ));
+    assert!(
+        message.contains("randomize.objects[0].x: [2, 1] is not a range"),
+        "{message}"
+    );
+    let message = error(r#"{"randomize": {"spawn": true}}"#);
+    assert!(message.contains("unknown field `spawn`"), "{message}");
+}
