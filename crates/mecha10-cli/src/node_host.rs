@@ -7,8 +7,8 @@ use std::process::Command;
 
 use anyhow::Context as _;
 use mecha10_runtime::{
-    build_node_host, BehaviorCheck, Project, SimRun, LIST_ACTIONS_FLAG, SIM_RUN_FLAG,
-    VALIDATE_BEHAVIORS_FLAG,
+    build_node_host, BehaviorCheck, Episode, EpisodePlan, Project, SimRun, LIST_ACTIONS_FLAG,
+    SIM_EPISODES_FLAG, SIM_RUN_FLAG, VALIDATE_BEHAVIORS_FLAG,
 };
 
 /// The node host of one project, built on first use.
@@ -59,6 +59,28 @@ impl<'a> NodeHost<'a> {
         let mut command = self.command()?;
         command.arg(VALIDATE_BEHAVIORS_FLAG).arg(dir).args(targets);
         ask(command, "check the behavior files")
+    }
+
+    /// An evaluation's episodes, run by the node host with the project's actions.
+    pub(crate) fn episodes(&mut self, plan: &EpisodePlan) -> anyhow::Result<Vec<Episode>> {
+        let mut command = self.command()?;
+        command
+            .arg(SIM_EPISODES_FLAG)
+            .arg(serde_json::to_string(plan).context("cannot encode the evaluation")?);
+        let out = command
+            .stderr(std::process::Stdio::inherit())
+            .output()
+            .context("cannot run the node host to run the episodes")?;
+        if !out.status.success() {
+            anyhow::bail!("the node host could not run the episodes ({})", out.status);
+        }
+        let text = String::from_utf8_lossy(&out.stdout);
+        text.lines()
+            .map(|line| {
+                serde_json::from_str(line)
+                    .with_context(|| format!("the node host's episode is not one: {line}"))
+            })
+            .collect()
     }
 
     /// The names of the actions the project's crates register.

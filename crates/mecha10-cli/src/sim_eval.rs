@@ -10,8 +10,6 @@
 mod stats;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::Context as _;
@@ -19,12 +17,12 @@ use clap::Args;
 use mecha10_behavior_runtime::LoadError;
 use mecha10_core::bounded::Interval;
 use mecha10_core::config::Environment;
-use mecha10_nodes::sim_batch::{self, BatchOptions, ExecutorSettings, Speed};
+use mecha10_nodes::sim_batch;
 use mecha10_nodes::simulation_bridge::SimulationSetup;
-use serde::{Deserialize, Serialize};
+use mecha10_runtime::{Episode, EpisodePlan};
 use serde_json::{json, Value};
 
-use crate::node_host::has_project_actions;
+use crate::node_host::{has_project_actions, NodeHost};
 use crate::report::UsageError;
 
 /// `mecha10 sim eval`.
@@ -195,26 +193,6 @@ fn parse_fraction(text: &str) -> Result<f64, String> {
     }
 }
 
-/// One episode, as a line of `episodes.jsonl`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Episode {
-    seed: u64,
-    /// `null` without goals in the environment.
-    success: Option<bool>,
-    goal: Option<usize>,
-    time_to_goal_s: Option<f64>,
-    collisions: u64,
-    distance_m: f64,
-    coverage: f64,
-    final_in_contact: bool,
-    start_pose: Value,
-    ticks: u64,
-    behavior_ticks: u64,
-    completions: Value,
-    trajectory_hash: String,
-    wall_s: f64,
-}
-
 pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     if let Some(EvalCommand::Merge {
         dirs,
@@ -251,23 +229,27 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     let setup = SimulationSetup::load(root, environment)?;
     let executor = sim_batch::executor_settings(root, environment)?;
     let dir = root.join(&executor.behaviors_dir);
-    // Loaded once before any episode, so that a mistake is told once.
+    // Loaded once before any episode, so that a mistake is told once: with the built-in
+    // actions, or else in the node host, which links the crates that register the project's.
+    let mut in_host = Vec::new();
     for behavior in &behaviors {
-        if let Err(e) = sim_batch::load_behavior(
+        match sim_batch::load_behavior(
             &dir,
             behavior,
             Some(slice.start),
             sim_batch::no_project_actions,
         ) {
-            if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? {
-                return Err(UsageError(format!(
-                    "`{behavior}` needs the project's own actions, which only the node host runs; `sim eval` runs the built-in actions only, for now (run its episodes one by one with `mecha10 sim run --headless --seed S`)"
-                ))
-                .into());
+            Ok(_) => in_host.push(false),
+            Err(e) if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? => {
+                eprintln!(
+                    "mecha10: `{behavior}` needs the project's own actions: running its episodes in the node host"
+                );
+                in_host.push(true);
             }
-            return Err(e);
+            Err(e) => return Err(e),
         }
     }
+    let mut host = NodeHost::new(&project, false);
     if args.min_success.is_some() && setup.environment.goals.is_empty() {
         return Err(UsageError(format!(
             "--min-success needs goals: the environment `{}` has none, so no episode can succeed (add `goals` to its environment.json)",
@@ -289,15 +271,21 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
         eprintln!(
             "mecha10: evaluating `{behavior}` over seeds {slice} ({count} episodes of {duration} s) in {jobs} job(s)"
         );
-        let plan = Plan {
-            setup: &setup,
-            dir: &dir,
-            behavior,
-            executor: &executor,
-            duration,
+        let plan = EpisodePlan {
+            root: project.root.clone(),
+            environment,
+            behavior: behavior.clone(),
+            start: slice.start,
+            end: slice.end,
+            duration_secs: duration,
             camera: args.camera,
+            jobs,
         };
-        let episodes = run_episodes(&plan, slice, jobs)?;
+        let episodes = if in_host[results.len()] {
+            host.episodes(&plan)?
+        } else {
+            plan.run(sim_batch::no_project_actions)?
+        };
         let meta = Meta {
             behavior: behavior.clone(),
             environment: setup.environment.name.clone(),
@@ -603,103 +591,6 @@ fn merge(
         prepare_out(out)?;
     }
     finish(&summary, &episodes, out, json)
-}
-
-/// What every episode shares.
-struct Plan<'a> {
-    setup: &'a SimulationSetup,
-    dir: &'a Path,
-    behavior: &'a str,
-    executor: &'a ExecutorSettings,
-    duration: f64,
-    camera: bool,
-}
-
-/// Runs every seed's episode, `jobs` at a time, each on a thread with a runtime of its own;
-/// the episodes in seed order, or the first error.
-fn run_episodes(plan: &Plan<'_>, seeds: Seeds, jobs: usize) -> anyhow::Result<Vec<Episode>> {
-    let count = seeds.count();
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<anyhow::Result<Episode>>>> =
-        Mutex::new((0..count).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| loop {
-                let index = next.fetch_add(1, Ordering::Relaxed);
-                if index >= count {
-                    break;
-                }
-                let seed = seeds.start + index as u64;
-                let episode = episode(plan, seed);
-                let failed = episode.is_err();
-                if let Ok(mut results) = results.lock() {
-                    results[index] = Some(episode);
-                }
-                if failed {
-                    // The others stop at their next episode.
-                    next.store(count, Ordering::Relaxed);
-                }
-            });
-        }
-    });
-    let results = results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("an episode's thread panicked"))?;
-    let mut episodes = Vec::with_capacity(count);
-    for (index, result) in results.into_iter().enumerate() {
-        match result {
-            Some(Ok(episode)) => episodes.push(episode),
-            Some(Err(e)) => {
-                return Err(e.context(format!("episode {}", seeds.start + index as u64)))
-            }
-            // Not run: an earlier error stopped the evaluation, and is reported above.
-            None => {}
-        }
-    }
-    if episodes.len() != count {
-        anyhow::bail!("the evaluation stopped before its last episode");
-    }
-    Ok(episodes)
-}
-
-fn episode(plan: &Plan<'_>, seed: u64) -> anyhow::Result<Episode> {
-    let tree = sim_batch::load_behavior(
-        plan.dir,
-        plan.behavior,
-        Some(seed),
-        sim_batch::no_project_actions,
-    )?;
-    let options = BatchOptions {
-        duration_secs: plan.duration,
-        speed: Speed::Max,
-        seed: Some(seed),
-        tick_rate_hz: plan.executor.tick_rate_hz,
-        camera: plan.camera,
-        on_finish: plan.executor.on_finish,
-        ..BatchOptions::default()
-    };
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .context("cannot start an episode's runtime")?;
-    let run = runtime.block_on(sim_batch::run_batch(plan.setup, tree, &options))?;
-    let r = &run.report;
-    Ok(Episode {
-        seed,
-        success: r.success,
-        goal: r.goal,
-        time_to_goal_s: r.time_to_goal_s,
-        collisions: r.collisions,
-        distance_m: r.distance_m,
-        coverage: r.coverage,
-        final_in_contact: r.final_in_contact,
-        start_pose: serde_json::to_value(r.start_pose)?,
-        ticks: r.ticks,
-        behavior_ticks: run.behavior_ticks,
-        completions: serde_json::to_value(run.completions)?,
-        trajectory_hash: r.trajectory_hash.clone(),
-        wall_s: r.wall_seconds,
-    })
 }
 
 /// The summary: what the episodes say, with intervals, and the gate's verdict.

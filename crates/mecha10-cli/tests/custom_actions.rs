@@ -179,6 +179,50 @@ fn the_spec_custom_executor_walkthrough_passes_every_check_and_ticks_in_sim_run(
     // Ticked throughout, at the executor's 5 Hz: 0 s, 0.2 s, ... 3.8 s.
     assert_eq!(held["behavior_ticks"].as_u64(), Some(20), "{held:#}");
 
+    // An evaluation runs the project's actions in the node host too, and episode S is
+    // `sim run --seed S` there.
+    write_tree(&project, "my_tree", "my_custom_action", r#"{"ticks": 5}"#);
+    let eval = project.run(&[
+        "sim",
+        "eval",
+        "--seeds",
+        "0..4",
+        "--duration",
+        "4",
+        "--behavior",
+        "my_tree",
+        "--json",
+        "--out",
+        "eval",
+    ]);
+    assert_success(
+        &eval,
+        "mecha10 sim eval of a tree with the project's actions",
+    );
+    let summary = report(&eval);
+    assert_eq!(summary["episodes"], 4, "{summary:#}");
+    assert!(
+        summary["metrics"]["distance_m"]["min"].as_f64() > Some(0.5),
+        "{summary:#}"
+    );
+    let episodes = project.read("eval/episodes.jsonl");
+    let second: serde_json::Value =
+        serde_json::from_str(episodes.lines().nth(2).expect("episode 2")).expect("JSON");
+    let run = project.run(&[
+        "sim",
+        "run",
+        "--headless",
+        "--duration",
+        "4",
+        "--behavior",
+        "my_tree",
+        "--seed",
+        "2",
+        "--no-camera",
+    ]);
+    assert_success(&run, "sim run --seed 2");
+    assert_eq!(report(&run)["trajectory_hash"], second["trajectory_hash"]);
+
     // The node host does not record: asked to, it says so before it starts.
     let record = project.run(&[
         "sim",

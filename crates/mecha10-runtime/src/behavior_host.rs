@@ -132,8 +132,40 @@ pub(crate) fn behavior_main(actions: RegisterActions, args: &[String]) -> Option
                 ExitCode::from(2)
             }
         },
-        LIST_ACTIONS_FLAG | SIM_RUN_FLAG => {
-            eprintln!("mecha10: usage: {LIST_ACTIONS_FLAG} | {SIM_RUN_FLAG} <JSON>");
+        crate::SIM_EPISODES_FLAG if rest.len() == 1 => {
+            match serde_json::from_str::<crate::EpisodePlan>(&rest[0]) {
+                Ok(plan) => match plan.run(actions) {
+                    Ok(episodes) => {
+                        for episode in &episodes {
+                            match serde_json::to_string(episode) {
+                                Ok(line) => println!("{line}"),
+                                Err(e) => {
+                                    eprintln!("mecha10: cannot encode an episode: {e}");
+                                    return Some(ExitCode::from(1));
+                                }
+                            }
+                        }
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => {
+                        eprintln!("mecha10: {e:#}");
+                        ExitCode::from(1)
+                    }
+                },
+                Err(e) => {
+                    eprintln!(
+                        "mecha10: {}: not an evaluation's episodes: {e}",
+                        crate::SIM_EPISODES_FLAG
+                    );
+                    ExitCode::from(2)
+                }
+            }
+        }
+        LIST_ACTIONS_FLAG | SIM_RUN_FLAG | crate::SIM_EPISODES_FLAG => {
+            eprintln!(
+                "mecha10: usage: {LIST_ACTIONS_FLAG} | {SIM_RUN_FLAG} <JSON> | {} <JSON>",
+                crate::SIM_EPISODES_FLAG
+            );
             ExitCode::from(2)
         }
         _ => return None,

@@ -33,6 +33,7 @@ mod node_process;
 mod plan;
 mod project;
 mod project_edit;
+mod sim_episodes;
 mod standalone;
 mod supervisor;
 mod traffic;
@@ -60,6 +61,7 @@ pub use plan::{
 };
 pub use project::{Project, ProjectConfig};
 pub use project_edit::{write_atomically, FileEdit};
+pub use sim_episodes::{Episode, EpisodePlan, SIM_EPISODES_FLAG};
 pub use standalone::robot_main;
 pub use supervisor::{
     event_channel, supervise, EventReceiver, EventSender, Launchers, Summary, SupervisorCommand,
