@@ -271,13 +271,6 @@ fn run_node_process(
         );
         return ExitCode::from(EXIT_CONFIG);
     }
-    let bus = match bus_runtime.block_on(Bus::connect(&network)) {
-        Ok(bus) => bus,
-        Err(e) => {
-            eprintln!("mecha10: node {}: cannot join the bus: {e}", node.name);
-            return ExitCode::from(1);
-        }
-    };
     let on_bus_clock = match clock_choice() {
         Ok(choice) => choice,
         Err(why) => {
@@ -285,11 +278,20 @@ fn run_node_process(
             return ExitCode::from(EXIT_CONFIG);
         }
     };
+    let bus = match bus_runtime.block_on(Bus::connect(&network)) {
+        Ok(bus) => bus,
+        Err(e) => {
+            eprintln!("mecha10: node {}: cannot join the bus: {e}", node.name);
+            return ExitCode::from(1);
+        }
+    };
     let (clock, _following) = if on_bus_clock {
         match bus_runtime.block_on(bus_clock(&bus)) {
             Ok((clock, task)) => (clock, Some(task)),
             Err(e) => {
                 eprintln!("mecha10: node {}: cannot follow /clock: {e}", node.name);
+                // Dropped on the bus's runtime, as at the end below.
+                bus_runtime.block_on(async move { drop(bus) });
                 return ExitCode::from(1);
             }
         }
