@@ -119,12 +119,9 @@ fn node_environment(
 /// that stops the session as soon as it sees the line stops it cleanly.
 fn announce_when_up(mut router: tokio::sync::watch::Receiver<Option<String>>, line: String) {
     tokio::spawn(async move {
-        while router.borrow_and_update().is_none() {
-            if router.changed().await.is_err() {
-                return;
-            }
+        if router.wait_for(Option::is_some).await.is_ok() {
+            eprintln!("{line}");
         }
-        eprintln!("{line}");
     });
 }
 

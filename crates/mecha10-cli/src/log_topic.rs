@@ -40,13 +40,13 @@ impl LogFeed {
         let dropped = Arc::new(AtomicU64::new(0));
         let lost = dropped.clone();
         tokio::spawn(async move {
-            let endpoint = loop {
-                if let Some(endpoint) = router.borrow_and_update().clone() {
-                    break endpoint;
-                }
-                if router.changed().await.is_err() {
-                    return;
-                }
+            let Some(endpoint) = router
+                .wait_for(Option::is_some)
+                .await
+                .ok()
+                .and_then(|e| e.clone())
+            else {
+                return;
             };
             let bus = match crate::session::join_as_tool(&network, vec![endpoint]).await {
                 Ok(bus) => bus,

@@ -56,17 +56,8 @@ pub(crate) struct SimEvalArgs {
     /// Render the camera in each episode (slower; no tree of a batch reads it).
     #[arg(long)]
     camera: bool,
-    /// Write `episodes.jsonl` (one line per episode), `summary.json` and `summary.md` into
-    /// DIR (made if missing).
-    #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
-    /// Print the summary as JSON instead of Markdown.
-    #[arg(long)]
-    json: bool,
-    /// Fail (exit 1) unless the success rate's 95 % interval lies wholly at or above P (0 to
-    /// 1): a CI gate. Needs goals in the environment.
-    #[arg(long, value_name = "P", value_parser = parse_fraction)]
-    min_success: Option<f64>,
+    #[command(flatten)]
+    summary: SummaryArgs,
     /// The project directory (default: the nearest directory with a mecha10.json).
     #[arg(long, value_name = "DIR")]
     project: Option<PathBuf>,
@@ -80,16 +71,25 @@ enum EvalCommand {
         /// The slices' `--out` directories, every slice once.
         #[arg(required = true, value_name = "DIR")]
         dirs: Vec<PathBuf>,
-        /// Write the merged `episodes.jsonl`, `summary.json` and `summary.md` into DIR.
-        #[arg(long, value_name = "DIR")]
-        out: Option<PathBuf>,
-        /// Print the summary as JSON instead of Markdown.
-        #[arg(long)]
-        json: bool,
-        /// Fail (exit 1) unless the success rate's 95 % interval lies wholly at or above P.
-        #[arg(long, value_name = "P", value_parser = parse_fraction)]
-        min_success: Option<f64>,
+        #[command(flatten)]
+        summary: SummaryArgs,
     },
+}
+
+/// Where an evaluation's summary goes, and its gate: the same for a run and a merge.
+#[derive(Debug, Args)]
+struct SummaryArgs {
+    /// Write `episodes.jsonl` (one line per episode), `summary.json` and `summary.md` into
+    /// DIR (made if missing).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Print the summary as JSON instead of Markdown.
+    #[arg(long)]
+    json: bool,
+    /// Fail (exit 1) unless the success rate's 95 % interval lies wholly at or above P (0 to
+    /// 1): a CI gate. Needs goals in the environment.
+    #[arg(long, value_name = "P", value_parser = parse_fraction)]
+    min_success: Option<f64>,
 }
 
 /// `--shard K/N`: the K-th (1 to N) of N contiguous slices.
@@ -194,14 +194,8 @@ fn parse_fraction(text: &str) -> Result<f64, String> {
 }
 
 pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
-    if let Some(EvalCommand::Merge {
-        dirs,
-        out,
-        json,
-        min_success,
-    }) = &args.command
-    {
-        return merge(dirs, out.as_deref(), *json, *min_success);
+    if let Some(EvalCommand::Merge { dirs, summary }) = &args.command {
+        return merge(dirs, summary);
     }
     let seeds = args.seeds.context("--seeds A..B is required")?;
     let slice = match args.shard {
@@ -250,14 +244,14 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
         }
     }
     let mut host = NodeHost::new(&project, false);
-    if args.min_success.is_some() && setup.environment.goals.is_empty() {
+    if args.summary.min_success.is_some() && setup.environment.goals.is_empty() {
         return Err(UsageError(format!(
             "--min-success needs goals: the environment `{}` has none, so no episode can succeed (add `goals` to its environment.json)",
             setup.environment.name
         ))
         .into());
     }
-    let out = args.out.as_deref().map(prepare_out).transpose()?;
+    let out = args.summary.out.as_deref().map(prepare_out).transpose()?;
     let jobs = args.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         usize::from,
@@ -310,15 +304,15 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
             a,
             meta_b,
             b,
-            args.min_success,
+            args.summary.min_success,
             out.as_deref(),
-            args.json,
+            args.summary.json,
         );
     }
     let Some((meta, episodes)) = results.pop() else {
         anyhow::bail!("no behavior to evaluate");
     };
-    let mut summary = summary(&meta, &episodes, args.min_success);
+    let mut summary = summary(&meta, &episodes, args.summary.min_success);
     if let Some(shard) = args.shard {
         summary["shard"] = json!({
             "index": shard.index,
@@ -326,7 +320,15 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
             "seeds": seeds.to_string(),
         });
     }
-    finish(&summary, &episodes, out.as_deref(), args.json)
+    let markdown = markdown(&summary);
+    let files = [("episodes.jsonl", episodes.as_slice())];
+    finish(
+        &summary,
+        &markdown,
+        &files,
+        out.as_deref(),
+        args.summary.json,
+    )
 }
 
 /// `--compare A B`: both summaries, and B against A seed by seed, for each metric that has a
@@ -403,37 +405,22 @@ fn compare(
         self::markdown(&summary_a).trim_start_matches("# "),
         self::markdown(&summary_b).trim_start_matches("# "),
     ));
-    if let Some(out) = out {
-        let write = |name: &str, text: String| {
-            let path = out.join(name);
-            std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
-        };
-        write("episodes-a.jsonl", episode_lines(a)?)?;
-        write("episodes-b.jsonl", episode_lines(b)?)?;
-        write(
-            "summary.json",
-            format!("{}\n", serde_json::to_string_pretty(&summary)?),
-        )?;
-        write("summary.md", markdown.clone())?;
-    }
-    if json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print!("{markdown}");
-    }
-    gate(&summary)
+    let files = [("episodes-a.jsonl", a), ("episodes-b.jsonl", b)];
+    finish(&summary, &markdown, &files, out, json)
 }
 
-/// Writes and prints `summary`, then fails if its gate did.
+/// Writes the episodes and `summary` into `out`, if given, and prints `summary`; then fails
+/// if its gate did.
+/// `files` names each list of episodes' file in `out`.
 fn finish(
     summary: &Value,
-    episodes: &[Episode],
+    markdown: &str,
+    files: &[(&str, &[Episode])],
     out: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<()> {
-    let markdown = markdown(summary);
     if let Some(out) = out {
-        write_out(out, episodes, summary, &markdown)?;
+        write_out(out, files, summary, markdown)?;
     }
     if json {
         println!("{}", serde_json::to_string_pretty(summary)?);
@@ -478,12 +465,8 @@ struct Meta {
 
 /// `mecha10 sim eval merge`: the slices' episodes, checked to be one evaluation's, every
 /// seed once, summed up as one run of them all would be.
-fn merge(
-    dirs: &[PathBuf],
-    out: Option<&Path>,
-    json: bool,
-    min_success: Option<f64>,
-) -> anyhow::Result<()> {
+fn merge(dirs: &[PathBuf], args: &SummaryArgs) -> anyhow::Result<()> {
+    let (out, json, min_success) = (args.out.as_deref(), args.json, args.min_success);
     let mut meta: Option<(Meta, u64, PathBuf)> = None;
     let mut slices = std::collections::BTreeSet::new();
     let mut episodes: Vec<Episode> = Vec::new();
@@ -590,7 +573,14 @@ fn merge(
     if let Some(out) = out {
         prepare_out(out)?;
     }
-    finish(&summary, &episodes, out, json)
+    let markdown = markdown(&summary);
+    finish(
+        &summary,
+        &markdown,
+        &[("episodes.jsonl", &episodes)],
+        out,
+        json,
+    )
 }
 
 /// The summary: what the episodes say, with intervals, and the gate's verdict.
@@ -697,7 +687,7 @@ fn prepare_out(dir: &Path) -> anyhow::Result<PathBuf> {
 
 fn write_out(
     dir: &Path,
-    episodes: &[Episode],
+    files: &[(&str, &[Episode])],
     summary: &Value,
     markdown: &str,
 ) -> anyhow::Result<()> {
@@ -705,7 +695,9 @@ fn write_out(
         let path = dir.join(name);
         std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
     };
-    write("episodes.jsonl", episode_lines(episodes)?)?;
+    for (name, episodes) in files {
+        write(name, episode_lines(episodes)?)?;
+    }
     write(
         "summary.json",
         format!("{}\n", serde_json::to_string_pretty(summary)?),

@@ -282,13 +282,7 @@ async fn record_bus(
                     if !filter.wants(&envelope.topic) {
                         continue;
                     }
-                    let key = ChannelKey {
-                        topic: envelope.topic.as_str().to_owned(),
-                        publisher: envelope.publisher.to_string(),
-                        encoding: envelope.encoding,
-                    };
-                    let payload = envelope.payload.bytes();
-                    if let Some(warning) = file.write(&key, envelope.seq, envelope.timestamp_ns, &payload)? {
+                    if let Some(warning) = file.write_envelope(&envelope, envelope.timestamp_ns)? {
                         warn(warning);
                     }
                 }
@@ -411,16 +405,7 @@ impl SessionRecording {
             };
             tokio::pin!(stop);
             let endpoint = tokio::select! {
-                endpoint = async {
-                    loop {
-                        if let Some(endpoint) = router.borrow_and_update().clone() {
-                            return Some(endpoint);
-                        }
-                        if router.changed().await.is_err() {
-                            return None;
-                        }
-                    }
-                } => endpoint,
+                endpoint = router.wait_for(Option::is_some) => endpoint.ok().and_then(|e| e.clone()),
                 () = &mut stop => None,
             };
             let Some(endpoint) = endpoint else {

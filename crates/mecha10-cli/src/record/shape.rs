@@ -571,6 +571,18 @@ impl SceneEntity {
             models: [],
         }
     }
+
+    /// [`SceneEntity::new`], with `name` (if any) in its metadata.
+    fn named(timestamp: Time, id: String, name: &Option<String>) -> SceneEntity {
+        let mut entity = SceneEntity::new(timestamp, id);
+        if let Some(name) = name {
+            entity.metadata.push(KeyValue {
+                key: "name",
+                value: name.clone(),
+            });
+        }
+        entity
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -593,6 +605,19 @@ struct Cylinder {
     bottom_scale: f64,
     top_scale: f64,
     color: Rgba,
+}
+
+impl From<Cube> for Cylinder {
+    /// The upright cylinder that fills the box.
+    fn from(cube: Cube) -> Cylinder {
+        Cylinder {
+            pose: cube.pose,
+            size: cube.size,
+            bottom_scale: 1.0,
+            top_scale: 1.0,
+            color: cube.color,
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -682,50 +707,25 @@ fn arena_message(
     ]);
     let mut entities = vec![floor, walls];
     for (index, object) in arena.objects.iter().enumerate() {
-        let mut entity = SceneEntity::new(timestamp, format!("object/{index}"));
-        if let Some(name) = &object.name {
-            entity.metadata.push(KeyValue {
-                key: "name",
-                value: name.clone(),
-            });
-        }
+        let mut entity = SceneEntity::named(timestamp, format!("object/{index}"), &object.name);
         let shape = cube(object.center, object.size, object.yaw, object.color);
         match object.kind {
             mecha10_sim::ArenaShape::Box => entity.cubes.push(shape),
-            mecha10_sim::ArenaShape::Cylinder => entity.cylinders.push(Cylinder {
-                pose: shape.pose,
-                size: shape.size,
-                bottom_scale: 1.0,
-                top_scale: 1.0,
-                color: shape.color,
-            }),
+            mecha10_sim::ArenaShape::Cylinder => entity.cylinders.push(shape.into()),
         }
         entities.push(entity);
     }
     for (index, goal) in arena.goals.iter().enumerate() {
-        let mut entity = SceneEntity::new(timestamp, format!("goal/{index}"));
-        if let Some(name) = &goal.name {
-            entity.metadata.push(KeyValue {
-                key: "name",
-                value: name.clone(),
-            });
-        }
-        let disc = cube(
+        let mut entity = SceneEntity::named(timestamp, format!("goal/{index}"), &goal.name);
+        let mut disc: Cylinder = cube(
             [goal.center[0], goal.center[1], GOAL_THICKNESS / 2.0],
             [2.0 * goal.radius, 2.0 * goal.radius, GOAL_THICKNESS],
             0.0,
             GOAL_COLOR,
-        );
-        entity.cylinders.push(Cylinder {
-            pose: disc.pose,
-            size: disc.size,
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color: Rgba {
-                a: 0.5,
-                ..disc.color
-            },
-        });
+        )
+        .into();
+        disc.color.a = 0.5;
+        entity.cylinders.push(disc);
         entities.push(entity);
     }
     let scene = SceneUpdate {

@@ -11,7 +11,6 @@ use std::time::{Duration, Instant};
 use mecha10_messaging::{Envelope, TopicPath};
 use mecha10_nodes::sim_batch::{self, Input, Tap};
 
-use super::format::ChannelKey;
 use super::replay::{load, Loaded};
 use super::writer::{RecordingWriter, Split};
 use super::{print_summary, Report, FLUSH_EVERY};
@@ -61,13 +60,7 @@ impl SimRecording {
 
 impl Tap for SimRecording {
     fn message(&mut self, envelope: &Envelope, time_ns: u64) -> anyhow::Result<()> {
-        let key = ChannelKey {
-            topic: envelope.topic.as_str().to_owned(),
-            publisher: envelope.publisher.to_string(),
-            encoding: envelope.encoding,
-        };
-        let payload = envelope.payload.bytes();
-        if let Some(warning) = self.file.write(&key, envelope.seq, time_ns, &payload)? {
+        if let Some(warning) = self.file.write_envelope(envelope, time_ns)? {
             self.warnings.push(warning);
         }
         if self.flushed.elapsed() >= FLUSH_EVERY {

@@ -282,6 +282,21 @@ impl RecordingWriter {
         written
     }
 
+    /// Writes one bus message as published by its publisher, logged at `time_ns` (its
+    /// publish time, or a batch's simulated time), as [`RecordingWriter::write`] does.
+    pub(crate) fn write_envelope(
+        &mut self,
+        envelope: &mecha10_messaging::Envelope,
+        time_ns: u64,
+    ) -> anyhow::Result<Option<String>> {
+        let key = ChannelKey {
+            topic: envelope.topic.as_str().to_owned(),
+            publisher: envelope.publisher.to_string(),
+            encoding: envelope.encoding,
+        };
+        self.write(&key, envelope.seq, time_ns, &envelope.payload.bytes())
+    }
+
     /// Ends the current chunk and writes it to the file.
     pub(crate) fn flush(&mut self) -> anyhow::Result<()> {
         // The `mcap` writer flushes the file too.

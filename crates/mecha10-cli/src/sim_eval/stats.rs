@@ -76,12 +76,10 @@ pub(crate) fn spread(values: &[f64]) -> Option<Spread> {
         sample.sort_by(f64::total_cmp);
         medians.push(median_of_sorted(&sample));
     }
-    medians.sort_by(f64::total_cmp);
-    let at = |q: f64| medians[((RESAMPLES - 1) as f64 * q).round() as usize];
     Some(Spread {
         n: values.len(),
         median: median_of_sorted(&sorted),
-        ci95: [at(0.025), at(0.975)],
+        ci95: percentile_interval(medians),
         mean: values.iter().sum::<f64>() / values.len() as f64,
         min: sorted[0],
         max: sorted[sorted.len() - 1],
@@ -126,15 +124,21 @@ pub(crate) fn paired(a: &[f64], b: &[f64], higher_is_better: bool) -> Paired {
         };
         means.push(m);
     }
-    means.sort_by(f64::total_cmp);
-    let at = |q: f64| means[((RESAMPLES - 1) as f64 * q).round() as usize];
     Paired {
         n,
         mean_difference: mean(&mut differences.iter().copied()),
-        ci95: [at(0.025), at(0.975)],
+        ci95: percentile_interval(means),
         p_b_better: better / RESAMPLES as f64,
         higher_is_better,
     }
+}
+
+/// The bootstrap's percentile 95 % interval: the 2.5th and 97.5th percentiles of the
+/// resampled `statistics`.
+fn percentile_interval(mut statistics: Vec<f64>) -> [f64; 2] {
+    statistics.sort_by(f64::total_cmp);
+    let at = |q: f64| statistics[((statistics.len() - 1) as f64 * q).round() as usize];
+    [at(0.025), at(0.975)]
 }
 
 fn median_of_sorted(sorted: &[f64]) -> f64 {
