@@ -225,6 +225,17 @@ impl TopicFilter {
         }
     }
 
+    /// What to subscribe to: the one pattern asked for when that is all, so that the session
+    /// sends the recorder nothing else (and publishers that encode only for an audience,
+    /// such as the session's `/log`, have none in it); every topic otherwise, which
+    /// [`TopicFilter::wants`] then sorts.
+    fn subscription(&self) -> anyhow::Result<TopicPattern> {
+        match self.patterns.as_slice() {
+            [only] if !self.all && self.include.is_none() => Ok(only.clone()),
+            _ => TopicPattern::new("/**").map_err(|e| anyhow::anyhow!("{e}")),
+        }
+    }
+
     fn wants(&self, topic: &TopicPath) -> bool {
         let name = topic.as_str();
         let chosen = self.all
@@ -259,11 +270,7 @@ async fn record_bus(
         qos.reliability = Reliability::Reliable;
     }
     let sub = match bus
-        .subscribe_as(
-            TopicPattern::new("/**").map_err(|e| anyhow::anyhow!("{e}"))?,
-            qos,
-            introspect::TOOL,
-        )
+        .subscribe_as(filter.subscription()?, qos, introspect::TOOL)
         .await
     {
         Ok(sub) => sub,
