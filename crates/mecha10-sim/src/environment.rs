@@ -293,6 +293,29 @@ impl Environment {
             let at = Fields::at(objects.clone().index(i));
             at.each("scale", object.scale, &ranges::DISTANCE)?;
         }
+        if let Some(jitter) = self.randomize.as_ref().and_then(|r| r.spawn_jitter) {
+            let at = JsonPath::root().key("randomize").key("spawn_jitter");
+            for (field, value) in [("position", jitter.position), ("yaw", jitter.yaw)] {
+                if !(value.is_finite() && value >= 0.0) {
+                    return Err(Invalid::new(
+                        vec![at.clone().key(field)],
+                        format!("{value} is not a reach: it must be 0 or more"),
+                    ));
+                }
+            }
+            let d = jitter.position;
+            for (i, spawn) in self.spawn_points.iter().enumerate() {
+                let [x, _, z] = spawn.position;
+                if !(x.abs() + d < hx && z.abs() + d < hz) {
+                    return Err(Invalid::new(
+                        vec![at.key("position")],
+                        format!(
+                            "a jitter of {d} m takes spawn point {i} at ({x}, {z}) outside the arena, which spans x and z within ±{hx} and ±{hz}"
+                        ),
+                    ));
+                }
+            }
+        }
         if let Some(randomize) = &self.randomize {
             let at = JsonPath::root().key("randomize").key("objects");
             for (i, bounds) in randomize.objects.iter().enumerate() {

@@ -48,6 +48,8 @@ mod color;
 mod environment;
 mod environment_load;
 mod error;
+mod figure;
+mod histogram;
 mod loading;
 mod model;
 mod model_load;
@@ -67,12 +69,14 @@ pub use crate::environment::{
     Environment, Goal, Lighting, ObjectKind, ObjectProperties, SceneObject, SpawnPoint,
 };
 pub use crate::error::{Result, SimError};
+pub use crate::figure::image_to_png;
+pub use crate::histogram::{bins, histogram_png};
 pub use crate::model::{
     Camera, CameraProperties, ImuProperties, ImuSensor, Lidar, LidarProperties, Locomotion,
     LocomotionKind, ObstacleProperties, ObstacleSensor, PhysicalProperties, RobotModel, Sensors,
 };
-pub use crate::randomize::{ObjectBounds, Randomize, SplitMix64};
+pub use crate::randomize::{ObjectBounds, Randomize, SpawnJitter, SplitMix64};
 pub use crate::report::{Recorder, Report, DEFAULT_COVERAGE_CELL};
 pub use crate::settings::{GodotSettings, SimulationSettings};
-pub use crate::trajectory::image_to_png;
+pub use crate::trajectory::{contact_sheet, trajectory_figure, Trace, CONTACT_SHEET_MAX};
 pub use crate::world::{Due, Pose2, SimState, StepInfo, Velocity2, World, WorldConfig};

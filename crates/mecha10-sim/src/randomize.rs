@@ -1,6 +1,6 @@
 //! What a seed varies beyond the sensors' noise, where an environment asks for it in its
-//! `randomize` section: the spawn point, among the environment's `spawn_points`, and objects'
-//! positions and headings within the bounds it gives. `mecha10 sim eval` runs one episode per
+//! `randomize` section: the spawn point, among the environment's `spawn_points`, the start
+//! pose jittered around it, and objects' positions and headings within the bounds it gives. `mecha10 sim eval` runs one episode per
 //! seed; `sim run --seed S` builds the same world as episode S.
 
 use serde::{Deserialize, Serialize};
@@ -15,9 +15,24 @@ pub struct Randomize {
     /// simulation's `spawn_point`.
     #[serde(default)]
     pub spawn_point: bool,
+    /// How far the seed moves and turns the start pose away from the spawn point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spawn_jitter: Option<SpawnJitter>,
     /// Objects the seed moves, each within its bounds.
     #[serde(default)]
     pub objects: Vec<ObjectBounds>,
+}
+
+/// `randomize.spawn_jitter`: the start pose, uniformly within these of the spawn point.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpawnJitter {
+    /// Up to this far along each of x and z, either way, m.
+    #[serde(default)]
+    pub position: f64,
+    /// Up to this many degrees of heading, either way.
+    #[serde(default)]
+    pub yaw: f64,
 }
 
 /// Where the seed may put one object.
@@ -98,6 +113,21 @@ impl Environment {
                 object.rotation[1] = random.between(yaw);
             }
         }
+        // After the objects, so that adding a jitter leaves their places for each seed as
+        // they were. Every spawn point moves: the one the world starts at is either the
+        // seed's pick or the simulation's `spawn_point`.
+        if let Some(jitter) = randomize.spawn_jitter {
+            let (d, a) = (jitter.position, jitter.yaw);
+            for spawn in &mut env.spawn_points {
+                if d > 0.0 {
+                    spawn.position[0] += random.between([-d, d]);
+                    spawn.position[2] += random.between([-d, d]);
+                }
+                if a > 0.0 {
+                    spawn.rotation[1] += random.between([-a, a]);
+                }
+            }
+        }
         (env, spawn)
     }
 }
@@ -115,6 +145,7 @@ mod tests {
         .unwrap();
         env.randomize = Some(Randomize {
             spawn_point: true,
+            spawn_jitter: None,
             objects: vec![ObjectBounds {
                 object: 1,
                 x: Some([-3.0, -1.0]),
@@ -144,6 +175,38 @@ mod tests {
             env.spawn_points.len(),
             "every spawn point comes up"
         );
+        let mut plain = env.clone();
+        plain.randomize = None;
+        assert_eq!(plain.randomized(7), (plain.clone(), None));
+    }
+
+    #[test]
+    fn a_jitter_moves_the_start_within_its_reach_and_leaves_the_objects_as_they_were() {
+        let env = arena();
+        let mut jittered = env.clone();
+        let jitter = SpawnJitter {
+            position: 0.3,
+            yaw: 20.0,
+        };
+        if let Some(r) = jittered.randomize.as_mut() {
+            r.spawn_jitter = Some(jitter);
+        }
+        let mut moved_any = false;
+        for seed in 0..50 {
+            let (plain, spawn) = env.randomized(seed);
+            let (with, spawn_j) = jittered.randomized(seed);
+            assert_eq!(
+                (plain.objects.clone(), spawn),
+                (with.objects.clone(), spawn_j)
+            );
+            for (a, b) in plain.spawn_points.iter().zip(&with.spawn_points) {
+                assert!((a.position[0] - b.position[0]).abs() <= 0.3);
+                assert!((a.position[2] - b.position[2]).abs() <= 0.3);
+                assert!((a.rotation[1] - b.rotation[1]).abs() <= 20.0);
+                moved_any |= a != b;
+            }
+        }
+        assert!(moved_any);
         let mut plain = env.clone();
         plain.randomize = None;
         assert_eq!(plain.randomized(7), (plain.clone(), None));

@@ -28,7 +28,8 @@ pub struct Report {
     pub final_pose: Pose2,
     /// Whether it ended touching a wall or an object.
     pub final_in_contact: bool,
-    /// Fraction of the arena's grid cells the footprint has covered, 0–1.
+    /// Fraction of the arena's free grid cells (those whose centre no object covers) the
+    /// footprint has covered, 0–1.
     pub coverage: f64,
     /// Side of a coverage cell, m.
     pub coverage_cell_m: f64,
@@ -39,6 +40,10 @@ pub struct Report {
     /// hash drove the same path, bit for bit; one differing bit changes it.
     #[serde(default)]
     pub trajectory_hash: String,
+    /// The least gap between the footprint and any wall or object over the run, m: 0 once it
+    /// touched one.
+    #[serde(default)]
+    pub min_clearance_m: f64,
     /// Only with goals in the environment: whether the robot's centre entered a goal with no
     /// collision before it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -64,7 +69,14 @@ pub struct Recorder {
     columns: usize,
     rows: usize,
     visited: Vec<bool>,
+    /// Cells whose centre no object covers: those coverage counts.
+    free: Vec<bool>,
+    free_count: usize,
     visited_count: usize,
+    min_clearance: f64,
+    /// Where each collision began (the robot's centre).
+    collision_points: Vec<(f64, f64)>,
+    collisions_seen: u64,
     distance: f64,
     start: Pose2,
     last: Pose2,
@@ -114,13 +126,28 @@ impl Recorder {
         let columns = ((2.0 * hx / cell).round() as usize).max(1);
         let rows = ((2.0 * hy / cell).round() as usize).max(1);
         let start = world.pose();
+        let objects = world.solids().get(4..).unwrap_or_default();
+        let free: Vec<bool> = (0..columns * rows)
+            .map(|i| {
+                let centre = (
+                    -hx + ((i % columns) as f64 + 0.5) * cell,
+                    -hy + ((i / columns) as f64 + 0.5) * cell,
+                );
+                !objects.iter().any(|o| o.contains(centre))
+            })
+            .collect();
         let mut recorder = Recorder {
             cell,
             origin: (-hx, -hy),
             columns,
             rows,
             visited: vec![false; columns * rows],
+            free_count: free.iter().filter(|f| **f).count(),
+            free,
             visited_count: 0,
+            min_clearance: f64::INFINITY,
+            collision_points: Vec::new(),
+            collisions_seen: world.collisions(),
             distance: 0.0,
             start,
             last: start,
@@ -131,6 +158,7 @@ impl Recorder {
             reached: None,
         };
         recorder.check_goals(world);
+        recorder.check_clearance(world);
         recorder.hash.pose(&start);
         recorder.mark(world);
         recorder
@@ -141,6 +169,11 @@ impl Recorder {
         let pose = world.pose();
         self.hash.pose(&pose);
         self.check_goals(world);
+        self.check_clearance(world);
+        if world.collisions() > self.collisions_seen {
+            self.collisions_seen = world.collisions();
+            self.collision_points.push((pose.x, pose.y));
+        }
         self.distance += pose.distance_to(&self.last);
         self.last = pose;
         if let Some(&(x, y)) = self.path.last() {
@@ -167,6 +200,30 @@ impl Recorder {
         }
     }
 
+    /// Lowers the least clearance to the footprint's gap to the nearest solid now.
+    fn check_clearance(&mut self, world: &World) {
+        if self.min_clearance == 0.0 {
+            return;
+        }
+        let pose = world.pose();
+        let (length, width) = world.model().footprint();
+        let (l, w) = (length / 2.0, width / 2.0);
+        // No point of the footprint is farther than this from its centre: a solid whose
+        // distance from the centre, less this, is no nearer than the least gap so far cannot
+        // lower it, and most solids are skipped on most steps.
+        let reach = l.hypot(w);
+        let corners = [(l, w), (-l, w), (-l, -w), (l, -w)].map(|(f, s)| pose.transform(f, s));
+        for solid in world.solids() {
+            if solid.distance_to_point((pose.x, pose.y)) - reach >= self.min_clearance {
+                continue;
+            }
+            self.min_clearance = self.min_clearance.min(solid.distance_to(&corners));
+        }
+        if world.in_contact() {
+            self.min_clearance = 0.0;
+        }
+    }
+
     /// Marks the cells under the footprint, sampled at half a cell or finer.
     fn mark(&mut self, world: &World) {
         let pose = world.pose();
@@ -189,7 +246,7 @@ impl Recorder {
                 let index = cy as usize * self.columns + cx as usize;
                 if !self.visited[index] {
                     self.visited[index] = true;
-                    self.visited_count += 1;
+                    self.visited_count += usize::from(self.free[index]);
                 }
             }
         }
@@ -200,9 +257,24 @@ impl Recorder {
         self.distance
     }
 
-    /// Fraction of the arena's cells covered so far.
+    /// Fraction of the arena's free cells covered so far.
     pub fn coverage(&self) -> f64 {
-        self.visited_count as f64 / self.visited.len() as f64
+        self.visited_count as f64 / self.free_count.max(1) as f64
+    }
+
+    /// The arena's free cells: those whose centre no object covers.
+    pub fn free_cells(&self) -> usize {
+        self.free_count
+    }
+
+    /// The least gap between the footprint and a wall or object so far, m.
+    pub fn min_clearance_m(&self) -> f64 {
+        self.min_clearance
+    }
+
+    /// Where each collision so far began: the robot's centre then.
+    pub fn collision_points(&self) -> &[(f64, f64)] {
+        &self.collision_points
     }
 
     /// The path: world points at least 2 cm apart, from the start pose on.
@@ -242,6 +314,7 @@ impl Recorder {
             coverage_cell_m: self.cell,
             seed: world.config().seed,
             trajectory_hash: self.trajectory_hash(),
+            min_clearance_m: self.min_clearance,
             success: (!self.goals.is_empty()).then(|| {
                 self.reached
                     .is_some_and(|(_, _, collisions)| collisions == 0)

@@ -176,6 +176,114 @@ impl Solid {
     }
 }
 
+impl Solid {
+    /// The gap between this solid and the convex polygon `corners` (in order around it), m:
+    /// 0 when they touch or overlap.
+    pub(crate) fn distance_to(&self, corners: &[(f64, f64)]) -> f64 {
+        match self.outline {
+            Outline::Rect {
+                center,
+                half,
+                sin_cos: (s, c),
+                ..
+            } => {
+                let (hx, hy) = half;
+                let mine = [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)]
+                    .map(|(x, y)| (center.0 + c * x - s * y, center.1 + s * x + c * y));
+                polygon_gap(&mine, corners)
+            }
+            Outline::Circle { center, radius } => {
+                if polygon_contains(corners, center) {
+                    return 0.0;
+                }
+                let nearest = edges(corners)
+                    .map(|(a, b)| point_segment(center, a, b))
+                    .fold(f64::INFINITY, f64::min);
+                (nearest - radius).max(0.0)
+            }
+        }
+    }
+}
+
+impl Solid {
+    /// The distance from the point `p` to this solid's outline, m: 0 inside. Cheap, for a
+    /// lower bound before [`Solid::distance_to`].
+    pub(crate) fn distance_to_point(&self, p: (f64, f64)) -> f64 {
+        match self.outline {
+            Outline::Rect {
+                center,
+                half,
+                sin_cos: (s, c),
+                ..
+            } => {
+                let (dx, dy) = (p.0 - center.0, p.1 - center.1);
+                let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+                let (ou, ov) = ((u.abs() - half.0).max(0.0), (v.abs() - half.1).max(0.0));
+                ou.hypot(ov)
+            }
+            Outline::Circle { center, radius } => {
+                ((p.0 - center.0).hypot(p.1 - center.1) - radius).max(0.0)
+            }
+        }
+    }
+}
+
+fn edges(polygon: &[(f64, f64)]) -> impl Iterator<Item = ((f64, f64), (f64, f64))> + '_ {
+    (0..polygon.len()).map(|i| (polygon[i], polygon[(i + 1) % polygon.len()]))
+}
+
+fn point_segment(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
+}
+
+/// Whether `p` is inside the convex polygon (either winding).
+fn polygon_contains(polygon: &[(f64, f64)], p: (f64, f64)) -> bool {
+    let mut sign = 0.0;
+    for (a, b) in edges(polygon) {
+        let cross = (b.0 - a.0) * (p.1 - a.1) - (b.1 - a.1) * (p.0 - a.0);
+        if cross != 0.0 {
+            if sign != 0.0 && cross.signum() != sign {
+                return false;
+            }
+            sign = cross.signum();
+        }
+    }
+    true
+}
+
+/// The gap between two convex polygons: 0 if some edge's normal does not separate them
+/// (separating axes), else the nearest vertex-to-edge distance either way.
+fn polygon_gap(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
+    let separated = edges(a).chain(edges(b)).any(|(p, q)| {
+        let axis = (q.1 - p.1, p.0 - q.0);
+        let project = |poly: &[(f64, f64)]| {
+            poly.iter()
+                .map(|v| v.0 * axis.0 + v.1 * axis.1)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                    (lo.min(x), hi.max(x))
+                })
+        };
+        let ((a0, a1), (b0, b1)) = (project(a), project(b));
+        a1 < b0 || b1 < a0
+    });
+    if !separated {
+        return 0.0;
+    }
+    let one_way = |from: &[(f64, f64)], to: &[(f64, f64)]| {
+        from.iter()
+            .flat_map(|&v| edges(to).map(move |(p, q)| point_segment(v, p, q)))
+            .fold(f64::INFINITY, f64::min)
+    };
+    one_way(a, b).min(one_way(b, a))
+}
+
 /// The solids of an environment: four walls first, then the objects in file order.
 pub(crate) fn solids(env: &Environment) -> Vec<Solid> {
     let (hx, hy) = env.half_extents();
@@ -246,6 +354,42 @@ mod tests {
         assert!((hit.normal.0 + 1.0).abs() < 1e-9 && hit.normal.1.abs() < 1e-9);
         assert!(b.intersect((0.0, 0.0), (-1.0, 0.0)).is_none());
         assert!(b.contains((3.9, 0.4)) && !b.contains((3.0, 0.6)));
+    }
+
+    #[test]
+    fn the_gap_to_a_footprint_is_the_nearest_distance_and_0_on_overlap() {
+        let square = |x: f64, y: f64| {
+            [
+                (x + 0.5, y + 0.5),
+                (x - 0.5, y + 0.5),
+                (x - 0.5, y - 0.5),
+                (x + 0.5, y - 0.5),
+            ]
+        };
+        let b = solid(Outline::rect((0.0, 0.0), (1.0, 1.0), 0.0));
+        assert!((b.distance_to(&square(3.0, 0.0)) - 1.5).abs() < 1e-9);
+        // Corner to corner, diagonally.
+        assert!((b.distance_to(&square(2.5, 2.5)) - 2f64.sqrt()).abs() < 1e-9);
+        assert_eq!(b.distance_to(&square(1.2, 0.0)), 0.0);
+        assert_eq!(b.distance_to(&square(0.0, 0.0)), 0.0, "inside");
+        // Turned an eighth, its corner reaches sqrt(2) along x.
+        let turned = solid(Outline::rect(
+            (0.0, 0.0),
+            (1.0, 1.0),
+            std::f64::consts::FRAC_PI_4,
+        ));
+        assert!((turned.distance_to(&square(3.0, 0.0)) - (2.5 - 2f64.sqrt())).abs() < 1e-9);
+        let c = solid(Outline::Circle {
+            center: (0.0, 0.0),
+            radius: 1.0,
+        });
+        assert!((c.distance_to(&square(0.0, 3.0)) - 1.5).abs() < 1e-9);
+        assert_eq!(c.distance_to(&square(0.0, 1.2)), 0.0);
+        assert_eq!(c.distance_to(&square(0.0, 0.0)), 0.0, "around the centre");
+        assert!((b.distance_to_point((3.0, 2.0)) - 5f64.sqrt()).abs() < 1e-9);
+        assert_eq!(b.distance_to_point((0.5, -0.5)), 0.0);
+        assert!((turned.distance_to_point((3.0, 0.0)) - (3.0 - 2f64.sqrt())).abs() < 1e-9);
+        assert!((c.distance_to_point((0.0, -3.0)) - 2.0).abs() < 1e-9);
     }
 
     #[test]

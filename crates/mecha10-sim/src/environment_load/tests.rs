@@ -179,3 +179,24 @@ fn a_randomize_section_loads_and_its_mistakes_are_refused_where_they_are_written
     let message = error(r#"{"randomize": {"spawn": true}}"#);
     assert!(message.contains("unknown field `spawn`"), "{message}");
 }
+
+#[test]
+fn a_spawn_jitter_that_reaches_past_the_walls_is_refused_where_it_is_written() {
+    let env = Environment::with_overrides(
+        "basic_arena",
+        &local(r#"{"randomize": {"spawn_jitter": {"position": 0.5, "yaw": 30}}}"#),
+    )
+    .unwrap();
+    let jitter = env.randomize.as_ref().and_then(|r| r.spawn_jitter).unwrap();
+    assert_eq!((jitter.position, jitter.yaw), (0.5, 30.0));
+    let text = "{\n  \"randomize\": {\"spawn_jitter\": {\"position\": 1.6}}\n}";
+    assert_eq!(
+        error(text),
+        "simulation/environments/basic_arena/environment.json:2:46: randomize.spawn_jitter.position: a jitter of 1.6 m takes spawn point 1 at (-3.5, 3.5) outside the arena, which spans x and z within ±5 and ±5"
+    );
+    let message = error(r#"{"randomize": {"spawn_jitter": {"yaw": -5}}}"#);
+    assert!(
+        message.contains("randomize.spawn_jitter.yaw: -5 is not a reach"),
+        "{message}"
+    );
+}

@@ -35,8 +35,12 @@ fn distance_coverage_and_report_follow_the_drive() {
     )
     .unwrap();
     let mut recorder = Recorder::new(&world);
+    // 1600 cells of 0.25 m, less the 64 under the 2 m box and the 12 whose centres the
+    // cylinder of 0.5 m radius covers.
+    assert_eq!(recorder.free_cells(), 1600 - 64 - 12);
+    let free = recorder.free_cells() as f64;
     // Footprint 0.5 × 0.3 m on 0.25 m cells: two or three cells by two, at the start.
-    let at_start = recorder.coverage() * 1600.0;
+    let at_start = recorder.coverage() * free;
     assert!((4.0..=9.0).contains(&at_start), "{at_start} cells");
     for _ in 0..200 {
         world.step(Twist {
@@ -51,12 +55,20 @@ fn distance_coverage_and_report_follow_the_drive() {
         recorder.distance_m()
     );
     // Sweeping ~0.94 m more covers about four more columns of cells.
-    let cells = recorder.coverage() * 1600.0;
+    let cells = recorder.coverage() * free;
     assert!(
         cells >= at_start + 6.0 && cells <= at_start + 16.0,
         "{cells} cells"
     );
     let report = recorder.report(&world, 0.5);
+    // The nearest solid at the end: the box's corner at (2, -2), from the footprint's front
+    // right corner at (0.94 + 0.25, -0.15).
+    let gap = (2.0 - 0.9375 - 0.25f64).hypot(2.0 - 0.15);
+    assert!(
+        (report.min_clearance_m - gap).abs() < 0.01,
+        "{}",
+        report.min_clearance_m
+    );
     assert_eq!(report.ticks, 200);
     assert!((report.sim_seconds - 2.0).abs() < 1e-12);
     assert!((report.real_time_factor - 4.0).abs() < 1e-12);
@@ -82,6 +94,39 @@ fn distance_coverage_and_report_follow_the_drive() {
 }
 
 #[test]
+fn a_drive_into_the_wall_leaves_no_clearance_and_marks_where_it_hit() {
+    let mut world = World::new(
+        RobotModel::builtin("rover").unwrap(),
+        arena_with_objects(),
+        WorldConfig::default(),
+    )
+    .unwrap();
+    let mut recorder = Recorder::new(&world);
+    // At the start, the cylinder of radius 0.5 at (-2, 2) is nearest, to the rear left corner.
+    let gap = (2.0 - 0.25f64).hypot(2.0 - 0.15) - 0.5;
+    assert!(
+        (recorder.min_clearance_m() - gap).abs() < 1e-6,
+        "{}",
+        recorder.min_clearance_m()
+    );
+    for _ in 0..1200 {
+        world.step(Twist {
+            linear: 0.5,
+            angular: 0.0,
+        });
+        recorder.record(&world);
+    }
+    assert!(world.collisions() >= 1);
+    assert_eq!(recorder.min_clearance_m(), 0.0);
+    assert_eq!(recorder.collision_points().len() as u64, world.collisions());
+    let (x, y) = recorder.collision_points()[0];
+    assert!(
+        (x - 4.75).abs() < 0.05 && y.abs() < 0.01,
+        "hit at ({x}, {y})"
+    );
+}
+
+#[test]
 fn trajectory_picture_shows_arena_objects_path_and_marks() {
     let mut world = World::new(
         RobotModel::builtin("rover").unwrap(),
@@ -99,8 +144,14 @@ fn trajectory_picture_shows_arena_objects_path_and_marks() {
     }
     let bytes = recorder.trajectory_png(&world).unwrap();
     let (w, h, data) = decode(&bytes);
-    // 10.4 m with walls at 60 px/m, plus a 16 px margin on each side.
-    assert_eq!((w, h), (656, 656));
+    let view = crate::trajectory::figure_view(world.environment());
+    // 10.4 m with walls at 60 px/m, with the margins for the axes and the legend beside.
+    assert_eq!(view.scale, 60.0);
+    assert!(w > 48 + 624 + 190 && h >= 40 + 624 + 40, "{w} × {h}");
+    let at = |x: i64, y: i64| {
+        let i = (y as usize * w as usize + x as usize) * 3;
+        [data[i], data[i + 1], data[i + 2]]
+    };
     let has = |rgb: [u8; 3]| data.chunks_exact(3).any(|p| p == rgb);
     assert!(has([255, 0, 0]), "the red box");
     assert!(has([0, 0, 255]), "the blue cylinder");
@@ -112,15 +163,35 @@ fn trajectory_picture_shows_arena_objects_path_and_marks() {
         has([0x1E, 0xA0, 0x3C]) && has([0xD6, 0x27, 0x28]),
         "start and end marks"
     );
+    assert_eq!(
+        has([0xFF, 0x7F, 0x0E]),
+        !recorder.collision_points().is_empty(),
+        "a collision mark for each collision"
+    );
     // The box at file (3, _, 3) is world (3, -3): right of and below the centre.
-    let scale = 60.0;
     let px = |x: f64, y: f64| {
-        let (cx, cy) = (w as f64 / 2.0 + x * scale, h as f64 / 2.0 - y * scale);
-        let i = (cy as usize * w as usize + cx as usize) * 3;
-        [data[i], data[i + 1], data[i + 2]]
+        let (cx, cy) = view.px((x, y));
+        at(cx as i64, cy as i64)
     };
     assert_eq!(px(3.0, -3.0), [255, 0, 0]);
     assert_eq!(px(-2.0, 2.0), [0, 0, 255]);
+    // Ink below the arena (the x ticks' labels), left of it (the y ticks'), and in the
+    // legend right of it.
+    let ink = |xs: std::ops::Range<i64>, ys: std::ops::Range<i64>| {
+        ys.clone()
+            .flat_map(|y| xs.clone().map(move |x| (x, y)))
+            .filter(|&(x, y)| at(x, y) == [0x20, 0x20, 0x20])
+            .count()
+    };
+    let (left, top) = view.px((-5.2, 5.2));
+    let (right, bottom) = view.px((5.2, -5.2));
+    let (left, top, right, bottom) = (left as i64, top as i64, right as i64, bottom as i64);
+    assert!(
+        ink(left..right, bottom + 7..bottom + 18) > 50,
+        "x tick labels"
+    );
+    assert!(ink(0..left - 6, top..bottom) > 50, "y tick labels");
+    assert!(ink(right + 16..w as i64, top..top + 100) > 50, "the legend");
     if let Ok(dir) = std::env::var("MECHA10_SIM_TEST_OUT") {
         std::fs::write(std::path::Path::new(&dir).join("trajectory.png"), &bytes).unwrap();
     }
