@@ -44,7 +44,8 @@ pub(crate) struct SimEvalArgs {
     behavior: Option<String>,
     /// Run two behaviors over the same seeds and compare them, episode by episode: B's
     /// difference from A with its interval, and how likely B is the better. `--min-success`
-    /// then gates B.
+    /// then gates B. Each is a name in the behaviors directory or the path of a tree's file
+    /// (`old/explore.json`: yesterday's version of it, or one with other settings).
     #[arg(long, num_args = 2, value_names = ["A", "B"], conflicts_with_all = ["behavior", "shard"])]
     compare: Vec<String>,
     /// Simulated seconds per episode.
@@ -73,14 +74,19 @@ enum EvalCommand {
         dirs: Vec<PathBuf>,
         #[command(flatten)]
         summary: SummaryArgs,
+        /// The project, for the arenas the contact sheet draws (default: the nearest
+        /// directory with a mecha10.json; without one, `--out` gets no pictures).
+        #[arg(long, value_name = "DIR")]
+        project: Option<PathBuf>,
     },
 }
 
 /// Where an evaluation's summary goes, and its gate: the same for a run and a merge.
 #[derive(Debug, Args)]
 struct SummaryArgs {
-    /// Write `episodes.jsonl` (one line per episode), `summary.json` and `summary.md` into
-    /// DIR (made if missing).
+    /// Write `episodes.jsonl` (one line per episode), `summary.json`, `summary.md`,
+    /// `contact_sheet.png` (every episode's path) and `histogram.png` (of the time to the
+    /// goal, or of coverage without goals) into DIR (made if missing).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Print the summary as JSON instead of Markdown.
@@ -194,8 +200,13 @@ fn parse_fraction(text: &str) -> Result<f64, String> {
 }
 
 pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
-    if let Some(EvalCommand::Merge { dirs, summary }) = &args.command {
-        return merge(dirs, summary);
+    if let Some(EvalCommand::Merge {
+        dirs,
+        summary,
+        project,
+    }) = &args.command
+    {
+        return merge(dirs, summary, project.clone());
     }
     let seeds = args.seeds.context("--seeds A..B is required")?;
     let slice = match args.shard {
@@ -222,17 +233,17 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     };
     let setup = SimulationSetup::load(root, environment)?;
     let executor = sim_batch::executor_settings(root, environment)?;
-    let dir = root.join(&executor.behaviors_dir);
+    let behaviors_dir = root.join(&executor.behaviors_dir);
+    let mut sources = Vec::new();
+    for behavior in &behaviors {
+        sources.push(behavior_source(&behaviors_dir, behavior)?);
+    }
     // Loaded once before any episode, so that a mistake is told once: with the built-in
     // actions, or else in the node host, which links the crates that register the project's.
     let mut in_host = Vec::new();
-    for behavior in &behaviors {
-        match sim_batch::load_behavior(
-            &dir,
-            behavior,
-            Some(slice.start),
-            sim_batch::no_project_actions,
-        ) {
+    for (behavior, (dir, name)) in behaviors.iter().zip(&sources) {
+        match sim_batch::load_behavior(dir, name, Some(slice.start), sim_batch::no_project_actions)
+        {
             Ok(_) => in_host.push(false),
             Err(e) if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? => {
                 eprintln!(
@@ -261,14 +272,15 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     let duration = args.duration.get();
     let mut results = Vec::new();
     let started = Instant::now();
-    for behavior in &behaviors {
+    for (behavior, (dir, name)) in behaviors.iter().zip(&sources) {
         eprintln!(
             "mecha10: evaluating `{behavior}` over seeds {slice} ({count} episodes of {duration} s) in {jobs} job(s)"
         );
         let plan = EpisodePlan {
             root: project.root.clone(),
             environment,
-            behavior: behavior.clone(),
+            behavior: name.clone(),
+            behaviors_dir: (*dir != behaviors_dir).then(|| dir.clone()),
             start: slice.start,
             end: slice.end,
             duration_secs: duration,
@@ -298,6 +310,16 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
             .map(|d| format!("; written to {}", d.display()))
             .unwrap_or_default()
     );
+    if let Some(out) = &out {
+        let suffixes: &[&str] = if results.len() == 2 {
+            &["-a", "-b"]
+        } else {
+            &[""]
+        };
+        for ((meta, episodes), suffix) in results.iter().zip(suffixes) {
+            write_pictures(out, &setup, meta, episodes, suffix)?;
+        }
+    }
     if let [(meta_a, a), (meta_b, b)] = results.as_slice() {
         return compare(
             meta_a,
@@ -331,6 +353,36 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     )
 }
 
+/// Where `behavior` is: a name in `behaviors_dir`, or a tree's file by its path (it ends in
+/// `.json` or has a `/`), as its directory and its name there.
+fn behavior_source(behaviors_dir: &Path, behavior: &str) -> anyhow::Result<(PathBuf, String)> {
+    let is_path = behavior.ends_with(".json") || behavior.contains(std::path::MAIN_SEPARATOR);
+    if !is_path {
+        return Ok((behaviors_dir.to_owned(), behavior.to_owned()));
+    }
+    let file = Path::new(behavior);
+    let name = file
+        .file_name()
+        .and_then(|n| n.to_str())
+        .and_then(|n| n.strip_suffix(".json"))
+        .filter(|n| !n.is_empty());
+    let Some(name) = name else {
+        return Err(UsageError(format!(
+            "`{behavior}` is neither a behavior's name nor a tree's file: a file's name ends in .json"
+        ))
+        .into());
+    };
+    if !file.is_file() {
+        return Err(UsageError(format!("there is no behavior file {behavior}")).into());
+    }
+    // Absolute, for the node host, which runs elsewhere.
+    let file = std::path::absolute(file).with_context(|| format!("cannot resolve {behavior}"))?;
+    let dir = file
+        .parent()
+        .map_or_else(|| PathBuf::from("/"), Path::to_owned);
+    Ok((dir, name.to_owned()))
+}
+
 /// `--compare A B`: both summaries, and B against A seed by seed, for each metric that has a
 /// better direction. `min_success` gates B.
 fn compare(
@@ -356,6 +408,7 @@ fn compare(
     }
     metrics.push(("collisions", |e| e.collisions as f64, false));
     metrics.push(("coverage", |e| e.coverage, true));
+    metrics.push(("min_clearance_m", |e| e.min_clearance_m, true));
     let mut paired = serde_json::Map::new();
     for (name, value, higher) in metrics {
         let xs: Vec<f64> = a.iter().map(value).collect();
@@ -465,7 +518,7 @@ struct Meta {
 
 /// `mecha10 sim eval merge`: the slices' episodes, checked to be one evaluation's, every
 /// seed once, summed up as one run of them all would be.
-fn merge(dirs: &[PathBuf], args: &SummaryArgs) -> anyhow::Result<()> {
+fn merge(dirs: &[PathBuf], args: &SummaryArgs, project: Option<PathBuf>) -> anyhow::Result<()> {
     let (out, json, min_success) = (args.out.as_deref(), args.json, args.min_success);
     let mut meta: Option<(Meta, u64, PathBuf)> = None;
     let mut slices = std::collections::BTreeSet::new();
@@ -572,6 +625,14 @@ fn merge(dirs: &[PathBuf], args: &SummaryArgs) -> anyhow::Result<()> {
     let summary = summary(&meta, &episodes, min_success);
     if let Some(out) = out {
         prepare_out(out)?;
+        let setup = crate::project::load_project(project)
+            .and_then(|project| SimulationSetup::load(&project.root, Environment::from_env()?));
+        match setup {
+            Ok(setup) => write_pictures(out, &setup, &meta, &episodes, "")?,
+            Err(e) => eprintln!(
+                "mecha10: no contact sheet or histogram: the project's arena cannot be read ({e:#})"
+            ),
+        }
     }
     let markdown = markdown(&summary);
     finish(
@@ -592,8 +653,10 @@ fn summary(meta: &Meta, episodes: &[Episode], min_success: Option<f64>) -> Value
     let metric = |values: Vec<f64>| stats::spread(&values);
     let metrics = json!({
         "collisions": metric(episodes.iter().map(|e| e.collisions as f64).collect()),
-        "distance_m": metric(episodes.iter().map(|e| e.distance_m).collect()),
         "coverage": metric(episodes.iter().map(|e| e.coverage).collect()),
+        "displacement_m": metric(episodes.iter().map(|e| e.displacement_m).collect()),
+        "min_clearance_m": metric(episodes.iter().map(|e| e.min_clearance_m).collect()),
+        "path_length_m": metric(episodes.iter().map(|e| e.path_length_m).collect()),
         "time_to_goal_s": metric(episodes.iter().filter_map(|e| e.time_to_goal_s).collect()),
     });
     let gate = match (min_success, &success) {
@@ -677,6 +740,50 @@ fn markdown(summary: &Value) -> String {
         ));
     }
     text
+}
+
+/// The metric the histogram shows: the time to the goal where there are goals, else the
+/// coverage; with the value of each episode that has one.
+fn main_metric(meta: &Meta, episodes: &[Episode]) -> (&'static str, Vec<f64>) {
+    if meta.has_goals {
+        (
+            "time_to_goal_s",
+            episodes.iter().filter_map(|e| e.time_to_goal_s).collect(),
+        )
+    } else {
+        ("coverage", episodes.iter().map(|e| e.coverage).collect())
+    }
+}
+
+/// Draws `contact_sheet{suffix}.png` (each episode's path in its arena as the seed made it)
+/// and `histogram{suffix}.png` (of the main metric) into `out`.
+fn write_pictures(
+    out: &Path,
+    setup: &SimulationSetup,
+    meta: &Meta,
+    episodes: &[Episode],
+    suffix: &str,
+) -> anyhow::Result<()> {
+    let runs: Vec<(mecha10_sim::Environment, mecha10_sim::Trace)> = episodes
+        .iter()
+        .map(|e| (setup.environment.randomized(e.seed).0, e.trace()))
+        .collect();
+    let title = format!(
+        "{} over seeds {} in {}",
+        meta.behavior, meta.seeds, meta.environment
+    );
+    let sheet = mecha10_sim::contact_sheet(&title, &setup.model, &runs)?;
+    let (metric, values) = main_metric(meta, episodes);
+    let histogram = mecha10_sim::histogram_png(
+        &format!("{metric} of {} over seeds {}", meta.behavior, meta.seeds),
+        metric,
+        &values,
+    )?;
+    for (name, bytes) in [("contact_sheet", sheet), ("histogram", histogram)] {
+        let path = out.join(format!("{name}{suffix}.png"));
+        std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
 }
 
 /// Makes `dir`, so that a path that cannot be written stops the evaluation before it runs.

@@ -202,7 +202,7 @@ fn the_spec_custom_executor_walkthrough_passes_every_check_and_ticks_in_sim_run(
     let summary = report(&eval);
     assert_eq!(summary["episodes"], 4, "{summary:#}");
     assert!(
-        summary["metrics"]["distance_m"]["min"].as_f64() > Some(0.5),
+        summary["metrics"]["path_length_m"]["min"].as_f64() > Some(0.5),
         "{summary:#}"
     );
     let episodes = project.read("eval/episodes.jsonl");

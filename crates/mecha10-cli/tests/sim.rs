@@ -703,6 +703,19 @@ fn a_live_run_restarts_a_finished_tree_or_stops_as_on_finish_says() {
     assert!(!log.contains("(run 2)"), "{log}");
 }
 
+/// The width and height of the PNG at `path`, from its header.
+fn png_size(path: &std::path::Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "{} is a PNG",
+        path.display()
+    );
+    let word =
+        |at: usize| u32::from_be_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+    (word(16), word(20))
+}
+
 /// Replaces the project's local environment with `json` (over `basic_arena`).
 fn write_environment(project: &TestProject, json: &str) {
     project.write("simulation/environments/basic_arena/environment.json", json);
@@ -748,7 +761,7 @@ fn sim_eval_sums_up_seeds_the_same_each_time_and_gates_on_the_success_interval()
     assert_eq!(one, two);
     assert_eq!(one["episodes"], 20);
     assert_eq!(one["seeds"], "0..20");
-    let metrics = &one["metrics"]["distance_m"];
+    let metrics = &one["metrics"]["path_length_m"];
     assert_eq!(metrics["n"], 20);
     let (lo, median, hi) = (
         metrics["ci95"][0].as_f64().unwrap(),
@@ -775,7 +788,42 @@ fn sim_eval_sums_up_seeds_the_same_each_time_and_gates_on_the_success_interval()
     );
     assert!(project
         .read("eval/summary.md")
-        .contains("| distance_m | 20 |"));
+        .contains("| path_length_m | 20 |"));
+    // Every episode's line has the metrics, the path and where collisions began.
+    for episode in &episodes {
+        for field in [
+            "success",
+            "collisions",
+            "time_to_goal_s",
+            "displacement_m",
+            "path_length_m",
+            "coverage",
+            "min_clearance_m",
+            "ticks",
+            "completions",
+            "wall_s",
+        ] {
+            assert!(episode.get(field).is_some(), "`{field}` in {episode}");
+        }
+        assert!(episode["path"].as_array().is_some_and(|p| p.len() > 10));
+        assert_eq!(
+            episode["collision_points"].as_array().map(Vec::len),
+            episode["collisions"].as_u64().map(|n| n as usize),
+            "{episode}"
+        );
+        let clearance = episode["min_clearance_m"].as_f64().unwrap();
+        assert_eq!(clearance == 0.0, episode["collisions"] != 0, "{episode}");
+    }
+    assert_eq!(run["min_clearance_m"], thirteen["min_clearance_m"]);
+    // The pictures: every episode on one sheet, and the histogram of the time to the goal.
+    let (w, h) = png_size(&project.path("eval/contact_sheet.png"));
+    // 20 tiles: five columns and four rows of about 160 px.
+    assert!(
+        (800..1000).contains(&w) && (650..850).contains(&h),
+        "{w} × {h}"
+    );
+    let (w, h) = png_size(&project.path("eval/histogram.png"));
+    assert!(w >= 500 && h >= 300, "{w} × {h}");
 
     // Backing into the wall never reaches the goal: 0 of 20, the interval below 20 %.
     let wall = eval_json(
@@ -860,6 +908,52 @@ fn sim_eval_sums_up_seeds_the_same_each_time_and_gates_on_the_success_interval()
     assert!(success["p_b_better"].as_f64().unwrap() > 0.95, "{success}");
     assert_eq!(compared["a"]["behavior"], "into_wall");
     assert_eq!(compared["b"]["success"]["successes"], 20);
+
+    // Yesterday's version of a tree, from its file, against today's.
+    project.write(
+        "old/to_goal.json",
+        &project
+            .read("behaviors/into_wall.json")
+            .replace("into_wall", "to_goal"),
+    );
+    let compared = eval_json(
+        &project,
+        &[
+            "--seeds",
+            "0..8",
+            "--duration",
+            "15",
+            "--compare",
+            "old/to_goal.json",
+            "to_goal",
+            "--out",
+            "ab",
+        ],
+    );
+    assert_eq!(
+        compared["ranking"],
+        serde_json::json!(["to_goal", "old/to_goal.json"]),
+        "{compared}"
+    );
+    assert_eq!(compared["a"]["success"]["successes"], 0, "{compared}");
+    for file in [
+        "contact_sheet-a.png",
+        "contact_sheet-b.png",
+        "histogram-a.png",
+        "episodes-b.jsonl",
+    ] {
+        assert!(project.path(&format!("ab/{file}")).is_file(), "ab/{file}");
+    }
+    let out = project.run(&[
+        "sim",
+        "eval",
+        "--seeds",
+        "0..2",
+        "--compare",
+        "to_goal",
+        "gone/to_goal.json",
+    ]);
+    assert_fails_with(&out, 2, &["there is no behavior file gone/to_goal.json"]);
 }
 
 #[test]
@@ -895,7 +989,7 @@ fn four_shards_of_an_evaluation_merge_into_the_summary_of_one_run() {
         "--behavior",
         "idle_wander",
     ];
-    let whole = eval_json(&project, &common);
+    let whole = eval_json(&project, &[&common[..], &["--out", "whole"]].concat());
     let mut dirs = Vec::new();
     for k in 1..=4 {
         let dir = format!("shard-{k}");
@@ -913,9 +1007,34 @@ fn four_shards_of_an_evaluation_merge_into_the_summary_of_one_run() {
     let shuffled = [dirs[2], dirs[0], dirs[3], dirs[1]];
     let merged = report(
         &project,
-        &[&["sim", "eval", "merge"][..], &shuffled, &["--json"]].concat(),
+        &[
+            &["sim", "eval", "merge"][..],
+            &shuffled,
+            &["--json", "--out", "merged"],
+        ]
+        .concat(),
     );
     assert_eq!(merged, whole);
+    // The same pictures, to the byte, and the same episodes but for their wall time.
+    for file in ["contact_sheet.png", "histogram.png"] {
+        assert!(
+            std::fs::read(project.path(&format!("merged/{file}"))).unwrap()
+                == std::fs::read(project.path(&format!("whole/{file}"))).unwrap(),
+            "merged/{file} is whole/{file}"
+        );
+    }
+    let episodes = |dir: &str| -> Vec<Value> {
+        project
+            .read(&format!("{dir}/episodes.jsonl"))
+            .lines()
+            .map(|l| {
+                let mut e: Value = serde_json::from_str(l).expect("a JSON line");
+                e["wall_s"] = Value::Null;
+                e
+            })
+            .collect()
+    };
+    assert_eq!(episodes("merged"), episodes("whole"));
     assert!(
         merged["success"]["successes"].as_u64().is_some(),
         "{merged}"
@@ -940,7 +1059,11 @@ fn a_randomize_section_varies_the_spawn_point_and_objects_by_seed_and_sim_run_re
         &project,
         r#"{
   "objects": [{"type": "box", "position": [0.0, 0.5, 2.5], "scale": [1, 1, 1]}],
-  "randomize": {"spawn_point": true, "objects": [{"object": 0, "x": [-3.0, 3.0]}]}
+  "randomize": {
+    "spawn_point": true,
+    "spawn_jitter": {"position": 0.4, "yaw": 30},
+    "objects": [{"object": 0, "x": [-3.0, 3.0]}]
+  }
 }"#,
     );
     let summary = eval_json(
@@ -966,10 +1089,8 @@ fn a_randomize_section_varies_the_spawn_point_and_objects_by_seed_and_sim_run_re
         .iter()
         .map(|e| e["start_pose"].to_string())
         .collect();
-    assert!(
-        starts.len() >= 2,
-        "the seeds start at one spawn point: {starts:?}"
-    );
+    // Three spawn points, each jittered: every seed starts somewhere of its own.
+    assert_eq!(starts.len(), 12, "{starts:?}");
     for seed in [3, 8] {
         let episode = &episodes[seed];
         let run = run_report(&project, &headless("idle_wander", "5", &seed.to_string()));

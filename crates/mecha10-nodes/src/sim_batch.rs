@@ -218,7 +218,17 @@ impl BatchRun {
         value
     }
 
-    /// Writes the top-down picture of the arena, the objects and the path as a PNG.
+    /// The run as the pictures draw it: path, start, end, collisions and facts.
+    pub fn trace(&self) -> mecha10_sim::Trace {
+        self.recorder.trace(&self.world)
+    }
+
+    /// The environment as this run's seed made it (objects moved by its `randomize`).
+    pub fn environment(&self) -> &mecha10_sim::Environment {
+        self.world.environment()
+    }
+
+    /// Writes the trajectory figure (arena, path, marks, axes, legend) as a PNG.
     pub fn write_trajectory_png(&self, path: &Path) -> anyhow::Result<()> {
         Ok(self.recorder.write_trajectory_png(&self.world, path)?)
     }

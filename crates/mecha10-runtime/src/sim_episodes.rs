@@ -28,6 +28,10 @@ pub struct EpisodePlan {
     pub environment: Environment,
     /// The behavior, `<behaviors_dir>/<NAME>.json`.
     pub behavior: String,
+    /// Where the behavior is, instead of the executor's `behaviors_dir`: a file given by its
+    /// path (another revision of a tree, say) is `<its directory>/<NAME>.json`.
+    #[serde(default)]
+    pub behaviors_dir: Option<PathBuf>,
     /// The first seed.
     pub start: u64,
     /// The seed after the last.
@@ -53,14 +57,20 @@ pub struct Episode {
     pub time_to_goal_s: Option<f64>,
     /// Starts of contact.
     pub collisions: u64,
-    /// Path length, m.
-    pub distance_m: f64,
-    /// Share of the arena's cells covered.
+    /// Straight-line distance from the start to the end, m.
+    pub displacement_m: f64,
+    /// Path length driven, m.
+    pub path_length_m: f64,
+    /// Share of the arena's free cells covered.
     pub coverage: f64,
+    /// The least gap between the footprint and a wall or object, m (0 once it touched).
+    pub min_clearance_m: f64,
     /// Whether it ended touching something.
     pub final_in_contact: bool,
     /// Where it started.
     pub start_pose: Value,
+    /// Where it ended.
+    pub end_pose: Value,
     /// Physics steps.
     pub ticks: u64,
     /// Tree ticks.
@@ -71,6 +81,50 @@ pub struct Episode {
     pub trajectory_hash: String,
     /// Wall-clock seconds it took.
     pub wall_s: f64,
+    /// The path for the contact sheet: world `[x, y]` at least 10 cm apart, to the millimetre.
+    pub path: Vec<[f64; 2]>,
+    /// Where each collision began, world `[x, y]`, to the millimetre.
+    pub collision_points: Vec<[f64; 2]>,
+}
+
+/// Path points kept for an episode's line at least this far apart, m.
+const EPISODE_PATH_SPACING: f64 = 0.1;
+
+fn millimetres((x, y): (f64, f64)) -> [f64; 2] {
+    [(x * 1000.0).round() / 1000.0, (y * 1000.0).round() / 1000.0]
+}
+
+/// `path` with points at least [`EPISODE_PATH_SPACING`] apart, and its last, to the mm.
+fn thin(path: &[(f64, f64)]) -> Vec<[f64; 2]> {
+    let mut kept: Vec<(f64, f64)> = Vec::new();
+    for &p in path {
+        match kept.last() {
+            Some(&(x, y)) if (p.0 - x).hypot(p.1 - y) < EPISODE_PATH_SPACING => {}
+            _ => kept.push(p),
+        }
+    }
+    if let (Some(&last), Some(&end)) = (kept.last(), path.last()) {
+        if last != end {
+            kept.push(end);
+        }
+    }
+    kept.into_iter().map(millimetres).collect()
+}
+
+impl Episode {
+    /// This episode as the contact sheet draws it, labelled `seed S`.
+    pub fn trace(&self) -> mecha10_sim::Trace {
+        let pose = |v: &Value| serde_json::from_value(v.clone()).unwrap_or_default();
+        mecha10_sim::Trace {
+            path: self.path.iter().map(|&[x, y]| (x, y)).collect(),
+            start: pose(&self.start_pose),
+            end: pose(&self.end_pose),
+            collisions: self.collision_points.iter().map(|&[x, y]| (x, y)).collect(),
+            success: self.success,
+            label: format!("seed {}", self.seed),
+            notes: Vec::new(),
+        }
+    }
 }
 
 impl EpisodePlan {
@@ -132,7 +186,10 @@ impl EpisodePlan {
         actions: RegisterActions,
         seed: u64,
     ) -> anyhow::Result<Episode> {
-        let dir = self.root.join(&executor.behaviors_dir);
+        let dir = self
+            .behaviors_dir
+            .clone()
+            .unwrap_or_else(|| self.root.join(&executor.behaviors_dir));
         let tree = sim_batch::load_behavior(&dir, &self.behavior, Some(seed), actions)?;
         let options = BatchOptions {
             duration_secs: self.duration_secs,
@@ -149,21 +206,43 @@ impl EpisodePlan {
             .context("cannot start an episode's runtime")?;
         let run = runtime.block_on(sim_batch::run_batch(setup, tree, &options))?;
         let r = &run.report;
+        let trace = run.trace();
         Ok(Episode {
             seed,
             success: r.success,
             goal: r.goal,
             time_to_goal_s: r.time_to_goal_s,
             collisions: r.collisions,
-            distance_m: r.distance_m,
+            displacement_m: r.start_pose.distance_to(&r.final_pose),
+            path_length_m: r.distance_m,
             coverage: r.coverage,
+            min_clearance_m: r.min_clearance_m,
             final_in_contact: r.final_in_contact,
             start_pose: serde_json::to_value(r.start_pose)?,
+            end_pose: serde_json::to_value(r.final_pose)?,
             ticks: r.ticks,
             behavior_ticks: run.behavior_ticks,
             completions: serde_json::to_value(run.completions)?,
             trajectory_hash: r.trajectory_hash.clone(),
             wall_s: r.wall_seconds,
+            path: thin(&trace.path),
+            collision_points: trace.collisions.iter().copied().map(millimetres).collect(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_episode_keeps_its_path_thinned_to_a_point_a_tenth_of_a_metre_and_its_end() {
+        let path: Vec<(f64, f64)> = (0..=50).map(|i| (f64::from(i) * 0.02, 0.0)).collect();
+        let kept = thin(&path);
+        assert_eq!(kept.first(), Some(&[0.0, 0.0]));
+        assert_eq!(kept.last(), Some(&[1.0, 0.0]));
+        assert!(kept.len() <= 12, "{kept:?}");
+        assert!(kept.windows(2).all(|w| w[1][0] - w[0][0] >= 0.0999));
+        assert_eq!(millimetres((1.23456, -0.0004)), [1.235, -0.0]);
     }
 }
