@@ -16,6 +16,11 @@
 //! `idle_wander` tree ticking at 10 Hz instead of the controller: every due reading is
 //! published on the in-process bus (the camera as raw frames), the tree reads and commands
 //! through it, on a simulated clock advanced step by step.
+//!
+//! `eval`: `mecha10 sim eval`'s episode runner ([`mecha10_runtime::EpisodePlan`]), 100
+//! seeds × 120 simulated seconds of the template's `idle_wander` (seeded by each episode)
+//! in `basic_arena`, with the camera off and at 10 Hz, on 1 and on 2 jobs: the wall time of
+//! the whole evaluation, the median of [`EVAL_RUNS`].
 
 use std::time::Instant;
 
@@ -33,6 +38,8 @@ pub const SIM_SECONDS: f64 = 120.0;
 pub const TARGET_CAMERA_OFF: f64 = 1000.0;
 /// See [`TARGET_CAMERA_OFF`].
 pub const TARGET_CAMERA_ON: f64 = 200.0;
+/// The evaluation issue's target for the camera on with the tree ticking (issue 22, item 3).
+pub const TARGET_TREE_CAMERA_ON: f64 = 500.0;
 
 const ARENA: &str = r##"{
   "objects": [
@@ -258,11 +265,98 @@ fn with_behavior_tree() -> Result<Value> {
                 "real_time_factor_median": median(factors.clone()),
                 "real_time_factor_runs": factors,
                 "behavior_ticks_per_run": runs[0].1,
-                "target": if camera { TARGET_CAMERA_ON } else { TARGET_CAMERA_OFF },
+                "target": if camera { TARGET_TREE_CAMERA_ON } else { TARGET_CAMERA_OFF },
             }),
         );
     }
     out.insert("behavior".into(), json!("idle_wander at 10 Hz"));
+    Ok(Value::Object(out))
+}
+
+/// Evaluations per `eval` figure; the median is reported.
+pub const EVAL_RUNS: usize = 3;
+/// Episodes of one evaluation.
+pub const EVAL_SEEDS: u64 = 100;
+/// The issue's targets for an evaluation's wall time, s: camera off, and on.
+pub const EVAL_TARGET_CAMERA_OFF_S: f64 = 15.0;
+/// See [`EVAL_TARGET_CAMERA_OFF_S`].
+pub const EVAL_TARGET_CAMERA_ON_S: f64 = 60.0;
+
+/// The template's `idle_wander`, with no seed of its own: each episode seeds it.
+const TEMPLATE_IDLE_WANDER: &str = r#"{
+  "name": "idle_wander",
+  "root": {"type": "node", "node": "wander", "config": {
+    "topic": "/motor/cmd_vel", "linear_speed": 0.3, "angular_speed": 0.5,
+    "change_interval_secs": 3.0}}
+}"#;
+
+/// 100 seeds × 120 s through the evaluation's episode runner, camera off and on, 1 and 2
+/// jobs, in a project of its own (no config files: the defaults, the tree at 10 Hz).
+fn eval() -> Result<Value> {
+    let project = tempfile::tempdir()?;
+    std::fs::create_dir_all(project.path().join("behaviors"))?;
+    std::fs::write(
+        project.path().join("behaviors/idle_wander.json"),
+        TEMPLATE_IDLE_WANDER,
+    )?;
+    let mut out = serde_json::Map::new();
+    let mut meets = true;
+    for camera in [false, true] {
+        let mut by_jobs = serde_json::Map::new();
+        let mut medians = Vec::new();
+        for jobs in [1usize, 2] {
+            let plan = mecha10_runtime::EpisodePlan {
+                root: project.path().to_owned(),
+                environment: mecha10_core::config::Environment::Dev,
+                behavior: "idle_wander".into(),
+                behaviors_dir: None,
+                start: 0,
+                end: EVAL_SEEDS,
+                duration_secs: SIM_SECONDS,
+                camera,
+                jobs,
+            };
+            let mut walls = Vec::new();
+            let mut collisions = 0;
+            for _ in 0..EVAL_RUNS {
+                let started = Instant::now();
+                let episodes = plan.run(mecha10_nodes::sim_batch::no_project_actions)?;
+                walls.push(started.elapsed().as_secs_f64());
+                collisions = episodes.iter().map(|e| e.collisions).sum::<u64>();
+            }
+            let wall = median(walls.clone());
+            medians.push(wall);
+            by_jobs.insert(
+                format!("jobs_{jobs}"),
+                json!({
+                    "wall_s_median": wall,
+                    "wall_s_runs": walls,
+                    "real_time_factor": SIM_SECONDS * EVAL_SEEDS as f64 / wall,
+                    "collisions_total": collisions,
+                }),
+            );
+        }
+        let target = if camera {
+            EVAL_TARGET_CAMERA_ON_S
+        } else {
+            EVAL_TARGET_CAMERA_OFF_S
+        };
+        let best = medians.iter().copied().fold(f64::INFINITY, f64::min);
+        meets &= best <= target;
+        by_jobs.insert("scaling_1_to_2".into(), json!(medians[0] / medians[1]));
+        by_jobs.insert("target_wall_s".into(), json!(target));
+        out.insert(
+            if camera { "camera_on" } else { "camera_off" }.into(),
+            Value::Object(by_jobs),
+        );
+    }
+    out.insert(
+        "episodes".into(),
+        json!(format!(
+            "{EVAL_SEEDS} seeds x {SIM_SECONDS} s, idle_wander at 10 Hz"
+        )),
+    );
+    out.insert("meets_targets".into(), json!(meets));
     Ok(Value::Object(out))
 }
 
@@ -272,6 +366,7 @@ pub fn run() -> Result<Value> {
     let off = configuration(false)?;
     let on = configuration(true)?;
     let tree = with_behavior_tree()?;
+    let eval = eval()?;
     let meets = |v: &Value| {
         let (Some(f), Some(t)) = (v["real_time_factor_median"].as_f64(), v["target"].as_f64())
         else {
@@ -288,7 +383,9 @@ pub fn run() -> Result<Value> {
         "camera_on": on,
         "with_behavior_tree": tree,
         "parts": parts,
+        "eval": eval,
         "meets_targets": meets(&off) && meets(&on)
-            && meets(&tree["camera_off"]) && meets(&tree["camera_on"]),
+            && meets(&tree["camera_off"]) && meets(&tree["camera_on"])
+            && eval["meets_targets"] == true,
     }))
 }
