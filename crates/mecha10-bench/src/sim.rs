@@ -310,6 +310,7 @@ fn eval() -> Result<Value> {
                 environment: mecha10_core::config::Environment::Dev,
                 behavior: "idle_wander".into(),
                 behaviors_dir: None,
+                simulation_config: None,
                 start: 0,
                 end: EVAL_SEEDS,
                 duration_secs: SIM_SECONDS,

@@ -37,10 +37,13 @@ pub(crate) enum SimCommand {
     ///
     /// Episode S is `sim run --headless --seed S` of the same behavior and duration, which
     /// replays it exactly. Prints a Markdown summary (or `--json`): the success rate with its
-    /// Wilson 95 % interval, when the environment has `goals`; the median collisions,
-    /// distance, coverage and time to goal with bootstrap 95 % intervals. `--out DIR` also
-    /// writes `episodes.jsonl`, `summary.json` and `summary.md`. `--min-success P` fails
-    /// (exit 1) when the interval's lower bound is below P: a gate for CI.
+    /// Wilson 95 % interval, when the environment has `goals`; the medians of collisions,
+    /// coverage, displacement, minimum clearance, path length and time to goal with
+    /// bootstrap 95 % intervals. `--out DIR` also writes `episodes.jsonl`, `summary.json`,
+    /// `summary.md`, a contact sheet and a histogram. `--compare A B` and
+    /// `--compare-configs A B` rank two trees or two configurations seed by seed.
+    /// `--min-success P` fails (exit 1) when the interval's lower bound is below P: a gate
+    /// for CI.
     #[command(verbatim_doc_comment)]
     Eval(crate::sim_eval::SimEvalArgs),
 }

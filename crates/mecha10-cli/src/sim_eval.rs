@@ -48,6 +48,13 @@ pub(crate) struct SimEvalArgs {
     /// (`old/explore.json`: yesterday's version of it, or one with other settings).
     #[arg(long, num_args = 2, value_names = ["A", "B"], conflicts_with_all = ["behavior", "shard"])]
     compare: Vec<String>,
+    /// Run the behavior under two simulation configurations over the same seeds and compare
+    /// them as `--compare` does: each file is read instead of
+    /// `configs/simulation/config.json` (the same format, with its `dev` and `production`
+    /// sections), so that they may differ in the model, the environment, the noise, the
+    /// physics rate.
+    #[arg(long, num_args = 2, value_names = ["A.json", "B.json"], conflicts_with_all = ["compare", "shard"])]
+    compare_configs: Vec<PathBuf>,
     /// Simulated seconds per episode.
     #[arg(long, value_name = "SECS", default_value = "60")]
     duration: Interval,
@@ -226,41 +233,82 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     let project = crate::project::load_project(args.project.clone())?;
     let environment = Environment::from_env()?;
     let root = project.root.as_path();
-    let behaviors = match (&args.behavior, args.compare.as_slice()) {
-        (_, [a, b]) => vec![a.clone(), b.clone()],
-        (Some(name), _) => vec![name.clone()],
-        (None, _) => vec![crate::sim::configured_behavior(root, environment)?],
-    };
-    let setup = SimulationSetup::load(root, environment)?;
     let executor = sim_batch::executor_settings(root, environment)?;
     let behaviors_dir = root.join(&executor.behaviors_dir);
-    let mut sources = Vec::new();
-    for behavior in &behaviors {
-        sources.push(behavior_source(&behaviors_dir, behavior)?);
+    let configured = || match &args.behavior {
+        Some(name) => Ok(name.clone()),
+        None => crate::sim::configured_behavior(root, environment),
+    };
+    // (what the summary calls it, the behavior, the simulation config)
+    let wanted: Vec<(String, String, Option<PathBuf>)> =
+        match (args.compare.as_slice(), args.compare_configs.as_slice()) {
+            ([a, b], _) => vec![(a.clone(), a.clone(), None), (b.clone(), b.clone(), None)],
+            (_, [a, b]) => {
+                let behavior = configured()?;
+                let mut sides = Vec::new();
+                for file in [a, b] {
+                    if !file.is_file() {
+                        return Err(UsageError(format!(
+                            "there is no simulation config {}",
+                            file.display()
+                        ))
+                        .into());
+                    }
+                    let label = format!("{behavior} with {}", file.display());
+                    let absolute = std::path::absolute(file)
+                        .with_context(|| format!("cannot resolve {}", file.display()))?;
+                    sides.push((label, behavior.clone(), Some(absolute)));
+                }
+                sides
+            }
+            _ => {
+                let behavior = configured()?;
+                vec![(behavior.clone(), behavior, None)]
+            }
+        };
+    let mut sides = Vec::new();
+    for (label, behavior, config) in wanted {
+        let (dir, name) = behavior_source(&behaviors_dir, &behavior)?;
+        let setup = SimulationSetup::load_with(root, environment, config.as_deref())?;
+        sides.push(Side {
+            label,
+            dir,
+            name,
+            config,
+            setup,
+            in_host: false,
+        });
     }
     // Loaded once before any episode, so that a mistake is told once: with the built-in
     // actions, or else in the node host, which links the crates that register the project's.
-    let mut in_host = Vec::new();
-    for (behavior, (dir, name)) in behaviors.iter().zip(&sources) {
-        match sim_batch::load_behavior(dir, name, Some(slice.start), sim_batch::no_project_actions)
-        {
-            Ok(_) => in_host.push(false),
+    for side in &mut sides {
+        match sim_batch::load_behavior(
+            &side.dir,
+            &side.name,
+            Some(slice.start),
+            sim_batch::no_project_actions,
+        ) {
+            Ok(_) => {}
             Err(e) if e.downcast_ref::<LoadError>().is_some() && has_project_actions(&project)? => {
                 eprintln!(
-                    "mecha10: `{behavior}` needs the project's own actions: running its episodes in the node host"
+                    "mecha10: `{}` needs the project's own actions: running its episodes in the node host",
+                    side.label
                 );
-                in_host.push(true);
+                side.in_host = true;
             }
             Err(e) => return Err(e),
         }
     }
     let mut host = NodeHost::new(&project, false);
-    if args.summary.min_success.is_some() && setup.environment.goals.is_empty() {
-        return Err(UsageError(format!(
-            "--min-success needs goals: the environment `{}` has none, so no episode can succeed (add `goals` to its environment.json)",
-            setup.environment.name
-        ))
-        .into());
+    // The gate is the last side's (B's, comparing).
+    if let (Some(_), Some(side)) = (args.summary.min_success, sides.last()) {
+        if side.setup.environment.goals.is_empty() {
+            return Err(UsageError(format!(
+                "--min-success needs goals: the environment `{}` has none, so no episode can succeed (add `goals` to its environment.json)",
+                side.setup.environment.name
+            ))
+            .into());
+        }
     }
     let out = args.summary.out.as_deref().map(prepare_out).transpose()?;
     let jobs = args.jobs.map_or_else(
@@ -272,30 +320,32 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     let duration = args.duration.get();
     let mut results = Vec::new();
     let started = Instant::now();
-    for (behavior, (dir, name)) in behaviors.iter().zip(&sources) {
+    for side in &sides {
         eprintln!(
-            "mecha10: evaluating `{behavior}` over seeds {slice} ({count} episodes of {duration} s) in {jobs} job(s)"
+            "mecha10: evaluating `{}` over seeds {slice} ({count} episodes of {duration} s) in {jobs} job(s)",
+            side.label
         );
         let plan = EpisodePlan {
             root: project.root.clone(),
             environment,
-            behavior: name.clone(),
-            behaviors_dir: (*dir != behaviors_dir).then(|| dir.clone()),
+            behavior: side.name.clone(),
+            behaviors_dir: (side.dir != behaviors_dir).then(|| side.dir.clone()),
+            simulation_config: side.config.clone(),
             start: slice.start,
             end: slice.end,
             duration_secs: duration,
             camera: args.camera,
             jobs,
         };
-        let episodes = if in_host[results.len()] {
+        let episodes = if side.in_host {
             host.episodes(&plan)?
         } else {
             plan.run(sim_batch::no_project_actions)?
         };
         let meta = Meta {
-            behavior: behavior.clone(),
-            environment: setup.environment.name.clone(),
-            has_goals: !setup.environment.goals.is_empty(),
+            behavior: side.label.clone(),
+            environment: side.setup.environment.name.clone(),
+            has_goals: !side.setup.environment.goals.is_empty(),
             seeds: slice,
             duration,
         };
@@ -304,8 +354,8 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
     let wall = started.elapsed().as_secs_f64();
     eprintln!(
         "mecha10: {} episodes in {wall:.1} s wall, {:.0}x real time over {jobs} job(s){}",
-        count * behaviors.len(),
-        duration * (count * behaviors.len()) as f64 / wall.max(1e-9),
+        count * sides.len(),
+        duration * (count * sides.len()) as f64 / wall.max(1e-9),
         out.as_ref()
             .map(|d| format!("; written to {}", d.display()))
             .unwrap_or_default()
@@ -316,8 +366,8 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
         } else {
             &[""]
         };
-        for ((meta, episodes), suffix) in results.iter().zip(suffixes) {
-            write_pictures(out, &setup, meta, episodes, suffix)?;
+        for (((meta, episodes), suffix), side) in results.iter().zip(suffixes).zip(&sides) {
+            write_pictures(out, &side.setup, meta, episodes, suffix)?;
         }
     }
     if let [(meta_a, a), (meta_b, b)] = results.as_slice() {
@@ -351,6 +401,20 @@ pub(crate) fn run(args: SimEvalArgs) -> anyhow::Result<()> {
         out.as_deref(),
         args.summary.json,
     )
+}
+
+/// One of the (one or two) evaluations a run makes.
+struct Side {
+    /// What the summary calls it.
+    label: String,
+    /// The behavior's directory and its name there.
+    dir: PathBuf,
+    name: String,
+    /// The simulation config read instead of the project's, if any.
+    config: Option<PathBuf>,
+    setup: SimulationSetup,
+    /// Whether its tree needs the project's own actions, and so the node host.
+    in_host: bool,
 }
 
 /// Where `behavior` is: a name in `behaviors_dir`, or a tree's file by its path (it ends in

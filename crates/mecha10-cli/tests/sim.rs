@@ -909,6 +909,29 @@ fn sim_eval_sums_up_seeds_the_same_each_time_and_gates_on_the_success_interval()
     assert_eq!(compared["a"]["behavior"], "into_wall");
     assert_eq!(compared["b"]["success"]["successes"], 20);
 
+    // The wanderer against the goal-seeker, as the docs show it: the goal-seeker first.
+    let compared = eval_json(
+        &project,
+        &[
+            "--seeds",
+            "0..20",
+            "--duration",
+            "15",
+            "--compare",
+            "idle_wander",
+            "to_goal",
+        ],
+    );
+    assert_eq!(
+        compared["ranking"],
+        serde_json::json!(["to_goal", "idle_wander"]),
+        "{compared}"
+    );
+    assert!(
+        compared["paired"]["success"]["p_b_better"].as_f64() > Some(0.95),
+        "{compared}"
+    );
+
     // Yesterday's version of a tree, from its file, against today's.
     project.write(
         "old/to_goal.json",
@@ -954,6 +977,56 @@ fn sim_eval_sums_up_seeds_the_same_each_time_and_gates_on_the_success_interval()
         "gone/to_goal.json",
     ]);
     assert_fails_with(&out, 2, &["there is no behavior file gone/to_goal.json"]);
+
+    // The same tree under two simulation configs: the second puts a wall of boxes across
+    // the way to the goal.
+    project.write(
+        "simulation/environments/blocked.json",
+        r#"{"goals": [{"name": "ahead", "position": [2.0, 0.0, 0.0], "radius": 0.6}],
+            "objects": [{"type": "box", "position": [1.0, 0.5, 0.0], "scale": [0.3, 1, 3]}]}"#,
+    );
+    project.write(
+        "configs/simulation/blocked.json",
+        r#"{"dev": {"environment_config": "simulation/environments/blocked.json"}, "production": {}}"#,
+    );
+    let compared = eval_json(
+        &project,
+        &[
+            "--seeds",
+            "0..6",
+            "--duration",
+            "10",
+            "--behavior",
+            "to_goal",
+            "--compare-configs",
+            "configs/simulation/config.json",
+            "configs/simulation/blocked.json",
+        ],
+    );
+    assert_eq!(
+        compared["ranking"],
+        serde_json::json!([
+            "to_goal with configs/simulation/config.json",
+            "to_goal with configs/simulation/blocked.json"
+        ]),
+        "{compared}"
+    );
+    assert_eq!(compared["a"]["success"]["successes"], 6, "{compared}");
+    assert_eq!(compared["b"]["success"]["successes"], 0, "{compared}");
+    let out = project.run(&[
+        "sim",
+        "eval",
+        "--seeds",
+        "0..2",
+        "--compare-configs",
+        "configs/simulation/config.json",
+        "configs/simulation/nope.json",
+    ]);
+    assert_fails_with(
+        &out,
+        2,
+        &["there is no simulation config configs/simulation/nope.json"],
+    );
 }
 
 #[test]

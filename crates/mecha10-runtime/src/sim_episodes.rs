@@ -32,6 +32,10 @@ pub struct EpisodePlan {
     /// path (another revision of a tree, say) is `<its directory>/<NAME>.json`.
     #[serde(default)]
     pub behaviors_dir: Option<PathBuf>,
+    /// A file read instead of `configs/simulation/config.json` (absolute, or relative to
+    /// `root`): another simulation configuration of the project.
+    #[serde(default)]
+    pub simulation_config: Option<PathBuf>,
     /// The first seed.
     pub start: u64,
     /// The seed after the last.
@@ -132,7 +136,11 @@ impl EpisodePlan {
     /// own, with the built-in actions and those `actions` registers; the episodes in seed
     /// order, or the first error (with its seed).
     pub fn run(&self, actions: RegisterActions) -> anyhow::Result<Vec<Episode>> {
-        let setup = SimulationSetup::load(&self.root, self.environment)?;
+        let setup = SimulationSetup::load_with(
+            &self.root,
+            self.environment,
+            self.simulation_config.as_deref(),
+        )?;
         let executor = sim_batch::executor_settings(&self.root, self.environment)?;
         let count = self.end.saturating_sub(self.start) as usize;
         let next = AtomicUsize::new(0);

@@ -46,7 +46,18 @@ impl SimulationSetup {
     /// are [`mecha10_jsonc::Error`]s naming file, line:column and field; a model, environment
     /// or override file that cannot be had is blamed on the field that names it.
     pub fn load(root: &Path, environment: Environment) -> anyhow::Result<SimulationSetup> {
-        let files = SimulationFiles::read(root, environment)?;
+        SimulationSetup::load_with(root, environment, None)
+    }
+
+    /// [`SimulationSetup::load`] with `settings_file` (relative to `root`, or absolute) read
+    /// in place of `configs/simulation/config.json`: another configuration of the same
+    /// project, as `mecha10 sim eval --compare-configs` compares. It must exist.
+    pub fn load_with(
+        root: &Path,
+        environment: Environment,
+        settings_file: Option<&Path>,
+    ) -> anyhow::Result<SimulationSetup> {
+        let files = SimulationFiles::read(root, environment, settings_file)?;
         let (settings, project) = (&files.settings, &files.project);
         let model_name = files
             .given("model")
@@ -128,7 +139,11 @@ struct SimulationFiles {
 }
 
 impl SimulationFiles {
-    fn read(root: &Path, environment: Environment) -> anyhow::Result<SimulationFiles> {
+    fn read(
+        root: &Path,
+        environment: Environment,
+        settings_file: Option<&Path>,
+    ) -> anyhow::Result<SimulationFiles> {
         let mut files = SimulationFiles {
             settings: SimulationSettings::default(),
             settings_doc: None,
@@ -144,8 +159,13 @@ impl SimulationFiles {
                 files.project_doc = Some((doc, path));
             }
         }
-        let settings_file = Path::new(SIMULATION_CONFIG);
-        if file_exists(root, settings_file).map_err(core_error)? {
+        let given = settings_file.is_some();
+        let settings_file = settings_file.unwrap_or(Path::new(SIMULATION_CONFIG));
+        let exists = file_exists(root, settings_file).map_err(core_error)?;
+        if given && !exists {
+            anyhow::bail!("there is no simulation config {}", settings_file.display());
+        }
+        if exists {
             let doc = read(root, settings_file)?;
             mecha10_core::config::check_environment_sections(&doc).map_err(core_error)?;
             let section = JsonPath::root().key(environment.as_str());
