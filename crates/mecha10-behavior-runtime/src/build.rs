@@ -433,6 +433,22 @@ pub(crate) fn behavior_names(dir: &Path) -> Vec<String> {
     names
 }
 
+/// Every entry of `dir` named `*.json`, whatever it is (a file, a directory, a dangling or
+/// looping link), without the extension, sorted: what `behavior validate` must account for,
+/// as the build that embeds the directory does.
+pub(crate) fn behavior_entries(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .filter_map(|entry| {
+            let path = entry.ok()?.path();
+            (path.extension()? == "json").then(|| path.file_stem()?.to_str().map(str::to_owned))?
+        })
+        .collect();
+    names.sort();
+    names
+}
+
 /// Errors in order, each once (a subtree used twice would report its mistakes twice).
 fn dedup(errors: Vec<Error>) -> Vec<Error> {
     let mut seen = std::collections::HashSet::new();

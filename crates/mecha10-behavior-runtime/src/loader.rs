@@ -109,6 +109,12 @@ impl BehaviorLoader {
         crate::build::behavior_names(&self.behaviors_dir)
     }
 
+    /// Every `*.json` entry of the behaviors directory, files or not, without the
+    /// extension, sorted.
+    pub(crate) fn behavior_entries(&self) -> Vec<String> {
+        crate::build::behavior_entries(&self.behaviors_dir)
+    }
+
     /// Loads the behavior called `name` from the behaviors directory; a name that has no
     /// file is an error with the names that do exist and the closest of them.
     pub fn load_tree_by_name(&self, name: &str) -> Result<BehaviorTree, LoadError> {

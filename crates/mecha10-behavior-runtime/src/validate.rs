@@ -78,11 +78,13 @@ fn target_path(loader: &BehaviorLoader, target: &str) -> PathBuf {
 }
 
 /// Validates the behaviors named by `targets` (names in the behaviors directory, or file
-/// paths); every behavior of the behaviors directory when `targets` is empty.
+/// paths); every behavior of the behaviors directory when `targets` is empty, and every
+/// entry there named `*.json` that is not a file, as a mistake (a directory, a link to
+/// nothing or to itself).
 pub fn validate_behaviors(loader: &BehaviorLoader, targets: &[&str]) -> ValidationReport {
     let paths: Vec<PathBuf> = if targets.is_empty() {
         loader
-            .behavior_names()
+            .behavior_entries()
             .iter()
             .map(|n| loader.behavior_path(n))
             .collect()

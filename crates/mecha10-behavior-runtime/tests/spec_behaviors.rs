@@ -258,6 +258,22 @@ fn validate_checks_every_behavior_of_the_directory_by_default() {
         report.render()
     );
 
+    // Entries named like behaviors that are not files are mistakes, not skipped.
+    let odd = tempfile::tempdir().unwrap();
+    std::fs::write(odd.path().join("fine.json"), r#"{"name": "fine", "root": {"type": "node", "node": "timer", "config": {"duration_secs": 1}}}"#).unwrap();
+    std::fs::create_dir(odd.path().join("x.json")).unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink("y.json", odd.path().join("y.json")).unwrap();
+    let mut registry = NodeRegistry::new();
+    register_builtin_actions(&mut registry);
+    let odd_loader = BehaviorLoader::new(registry).behaviors_dir(odd.path());
+    let report = mecha10_behavior_runtime::validate_behaviors(&odd_loader, &[]);
+    let rendered = report.render();
+    assert!(!report.is_ok(), "{rendered}");
+    assert!(rendered.contains("x.json: is a directory"), "{rendered}");
+    #[cfg(unix)]
+    assert!(rendered.contains("y.json: cannot be read"), "{rendered}");
+
     let outline = mecha10_behavior_runtime::show_behavior(&loader, "my_behavior").unwrap();
     assert!(
         outline.starts_with("my_behavior — My custom behavior\n└─ sequence\n   ├─ move "),

@@ -42,6 +42,10 @@ struct ContextInner {
     shutdown: watch::Receiver<bool>,
     _shutdown_owner: Option<watch::Sender<bool>>,
     traffic: Traffic,
+    /// [`Context::warn_limited`]'s keys: when each last warned, and how many it held back
+    /// since.
+    warnings: Mutex<HashMap<String, (std::time::Instant, u64)>>,
+    warning_interval: Duration,
 }
 
 impl TrafficSource for ContextInner {
@@ -148,6 +152,7 @@ impl ContextBuilder {
     pub async fn build(self) -> Result<Context> {
         let bus = self.bus.unwrap_or_else(Bus::in_process);
         let drops = DropMonitor::new(&self.node, self.drop_warning_interval);
+        let warning_interval = self.drop_warning_interval;
         let mut inputs = HashMap::new();
         // Flat named entries may be read too, so they are subscribed like `subscribes`; a
         // node that only publishes on one leaves a bounded queue that drops what it never reads.
@@ -200,6 +205,8 @@ impl ContextBuilder {
             shutdown,
             _shutdown_owner: owner,
             traffic: self.traffic,
+            warnings: Mutex::new(HashMap::new()),
+            warning_interval,
         });
         let source: Arc<dyn TrafficSource> = inner.clone();
         inner.traffic.bind(Arc::downgrade(&source));
@@ -235,6 +242,44 @@ impl Context {
     /// The node's topic table.
     pub fn topics(&self) -> &TopicsConfig {
         &self.inner.topics
+    }
+
+    /// Logs `message()` as a warning at most once per
+    /// [`drop_warning_interval`](ContextBuilder::drop_warning_interval) (5 s by default) for
+    /// each `key`, as drops are, telling how many it held back since the last one: for a
+    /// mistake that arrives with every message, such as a message that does not decode.
+    /// `message` is called only when the warning is written. At most 256 keys are tracked;
+    /// past them, a new key's warnings are held back alone. Whether it wrote this one.
+    pub fn warn_limited(&self, key: &str, message: impl FnOnce() -> String) -> bool {
+        let now = std::time::Instant::now();
+        let mut warnings = self.inner.warnings.lock();
+        let full = warnings.len() >= 256;
+        let held = match warnings.get_mut(key) {
+            Some((at, held)) if now.duration_since(*at) < self.inner.warning_interval => {
+                *held += 1;
+                return false;
+            }
+            Some((at, held)) => {
+                *at = now;
+                std::mem::take(held)
+            }
+            None if full => return false,
+            None => {
+                warnings.insert(key.to_owned(), (now, 0));
+                0
+            }
+        };
+        drop(warnings);
+        let message = message();
+        if held == 0 {
+            tracing::warn!(node = %self.inner.node, "{message}");
+        } else {
+            tracing::warn!(
+                node = %self.inner.node,
+                "{message} ({held} more like it since the last warning)"
+            );
+        }
+        true
     }
 
     /// The clock the node lives by.
@@ -504,6 +549,55 @@ mod tests {
             node.dropped()[0].dropped,
             90,
             "its unread input drops the oldest"
+        );
+    }
+
+    #[tokio::test]
+    async fn a_warning_that_comes_with_every_message_is_written_once_an_interval_per_key() {
+        let node = Context::builder("n")
+            .drop_warning_interval(Duration::from_millis(200))
+            .build()
+            .await
+            .unwrap();
+        let mut asked = 0;
+        let mut written = 0;
+        for _ in 0..50 {
+            written += u32::from(node.warn_limited("cmd", || {
+                asked += 1;
+                "ignored a command".into()
+            }));
+        }
+        assert_eq!((written, asked), (1, 1), "once, and built once");
+        assert!(node.warn_limited("estop", || "another key".into()));
+        std::thread::sleep(Duration::from_millis(250));
+        assert!(node.warn_limited("cmd", || "again, with the count held back".into()));
+        assert!(!node.warn_limited("cmd", || unreachable!()));
+    }
+
+    #[tokio::test]
+    async fn a_message_that_does_not_decode_names_the_type_and_the_field() {
+        let bus = Bus::in_process();
+        let rx = ctx_with(
+            &bus,
+            serde_json::json!({"subscribes": [{"cmd": "/teleop/cmd"}]}),
+        )
+        .await;
+        let tx = ctx_with(
+            &bus,
+            serde_json::json!({"publishes": [{"cmd": "/teleop/cmd"}]}),
+        )
+        .await;
+        // ROS's Twist shape where ours is two numbers.
+        tx.publish(
+            "cmd",
+            serde_json::json!({"linear": {"x": 0.4}, "angular": 0.0}),
+        )
+        .await
+        .unwrap();
+        let error = rx.try_recv::<Twist>("cmd").unwrap_err().to_string();
+        assert!(
+            error.contains("message on `/teleop/cmd` could not be decoded as Twist at `linear`: invalid type: map, expected f64"),
+            "{error}"
         );
     }
 

@@ -290,6 +290,21 @@ impl<F: Fn(&JsonPath) -> Arrays> Layer<'_, F> {
         for (j, item) in items.iter().enumerate() {
             let at = at.clone().index(j);
             let name = item.get(key).and_then(Value::as_str);
+            // Two of the file's elements with one name would both change the same one, the
+            // second undoing the first without a word.
+            let first = name.and_then(|name| {
+                items[..j]
+                    .iter()
+                    .position(|earlier| earlier.get(key).and_then(Value::as_str) == Some(name))
+            });
+            if let (Some(name), Some(first)) = (name, first) {
+                return Err(Error::at(
+                    self.doc,
+                    &at.clone().key(key),
+                    format!("a second {noun} named `{name}` in this file (the first is [{first}])"),
+                    Some(format!("give each {noun} its own `{key}`")),
+                ));
+            }
             let found = match name {
                 Some(name) => elements.iter().position(|e| e.name(key) == Some(name)),
                 None if j < elements.len() || !item.is_object() => Some(j),

@@ -326,6 +326,8 @@ impl Publisher {
         let bytes = serde_json::to_vec(value).map_err(|source| Error::Codec {
             topic: self.topic.to_string(),
             action: "encoded",
+            expected: None,
+            field: None,
             source,
         })?;
         self.send(Encoding::Json, Payload::from(bytes), plan).await

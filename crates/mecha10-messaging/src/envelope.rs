@@ -292,10 +292,27 @@ impl Envelope {
                 self.topic, self.encoding
             )));
         }
-        serde_json::from_slice(&self.payload.bytes()).map_err(|source| Error::Codec {
-            topic: self.topic.to_string(),
-            action: "decoded",
-            source,
+        let bytes = self.payload.bytes();
+        serde_json::from_slice(&bytes).map_err(|source| {
+            // Only on failure: decoded again, tracking the path, to name the field at fault.
+            let mut de = serde_json::Deserializer::from_slice(&bytes);
+            let field = match serde_path_to_error::deserialize::<_, T>(&mut de) {
+                Err(e) => Some(e.path().to_string()).filter(|p| !p.is_empty() && p != "."),
+                Ok(_) => None,
+            };
+            let name = std::any::type_name::<T>();
+            let expected = name
+                .split('<')
+                .next()
+                .and_then(|n| n.rsplit("::").next())
+                .filter(|n| !n.is_empty());
+            Error::Codec {
+                topic: self.topic.to_string(),
+                action: "decoded",
+                expected,
+                field,
+                source,
+            }
         })
     }
 

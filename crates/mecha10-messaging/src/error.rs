@@ -13,12 +13,16 @@ pub enum Error {
         reason: String,
     },
     /// A message could not be encoded or decoded.
-    #[error("message on `{topic}` could not be {action}: {source}")]
+    #[error("message on `{topic}` could not be {action}{}: {source}", shape(.expected, .field))]
     Codec {
         /// The topic of the message.
         topic: String,
         /// `encoded` or `decoded`.
         action: &'static str,
+        /// Decoding: the type it was decoded as, by its last name (`TeleopCommand`).
+        expected: Option<&'static str>,
+        /// Decoding: the field at fault (`linear`, `points[3].x`), when it is not the whole.
+        field: Option<String>,
         /// What the codec said.
         #[source]
         source: serde_json::Error,
@@ -47,3 +51,15 @@ pub enum Error {
 
 /// `Result` with the bus's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// ` as T at `field`` for a decoding error, each part when known.
+fn shape(expected: &Option<&'static str>, field: &Option<String>) -> String {
+    let mut out = String::new();
+    if let Some(t) = expected {
+        out.push_str(&format!(" as {t}"));
+    }
+    if let Some(f) = field {
+        out.push_str(&format!(" at `{f}`"));
+    }
+    out
+}

@@ -13,7 +13,7 @@ pub enum SimError {
     #[error(transparent)]
     Config(#[from] mecha10_jsonc::Error),
     /// A built-in model name that does not exist.
-    #[error("unknown simulation model `{name}`{}", did_you_mean(.suggestion))]
+    #[error("unknown simulation model `{name}`{}", did_you_mean(.suggestion, crate::loading::BUILTIN_MODELS))]
     UnknownModel {
         /// The name as given.
         name: String,
@@ -21,7 +21,7 @@ pub enum SimError {
         suggestion: Option<String>,
     },
     /// A built-in environment name that does not exist.
-    #[error("unknown simulation environment `{name}`{}", did_you_mean(.suggestion))]
+    #[error("unknown simulation environment `{name}`{}", did_you_mean(.suggestion, crate::loading::BUILTIN_ENVIRONMENTS))]
     UnknownEnvironment {
         /// The name as given.
         name: String,
@@ -45,9 +45,14 @@ pub enum SimError {
     Png(#[from] png::EncodingError),
 }
 
-fn did_you_mean(suggestion: &Option<String>) -> String {
+/// The closest name, or else the names there are (`@mecha10/simulation-models/` may be left
+/// off).
+fn did_you_mean(suggestion: &Option<String>, table: &[(&str, &str, &str)]) -> String {
     match suggestion {
         Some(name) => format!("; did you mean `{name}`?"),
-        None => String::new(),
+        None => {
+            let names: Vec<&str> = table.iter().map(|(n, _, _)| *n).collect();
+            format!("; the built-in ones are {}", names.join(", "))
+        }
     }
 }

@@ -217,8 +217,12 @@ impl RobotModel {
 const DEGREES: &str = "an angle in degrees";
 /// A camera's horizontal field of view.
 const CAMERA_FOV: Range = Range::new(DEGREES, 1.0, 179.0);
-/// A camera's side, pixels: a frame beyond 8192 is a mistake, not a wish.
-const RESOLUTION: Range = Range::new("a number of pixels", 1.0, 8192.0);
+/// A camera's side, pixels: a frame beyond 4096 is a mistake, not a wish.
+const RESOLUTION: Range = Range::new("a number of pixels", 1.0, 4096.0);
+/// A camera frame's pixels, at most: 2 Mpx, past 1920×1080. At 2 to 4 ns a pixel (320×240
+/// in 153–300 µs on a 2-vCPU EPYC), such a frame takes 4–8 ms, and a 10 Hz camera over a
+/// 60 s batch 2.5–5 s; 8192×8192 took minutes.
+const MAX_CAMERA_PIXELS: u64 = 2_097_152;
 /// A camera's downward tilt.
 const PITCH: Range = Range::new(DEGREES, -80.0, 80.0);
 /// The obstacle sensor's full opening angle.
@@ -304,6 +308,16 @@ impl CameraProperties {
     fn check(&self, at: &Fields) -> Checked {
         at.range("fov", self.fov, &CAMERA_FOV)?;
         at.each("resolution", self.resolution.map(f64::from), &RESOLUTION)?;
+        let [width, height] = self.resolution;
+        let pixels = u64::from(width) * u64::from(height);
+        if pixels > MAX_CAMERA_PIXELS {
+            return Err(crate::loading::Invalid::new(
+                vec![at.path("resolution")],
+                format!(
+                    "{width}×{height} is {pixels} pixels; the CPU renderer draws at most {MAX_CAMERA_PIXELS} a frame (1920×1080 is 2 073 600), which takes it 4 to 8 ms"
+                ),
+            ));
+        }
         at.range("rate_hz", self.rate_hz, &ranges::RATE)?;
         at.range("far", self.far, &ranges::DISTANCE)?;
         at.range("pitch", self.pitch, &PITCH)

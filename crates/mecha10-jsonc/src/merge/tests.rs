@@ -187,3 +187,21 @@ fn source_follows_matched_elements_to_their_place_in_each_file() {
         ("local.json", "cameras[0].lens.f".into())
     );
 }
+
+#[test]
+fn match_by_refuses_two_elements_of_one_name_in_the_same_file() {
+    let err = merged(
+        r#"{"cameras": [
+            {"name": "top", "fov": 30},
+            {"name": "top", "fov": 40}
+        ]}"#,
+    )
+    .unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.starts_with("local.json:3:22: cameras[1].name: a second camera named `top` in this file (the first is [0])"),
+        "{text}"
+    );
+    // Naming the base's camera once, beside a new one, is still fine.
+    assert!(merged(r#"{"cameras": [{"name": "front"}, {"name": "top"}]}"#).is_ok());
+}

@@ -59,6 +59,20 @@ impl SimulationSetup {
     ) -> anyhow::Result<SimulationSetup> {
         let files = SimulationFiles::read(root, environment, settings_file)?;
         let (settings, project) = (&files.settings, &files.project);
+        // A name in `mecha10.json` that the settings override is not used here, but `build`
+        // checks it, and a robot built from the project would meet it: refused here too,
+        // rather than run silently with the settings' model.
+        if let Some(name) = project.model.as_deref().filter(|_| files.given("model")) {
+            RobotModel::builtin(name).map_err(|e| files.blame_project("model", sim_error(e)))?;
+        }
+        if let Some(name) = project
+            .environment
+            .as_deref()
+            .filter(|_| files.given("environment"))
+        {
+            mecha10_sim::Environment::builtin(name)
+                .map_err(|e| files.blame_project("environment", sim_error(e)))?;
+        }
         let model_name = files
             .given("model")
             .then(|| settings.model.clone())
@@ -180,6 +194,17 @@ impl SimulationFiles {
         self.settings_doc
             .as_ref()
             .is_some_and(|(doc, section)| doc.get(&section.clone().key(field)).is_some())
+    }
+
+    /// `error` placed at `mecha10.json`'s `simulation.<field>`, unless it is located already.
+    fn blame_project(&self, field: &str, error: anyhow::Error) -> anyhow::Error {
+        match &self.project_doc {
+            Some((doc, section)) if mecha10_core::config_error(&error).is_none() => {
+                let path = section.clone().key(field);
+                mecha10_jsonc::Error::at(doc, &path, format!("{error:#}"), None).into()
+            }
+            _ => error,
+        }
     }
 
     /// `error` placed at the `field` that led to it, in whichever file set it, unless it is

@@ -399,3 +399,30 @@ fn config_rejects_unknown_fields_and_bad_numbers() {
         assert!(err.contains(&format!("{field}: expected")), "{err}");
     }
 }
+
+#[test]
+fn a_model_mecha10_json_names_is_checked_even_where_the_settings_override_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("configs/simulation")).unwrap();
+    std::fs::write(
+        dir.path().join("mecha10.json"),
+        r#"{"simulation": {"model": "@mecha10/simulation-models/tank"}}"#,
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("configs/simulation/config.json"),
+        r#"{"dev": {"model": "@mecha10/simulation-models/rover"}, "production": {}}"#,
+    )
+    .unwrap();
+    let error =
+        SimulationSetup::load(dir.path(), mecha10_core::config::Environment::Dev).unwrap_err();
+    let text = format!("{error:#}");
+    assert!(
+        text.starts_with("mecha10.json:1:26: simulation.model: unknown simulation model `@mecha10/simulation-models/tank`; the built-in ones are rover"),
+        "{text}"
+    );
+    assert!(text.contains("tank"), "{text}");
+    // Without the wrong name, the settings' model loads.
+    std::fs::write(dir.path().join("mecha10.json"), r#"{"simulation": {}}"#).unwrap();
+    assert!(SimulationSetup::load(dir.path(), mecha10_core::config::Environment::Dev).is_ok());
+}

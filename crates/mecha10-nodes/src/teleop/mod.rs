@@ -197,6 +197,7 @@ impl NodeImpl for Teleop {
             let mut rx = ctx.subscribe::<Twist>(topic).await?;
             let tx = own_tx.clone();
             let name = source.name.clone();
+            let warn = ctx.clone();
             tokio::spawn(async move {
                 while let Some(message) = rx.recv().await {
                     match message {
@@ -205,7 +206,11 @@ impl NodeImpl for Teleop {
                                 return;
                             }
                         }
-                        Err(e) => tracing::warn!("ignored a message of source `{name}`: {e}"),
+                        Err(e) => {
+                            warn.warn_limited(&format!("source {name}"), || {
+                                format!("ignored a message of source `{name}`: {e}")
+                            });
+                        }
                     }
                 }
             });
@@ -259,7 +264,7 @@ impl NodeImpl for Teleop {
                     Ok(Some(estop)) => Event::EStop(estop.engaged),
                     Ok(None) => Event::Stop,
                     Err(e) => {
-                        tracing::warn!("ignored an e-stop message: {e}");
+                        ctx.warn_limited("estop", || format!("ignored an e-stop message: {e}"));
                         Event::Wake
                     }
                 },
@@ -281,7 +286,7 @@ impl NodeImpl for Teleop {
                     },
                     Ok(None) => Event::Stop,
                     Err(e) => {
-                        tracing::warn!("ignored a command: {e}");
+                        ctx.warn_limited("cmd", || format!("ignored a command: {e}"));
                         Event::Wake
                     }
                 },

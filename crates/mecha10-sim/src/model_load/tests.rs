@@ -218,3 +218,27 @@ fn null_is_refused_rather_than_read_as_keep_the_builtin() {
         "{message}"
     );
 }
+
+#[test]
+fn a_camera_the_renderer_cannot_draw_in_time_is_refused_and_two_of_one_name_too() {
+    let message = error(
+        r#"{"sensors": {"cameras": [{"name": "CameraFront", "properties": {"resolution": [4096, 4096]}}]}}"#,
+    );
+    assert!(
+        message.contains("sensors.cameras[0].properties.resolution: 4096×4096 is 16777216 pixels; the CPU renderer draws at most 2097152"),
+        "{message}"
+    );
+    let message = error(
+        r#"{"sensors": {"cameras": [{"name": "CameraFront", "properties": {"resolution": [8192, 8192]}}]}}"#,
+    );
+    assert!(message.contains("resolution[0]"), "{message}");
+    let full_hd = r#"{"sensors": {"cameras": [{"name": "CameraFront", "properties": {"resolution": [1920, 1080]}}]}}"#;
+    assert!(RobotModel::with_overrides("rover", &local(full_hd)).is_ok());
+    let message = error(r#"{"sensors": {"cameras": [{"name": "Side"}, {"name": "Side"}]}}"#);
+    assert!(
+        message.contains(
+            "sensors.cameras[1].name: a second camera named `Side` in this file (the first is [0])"
+        ),
+        "{message}"
+    );
+}
