@@ -153,7 +153,8 @@ pub(crate) fn run_nodes(command: NodesCommand) -> anyhow::Result<()> {
     let project = crate::project::load_project(bus.project.clone())?;
     if bus.connect.is_none() {
         if let Found::Live(session) = session::read(&project.root)? {
-            return print_nodes(&session, json);
+            let blocked = blocked_counts(&bus);
+            return print_nodes(&session, &blocked, json);
         }
     }
     // No session here: what the bus says.
@@ -237,9 +238,46 @@ pub(crate) fn run_status(args: StatusArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn print_nodes(session: &Session, json: bool) -> anyhow::Result<()> {
+/// What the watchdogs of the session's nodes counted: each node's blocks of its thread and
+/// the longest (ms), by name; empty when the bus cannot be asked.
+fn blocked_counts(bus: &BusArgs) -> BTreeMap<String, (u64, u64)> {
+    let Ok(runtime) = tokio::runtime::Runtime::new() else {
+        return BTreeMap::new();
+    };
+    runtime.block_on(async {
+        let Ok((handle, _)) = join(bus).await else {
+            return BTreeMap::new();
+        };
+        let answers = crate::traffic::query(&handle, crate::traffic::QUERY_TIMEOUT).await;
+        handle.close().await;
+        answers
+            .into_iter()
+            .map(|t| (t.node, (t.blocked, t.blocked_longest_ms)))
+            .collect()
+    })
+}
+
+fn print_nodes(
+    session: &Session,
+    blocked: &BTreeMap<String, (u64, u64)>,
+    json: bool,
+) -> anyhow::Result<()> {
+    // A node's traffic answers with its own name, without its scope.
+    let blocks = |name: &str| {
+        let short = name.rsplit('/').next().unwrap_or(name);
+        blocked.get(name).or_else(|| blocked.get(short)).copied()
+    };
     if json {
-        println!("{}", serde_json::to_string_pretty(&session.nodes)?);
+        let mut nodes = serde_json::to_value(&session.nodes)?;
+        if let Value::Object(map) = &mut nodes {
+            for (name, node) in map.iter_mut() {
+                if let (Some((count, longest)), Value::Object(node)) = (blocks(name), node) {
+                    node.insert("blocked".into(), json!(count));
+                    node.insert("blocked_longest_ms".into(), json!(longest));
+                }
+            }
+        }
+        println!("{}", serde_json::to_string_pretty(&nodes)?);
         return Ok(());
     }
     let width = session
@@ -250,15 +288,22 @@ fn print_nodes(session: &Session, json: bool) -> anyhow::Result<()> {
         .unwrap_or(4)
         .max(4);
     println!(
-        "{:<width$}  {:<13}  {:>7}  {:>8}  LAST ERROR",
-        "NODE", "STATE", "PID", "RESTARTS"
+        "{:<width$}  {:<13}  {:>7}  {:>8}  {:>7}  LAST ERROR",
+        "NODE", "STATE", "PID", "RESTARTS", "BLOCKED"
     );
     for (name, node) in &session.nodes {
+        // `3 (412ms)`: blocked 3 times, the longest 412 ms; `-` when it did not answer.
+        let blocked = match blocks(name) {
+            Some((0, _)) => "0".to_owned(),
+            Some((count, longest)) => format!("{count} ({longest}ms)"),
+            None => "-".to_owned(),
+        };
         println!(
-            "{name:<width$}  {:<13}  {:>7}  {:>8}  {}",
+            "{name:<width$}  {:<13}  {:>7}  {:>8}  {:>7}  {}",
             node.state,
             node.pid.map_or("-".to_owned(), |p| p.to_string()),
             node.restarts,
+            blocked,
             node.last_error.as_deref().unwrap_or("-")
         );
     }

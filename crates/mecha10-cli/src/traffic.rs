@@ -47,6 +47,8 @@ pub(crate) async fn query(bus: &Bus, timeout: Duration) -> Vec<TrafficSnapshot> 
 pub(crate) struct Rates {
     pub(crate) received: f64,
     pub(crate) published: f64,
+    /// Times the node's watchdog saw it block its thread (a count, not a rate).
+    pub(crate) blocked: u64,
 }
 
 /// Turns successive answers into rates, node by node.
@@ -91,6 +93,7 @@ impl RateMeter {
                         Rates {
                             received: per_second(snapshot.received, before.received),
                             published: per_second(snapshot.published, before.published),
+                            blocked: snapshot.blocked,
                         },
                     );
                 }
@@ -120,6 +123,8 @@ mod tests {
             published,
             received,
             dropped: 0,
+            blocked: 0,
+            blocked_longest_ms: 0,
         }
     }
 
@@ -133,7 +138,8 @@ mod tests {
             rates["a"],
             Rates {
                 received: 2.0,
-                published: 10.0
+                published: 10.0,
+                blocked: 0,
             }
         );
         // The same answer twice in one reply counts once.

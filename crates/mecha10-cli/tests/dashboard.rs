@@ -96,11 +96,11 @@ fn rates(row: &str) -> Option<(f64, f64)> {
     Some((cells.get(4)?.parse().ok()?, cells.get(5)?.parse().ok()?))
 }
 
-/// A node row's RESTARTS and LAST ERROR columns.
+/// A node row's RESTARTS and LAST ERROR columns (after IN/S, OUT/S and BLOCKED).
 fn restarts_and_error(row: &str) -> Option<(u32, String)> {
     let cells: Vec<&str> = row.split_whitespace().collect();
     let restarts = cells.get(3)?.parse().ok()?;
-    let error = cells.get(6..)?.join(" ");
+    let error = cells.get(7..)?.join(" ");
     Some((restarts, error.trim_end_matches('│').trim().to_owned()))
 }
 

@@ -77,6 +77,57 @@ fn spec_custom_node_talks_to_a_second_custom_node() {
 }
 
 #[test]
+fn a_node_that_blocks_its_thread_is_named_with_how_long_and_counted_in_nodes_list() {
+    let project = TestProject::init("robot");
+    project.add_custom_node("sleepy", "dev");
+    let mut session = support::mecha10(&project.root)
+        .args(["dev", "--for", "20"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start mecha10 dev");
+    // The node sleeps its thread for 300 ms: the watchdog says so while it sleeps (100 ms
+    // in), and with the length once it wakes.
+    let mut log = String::new();
+    support::until("the watchdog's report", Duration::from_secs(120), || {
+        log = project.log("sleepy");
+        log.contains("`sleepy` blocked its thread for")
+    });
+    let lengths: Vec<u64> = log
+        .lines()
+        .filter_map(|l| l.split("`sleepy` blocked its thread for ").nth(1))
+        .filter_map(|rest| rest.split(" ms").next()?.parse().ok())
+        .collect();
+    assert!(lengths.iter().any(|ms| (250..1000).contains(ms)), "{log}");
+    assert!(
+        log.contains("`sleepy` has not yielded its thread for"),
+        "{log}"
+    );
+    assert!(
+        log.contains("spawn_blocking"),
+        "the warning says what to do:\n{log}"
+    );
+    // Counted: `nodes list` shows it.
+    let mut listed = serde_json::Value::Null;
+    support::until("nodes list's count", Duration::from_secs(20), || {
+        let out = project.run(&["nodes", "list", "--json"]);
+        listed = serde_json::from_slice(&out.stdout).unwrap_or_default();
+        listed["sleepy"]["blocked"].as_u64() >= Some(1)
+    });
+    assert!(
+        listed["sleepy"]["blocked_longest_ms"].as_u64() >= Some(250),
+        "{listed:#}"
+    );
+    assert!(
+        listed["speaker"]["blocked"].is_u64(),
+        "every node answers: {listed:#}"
+    );
+    // SAFETY: sending a signal to a process this test started; it stops its nodes.
+    assert_eq!(unsafe { libc::kill(session.id() as i32, libc::SIGTERM) }, 0);
+    let _ = session.wait();
+}
+
+#[test]
 fn killed_node_is_restarted_and_the_others_keep_talking() {
     let project = TestProject::init("robot");
     let mut child = support::mecha10(&project.root)

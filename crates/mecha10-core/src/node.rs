@@ -215,6 +215,7 @@ pub(crate) async fn drive_node<N: NodeImpl + Node>(
     launch: &NodeLaunch,
 ) -> Result<()> {
     let mut shutdown = launch.shutdown.clone();
+    launch.traffic.mark_running();
     tokio::select! {
         result = node.run(ctx) => result.map_err(|e| locate::<N>(launch, e)),
         // Most nodes loop forever without looking at the shutdown signal; dropping their

@@ -42,6 +42,14 @@ pub struct TrafficSnapshot {
     pub received: u64,
     /// Messages lost because the node read too slowly.
     pub dropped: u64,
+    /// Times the node's code held its thread for 100 ms or more without yielding (a long
+    /// computation or a blocking call in async code): the node process's watchdog counts
+    /// them.
+    #[serde(default)]
+    pub blocked: u64,
+    /// The longest of those, ms.
+    #[serde(default)]
+    pub blocked_longest_ms: u64,
 }
 
 /// A handle on one node's counts. The launcher makes it, hands it to the node in its
@@ -54,6 +62,9 @@ pub struct Traffic {
 #[derive(Default)]
 struct TrafficInner {
     received: AtomicU64,
+    blocked: AtomicU64,
+    blocked_longest_ms: AtomicU64,
+    running: std::sync::atomic::AtomicBool,
     source: Mutex<Option<Weak<dyn TrafficSource>>>,
 }
 
@@ -81,7 +92,28 @@ impl Traffic {
             published: source.published(),
             received: self.inner.received.load(Ordering::Relaxed),
             dropped: source.dropped(),
+            blocked: self.inner.blocked.load(Ordering::Relaxed),
+            blocked_longest_ms: self.inner.blocked_longest_ms.load(Ordering::Relaxed),
         })
+    }
+
+    /// Notes that the node's `init` is done and its `run` has begun: the watchdog counts the
+    /// blocks of `run`, not the work of starting.
+    pub fn mark_running(&self) {
+        self.inner.running.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether the node's `run` has begun.
+    pub fn is_running(&self) -> bool {
+        self.inner.running.load(Ordering::Relaxed)
+    }
+
+    /// One time the node's code held its thread for `ms` milliseconds without yielding.
+    pub fn count_blocked(&self, ms: u64) {
+        self.inner.blocked.fetch_add(1, Ordering::Relaxed);
+        self.inner
+            .blocked_longest_ms
+            .fetch_max(ms, Ordering::Relaxed);
     }
 
     /// Ties the handle to the context it counts: the latest one, when a launcher restarts its

@@ -37,6 +37,7 @@ mod sim_episodes;
 mod standalone;
 mod supervisor;
 mod traffic;
+mod watchdog;
 
 pub use behavior_host::{
     project_action_names, BehaviorCheck, CheckedFile, SimExtras, SimRun, LIST_ACTIONS_FLAG,

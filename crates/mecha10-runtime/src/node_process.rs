@@ -311,9 +311,13 @@ fn run_node_process(
         bus: bus.clone(),
         clock,
         shutdown: stop_rx,
-        traffic,
+        traffic: traffic.clone(),
     };
     tracing::debug!(node = entry.name, "starting");
+    // Watches the node's thread while its code runs there; gone before the bus closes,
+    // when nothing beats any more.
+    let watchdog =
+        crate::watchdog::Watchdog::start(entry.name, node_runtime.handle(), traffic.clone());
     let code = node_runtime.block_on(async {
         let mut run = tokio::spawn((entry.run)(launch));
         tokio::select! {
@@ -329,6 +333,7 @@ fn run_node_process(
             }
         }
     });
+    drop(watchdog);
     // Give zenoh a moment to say goodbye, but never hang the stop on it.
     let _ = bus_runtime
         .block_on(async { tokio::time::timeout(Duration::from_millis(500), bus.close()).await });

@@ -115,6 +115,7 @@ impl Dashboard {
                 (
                     crate::traffic::show(Some(r.received)),
                     crate::traffic::show(Some(r.published)),
+                    r.blocked,
                 )
             })
         };

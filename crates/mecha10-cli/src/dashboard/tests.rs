@@ -363,18 +363,19 @@ fn the_node_table_shows_each_nodes_messages_per_second_in_and_out() {
             .collect::<Vec<_>>()
             .join(" ")
     };
-    assert!(speaker_line(&d).contains("4242 0 - -"), "{}", screen(&d));
+    assert!(speaker_line(&d).contains("4242 0 - - -"), "{}", screen(&d));
     d.dirty = false;
     let rates = std::collections::HashMap::from([(
         "speaker".to_owned(),
         crate::traffic::Rates {
             received: 0.0,
             published: 2.0,
+            blocked: 1,
         },
     )]);
     d.on_rates(&rates);
     assert!(d.dirty, "new rates redraw the table");
-    assert!(speaker_line(&d).contains("4242 0 0 2"), "{}", screen(&d));
+    assert!(speaker_line(&d).contains("4242 0 0 2 1"), "{}", screen(&d));
     d.dirty = false;
     d.on_rates(&rates);
     assert!(!d.dirty, "the same rates draw nothing again");

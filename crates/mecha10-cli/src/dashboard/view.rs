@@ -67,6 +67,11 @@ fn draw_table(frame: &mut Frame, d: &Dashboard, area: Rect) {
             Cell::from(row.restarts.to_string()),
             Cell::from(crate::traffic::show(d.rates.get(name).map(|r| r.received))),
             Cell::from(crate::traffic::show(d.rates.get(name).map(|r| r.published))),
+            Cell::from(
+                d.rates
+                    .get(name)
+                    .map_or("-".to_owned(), |r| r.blocked.to_string()),
+            ),
             Cell::from(row.last_error.as_deref().unwrap_or("")),
         ])
         .style(style)
@@ -80,6 +85,7 @@ fn draw_table(frame: &mut Frame, d: &Dashboard, area: Rect) {
             Constraint::Length(8),
             Constraint::Length(6),
             Constraint::Length(6),
+            Constraint::Length(8),
             Constraint::Min(10),
         ],
     )
@@ -91,6 +97,7 @@ fn draw_table(frame: &mut Frame, d: &Dashboard, area: Rect) {
             "RESTARTS",
             "IN/S",
             "OUT/S",
+            "BLOCKED",
             "LAST ERROR",
         ])
         .style(Style::new().add_modifier(Modifier::BOLD)),

@@ -425,6 +425,7 @@ fn nodes_message(state: &HubState) -> String {
                 "restarts": n.restarts,
                 "rx": rates.map(|r| r.received),
                 "tx": rates.map(|r| r.published),
+                "blocked": rates.map(|r| r.blocked),
                 "error": n.last_error,
             })
         })

@@ -223,12 +223,12 @@
   function makeNodeRow(name) {
     const row = { tr: el("tr") };
     row.tr.dataset.node = name;
-    for (const k of ["name", "state", "pid", "restarts", "rx", "tx", "err", "act"]) {
+    for (const k of ["name", "state", "pid", "restarts", "rx", "tx", "blk", "err", "act"]) {
       row[k] = row.tr.appendChild(el("td", k));
     }
     row.name.textContent = row.name.title = name;
     row.state.appendChild(el("span", "state"));
-    for (const k of ["pid", "restarts", "rx", "tx"]) row[k].classList.add("num");
+    for (const k of ["pid", "restarts", "rx", "tx", "blk"]) row[k].classList.add("num");
     row.err.appendChild(el("span"));
     const b = row.act.appendChild(el("button", "restart", "⟳"));
     b.type = "button";
@@ -254,6 +254,7 @@
       setText(row.restarts, num(n.restarts) === null ? "–" : String(n.restarts));
       setText(row.rx, rate(n.rx));
       setText(row.tx, rate(n.tx));
+      setText(row.blk, num(n.blocked) === null ? "–" : String(n.blocked));
       const err = str(n.error);
       setText(row.err.firstChild, err);
       row.err.title = err;
