@@ -62,9 +62,19 @@ impl Bus {
         }
     }
 
-    /// A bus that also reaches other processes and machines through zenoh.
+    /// A bus that also reaches other processes and machines through zenoh. It needs a
+    /// multi-thread tokio runtime (one worker is enough): on a current-thread one it returns
+    /// [`Error::Runtime`], saying so, rather than let zenoh panic.
     #[cfg(feature = "zenoh")]
     pub async fn connect(network: &crate::NetworkConfig) -> Result<Bus> {
+        // zenoh panics on a current-thread runtime (it blocks in place); say why instead.
+        if let Ok(handle) = tokio::runtime::Handle::try_current() {
+            if handle.runtime_flavor() == tokio::runtime::RuntimeFlavor::CurrentThread {
+                return Err(Error::Runtime(
+                    "Bus::connect needs a multi-thread tokio runtime: zenoh cannot run on a current-thread one. Use `#[tokio::main(flavor = \"multi_thread\", worker_threads = 1)]`, or connect on a multi-thread runtime of its own and run your code where you like (a node process of `mecha10 dev` does so); `Bus::in_process()` runs anywhere".into(),
+                ));
+            }
+        }
         #[cfg(m10_shm)]
         let host = network.shared_memory.then(crate::ring::host_id).flatten();
         #[cfg(not(m10_shm))]

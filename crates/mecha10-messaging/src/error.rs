@@ -47,6 +47,10 @@ pub enum Error {
     /// The network transport failed.
     #[error("transport: {0}")]
     Transport(String),
+    /// [`Bus::connect`](crate::Bus::connect) was called outside a tokio runtime it can run
+    /// on: zenoh needs a multi-thread one.
+    #[error("{0}")]
+    Runtime(String),
 }
 
 /// `Result` with the bus's [`Error`].
