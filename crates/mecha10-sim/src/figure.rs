@@ -101,6 +101,20 @@ impl Raster {
         self.line((x - reach, y + reach), (x + reach, y - reach), 2, color);
     }
 
+    /// A tick down from a horizontal axis at row `y`, at column `x`, its `label` centred
+    /// under it.
+    pub(crate) fn tick_below(&mut self, x: i64, y: i64, label: &str) {
+        self.rect(x, y, x + 1, y + 5, BLACK);
+        self.text(x - text_width(label, 1) / 2, y + 8, label, 1, BLACK);
+    }
+
+    /// A tick left from a vertical axis at column `x`, at row `y`, its `label` beside it,
+    /// flush right.
+    pub(crate) fn tick_left(&mut self, x: i64, y: i64, label: &str) {
+        self.rect(x - 5, y, x, y + 1, BLACK);
+        self.text(x - 8 - text_width(label, 1), y - 4, label, 1, BLACK);
+    }
+
     /// `text` in the 8×8 font, each pixel `scale` pixels square, its top left at `(x, y)`;
     /// characters outside ASCII show as `?`.
     pub(crate) fn text(&mut self, x: i64, y: i64, text: &str, scale: i64, color: Rgb) {

@@ -64,9 +64,7 @@ pub fn histogram_png(title: &str, metric: &str, values: &[f64]) -> Result<Vec<u8
     for y in ticks(0.0, y_max, y_step) {
         let row = py(y) as i64;
         r.rect(x0, row, x1, row + 1, [0xE0, 0xE0, 0xE0]);
-        r.rect(x0 - 5, row, x0, row + 1, BLACK);
-        let label = tick_label(y, y_step);
-        r.text(x0 - 8 - text_width(&label, 1), row - 4, &label, 1, BLACK);
+        r.tick_left(x0, row, &tick_label(y, y_step));
     }
     for (i, &count) in counts.iter().enumerate() {
         let a = px(first + width * i as f64) as i64;
@@ -75,10 +73,7 @@ pub fn histogram_png(title: &str, metric: &str, values: &[f64]) -> Result<Vec<u8
     }
     let x_step = nice_step(last - first, 6.0);
     for x in ticks(first, last, x_step) {
-        let col = px(x) as i64;
-        r.rect(col, y1, col + 1, y1 + 5, BLACK);
-        let label = tick_label(x, x_step);
-        r.text(col - text_width(&label, 1) / 2, y1 + 8, &label, 1, BLACK);
+        r.tick_below(px(x) as i64, y1, &tick_label(x, x_step));
     }
     let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     sorted.sort_by(f64::total_cmp);

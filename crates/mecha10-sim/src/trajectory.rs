@@ -244,15 +244,7 @@ pub fn trajectory_figure(env: &Environment, model: &RobotModel, trace: &Trace) -
     let plot_w = (2.0 * ex * view.scale).ceil() as i64;
     let plot_h = (2.0 * ey * view.scale).ceil() as i64;
     let path_color = model.physical_properties.color.to_array();
-    let mut entries: Vec<(&str, Legend)> = vec![
-        ("path", Legend::Line(path_color)),
-        ("start", Legend::Ring(START_COLOR)),
-        ("end", Legend::Disc(END_COLOR)),
-        ("collision", Legend::Cross(COLLISION_COLOR)),
-    ];
-    if !env.goals.is_empty() {
-        entries.push(("goal", Legend::Ring(GOAL_EDGE)));
-    }
+    let entries = Legend::entries(path_color, !env.goals.is_empty());
     let longest = trace
         .notes
         .iter()
@@ -304,27 +296,11 @@ pub fn trajectory_figure(env: &Environment, model: &RobotModel, trace: &Trace) -
     let step = nice_step(2.0 * hx.max(hy), 8.0);
     for x in ticks(-ex, ex, step) {
         let (px, _) = view.px((x, 0.0));
-        r.rect(px as i64, y1, px as i64 + 1, y1 + 5, BLACK);
-        let label = tick_label(x, step);
-        r.text(
-            px as i64 - text_width(&label, 1) / 2,
-            y1 + 8,
-            &label,
-            1,
-            BLACK,
-        );
+        r.tick_below(px as i64, y1, &tick_label(x, step));
     }
     for y in ticks(-ey, ey, step) {
         let (_, py) = view.px((0.0, y));
-        r.rect(x0 - 5, py as i64, x0, py as i64 + 1, BLACK);
-        let label = tick_label(y, step);
-        r.text(
-            x0 - 8 - text_width(&label, 1),
-            py as i64 - 4,
-            &label,
-            1,
-            BLACK,
-        );
+        r.tick_left(x0, py as i64, &tick_label(y, step));
     }
     let x_name = "x (m)";
     r.text(
@@ -386,6 +362,21 @@ enum Legend {
 }
 
 impl Legend {
+    /// What the pictures draw, by name and mark, in this order: the path in `path_color`,
+    /// the start, the end, the collisions, and the goals when `goals` is set.
+    fn entries(path_color: Rgb, goals: bool) -> Vec<(&'static str, Legend)> {
+        let mut entries = vec![
+            ("path", Legend::Line(path_color)),
+            ("start", Legend::Ring(START_COLOR)),
+            ("end", Legend::Disc(END_COLOR)),
+            ("collision", Legend::Cross(COLLISION_COLOR)),
+        ];
+        if goals {
+            entries.push(("goal", Legend::Ring(GOAL_EDGE)));
+        }
+        entries
+    }
+
     fn draw(self, r: &mut Raster, (x, y): (i64, i64)) {
         let c = (x as f64, y as f64);
         match self {
@@ -479,14 +470,7 @@ pub fn contact_sheet(
     // One line of legend at the foot.
     let mut lx = TILE_GAP_PX + 8;
     let ly = height - foot + 8;
-    let entries = [
-        ("path", Legend::Line(path_color)),
-        ("start", Legend::Ring(START_COLOR)),
-        ("end", Legend::Disc(END_COLOR)),
-        ("collision", Legend::Cross(COLLISION_COLOR)),
-        ("goal", Legend::Ring(GOAL_EDGE)),
-    ];
-    for (name, mark) in entries {
+    for (name, mark) in Legend::entries(path_color, true) {
         mark.draw(&mut r, (lx, ly + 4));
         r.text(lx + 14, ly, name, 1, BLACK);
         lx += 14 + text_width(name, 1) + 18;
