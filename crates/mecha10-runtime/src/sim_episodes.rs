@@ -72,9 +72,9 @@ pub struct Episode {
     /// Whether it ended touching something.
     pub final_in_contact: bool,
     /// Where it started.
-    pub start_pose: Value,
+    pub start_pose: mecha10_sim::Pose2,
     /// Where it ended.
-    pub end_pose: Value,
+    pub end_pose: mecha10_sim::Pose2,
     /// Physics steps.
     pub ticks: u64,
     /// Tree ticks.
@@ -118,11 +118,10 @@ fn thin(path: &[(f64, f64)]) -> Vec<[f64; 2]> {
 impl Episode {
     /// This episode as the contact sheet draws it, labelled `seed S`.
     pub fn trace(&self) -> mecha10_sim::Trace {
-        let pose = |v: &Value| serde_json::from_value(v.clone()).unwrap_or_default();
         mecha10_sim::Trace {
             path: self.path.iter().map(|&[x, y]| (x, y)).collect(),
-            start: pose(&self.start_pose),
-            end: pose(&self.end_pose),
+            start: self.start_pose,
+            end: self.end_pose,
             collisions: self.collision_points.iter().map(|&[x, y]| (x, y)).collect(),
             success: self.success,
             label: format!("seed {}", self.seed),
@@ -226,8 +225,8 @@ impl EpisodePlan {
             coverage: r.coverage,
             min_clearance_m: r.min_clearance_m,
             final_in_contact: r.final_in_contact,
-            start_pose: serde_json::to_value(r.start_pose)?,
-            end_pose: serde_json::to_value(r.final_pose)?,
+            start_pose: r.start_pose,
+            end_pose: r.final_pose,
             ticks: r.ticks,
             behavior_ticks: run.behavior_ticks,
             completions: serde_json::to_value(run.completions)?,
