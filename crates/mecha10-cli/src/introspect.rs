@@ -7,7 +7,7 @@
 //! memory: every message reaches them through zenoh, which costs the publishers one copy
 //! while a tool listens and nothing after.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -240,13 +240,13 @@ pub(crate) fn run_status(args: StatusArgs) -> anyhow::Result<()> {
 
 /// What the watchdogs of the session's nodes counted: each node's blocks of its thread and
 /// the longest (ms), by name; empty when the bus cannot be asked.
-fn blocked_counts(bus: &BusArgs) -> BTreeMap<String, (u64, u64)> {
+fn blocked_counts(bus: &BusArgs) -> HashMap<String, (u64, u64)> {
     let Ok(runtime) = tokio::runtime::Runtime::new() else {
-        return BTreeMap::new();
+        return HashMap::new();
     };
     runtime.block_on(async {
         let Ok((handle, _)) = join(bus).await else {
-            return BTreeMap::new();
+            return HashMap::new();
         };
         let answers = crate::traffic::query(&handle, crate::traffic::QUERY_TIMEOUT).await;
         handle.close().await;
@@ -259,14 +259,10 @@ fn blocked_counts(bus: &BusArgs) -> BTreeMap<String, (u64, u64)> {
 
 fn print_nodes(
     session: &Session,
-    blocked: &BTreeMap<String, (u64, u64)>,
+    blocked: &HashMap<String, (u64, u64)>,
     json: bool,
 ) -> anyhow::Result<()> {
-    // A node's traffic answers with its own name, without its scope.
-    let blocks = |name: &str| {
-        let short = name.rsplit('/').next().unwrap_or(name);
-        blocked.get(name).or_else(|| blocked.get(short)).copied()
-    };
+    let blocks = |name: &str| crate::traffic::for_node(blocked, name).copied();
     if json {
         let mut nodes = serde_json::to_value(&session.nodes)?;
         if let Value::Object(map) = &mut nodes {

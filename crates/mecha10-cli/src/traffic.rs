@@ -104,6 +104,14 @@ impl RateMeter {
     }
 }
 
+/// What `by_node` holds for the session's node `name`: under that name, or else under the
+/// node's own name without its scope (a node answers as `speaker`, where the session lists
+/// `@mecha10/speaker`).
+pub(crate) fn for_node<'a, T>(by_node: &'a HashMap<String, T>, name: &str) -> Option<&'a T> {
+    let short = name.rsplit('/').next().unwrap_or(name);
+    by_node.get(name).or_else(|| by_node.get(short))
+}
+
 /// A rate as the node table shows it: `-` for none yet, else at most 4 significant places.
 pub(crate) fn show(rate: Option<f64>) -> String {
     match rate {

@@ -121,8 +121,7 @@ impl Dashboard {
         };
         let mut now = HashMap::new();
         for name in self.nodes.keys() {
-            let short = name.rsplit('/').next().unwrap_or(name);
-            if let Some(r) = rates.get(name.as_str()).or_else(|| rates.get(short)) {
+            if let Some(r) = crate::traffic::for_node(rates, name) {
                 now.insert(name.clone(), *r);
             }
         }

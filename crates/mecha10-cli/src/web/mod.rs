@@ -416,8 +416,7 @@ fn nodes_message(state: &HubState) -> String {
         .nodes
         .iter()
         .map(|(name, n)| {
-            let short = name.rsplit('/').next().unwrap_or(name);
-            let rates = state.rates.get(name).or_else(|| state.rates.get(short));
+            let rates = crate::traffic::for_node(&state.rates, name);
             json!({
                 "name": name,
                 "state": n.state,
