@@ -165,8 +165,8 @@ impl Solid {
                 sin_cos: (s, c),
                 ..
             } => {
-                let (dx, dy) = (p.0 - center.0, p.1 - center.1);
-                (c * dx + s * dy).abs() <= half.0 && (-s * dx + c * dy).abs() <= half.1
+                let (u, v) = rect_local(center, (s, c), p);
+                u.abs() <= half.0 && v.abs() <= half.1
             }
             Outline::Circle { center, radius } => {
                 let (dx, dy) = (p.0 - center.0, p.1 - center.1);
@@ -174,9 +174,7 @@ impl Solid {
             }
         }
     }
-}
 
-impl Solid {
     /// The gap between this solid and the convex polygon `corners` (in order around it), m:
     /// 0 when they touch or overlap.
     pub(crate) fn distance_to(&self, corners: &[(f64, f64)]) -> f64 {
@@ -203,9 +201,7 @@ impl Solid {
             }
         }
     }
-}
 
-impl Solid {
     /// The distance from the point `p` to this solid's outline, m: 0 inside. Cheap, for a
     /// lower bound before [`Solid::distance_to`].
     pub(crate) fn distance_to_point(&self, p: (f64, f64)) -> f64 {
@@ -216,8 +212,7 @@ impl Solid {
                 sin_cos: (s, c),
                 ..
             } => {
-                let (dx, dy) = (p.0 - center.0, p.1 - center.1);
-                let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+                let (u, v) = rect_local(center, (s, c), p);
                 let (ou, ov) = ((u.abs() - half.0).max(0.0), (v.abs() - half.1).max(0.0));
                 ou.hypot(ov)
             }
@@ -226,6 +221,13 @@ impl Solid {
             }
         }
     }
+}
+
+/// The world point `p` in the own axes of a rectangle centred on `center` and turned by the
+/// angle whose sine and cosine are `(s, c)`.
+fn rect_local(center: (f64, f64), (s, c): (f64, f64), p: (f64, f64)) -> (f64, f64) {
+    let (dx, dy) = (p.0 - center.0, p.1 - center.1);
+    (c * dx + s * dy, -s * dx + c * dy)
 }
 
 fn edges(polygon: &[(f64, f64)]) -> impl Iterator<Item = ((f64, f64), (f64, f64))> + '_ {
