@@ -7,15 +7,34 @@ mod common;
 
 use mecha10_messaging::{Bus, Error, NetworkConfig, NetworkMode, QueueOptions, TopicPath};
 
+/// A router listening on a free loopback port.
+fn router() -> NetworkConfig {
+    NetworkConfig {
+        mode: NetworkMode::Router,
+        listen: vec![format!("tcp/127.0.0.1:{}", common::free_port())],
+        ..Default::default()
+    }
+}
+
+/// Publishes `value` on `bus` and receives it back.
+async fn round_trip(bus: &Bus, value: i32) {
+    let topic = TopicPath::new("/embedded").unwrap();
+    let sub = bus
+        .subscribe(topic.clone(), QueueOptions::default())
+        .await
+        .unwrap();
+    bus.publisher(&topic, "me")
+        .await
+        .unwrap()
+        .publish_json(&value)
+        .await
+        .unwrap();
+    assert_eq!(sub.recv().await.unwrap().decode::<i32>().unwrap(), value);
+}
+
 #[tokio::test(flavor = "current_thread")]
 async fn connect_on_a_current_thread_runtime_says_why_it_cannot() {
-    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
-    let result = Bus::connect(&NetworkConfig {
-        mode: NetworkMode::Router,
-        listen: vec![endpoint],
-        ..Default::default()
-    })
-    .await;
+    let result = Bus::connect(&router()).await;
     let Err(error @ Error::Runtime(_)) = result else {
         panic!("expected Error::Runtime, got {:?}", result.map(|_| ()));
     };
@@ -26,42 +45,14 @@ async fn connect_on_a_current_thread_runtime_says_why_it_cannot() {
     );
     assert!(text.contains("worker_threads = 1"), "{text}");
     // The in-process bus runs there.
-    let bus = Bus::in_process();
-    let topic = TopicPath::new("/embedded").unwrap();
-    let sub = bus
-        .subscribe(topic.clone(), QueueOptions::default())
-        .await
-        .unwrap();
-    bus.publisher(&topic, "me")
-        .await
-        .unwrap()
-        .publish_json(&1)
-        .await
-        .unwrap();
-    assert_eq!(sub.recv().await.unwrap().decode::<i32>().unwrap(), 1);
+    round_trip(&Bus::in_process(), 1).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 1)]
 async fn one_worker_thread_is_enough() {
-    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
-    let bus = Bus::connect(&NetworkConfig {
-        mode: NetworkMode::Router,
-        listen: vec![endpoint],
-        ..Default::default()
-    })
-    .await
-    .expect("connect on one worker");
-    let topic = TopicPath::new("/embedded").unwrap();
-    let sub = bus
-        .subscribe(topic.clone(), QueueOptions::default())
+    let bus = Bus::connect(&router())
         .await
-        .unwrap();
-    bus.publisher(&topic, "me")
-        .await
-        .unwrap()
-        .publish_json(&2)
-        .await
-        .unwrap();
-    assert_eq!(sub.recv().await.unwrap().decode::<i32>().unwrap(), 2);
+        .expect("connect on one worker");
+    round_trip(&bus, 2).await;
     bus.close().await;
 }

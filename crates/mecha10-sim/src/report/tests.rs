@@ -16,6 +16,16 @@ fn arena_with_objects() -> Environment {
     .unwrap()
 }
 
+/// The built-in rover in `env`, with the default world settings.
+fn rover_in(env: Environment) -> World {
+    World::new(
+        RobotModel::builtin("rover").unwrap(),
+        env,
+        WorldConfig::default(),
+    )
+    .unwrap()
+}
+
 fn decode(bytes: &[u8]) -> (u32, u32, Vec<u8>) {
     let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     let mut reader = decoder.read_info().unwrap();
@@ -28,12 +38,7 @@ fn decode(bytes: &[u8]) -> (u32, u32, Vec<u8>) {
 
 #[test]
 fn distance_coverage_and_report_follow_the_drive() {
-    let mut world = World::new(
-        RobotModel::builtin("rover").unwrap(),
-        arena_with_objects(),
-        WorldConfig::default(),
-    )
-    .unwrap();
+    let mut world = rover_in(arena_with_objects());
     let mut recorder = Recorder::new(&world);
     // 1600 cells of 0.25 m, less the 64 under the 2 m box and the 12 whose centres the
     // cylinder of 0.5 m radius covers.
@@ -95,12 +100,7 @@ fn distance_coverage_and_report_follow_the_drive() {
 
 #[test]
 fn a_drive_into_the_wall_leaves_no_clearance_and_marks_where_it_hit() {
-    let mut world = World::new(
-        RobotModel::builtin("rover").unwrap(),
-        arena_with_objects(),
-        WorldConfig::default(),
-    )
-    .unwrap();
+    let mut world = rover_in(arena_with_objects());
     let mut recorder = Recorder::new(&world);
     // At the start, the cylinder of radius 0.5 at (-2, 2) is nearest, to the rear left corner.
     let gap = (2.0 - 0.25f64).hypot(2.0 - 0.15) - 0.5;
@@ -128,12 +128,7 @@ fn a_drive_into_the_wall_leaves_no_clearance_and_marks_where_it_hit() {
 
 #[test]
 fn trajectory_picture_shows_arena_objects_path_and_marks() {
-    let mut world = World::new(
-        RobotModel::builtin("rover").unwrap(),
-        arena_with_objects(),
-        WorldConfig::default(),
-    )
-    .unwrap();
+    let mut world = rover_in(arena_with_objects());
     let mut recorder = Recorder::new(&world);
     for _ in 0..1500 {
         world.step(Twist {
@@ -200,12 +195,7 @@ fn trajectory_picture_shows_arena_objects_path_and_marks() {
 #[test]
 fn the_trajectory_hash_repeats_with_the_drive_and_changes_with_one_bit() {
     let drive = |angular: f64| {
-        let mut world = World::new(
-            RobotModel::builtin("rover").unwrap(),
-            arena_with_objects(),
-            WorldConfig::default(),
-        )
-        .unwrap();
+        let mut world = rover_in(arena_with_objects());
         let mut recorder = Recorder::new(&world);
         for k in 0..100 {
             world.step(Twist {
@@ -232,12 +222,7 @@ fn a_goal_reached_without_a_collision_is_a_success_with_its_time() {
             &Document::parse("environment.json", goal).unwrap(),
         )
         .unwrap();
-        let mut world = World::new(
-            RobotModel::builtin("rover").unwrap(),
-            env,
-            WorldConfig::default(),
-        )
-        .unwrap();
+        let mut world = rover_in(env);
         let mut recorder = Recorder::new(&world);
         for _ in 0..seconds * 100 {
             world.step(Twist {
