@@ -313,7 +313,21 @@ impl ZenohLink {
                 }
             }
         }
+        // The subscriptions this session already knows, from the directory's liveliness
+        // subscriber. zenoh (1.10) answers such a query partly from that local knowledge and
+        // leaves those tokens out of the router's answer; the local part is queued by the
+        // querying thread while the router's final word comes on the network thread, and
+        // under load the final word can arrive first, which ends the query without them
+        // (seen as `topics list` missing a node's subscription about once in ten runs on a
+        // loaded machine). The directory, which a subscriber feeds, loses nothing late.
+        let known: Vec<String> = self.directory.entries.lock().keys().cloned().collect();
+        found.extend(
+            known
+                .iter()
+                .filter_map(|key| Presence::parse(Direction::Subscribes, key)),
+        );
         found.sort();
+        found.dedup();
         Ok(found)
     }
 
