@@ -78,6 +78,10 @@ pub(crate) enum Command {
     /// offline.
     #[command(subcommand)]
     Models(crate::models::ModelsCommand),
+    /// Remove the project's build outputs (its `target/` and its own files in the shared build
+    /// directory), or with `--cache` what the shared build directory holds for projects that
+    /// no longer exist and for other toolchains. Says how much it freed.
+    Clean(crate::clean::CleanArgs),
 }
 
 #[derive(Debug, Args)]

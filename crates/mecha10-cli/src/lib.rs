@@ -10,6 +10,7 @@ mod args;
 mod behavior;
 mod build;
 mod check;
+mod clean;
 mod console;
 mod dashboard;
 mod dev;
@@ -87,6 +88,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::New(c) => new::run(c),
         Command::Setup(a) => setup::run(a),
         Command::Models(c) => models::run(c),
+        Command::Clean(a) => clean::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -80,14 +80,7 @@ fn node_failing_on_its_config_at_start_fails_the_standalone_robot_binary() {
         "calibrated = { path = \"nodes/calibrated\" }",
     );
     project.write("Cargo.toml", &manifest);
-    let build =
-        std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-            .args(["build", "--features", "target-robot"])
-            .current_dir(&project.root)
-            .env_remove("CARGO_TARGET_DIR")
-            .env("CARGO_BUILD_BUILD_DIR", support::shared_target_dir())
-            .output()
-            .expect("cargo build");
+    let build = support::cargo_build(&project.root, &["--features", "target-robot"]);
     assert_success(&build, "cargo build --features target-robot");
     let binary = project.root.join("target/debug/calibrated-robot");
     let out = std::process::Command::new(&binary)

@@ -6,17 +6,6 @@ mod support;
 
 use support::{assert_fails_with, assert_success, mecha10, text, TestProject};
 
-/// `cargo build` at the project root, into the target directory the tests share.
-fn cargo_build(project: &TestProject) -> std::process::Output {
-    std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-        .arg("build")
-        .current_dir(&project.root)
-        .env_remove("CARGO_TARGET_DIR")
-        .env("CARGO_BUILD_BUILD_DIR", support::shared_target_dir())
-        .output()
-        .expect("cargo build")
-}
-
 #[test]
 fn new_node_scout_runs_under_dev_and_the_root_cargo_build_compiles_it() {
     let project = TestProject::init("robot");
@@ -72,7 +61,7 @@ fn new_node_scout_runs_under_dev_and_the_root_cargo_build_compiles_it() {
     );
 
     // The spec's step 7: `cargo build` at the root compiles the node's crate too.
-    let build = cargo_build(&project);
+    let build = support::cargo_build(&project.root, &[]);
     assert_success(&build, "cargo build at the project root");
     project.write(
         "nodes/scout/src/lib.rs",
@@ -81,7 +70,7 @@ fn new_node_scout_runs_under_dev_and_the_root_cargo_build_compiles_it() {
             project.read("nodes/scout/src/lib.rs")
         ),
     );
-    let broken = cargo_build(&project);
+    let broken = support::cargo_build(&project.root, &[]);
     let stderr = String::from_utf8_lossy(&broken.stderr);
     assert!(
         !broken.status.success() && stderr.contains("scout is broken"),

@@ -337,6 +337,10 @@ fn serve(body: Vec<u8>) -> String {
 }
 
 /// What the walk does with one command.
+/// The README's `cargo build`, as the walk runs it: cargo's JSON messages on stdout say which
+/// files in the shared build directory are the project's (see `support::cargo_build`).
+const CARGO_BUILD: &str = "cargo build --message-format=json-render-diagnostics";
+
 enum Step {
     /// Run this shell text; the note says how it differs from the README's.
     Run(String, Option<String>),
@@ -526,8 +530,12 @@ impl Walk {
                 ))
             }
             ("cargo", ["build", "--release", rest @ ..]) => Step::Run(
-                format!("cargo build {}", rest.join(" ")),
-                Some("debug: a release build compiles the framework in release".into()),
+                format!("{CARGO_BUILD} {}", rest.join(" ")),
+                Some(
+                    "debug: a release build compiles the framework in release; its files are \
+                     recorded for `mecha10 clean` as a node host's are"
+                        .into(),
+                ),
             ),
             (binary, [sub, ..]) if binary == format!("./target/release/{NAME}") => {
                 let built = self.cwd.join("target/debug").join(NAME);
@@ -553,8 +561,18 @@ impl Walk {
                 Step::Skip(why) => self.note(line, &shown, &format!("skipped: {why}")),
                 Step::Done(what) => self.note(line, &shown, &format!("done by the test: {what}")),
                 Step::Run(text, note) => {
+                    let started = std::time::SystemTime::now();
                     let out = self.run(line, &text);
                     self.check(line, &text, &out);
+                    if text.starts_with(CARGO_BUILD) {
+                        mecha10_runtime::build_owners::record_build(
+                            &shared_target_dir(),
+                            &self.project.root,
+                            &out.stdout,
+                            started,
+                        )
+                        .expect("record the project's files in the shared build directory");
+                    }
                     let said = match note {
                         Some(note) => format!("ran `{}` ({note})", first_line(&text)),
                         None => "ran as written".into(),

@@ -92,14 +92,7 @@ fn dev_works_without_the_projects_own_crate() {
 #[test]
 fn standalone_robot_binary_lists_informs_and_runs() {
     let project = TestProject::init("robot");
-    let build =
-        std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-            .args(["build", "--features", "target-robot"])
-            .current_dir(&project.root)
-            .env_remove("CARGO_TARGET_DIR")
-            .env("CARGO_BUILD_BUILD_DIR", support::shared_target_dir())
-            .output()
-            .expect("cargo build");
+    let build = support::cargo_build(&project.root, &["--features", "target-robot"]);
     assert_success(&build, "cargo build --features target-robot");
     let binary = project.root.join("target/debug/robot");
     let run = |args: &[&str]| {
@@ -145,14 +138,7 @@ fn robot_binary_runs_the_custom_nodes_its_crate_links() {
     );
     assert!(manifest.contains("\nmy-custom-node = { path"), "{manifest}");
     project.write("Cargo.toml", &manifest);
-    let build =
-        std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-            .args(["build", "--features", "target-robot"])
-            .current_dir(&project.root)
-            .env_remove("CARGO_TARGET_DIR")
-            .env("CARGO_BUILD_BUILD_DIR", support::shared_target_dir())
-            .output()
-            .expect("cargo build");
+    let build = support::cargo_build(&project.root, &["--features", "target-robot"]);
     assert_success(
         &build,
         "cargo build --features target-robot with a custom node",
@@ -182,4 +168,103 @@ fn robot_binary_runs_the_custom_nodes_its_crate_links() {
             .any(|l| l.contains("my-custom-node") && l.contains("custom, linked")),
         "{listed}"
     );
+}
+
+/// The node host's binary in the project's target directory, and its crate name.
+fn node_host_of(project: &TestProject) -> String {
+    std::fs::read_dir(project.path("target/debug"))
+        .expect("the project's target/debug")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .find(|n| n.starts_with("mecha10-node-host-") && !n.contains('.'))
+        .expect("a node host binary")
+        .replace('-', "_")
+}
+
+/// The files in the shared build directory's `debug/deps` of the crate `name`.
+fn shared_deps_of(name: &str) -> Vec<String> {
+    let deps = support::shared_target_dir().join("debug/deps");
+    std::fs::read_dir(&deps)
+        .expect("the shared deps")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| {
+            n.strip_prefix(name)
+                .is_some_and(|rest| rest.starts_with('-'))
+        })
+        .collect()
+}
+
+#[test]
+fn clean_removes_exactly_the_builds_of_deleted_projects_and_then_the_projects_own() {
+    let projects: Vec<TestProject> = ["clean-a", "clean-b", "clean-c"]
+        .into_iter()
+        .map(|name| {
+            let project = TestProject::init(name);
+            project.add_custom_node("my-custom-node", "dev");
+            let out = project.run(&["build", "--debug"]);
+            assert_success(&out, "mecha10 build --debug");
+            project
+        })
+        .collect();
+    let hosts: Vec<String> = projects.iter().map(node_host_of).collect();
+    for host in &hosts {
+        assert!(
+            !shared_deps_of(host).is_empty(),
+            "{host} is not in the shared build directory"
+        );
+    }
+    let framework = shared_deps_of("libmecha10_core");
+    assert!(!framework.is_empty());
+    // Two projects are deleted by hand, as a user deletes a directory; their target
+    // directories go with them, and the shared build directory still holds their files.
+    for project in &projects[..2] {
+        std::fs::remove_dir_all(&project.root).expect("delete the project");
+    }
+    assert!(!shared_deps_of(&hosts[0]).is_empty());
+
+    let out = support::mecha10(&projects[2].root)
+        .args(["clean", "--cache"])
+        .output()
+        .expect("mecha10 clean --cache");
+    assert_success(&out, "mecha10 clean --cache");
+    let said = String::from_utf8_lossy(&out.stdout);
+    let listed: Vec<&str> = said
+        .lines()
+        .filter(|l| l.starts_with("    /"))
+        .map(|l| l.trim().split(" (").next().unwrap_or_default())
+        .collect();
+    let deleted: Vec<String> = projects[..2]
+        .iter()
+        .map(|p| {
+            p.root
+                .canonicalize()
+                .unwrap_or(p.root.clone())
+                .display()
+                .to_string()
+        })
+        .collect();
+    let mut deleted_sorted = deleted.clone();
+    deleted_sorted.sort();
+    let mut listed_sorted: Vec<String> = listed.iter().map(|s| s.to_string()).collect();
+    listed_sorted.sort();
+    assert_eq!(listed_sorted, deleted_sorted, "{said}");
+    assert!(said.contains("projects that no longer exist: 2"), "{said}");
+    assert!(said.contains("freed "), "{said}");
+    assert!(shared_deps_of(&hosts[0]).is_empty(), "{said}");
+    assert!(shared_deps_of(&hosts[1]).is_empty(), "{said}");
+    assert!(!shared_deps_of(&hosts[2]).is_empty(), "{said}");
+    assert_eq!(shared_deps_of("libmecha10_core"), framework, "{said}");
+
+    // The live project's build is untouched: building it again compiles nothing.
+    let again = projects[2].run(&["build", "--debug"]);
+    assert_success(&again, "mecha10 build --debug after the sweep");
+    assert!(!text(&again).contains("Compiling"), "{}", text(&again));
+
+    // `mecha10 clean` in it removes its target and its own files, and keeps the framework.
+    let out = projects[2].run(&["clean"]);
+    assert_success(&out, "mecha10 clean");
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("freed "), "{said}");
+    assert!(!projects[2].path("target").exists(), "{said}");
+    assert!(shared_deps_of(&hosts[2]).is_empty(), "{said}");
+    assert_eq!(shared_deps_of("libmecha10_core"), framework, "{said}");
 }

@@ -271,7 +271,16 @@ pub fn build_node_host(project: &Project, nodes: &[&CustomNode], release: bool) 
         );
     }
     let started = Instant::now();
-    let binary = cargo_build(&dir, &package, &crates, &actions, &build, &target, release)?;
+    let binary = cargo_build(
+        Some(&project.root),
+        &dir,
+        &package,
+        &crates,
+        &actions,
+        &build,
+        &target,
+        release,
+    )?;
     eprintln!(
         "mecha10: custom node(s) built in {:.1} s",
         started.elapsed().as_secs_f64()
@@ -294,6 +303,7 @@ pub fn prepare_framework(root: &Path, release: bool) -> Result<PathBuf> {
     );
     let started = Instant::now();
     cargo_build(
+        None,
         &dir,
         "mecha10-node-host-prepare",
         &[],
@@ -310,8 +320,11 @@ pub fn prepare_framework(root: &Path, release: bool) -> Result<PathBuf> {
 }
 
 /// Writes the node host crate for `crates` in `dir` and builds it, its intermediate files in
-/// the build directory `build` and its binary in `target`.
+/// the build directory `build` and its binary in `target`. The files of the project at
+/// `owner` are recorded as its own, for `mecha10 clean`.
+#[allow(clippy::too_many_arguments)]
 fn cargo_build(
+    owner: Option<&Path>,
     dir: &Path,
     package: &str,
     crates: &[NodeCrate],
@@ -346,9 +359,26 @@ fn cargo_build(
     if release {
         cargo.arg("--release");
     }
-    let status = cargo
-        .status()
+    // cargo's JSON messages on stdout say which compiled files are the project's own (see
+    // `build_owners`); it still renders its diagnostics and progress on stderr, as usual.
+    cargo
+        .arg("--message-format=json-render-diagnostics")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::inherit());
+    let started = std::time::SystemTime::now();
+    let output = cargo
+        .output()
         .map_err(|e| Error::Build(format!("cannot run cargo: {e}")))?;
+    let status = output.status;
+    if let Some(root) = owner {
+        if let Err(e) = crate::build_owners::record_build(build, root, &output.stdout, started) {
+            eprintln!(
+                "mecha10: warning: cannot record this project's files in {} for `mecha10 \
+                 clean`: {e}",
+                build.display()
+            );
+        }
+    }
     if !status.success() {
         return Err(Error::Build(format!(
             "cargo could not build the custom nodes ({}); see cargo's messages above",

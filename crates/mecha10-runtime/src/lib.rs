@@ -27,6 +27,7 @@
 
 mod behavior_host;
 mod build_cache;
+pub mod build_owners;
 mod error;
 mod host;
 mod node_process;

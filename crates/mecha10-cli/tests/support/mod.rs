@@ -18,8 +18,47 @@ pub fn mecha10_bin() -> PathBuf {
 /// One target directory for every project a test builds, so zenoh and the framework compile
 /// once per test run, not once per test. It is not the workspace's own target directory,
 /// whose lock `cargo test` may hold while tests run.
+///
+/// The first call in a test binary sweeps it with `mecha10 clean --cache`, which removes the
+/// files of the projects earlier test binaries (and runs) built and deleted, so the directory
+/// does not grow by a binary per test project per run.
 pub fn shared_target_dir() -> PathBuf {
-    Path::new(env!("CARGO_TARGET_TMPDIR")).join("projects-target")
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("projects-target");
+    static SWEEP: std::sync::Once = std::sync::Once::new();
+    SWEEP.call_once(|| {
+        let out = Command::new(mecha10_bin())
+            .args(["clean", "--cache"])
+            .current_dir(env!("CARGO_TARGET_TMPDIR"))
+            .env_remove("CARGO_TARGET_DIR")
+            .env("CARGO_BUILD_BUILD_DIR", &dir)
+            .output()
+            .expect("run mecha10 clean --cache");
+        assert_success(
+            &out,
+            "mecha10 clean --cache on the tests' shared build directory",
+        );
+    });
+    dir
+}
+
+/// `cargo build ARGS` at the project root into the tests' shared build directory, as a user
+/// would run it, with the project's files recorded there as a node-host build records them,
+/// so the sweep (see [`shared_target_dir`]) removes them once the project is gone.
+pub fn cargo_build(root: &Path, args: &[&str]) -> Output {
+    let started = std::time::SystemTime::now();
+    let build = shared_target_dir();
+    let out = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .arg("build")
+        .args(args)
+        .arg("--message-format=json-render-diagnostics")
+        .current_dir(root)
+        .env_remove("CARGO_TARGET_DIR")
+        .env("CARGO_BUILD_BUILD_DIR", &build)
+        .output()
+        .expect("cargo build");
+    mecha10_runtime::build_owners::record_build(&build, root, &out.stdout, started)
+        .expect("record the project's files in the shared build directory");
+    out
 }
 
 /// The Python venv the tests share with mecha10-vision's (`target/test-venv`: onnx,
@@ -56,6 +95,16 @@ pub fn mecha10(cwd: &Path) -> Command {
         .env_remove("MECHA10_ENVIRONMENT")
         .env_remove("RUST_LOG");
     c
+}
+
+/// A project that built something (it has a `target/`) takes its files out of the shared
+/// build directory with `mecha10 clean` before its directory goes.
+impl Drop for TestProject {
+    fn drop(&mut self) {
+        if self.root.join("target").is_dir() {
+            let _ = mecha10(&self.root).arg("clean").output();
+        }
+    }
 }
 
 impl TestProject {
