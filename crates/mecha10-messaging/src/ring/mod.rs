@@ -27,6 +27,7 @@ mod reader;
 mod segment;
 #[cfg(test)]
 mod tests;
+mod truncation;
 
 use std::collections::HashMap;
 use std::hash::Hasher;

@@ -46,6 +46,8 @@ pub(crate) struct RingReader {
 
 struct Attached {
     ring: Arc<Ring>,
+    /// The ring's origin, read once: a truncated ring reads as zeros.
+    origin: u64,
     /// Entries up to this `seq` already came through zenoh.
     delivered_up_to: Option<u64>,
     claim: Arc<ReaderClaim>,
@@ -126,6 +128,7 @@ impl RingReader {
         attachments.insert(
             file.to_string(),
             Attached {
+                origin: ring.origin(),
                 next: start,
                 delivered_up_to,
                 publisher: Arc::from(ring.publisher()),
@@ -140,10 +143,20 @@ impl RingReader {
         self.queue.wake();
     }
 
+    /// The rings attached now: file and origin.
+    #[cfg(test)]
+    pub(super) fn attached(&self) -> Vec<(String, u64)> {
+        let attachments = self.attachments.lock();
+        attachments
+            .iter()
+            .map(|(file, a)| (file.clone(), a.origin))
+            .collect()
+    }
+
     pub(super) fn detach(&self, file: &str) {
         let removed = self.attachments.lock().remove(file);
         if let Some(a) = removed {
-            self.origins.write().remove(&a.ring.origin());
+            self.origins.write().remove(&a.origin);
         }
     }
 
@@ -151,8 +164,23 @@ impl RingReader {
     pub(crate) fn drain(&self) -> usize {
         let mut moved = 0;
         let mut attachments = self.attachments.lock();
-        for attached in attachments.values_mut() {
+        let mut truncated = Vec::new();
+        for (file, attached) in attachments.iter_mut() {
             moved += attached.drain(&self.queue, self.reliable);
+            if attached.truncated() {
+                truncated.push(file.clone());
+            }
+        }
+        for file in truncated {
+            if let Some(a) = attachments.remove(&file) {
+                self.origins.write().remove(&a.origin);
+                tracing::warn!(
+                    topic = %a.topic,
+                    "another process truncated the shared memory of `{}`'s ring ({file}); this \
+                     subscriber stops reading it (messages read as it happened are dropped)",
+                    a.publisher
+                );
+            }
         }
         moved
     }
@@ -236,12 +264,19 @@ async fn rung(bell: &Option<tokio::net::UnixDatagram>) -> std::io::Result<()> {
 }
 
 impl Attached {
+    /// Whether another process truncated the ring's file or one of its pools' (their pages
+    /// read as zeros now: see `truncation`).
+    fn truncated(&self) -> bool {
+        self.ring.truncated() || self.pools.values().any(|p| p.truncated())
+    }
+
     /// Moves the entries written since the last call into `queue`; a `reliable` reader stops
-    /// where the queue is full, and goes on from there next time.
+    /// where the queue is full, and goes on from there next time. Stops at a truncation: what
+    /// it read meanwhile may be zeros, and is dropped.
     fn drain(&mut self, queue: &BoundedQueue<Envelope>, reliable: bool) -> usize {
         let head = self.ring.head();
         let mut moved = 0;
-        while self.next < head {
+        while self.next < head && !self.truncated() {
             match self.ring.read(self.next) {
                 SlotRead::Pending => break,
                 SlotRead::Lapped(resume) => {
@@ -257,6 +292,10 @@ impl Attached {
                         continue;
                     }
                     let payload = self.payload(&header, inline);
+                    if self.truncated() {
+                        queue.count_dropped(1);
+                        break;
+                    }
                     match (payload, Encoding::from_code(header.encoding)) {
                         (Some(payload), Ok(encoding)) => {
                             let envelope = Envelope {

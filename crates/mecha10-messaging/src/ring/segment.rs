@@ -104,6 +104,8 @@ pub(crate) struct Mapping {
     len: usize,
     path: PathBuf,
     owner: bool,
+    /// Its range, registered against another process truncating the file.
+    guard: super::truncation::Guard,
 }
 
 // The mapping is plain shared memory; a ring's and a pool header's words are only accessed
@@ -174,7 +176,14 @@ impl Mapping {
             len,
             path,
             owner,
+            guard: super::truncation::Guard::register(ptr.cast(), len),
         })
+    }
+
+    /// Whether another process truncated the file: its pages read as zeros now (see
+    /// `truncation`), and whoever reads it should stop.
+    pub(crate) fn truncated(&self) -> bool {
+        self.guard.truncated()
     }
 
     fn u32_at(&self, off: usize) -> &AtomicU32 {
@@ -222,6 +231,11 @@ impl Mapping {
 
 impl Drop for Mapping {
     fn drop(&mut self) {
+        // Unguarded first: a fault in the range from now on is not a truncation.
+        drop(std::mem::replace(
+            &mut self.guard,
+            super::truncation::Guard::none(),
+        ));
         // SAFETY: unmapping exactly what `map` mapped; nothing borrows it any more (slices
         // handed out hold an `Arc` to the mapping).
         unsafe { libc::munmap(self.ptr.cast(), self.len) };
@@ -402,6 +416,11 @@ impl Ring {
     /// The file name.
     pub(crate) fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Whether another process truncated the ring's file.
+    pub(crate) fn truncated(&self) -> bool {
+        self.map.truncated()
     }
 
     /// The publisher's identity, the same in its zenoh headers.
@@ -647,6 +666,11 @@ impl Pool {
             )));
         }
         Ok(Pool { map, class })
+    }
+
+    /// Whether another process truncated the pool's file.
+    pub(crate) fn truncated(&self) -> bool {
+        self.map.truncated()
     }
 
     /// log2 of the chunk size.

@@ -177,3 +177,37 @@ fn files_are_removed_with_their_owner_and_orphans_of_dead_processes_too() {
     assert!(!orphan.exists());
     assert_eq!(owner_pid("other-file"), None);
 }
+
+#[test]
+fn a_ring_another_process_truncates_reads_as_zeros_instead_of_crashing() {
+    if !super::super::truncation::alone(
+        "ring::segment::tests::a_ring_another_process_truncates_reads_as_zeros_instead_of_crashing",
+    ) {
+        return;
+    }
+    let name = unique("truncated");
+    let w = Ring::create(&name, 9, "speaker", 0).unwrap();
+    let r = Ring::open(&name).unwrap();
+    w.write(0, &entry(0, 8), &7u64.to_le_bytes());
+    assert_eq!(r.head(), 1);
+    assert!(!r.truncated());
+    // What a hostile or broken process of the same user can do to the file.
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(shm_dir().join(&name))
+        .unwrap()
+        .set_len(0)
+        .unwrap();
+    // Every page of both mappings is past the end of the file now: without the handler the
+    // first access below is a SIGBUS that kills the test process.
+    assert_eq!(r.head(), 0);
+    assert!(r.truncated());
+    assert!(!w.truncated(), "the writer has not touched its pages since");
+    w.write(1, &entry(1, 8), &[1; 8]);
+    assert!(w.truncated());
+    assert_eq!(
+        r.head(),
+        0,
+        "the reader's zeros are its own, not the writer's"
+    );
+}

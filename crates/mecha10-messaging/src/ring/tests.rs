@@ -298,3 +298,59 @@ async fn a_reliable_writer_waits_once_for_a_reader_that_stalls_then_laps_it_unti
     assert_eq!(before, 0);
     assert_eq!(write_reliably(&p, SLOTS + 100, SLOTS + 8, block).await, 1);
 }
+
+/// Truncates every file of the reader's rings (a ring and its pools share its name's prefix),
+/// as a hostile or broken process of the same user could.
+fn truncate_rings_of(reader: &RingReader) {
+    let rings: Vec<String> = reader
+        .attached()
+        .into_iter()
+        .map(|(file, _)| file)
+        .collect();
+    assert!(!rings.is_empty());
+    for entry in std::fs::read_dir(segment::shm_dir()).unwrap().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if rings.iter().any(|ring| name.starts_with(ring.as_str())) {
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .open(entry.path())
+                .unwrap();
+            file.set_len(0).unwrap();
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reader_whose_ring_another_process_truncates_stops_reading_it_and_does_not_crash() {
+    if !truncation::alone(
+        "ring::tests::a_reader_whose_ring_another_process_truncates_stops_reading_it_and_does_not_crash",
+    ) {
+        return;
+    }
+    let p = pair(ONE_POOL, 16).await;
+    assert_eq!(p.send(0, 8), Carried::ToReaders);
+    assert_eq!(p.send(1, LARGE), Carried::ToReaders);
+    let got = p.received();
+    assert_eq!(got.len(), 2);
+    assert!(
+        got[1].payload.is_shared_memory(),
+        "read in place, in its chunk"
+    );
+    let origin = p.reader.attached()[0].1;
+    assert!(p.reader.reads_origin(origin));
+    truncate_rings_of(&p.reader);
+    // The held message's bytes are in the truncated pool: they read as zeros instead of
+    // raising a SIGBUS in whoever holds them.
+    assert_eq!(*got[1].payload.bytes(), vec![0u8; LARGE]);
+    // The publisher's writes land in its own zeroed pages; the reader sees the truncation
+    // and stops reading the ring.
+    for seq in 2..5 {
+        p.send(seq, 8);
+    }
+    assert!(p.received().is_empty());
+    assert!(p.reader.attached().is_empty());
+    assert!(
+        !p.reader.reads_origin(origin),
+        "its zenoh copies are taken again"
+    );
+}
