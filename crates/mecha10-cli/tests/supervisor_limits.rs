@@ -1,5 +1,6 @@
 //! The supervisor under pressure: a node that floods its output, a log disk that fills up, a log
 //! file that can no longer be written. Memory stays bounded and nothing is lost without a word.
+//! And nothing piles up: a clean stop leaves no shared memory behind.
 
 mod support;
 
@@ -304,4 +305,80 @@ fn log_file_replaced_by_a_directory_is_reported_and_recreated() {
         project.log("speaker")
     );
     assert!(status.success(), "mecha10 dev failed ({status}):\n{stderr}");
+}
+
+/// The files of `/dev/shm` that `pid` maps now (not yet deleted).
+fn shared_memory_of(pid: u32) -> Vec<PathBuf> {
+    let maps = std::fs::read_to_string(format!("/proc/{pid}/maps")).unwrap_or_default();
+    maps.lines()
+        .filter(|l| !l.ends_with("(deleted)"))
+        .filter_map(|l| l.split_whitespace().nth(5))
+        .filter(|p| p.starts_with("/dev/shm/"))
+        .map(PathBuf::from)
+        .collect()
+}
+
+/// The processes whose parent is `pid`.
+fn children_of(pid: u32) -> Vec<u32> {
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|child| {
+            std::fs::read_to_string(format!("/proc/{child}/stat"))
+                .ok()
+                .and_then(|stat| {
+                    // `pid (comm) state ppid ...`: the comm may hold spaces.
+                    let after = stat.rsplit_once(')')?.1;
+                    after.split_whitespace().nth(1)?.parse::<u32>().ok()
+                })
+                == Some(pid)
+        })
+        .collect()
+}
+
+#[test]
+fn twenty_clean_start_stops_leave_no_shared_memory_behind() {
+    let project = TestProject::init("robot");
+    for run in 1..=20 {
+        let mut child = support::mecha10(&project.root)
+            .args(["dev", "--for", "1"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start mecha10 dev");
+        let supervisor = child.id();
+        // Everything the session maps from /dev/shm while it runs: zenoh's segments (the
+        // router's own and the nodes'), the rings and their pools.
+        let mut mapped = std::collections::BTreeSet::new();
+        let status = loop {
+            for pid in std::iter::once(supervisor).chain(children_of(supervisor)) {
+                mapped.extend(shared_memory_of(pid));
+            }
+            if let Some(status) = child.try_wait().expect("wait") {
+                break status;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let mut stderr = String::new();
+        let _ = child
+            .stderr
+            .take()
+            .map(|mut e| e.read_to_string(&mut stderr));
+        assert!(status.success(), "run {run}: {status}\n{stderr}");
+        assert!(
+            mapped
+                .iter()
+                .any(|p| p.to_string_lossy().ends_with(".zenoh")),
+            "run {run}: the session mapped no zenoh segment: {mapped:?}"
+        );
+        let left: Vec<&PathBuf> = mapped.iter().filter(|p| p.exists()).collect();
+        assert!(
+            left.is_empty(),
+            "run {run}: a clean stop left {left:?} in /dev/shm (of {} the session mapped)",
+            mapped.len()
+        );
+    }
 }

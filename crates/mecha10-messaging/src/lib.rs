@@ -58,6 +58,8 @@ mod topic;
 mod transport;
 #[cfg(feature = "zenoh")]
 mod zenoh_link;
+#[cfg(m10_shm)]
+mod zenoh_segments;
 
 pub use bus::{Bus, DropCounter, Publisher, PublisherStats, Subscription};
 pub use envelope::{wall_clock_ns, Encoding, Envelope, Payload, PayloadBuf};
@@ -72,6 +74,8 @@ pub use process::process_exists;
 pub use qos::{Durability, Qos, Reliability, DEFAULT_MAX_BLOCK};
 pub use queue::QueueOptions;
 pub use topic::{TopicPath, TopicPattern};
+#[cfg(m10_shm)]
+pub use zenoh_segments::release_zenoh_segments;
 
 #[cfg(feature = "zenoh")]
 impl Bus {

@@ -312,6 +312,10 @@ pub async fn supervise(
         finished.insert(name, result);
     }
     router.close().await;
+    // Every node has exited and the router's session is closed: nothing opens its segments
+    // again, and zenoh would leave the router's own behind (see the function).
+    #[cfg(target_os = "linux")]
+    mecha10_messaging::release_zenoh_segments();
     let mut summary = Summary::default();
     for (name, result) in finished {
         summary.restarts.insert(name.clone(), result.restarts);
