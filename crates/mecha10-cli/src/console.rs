@@ -58,6 +58,11 @@ pub(crate) fn print_events(
                 "[mecha10] {node}: {} lost in all; still cannot write {path}: {error}",
                 count(lost, "line")
             ),
+            SupervisorEvent::LogStuck { node, path, waited } => format!(
+                "[mecha10] {node}: writing {path} has not returned in {:.0} s (a disk that does \
+                 not answer?); not waiting for it: the lines it still holds are lost",
+                waited.as_secs_f64()
+            ),
             SupervisorEvent::Exited { node, status, .. } => format!("[mecha10] {node} {status}"),
             SupervisorEvent::Restarting {
                 node,

@@ -382,3 +382,41 @@ fn twenty_clean_start_stops_leave_no_shared_memory_behind() {
         );
     }
 }
+
+#[test]
+fn a_log_on_a_disk_that_does_not_answer_does_not_hold_up_the_exit() {
+    let project = TestProject::init("robot");
+    // A FIFO nobody reads stands for a hung disk: opening it for writing never returns.
+    std::fs::create_dir_all(project.path("logs")).expect("logs/");
+    let fifo = project.path("logs/speaker.log");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("run mkfifo");
+    assert!(made.success());
+    let (mut child, errors) = spawn(&project, &["dev", "--for", "1"]);
+    let lines = stdout_lines(&mut child);
+    // A hang is what this looks for: far more than `--for` and the stop grace.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("dev did not exit with its log writer stuck on a FIFO");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    // Everything it printed: the reader ends at the pipe's end.
+    let printed: Vec<String> = lines.iter().collect();
+    let stderr = errors.join().unwrap_or_default();
+    assert!(status.success(), "{status}\n{stderr}");
+    let all = format!("{}\n{stderr}", printed.join("\n"));
+    assert!(
+        all.contains("[mecha10] speaker: writing logs/speaker.log has not returned in 3 s"),
+        "{all}"
+    );
+    // The other node's log was written as usual.
+    assert!(project.log("listener").contains("heard"), "{all}");
+}

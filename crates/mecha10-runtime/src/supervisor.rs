@@ -135,6 +135,16 @@ pub enum SupervisorEvent {
         /// Lines lost during the episode, in all.
         lost: u64,
     },
+    /// A node's log writer did not finish writing within the stop grace (a write to a disk
+    /// that does not answer); the supervisor stopped waiting for it.
+    LogStuck {
+        /// The node's short name.
+        node: String,
+        /// The log file, relative to the project.
+        path: String,
+        /// How long it was waited for.
+        waited: Duration,
+    },
     /// A node process ended on its own.
     Exited {
         /// The node's short name.
@@ -435,11 +445,23 @@ async fn keep_node(
     let shown_as = output::shown(&ctx.project.root, &log_path);
     // One log per `mecha10 dev`, written by one writer across restarts, so an episode of
     // not being able to write it is told once however often the node restarts.
-    let (log, writer) = output::start_log_writer(&name, log_path, shown_as, ctx.events.clone());
+    let (log, writer) =
+        output::start_log_writer(&name, log_path, shown_as.clone(), ctx.events.clone());
     let result = keep_running(&ctx, &node, stop, &log, &restarts).await;
     drop(log);
-    // Unless the disk hangs, the writer ends as soon as it has written what is queued.
-    let _ = tokio::time::timeout(Duration::from_secs(5), writer).await;
+    // Unless the disk hangs, the writer ends as soon as it has written what is queued. One
+    // whose write does not return is not waited for past a node's own stop grace: its thread
+    // is left to the process's exit, and what it still holds is lost, which is said.
+    if tokio::time::timeout(crate::STOP_GRACE, writer)
+        .await
+        .is_err()
+    {
+        ctx.events.send(SupervisorEvent::LogStuck {
+            node: name.clone(),
+            path: shown_as,
+            waited: crate::STOP_GRACE,
+        });
+    }
     result
 }
 

@@ -100,6 +100,15 @@ impl EventSender {
         let _ = self.tx.send(Queued::Event(event));
     }
 
+    /// A sender that does not keep the channel open: for a thread that may outlive the
+    /// session (a log writer stuck on a disk that does not answer), whose receiver must
+    /// still see the channel close when the supervisor is done.
+    pub(crate) fn downgrade(&self) -> WeakEventSender {
+        WeakEventSender {
+            tx: self.tx.downgrade(),
+        }
+    }
+
     /// The sender of node `node`'s output lines.
     pub(crate) fn output(&self, node: &str) -> OutputSender {
         let queue = self
@@ -114,6 +123,21 @@ impl EventSender {
             events: self.clone(),
             node: node.to_string(),
             queue,
+        }
+    }
+}
+
+/// See [`EventSender::downgrade`].
+#[derive(Debug, Clone)]
+pub(crate) struct WeakEventSender {
+    tx: mpsc::WeakUnboundedSender<Queued>,
+}
+
+impl WeakEventSender {
+    /// Sends an event if the channel is still open.
+    pub(crate) fn send(&self, event: SupervisorEvent) {
+        if let Some(tx) = self.tx.upgrade() {
+            let _ = tx.send(Queued::Event(event));
         }
     }
 }

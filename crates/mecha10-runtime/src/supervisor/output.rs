@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
 use tokio::sync::mpsc;
 
-use super::events::{EventSender, OutputSender};
+use super::events::{EventSender, OutputSender, WeakEventSender};
 use super::SupervisorEvent;
 
 /// The longest line kept whole; a longer one arrives as several.
@@ -85,20 +85,20 @@ impl LogQueue {
 }
 
 /// Starts the writer of `node`'s log at `path` (emptied first: one log per run of the
-/// supervisor). It ends once every [`LogQueue`] clone is dropped.
+/// supervisor). It ends once every [`LogQueue`] clone is dropped; the receiver hears when.
 pub(crate) fn start_log_writer(
     node: &str,
     path: PathBuf,
     shown_as: String,
     events: EventSender,
-) -> (LogQueue, tokio::task::JoinHandle<()>) {
+) -> (LogQueue, tokio::sync::oneshot::Receiver<()>) {
     let (tx, rx) = mpsc::unbounded_channel();
     let queued_bytes = Arc::new(AtomicUsize::new(0));
     let writer = LogWriter {
         node: node.to_string(),
         path,
         shown_as,
-        events,
+        events: events.downgrade(),
         file: None,
         last_open_attempt: None,
         last_check: Instant::now(),
@@ -106,10 +106,21 @@ pub(crate) fn start_log_writer(
         partial_line: false,
     };
     let queued = queued_bytes.clone();
-    // A thread of the blocking pool: file writes block, and a slow disk must hold up only
-    // this node's log, never the supervisor's tasks.
-    let task = tokio::task::spawn_blocking(move || writer.run(rx, queued));
-    (LogQueue { tx, queued_bytes }, task)
+    let (done_tx, done) = tokio::sync::oneshot::channel();
+    // A thread of its own: file writes block, and a slow disk must hold up only this node's
+    // log, never the supervisor's tasks. Not one of tokio's blocking pool either, whose
+    // threads the runtime waits for when it shuts down: a write to a disk that never answers
+    // (a hung network mount) would keep `dev` from exiting at all.
+    let spawned = std::thread::Builder::new()
+        .name(format!("log {node}"))
+        .spawn(move || {
+            writer.run(rx, queued);
+            let _ = done_tx.send(());
+        });
+    if let Err(e) = spawned {
+        tracing::warn!("cannot start the log writer of {node}: {e}");
+    }
+    (LogQueue { tx, queued_bytes }, done)
 }
 
 /// An episode of not being able to write the log.
@@ -124,7 +135,7 @@ struct LogWriter {
     path: PathBuf,
     /// The path as the console shows it (relative to the project).
     shown_as: String,
-    events: EventSender,
+    events: WeakEventSender,
     file: Option<File>,
     last_open_attempt: Option<Instant>,
     last_check: Instant,
