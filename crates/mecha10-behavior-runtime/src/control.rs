@@ -50,14 +50,17 @@ enum ControlWire {
     Tagged(TaggedControl),
 }
 
+// Struct variants, even without fields: serde lets an internally tagged unit variant take
+// any other member (`{"command": "enable", "behaviour": "x"}` was taken, the typo unsaid),
+// and `deny_unknown_fields` holds for struct variants.
 #[derive(Deserialize)]
 #[serde(tag = "command", rename_all = "snake_case", deny_unknown_fields)]
 enum TaggedControl {
-    Enable,
-    Disable,
-    Interrupt,
-    Resume,
-    Reload,
+    Enable {},
+    Disable {},
+    Interrupt {},
+    Resume {},
+    Reload {},
     Load { behavior: String },
 }
 
@@ -66,11 +69,11 @@ impl TryFrom<ControlWire> for BehaviorControl {
 
     fn try_from(wire: ControlWire) -> Result<Self, String> {
         Ok(match wire {
-            ControlWire::Tagged(TaggedControl::Enable) => BehaviorControl::Enable,
-            ControlWire::Tagged(TaggedControl::Disable) => BehaviorControl::Disable,
-            ControlWire::Tagged(TaggedControl::Interrupt) => BehaviorControl::Interrupt,
-            ControlWire::Tagged(TaggedControl::Resume) => BehaviorControl::Resume,
-            ControlWire::Tagged(TaggedControl::Reload) => BehaviorControl::Reload,
+            ControlWire::Tagged(TaggedControl::Enable {}) => BehaviorControl::Enable,
+            ControlWire::Tagged(TaggedControl::Disable {}) => BehaviorControl::Disable,
+            ControlWire::Tagged(TaggedControl::Interrupt {}) => BehaviorControl::Interrupt,
+            ControlWire::Tagged(TaggedControl::Resume {}) => BehaviorControl::Resume,
+            ControlWire::Tagged(TaggedControl::Reload {}) => BehaviorControl::Reload,
             ControlWire::Tagged(TaggedControl::Load { behavior }) => BehaviorControl::Load { behavior },
             ControlWire::Bare(command) => match command.as_str() {
                 "enable" => BehaviorControl::Enable,
@@ -191,6 +194,16 @@ mod tests {
         assert!(serde_json::from_value::<BehaviorControl>(json!("load")).is_err());
         assert!(serde_json::from_value::<BehaviorControl>(json!({"command": "explode"})).is_err());
         assert!(serde_json::from_value::<BehaviorControl>(json!({"command": "load"})).is_err());
+        // A member the command does not have is a mistake (a typo), not ignored.
+        for typo in [
+            json!({"command": "enable", "behaviour": "patrol"}),
+            json!({"command": "load", "behavior": "patrol", "now": true}),
+        ] {
+            assert!(
+                serde_json::from_value::<BehaviorControl>(typo.clone()).is_err(),
+                "{typo}"
+            );
+        }
     }
 
     #[test]

@@ -610,14 +610,31 @@ fn python_check(file: &Path) -> Value {
 fn a_simulation_recording_reads_in_python_and_every_message_fits_its_channels_schema() {
     let (_turn, project, _dev) = simulation();
     let file = project.path("sim.mcap");
-    let out = project.run(&[
-        "record",
-        "--all",
-        "--duration",
-        "3",
-        "-o",
-        &file.display().to_string(),
-    ]);
+    // Behavior commands while it records, bare and as objects in turn, which one schema
+    // takes both of (`mecha10.BehaviorControl`). `resume` changes nothing of a running tree.
+    let recording = std::sync::atomic::AtomicBool::new(true);
+    let out = std::thread::scope(|scope| {
+        scope.spawn(|| {
+            let commands = [r#""resume""#, r#"{"command": "resume"}"#];
+            for command in commands.iter().cycle() {
+                if !recording.load(std::sync::atomic::Ordering::Relaxed) {
+                    break;
+                }
+                let _ = project.run(&["topics", "pub", "/behavior/control", command]);
+                std::thread::sleep(std::time::Duration::from_millis(200));
+            }
+        });
+        let out = project.run(&[
+            "record",
+            "--all",
+            "--duration",
+            "3",
+            "-o",
+            &file.display().to_string(),
+        ]);
+        recording.store(false, std::sync::atomic::Ordering::Relaxed);
+        out
+    });
     assert_success(&out, "record --all --duration 3");
 
     let said = python_check(&file);
@@ -631,6 +648,7 @@ fn a_simulation_recording_reads_in_python_and_every_message_fits_its_channels_sc
         ("/odom", "foxglove.PoseInFrame"),
         ("/tf", "foxglove.FrameTransform"),
         ("/behavior/status", "mecha10.BehaviorStatus"),
+        ("/behavior/control", "mecha10.BehaviorControl"),
         ("/sim/state", "mecha10.SimState"),
         ("/sim/arena", "foxglove.SceneUpdate"),
         ("/log", "foxglove.Log"),
@@ -653,6 +671,11 @@ fn a_simulation_recording_reads_in_python_and_every_message_fits_its_channels_sc
         topics["/tf"]["messages"], topics["/odom"]["messages"],
         "a transform beside each /odom: {said}"
     );
+    // Published in turn, so any two in a row are one bare and one object.
+    let commands = topics["/behavior/control"]["messages"]
+        .as_u64()
+        .unwrap_or(0);
+    assert!(commands >= 2, "{commands} behavior commands: {said}");
     // Every camera frame is an image of the size the robot model gives its camera.
     let [width, height] = camera_resolution(&project);
     let frames = topics["/camera/rgb"]["messages"].as_u64().unwrap_or(0);

@@ -75,7 +75,7 @@ impl OwnType {
 }
 
 /// Our message types, by topic.
-static OWN_TYPES: [OwnType; 18] = [
+static OWN_TYPES: [OwnType; 19] = [
     OwnType::new("Twist", topics::CMD_VEL, "a velocity command", twist),
     OwnType::new("Odometry", topics::ODOM, "odometry", odometry),
     OwnType::new(
@@ -116,6 +116,12 @@ static OWN_TYPES: [OwnType; 18] = [
         topics::BEHAVIOR_STATUS,
         "the behavior executor's report, with the tree's last statuses",
         behavior_status,
+    ),
+    OwnType::new(
+        "BehaviorControl",
+        topics::BEHAVIOR_CONTROL,
+        "a command to the behavior executor: a bare name, or an object with `command`",
+        behavior_control,
     ),
     OwnType::new(
         "SimState",
@@ -485,6 +491,39 @@ fn behavior_status() -> Value {
     )
 }
 
+/// `mecha10_behavior_runtime::BehaviorControl` as its decoder reads it: `"disable"`, or
+/// `{"command": "disable"}`, or `{"command": "load", "behavior": "patrol"}`, and nothing
+/// else in the object. The only type of ours whose messages need not be objects, so the only
+/// schema Foxglove cannot make fields of (its Raw Messages panel shows them).
+fn behavior_control() -> Value {
+    const BARE: [&str; 5] = ["enable", "disable", "interrupt", "resume", "reload"];
+    let tagged = |names: &[&str], behavior: bool| {
+        let command = ("command", one_of(names, "what the executor is to do"));
+        let mut schema = match behavior {
+            true => object(
+                &[
+                    command,
+                    (
+                        "behavior",
+                        string("the behavior to load: its file name without .json"),
+                    ),
+                ],
+                &[],
+            ),
+            false => object(&[command], &[]),
+        };
+        schema["additionalProperties"] = json!(false);
+        schema
+    };
+    json!({
+        "anyOf": [
+            one_of(&BARE, "a command without arguments, bare"),
+            tagged(&BARE, false),
+            tagged(&["load"], true),
+        ]
+    })
+}
+
 fn sim_state() -> Value {
     let pose = object(
         &[
@@ -812,6 +851,44 @@ pub(super) mod tests {
     }
 
     #[test]
+    fn behavior_control_fits_bare_and_tagged_and_nothing_else() {
+        use mecha10_behavior_runtime::BehaviorControl;
+        let schema = own_type(topics::BEHAVIOR_CONTROL).unwrap().schema();
+        let accepted = [
+            json!("disable"),
+            json!({"command": "resume"}),
+            json!({"command": "load", "behavior": "patrol"}),
+        ];
+        for value in &accepted {
+            check(schema, value).unwrap_or_else(|e| panic!("{value}: {e}"));
+            serde_json::from_value::<BehaviorControl>(value.clone())
+                .unwrap_or_else(|e| panic!("the executor refuses {value}: {e}"));
+        }
+        // What the executor's decoder refuses, the schema refuses too.
+        let refused = [
+            json!("load"),
+            json!("dance"),
+            json!({"command": "load"}),
+            json!({"command": "disable", "behavior": "patrol"}),
+            json!({"command": "dance"}),
+            json!({"behavior": "patrol"}),
+            json!(7),
+        ];
+        for value in &refused {
+            assert!(check(schema, value).is_err(), "{value} fits");
+            assert!(
+                serde_json::from_value::<BehaviorControl>(value.clone()).is_err(),
+                "the executor takes {value}"
+            );
+        }
+        // And what the executor publishes itself.
+        let load = BehaviorControl::Load {
+            behavior: "x".into(),
+        };
+        check(schema, &serde_json::to_value(&load).unwrap()).unwrap();
+    }
+
+    #[test]
     fn estop_fits() {
         fits(topics::TELEOP_ESTOP, &EStop { engaged: true }, "engaged");
     }
@@ -1060,9 +1137,9 @@ pub(super) mod tests {
                         }
                     }
                     "items" => walk(arg, &format!("{at}[]")),
-                    "allOf" => {
+                    "allOf" | "anyOf" => {
                         for (i, sub) in arg.as_array().unwrap().iter().enumerate() {
-                            walk(sub, &format!("{at}.allOf[{i}]"));
+                            walk(sub, &format!("{at}.{keyword}[{i}]"));
                         }
                     }
                     _ => {}
@@ -1111,7 +1188,11 @@ pub(super) mod tests {
 
     #[test]
     fn foxglove_reads_every_schema_of_an_object() {
-        for ty in &OWN_TYPES {
+        // A behavior command may be a bare string: not an object Foxglove can read.
+        for ty in OWN_TYPES
+            .iter()
+            .filter(|t| t.topic != topics::BEHAVIOR_CONTROL)
+        {
             foxglove_reads(ty.schema(), &ty.schema_name());
         }
         for shape in Foxglove::ALL {

@@ -27,6 +27,8 @@ pub(crate) const KEYWORDS: &[&str] = &[
     "minItems",
     "maxItems",
     "allOf",
+    "anyOf",
+    "additionalProperties",
 ];
 
 /// Where and why a value does not fit a schema.
@@ -117,6 +119,35 @@ fn walk(schema: &Value, value: &Value, at: &mut String) -> Result<(), Mismatch> 
                 };
                 for sub in all {
                     walk(sub, value, at)?;
+                }
+            }
+            ("anyOf", _) => {
+                let Value::Array(any) = arg else {
+                    return fail(at, "`anyOf` is not a list".into());
+                };
+                let mut why = Vec::new();
+                for sub in any {
+                    match walk(sub, value, &mut at.clone()) {
+                        Ok(()) => {
+                            why.clear();
+                            break;
+                        }
+                        Err(m) => why.push(m.to_string()),
+                    }
+                }
+                if !why.is_empty() {
+                    return fail(at, format!("fits none of its choices: {}", why.join("; ")));
+                }
+            }
+            ("additionalProperties", Value::Object(members)) => {
+                if arg == &Value::Bool(false) {
+                    let known = keywords.get("properties").and_then(Value::as_object);
+                    if let Some(extra) = members
+                        .keys()
+                        .find(|name| !known.is_some_and(|k| k.contains_key(*name)))
+                    {
+                        return fail(at, format!("the member `{extra}` is not one of the type's"));
+                    }
                 }
             }
             ("minimum", Value::Number(n)) => {
