@@ -20,7 +20,7 @@
 //! What is not recorded: a `cargo build` the user runs by hand (the robot binary's, say). Its
 //! files go only when an age (`--older-than`) reaches them.
 
-use std::collections::{BTreeSet, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
 
@@ -89,7 +89,8 @@ struct OwnUnits {
 }
 
 fn own_units(build: &Path, root: &Path, messages: &[u8], started: SystemTime) -> OwnUnits {
-    let mut hashes: BTreeSet<(PathBuf, String)> = BTreeSet::new();
+    // Each profile directory, with the hashes of the units of ours found in it.
+    let mut hashes: BTreeMap<PathBuf, HashSet<String>> = BTreeMap::new();
     let mut crates: BTreeSet<String> = BTreeSet::new();
     for line in messages.split(|b| *b == b'\n') {
         let Ok(message) = serde_json::from_slice::<serde_json::Value>(line) else {
@@ -111,8 +112,8 @@ fn own_units(build: &Path, root: &Path, messages: &[u8], started: SystemTime) ->
                         continue;
                     };
                     let file = file.canonicalize().unwrap_or_else(|_| file.to_path_buf());
-                    if let Some(unit) = unit_of(build, &file, &crate_name) {
-                        hashes.insert(unit);
+                    if let Some((profile, hash)) = unit_of(build, &file, &crate_name) {
+                        hashes.entry(profile).or_default().insert(hash);
                     }
                 }
                 crates.insert(crate_name);
@@ -120,8 +121,10 @@ fn own_units(build: &Path, root: &Path, messages: &[u8], started: SystemTime) ->
             Some("build-script-executed") => {
                 let out = message["out_dir"].as_str().map(Path::new);
                 let dir = out.and_then(|o| o.parent()).map(|d| d.canonicalize());
-                if let Some(unit) = dir.and_then(|d| d.ok()).and_then(|d| hash_dir(build, &d)) {
-                    hashes.insert(unit);
+                if let Some((profile, hash)) =
+                    dir.and_then(|d| d.ok()).and_then(|d| hash_dir(build, &d))
+                {
+                    hashes.entry(profile).or_default().insert(hash);
                 }
             }
             _ => {}
@@ -129,24 +132,20 @@ fn own_units(build: &Path, root: &Path, messages: &[u8], started: SystemTime) ->
     }
     let mut files = BTreeSet::new();
     let mut rustc = None;
-    let mut profiles: BTreeSet<PathBuf> = BTreeSet::new();
-    for (profile, hash) in &hashes {
-        profiles.insert(profile.clone());
-        for sub in ["deps", "build", ".fingerprint"] {
-            for entry in entries(&profile.join(sub)) {
-                if belongs_to_hash(&entry, hash) {
-                    if sub == ".fingerprint" && rustc.is_none() {
-                        rustc = fingerprint_rustc(&profile.join(sub).join(&entry));
-                    }
-                    files.insert(relative(build, &profile.join(sub).join(&entry)));
-                }
+    for (profile, hashes) in &hashes {
+        for path in unit_files(profile, hashes) {
+            let fingerprint =
+                path.parent().and_then(Path::file_name) == Some(".fingerprint".as_ref());
+            if fingerprint && rustc.is_none() {
+                rustc = fingerprint_rustc(&path);
             }
+            files.insert(relative(build, &path));
         }
     }
     // Incremental directories are named by rustc's own crate id, which cargo does not report:
     // the ones of the build's crates that it touched belong to it (cargo's lock on the build
     // directory keeps other builds out meanwhile).
-    for profile in &profiles {
+    for profile in hashes.keys() {
         let dir = profile.join("incremental");
         for entry in entries(&dir) {
             let Some((name, _)) = entry.rsplit_once('-') else {
@@ -199,8 +198,7 @@ fn unit_of(build: &Path, file: &Path, crate_name: &str) -> Option<(PathBuf, Stri
     let parent = file.parent()?;
     if parent.starts_with(build) {
         if parent.file_name()? == "deps" {
-            let stem = file.file_name()?.to_str()?.split('.').next()?;
-            let (_, hash) = stem.rsplit_once('-')?;
+            let hash = unit_hash(file.file_name()?.to_str()?)?;
             return Some((parent.parent()?.to_path_buf(), hash.to_owned()));
         }
         return hash_dir(build, parent);
@@ -213,7 +211,7 @@ fn hash_dir(build: &Path, dir: &Path) -> Option<(PathBuf, String)> {
     if !dir.starts_with(build) || dir.parent()?.file_name()? != "build" {
         return None;
     }
-    let (_, hash) = dir.file_name()?.to_str()?.rsplit_once('-')?;
+    let hash = unit_hash(dir.file_name()?.to_str()?)?;
     Some((dir.parent()?.parent()?.to_path_buf(), hash.to_owned()))
 }
 
@@ -248,11 +246,26 @@ fn uplifted_unit(_: &Path, _: &Path, _: &str) -> Option<(PathBuf, String)> {
     None
 }
 
-/// Whether a `deps`, `build` or `.fingerprint` entry is the unit `hash`'s:
+/// The unit hash in the name of a `deps`, `build` or `.fingerprint` entry:
 /// `<name>-<hash>` or `<name>-<hash>.<ext>`.
-fn belongs_to_hash(entry: &str, hash: &str) -> bool {
+fn unit_hash(entry: &str) -> Option<&str> {
     let stem = entry.split('.').next().unwrap_or(entry);
-    stem.rsplit_once('-').is_some_and(|(_, h)| h == hash)
+    stem.rsplit_once('-').map(|(_, hash)| hash)
+}
+
+/// The files and directories of `profile`'s units whose hash is one of `hashes`: in its
+/// `deps`, `build` and `.fingerprint` directories.
+fn unit_files(profile: &Path, hashes: &HashSet<String>) -> Vec<PathBuf> {
+    ["deps", "build", ".fingerprint"]
+        .iter()
+        .flat_map(|sub| {
+            let dir = profile.join(sub);
+            entries(&dir)
+                .into_iter()
+                .filter(|e| unit_hash(e).is_some_and(|h| hashes.contains(h)))
+                .map(move |e| dir.join(e))
+        })
+        .collect()
 }
 
 /// The `rustc` value of a unit's fingerprint (any of its `*.json` files).
@@ -286,7 +299,7 @@ pub struct Freed {
 }
 
 impl Freed {
-    fn add(&mut self, other: Freed) {
+    fn add(&mut self, other: &Freed) {
         self.bytes += other.bytes;
         self.entries += other.entries;
     }
@@ -327,7 +340,7 @@ pub fn clean_project(build: &Path, root: &Path, target: &Path) -> std::io::Resul
     }
     let path = build.join(OWNERS_DIR).join(record_name(&root));
     if let Some(record) = read_json::<Record>(&path) {
-        let _locks = lock_profiles(build)?;
+        let _locks = lock(&profiles(build))?;
         let claimed = live_claims(build, &root);
         clean.own = remove_all(
             build,
@@ -373,14 +386,19 @@ fn live_claims(build: &Path, except: &Path) -> HashSet<String> {
         .collect()
 }
 
-/// cargo's locks on every profile directory of `build`, taken in order.
-fn lock_profiles(build: &Path) -> std::io::Result<Vec<Lock>> {
+/// The profile directories of `build` (`debug`, `release`, ...), in order.
+fn profiles(build: &Path) -> Vec<PathBuf> {
     let mut profiles: Vec<PathBuf> = entries(build)
         .into_iter()
         .map(|e| build.join(e))
         .filter(|p| p.join(".fingerprint").is_dir())
         .collect();
     profiles.sort();
+    profiles
+}
+
+/// cargo's locks on each of `profiles`, taken in order.
+fn lock(profiles: &[PathBuf]) -> std::io::Result<Vec<Lock>> {
     profiles
         .iter()
         .map(|p| Lock::exclusive(&p.join(".cargo-lock")))
@@ -403,13 +421,12 @@ impl CacheSweep {
     /// Everything freed.
     pub fn total(&self) -> Freed {
         let mut all = Freed::default();
-        for (_, f) in &self.deleted_projects {
-            all.bytes += f.bytes;
-            all.entries += f.entries;
-        }
-        for f in [&self.old_toolchains, &self.unused].into_iter().flatten() {
-            all.bytes += f.bytes;
-            all.entries += f.entries;
+        let projects = self.deleted_projects.iter().map(|(_, f)| f);
+        for f in projects
+            .chain(self.old_toolchains.iter())
+            .chain(self.unused.iter())
+        {
+            all.add(f);
         }
         all
     }
@@ -422,12 +439,8 @@ impl CacheSweep {
 /// each profile directory while it works there, so no build runs meanwhile.
 pub fn clean_cache(build: &Path, older_than: Option<Duration>) -> std::io::Result<CacheSweep> {
     let mut sweep = CacheSweep::default();
-    let profiles: Vec<PathBuf> = entries(build)
-        .into_iter()
-        .map(|e| build.join(e))
-        .filter(|p| p.join(".fingerprint").is_dir())
-        .collect();
-    let _locks = lock_profiles(build)?;
+    let profiles = profiles(build);
+    let _locks = lock(&profiles)?;
     let owners = build.join(OWNERS_DIR);
     let (live, deleted): (Vec<_>, Vec<_>) =
         records(build).into_iter().partition(|(_, r)| is_live(r));
@@ -450,7 +463,7 @@ pub fn clean_cache(build: &Path, older_than: Option<Duration>) -> std::io::Resul
     if let Some(current) = &current {
         let mut freed = Freed::default();
         for profile in &profiles {
-            freed.add(remove_units(build, profile, |dir| {
+            freed.add(&remove_units(build, profile, |dir| {
                 fingerprint_rustc(dir).is_some_and(|r| r != current.fingerprint)
             }));
         }
@@ -462,7 +475,7 @@ pub fn clean_cache(build: &Path, older_than: Option<Duration>) -> std::io::Resul
             .unwrap_or(SystemTime::UNIX_EPOCH);
         let mut freed = Freed::default();
         for profile in &profiles {
-            freed.add(remove_units(build, profile, |dir| {
+            freed.add(&remove_units(build, profile, |dir| {
                 last_read(dir).is_some_and(|t| t < cutoff)
             }));
         }
@@ -478,23 +491,12 @@ fn remove_units(build: &Path, profile: &Path, stale: impl Fn(&Path) -> bool) -> 
     let hashes: HashSet<String> = entries(&fingerprints)
         .into_iter()
         .filter(|e| stale(&fingerprints.join(e)))
-        .filter_map(|e| e.rsplit_once('-').map(|(_, h)| h.to_owned()))
+        .filter_map(|e| unit_hash(&e).map(str::to_owned))
         .collect();
     if hashes.is_empty() {
         return Freed::default();
     }
-    let mut doomed = Vec::new();
-    for sub in [".fingerprint", "deps", "build"] {
-        for entry in entries(&profile.join(sub)) {
-            let stem = entry.split('.').next().unwrap_or(&entry);
-            if stem
-                .rsplit_once('-')
-                .is_some_and(|(_, h)| hashes.contains(h))
-            {
-                doomed.push(profile.join(sub).join(entry));
-            }
-        }
-    }
+    let doomed = unit_files(profile, &hashes);
     remove_all(build, doomed.into_iter(), &mut Links::default())
 }
 
@@ -765,6 +767,35 @@ mod tests {
         }
     }
 
+    impl World {
+        /// Records the project's build (`messages`).
+        fn record(&self) {
+            record_build(
+                &self.build,
+                &self.root,
+                self.messages.as_bytes(),
+                SystemTime::UNIX_EPOCH,
+            )
+            .expect("record");
+        }
+
+        /// Records the other project's build of its `hello`, into the rlib `rlib`.
+        fn record_other(&self, rlib: &str) {
+            let hello = artifact(
+                &self.other.join("nodes/hello"),
+                "hello",
+                &[self.build.join(rlib)],
+            );
+            record_build(
+                &self.build,
+                &self.other,
+                hello.as_bytes(),
+                SystemTime::UNIX_EPOCH,
+            )
+            .expect("record");
+        }
+    }
+
     fn exists(w: &World, relative: &str) -> bool {
         w.build.join(relative).exists()
     }
@@ -772,13 +803,7 @@ mod tests {
     #[test]
     fn a_build_records_exactly_the_projects_own_units() {
         let w = world();
-        record_build(
-            &w.build,
-            &w.root,
-            w.messages.as_bytes(),
-            SystemTime::UNIX_EPOCH,
-        )
-        .expect("record");
+        w.record();
         let record: Record =
             read_json(&w.build.join(OWNERS_DIR).join(record_name(&w.root))).expect("a record");
         assert_eq!(record.root, w.root);
@@ -803,13 +828,7 @@ mod tests {
     #[test]
     fn cleaning_a_project_removes_its_files_and_target_and_nothing_else() {
         let w = world();
-        record_build(
-            &w.build,
-            &w.root,
-            w.messages.as_bytes(),
-            SystemTime::UNIX_EPOCH,
-        )
-        .expect("record");
+        w.record();
         let clean = clean_project(&w.build, &w.root, &w.root.join("target")).expect("clean");
         assert!(!w.root.join("target").exists());
         for gone in [
@@ -843,26 +862,9 @@ mod tests {
     #[test]
     fn a_unit_two_projects_share_stays_until_neither_exists() {
         let w = world();
-        record_build(
-            &w.build,
-            &w.root,
-            w.messages.as_bytes(),
-            SystemTime::UNIX_EPOCH,
-        )
-        .expect("record");
+        w.record();
         // Laid out alike, the other project's `hello` has the same unit.
-        let shared = artifact(
-            &w.other.join("nodes/hello"),
-            "hello",
-            &[w.build.join("debug/deps/libhello-aaaa.rlib")],
-        );
-        record_build(
-            &w.build,
-            &w.other,
-            shared.as_bytes(),
-            SystemTime::UNIX_EPOCH,
-        )
-        .expect("record");
+        w.record_other("debug/deps/libhello-aaaa.rlib");
         clean_project(&w.build, &w.root, &w.root.join("target")).expect("clean");
         assert!(!exists(&w, "debug/deps/host-bbbb"));
         assert!(exists(&w, "debug/deps/libhello-aaaa.rlib"));
@@ -875,19 +877,8 @@ mod tests {
     #[test]
     fn the_cache_sweep_removes_deleted_projects_and_keeps_live_ones() {
         let w = world();
-        record_build(
-            &w.build,
-            &w.root,
-            w.messages.as_bytes(),
-            SystemTime::UNIX_EPOCH,
-        )
-        .expect("record");
-        let other = artifact(
-            &w.other.join("nodes/hello"),
-            "hello",
-            &[w.build.join("debug/deps/libhello-eeee.rlib")],
-        );
-        record_build(&w.build, &w.other, other.as_bytes(), SystemTime::UNIX_EPOCH).expect("record");
+        w.record();
+        w.record_other("debug/deps/libhello-eeee.rlib");
         std::fs::remove_dir_all(&w.root).expect("delete the project");
         let sweep = clean_cache(&w.build, None).expect("sweep");
         let roots: Vec<&Path> = sweep
@@ -917,13 +908,7 @@ mod tests {
         let sweep = clean_cache(&w.build, None).expect("sweep");
         assert!(sweep.old_toolchains.is_none());
         assert!(exists(&w, "debug/deps/libserde-1111.rlib"));
-        record_build(
-            &w.build,
-            &w.root,
-            w.messages.as_bytes(),
-            SystemTime::UNIX_EPOCH,
-        )
-        .expect("record");
+        w.record();
         let toolchain: Toolchain =
             read_json(&w.build.join(OWNERS_DIR).join(TOOLCHAIN_FILE)).expect("the toolchain");
         assert_eq!(toolchain.fingerprint, 7);
