@@ -418,19 +418,13 @@ fn composite(kind: &NodeKind) -> Node {
     }
 }
 
-/// The behavior names (`.json` files without the extension) in `dir`, sorted.
+/// The behavior names (`.json` files without the extension) in `dir`, sorted: the
+/// [`behavior_entries`] that are files.
 pub(crate) fn behavior_names(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
+    behavior_entries(dir)
         .into_iter()
-        .flatten()
-        .filter_map(|entry| {
-            let path = entry.ok()?.path();
-            (path.extension()? == "json" && path.is_file())
-                .then(|| path.file_stem()?.to_str().map(str::to_owned))?
-        })
-        .collect();
-    names.sort();
-    names
+        .filter(|name| dir.join(format!("{name}.json")).is_file())
+        .collect()
 }
 
 /// Every entry of `dir` named `*.json`, whatever it is (a file, a directory, a dangling or
